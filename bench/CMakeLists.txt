@@ -1,0 +1,5 @@
+find_package(benchmark CONFIG REQUIRED)
+file(GLOB FLEXARM_BENCH_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp")
+add_executable(flexarm-bench ${FLEXARM_BENCH_SOURCES})
+target_link_libraries(flexarm-bench PRIVATE flexarm::flexarm benchmark::benchmark_main)
+install(TARGETS flexarm-bench RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT dev)

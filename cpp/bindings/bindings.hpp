@@ -1,0 +1,9 @@
+// One binding file per concept; each adds its classes and functions to the
+// module. Bindings stay thin: argument conversion and docstrings only.
+#pragma once
+
+#include <pybind11/pybind11.h>
+
+namespace flexarm::python {
+void bind_modes(pybind11::module_& m);
+}  // namespace flexarm::python

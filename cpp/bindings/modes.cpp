@@ -1,0 +1,104 @@
+#include <pybind11/eigen.h>
+#include <pybind11/stl.h>
+
+#include "bindings.hpp"
+#include "flexarm/link.hpp"
+#include "flexarm/modes.hpp"
+
+namespace py = pybind11;
+
+namespace flexarm::python {
+
+void bind_modes(py::module_& m) {
+  m.def("frequency_roots", &frequency_roots, py::arg("count"), py::arg("mass_ratio") = 0.0,
+        py::arg("inertia_ratio") = 0.0,
+        R"(First `count` roots λ = βl of the clamped beam frequency equation with a tip body.
+
+mass_ratio μ = M_L/(ρl), inertia_ratio η = J_L/(ρl³) (both >= 0, dimensionless).
+Returns an array of shape (count,), increasing. Roots are isolated by an exact
+root count (Wittrick–Williams), so none is skipped or repeated, and refined by
+Brent's method to full double precision. ω_j = λ_j² √(EI/(ρ l⁴)).)");
+  m.def("frequency_equation", &frequency_equation, py::arg("lam"), py::arg("mass_ratio") = 0.0,
+        py::arg("inertia_ratio") = 0.0,
+        "The dimensionless frequency equation of MODEL.md §5 divided by cosh(λ).");
+  m.def("count_roots_below", &count_roots_below, py::arg("lam"), py::arg("mass_ratio") = 0.0,
+        py::arg("inertia_ratio") = 0.0,
+        "Number of roots of the frequency equation strictly below λ (Wittrick–Williams count).");
+
+  py::class_<Link>(m, "Link", py::dynamic_attr(),
+                   R"(Parameters of one flexible link (SI units).
+
+length [m], mass_per_length ρ [kg/m], flexural_rigidity EI [N m²], modes (0 = rigid),
+damping_ratio: one modal damping ratio ζ for every mode or a list of `modes` values,
+tip_mass [kg] / tip_inertia [kg m²]: override the tip body the mode shapes see
+(default: everything beyond the next joint in the straight arm, MODEL.md §5).)")
+      .def(py::init([](double length, double mass_per_length, double flexural_rigidity, int modes,
+                       py::object damping_ratio, std::optional<double> tip_mass,
+                       std::optional<double> tip_inertia) {
+             Link link;
+             link.length = length;
+             link.mass_per_length = mass_per_length;
+             link.flexural_rigidity = flexural_rigidity;
+             link.modes = modes;
+             if (py::isinstance<py::float_>(damping_ratio) || py::isinstance<py::int_>(damping_ratio))
+               link.damping_ratio = {damping_ratio.cast<double>()};
+             else if (!damping_ratio.is_none())
+               link.damping_ratio = damping_ratio.cast<std::vector<double>>();
+             link.tip_mass = tip_mass;
+             link.tip_inertia = tip_inertia;
+             link.validate("link");
+             return link;
+           }),
+           py::arg("length"), py::arg("mass_per_length"), py::arg("flexural_rigidity"),
+           py::arg("modes") = 2, py::arg("damping_ratio") = 0.0, py::arg("tip_mass") = py::none(),
+           py::arg("tip_inertia") = py::none())
+      .def_static("rectangular", &Link::rectangular, py::arg("length"), py::arg("width"),
+                  py::arg("depth"), py::arg("youngs_modulus"), py::arg("density"), py::arg("modes") = 2,
+                  "A solid rectangular bar: ρ = density·width·depth, EI = E·width·depth³/12 (SI units).")
+      .def_readonly("length", &Link::length)
+      .def_readonly("mass_per_length", &Link::mass_per_length)
+      .def_readonly("flexural_rigidity", &Link::flexural_rigidity)
+      .def_readonly("modes", &Link::modes)
+      .def_readonly("damping_ratio", &Link::damping_ratio)
+      .def_readonly("tip_mass", &Link::tip_mass)
+      .def_readonly("tip_inertia", &Link::tip_inertia)
+      .def_property_readonly("mass", &Link::mass, "ρ l [kg]")
+      .def("__repr__", [](const Link& l) {
+        return "Link(length=" + std::to_string(l.length) + ", mass_per_length=" +
+               std::to_string(l.mass_per_length) + ", flexural_rigidity=" +
+               std::to_string(l.flexural_rigidity) + ", modes=" + std::to_string(l.modes) + ")";
+      });
+
+  py::class_<LinkModes>(m, "LinkModes", R"(Solved modes of one link with its tip body (MODEL.md §5).
+
+Shapes are normalised to unit modal mass including the tip body, φ_j(l) > 0.)")
+      .def(py::init<const Link&, double, double>(), py::arg("link"), py::arg("tip_mass") = 0.0,
+           py::arg("tip_inertia") = 0.0)
+      .def_property_readonly("count", &LinkModes::count)
+      .def_property_readonly("length", &LinkModes::length)
+      .def_property_readonly("tip_mass", &LinkModes::tip_mass)
+      .def_property_readonly("tip_inertia", &LinkModes::tip_inertia)
+      .def_property_readonly("lam", &LinkModes::lambda, "λ_j = β_j l, shape (modes,)")
+      .def_property_readonly("beta", &LinkModes::beta, "β_j [1/m], shape (modes,)")
+      .def_property_readonly("omega", &LinkModes::omega, "ω_j [rad/s], shape (modes,)")
+      .def_property_readonly("frequency_hz", &LinkModes::frequency_hz, "ω_j/2π [Hz], shape (modes,)")
+      .def("shape",
+           [](const LinkModes& lm, const Eigen::VectorXd& x, int derivative) { return lm.shapes(x, derivative); },
+           py::arg("x"), py::arg("derivative") = 0,
+           "φ_j^(derivative)(x) for x in metres from the joint: array of shape (modes, len(x)).")
+      .def_property_readonly("mass_integral", &LinkModes::mass_integral, "∫ρφ_j dx, shape (modes,)")
+      .def_property_readonly("first_moment_integral", &LinkModes::first_moment_integral,
+                             "∫ρ x φ_j dx, shape (modes,)")
+      .def_property_readonly("beam_mass_matrix", &LinkModes::beam_mass_matrix,
+                             "∫ρ φ_j φ_k dx (beam only, without the tip body), shape (modes, modes)")
+      .def_property_readonly("beam_stiffness_matrix", &LinkModes::beam_stiffness_matrix,
+                             "∫EI φ_j'' φ_k'' dx = diag(ω²) (computed by quadrature, a check)")
+      .def_property_readonly("tip_value", &LinkModes::tip_value, "φ_j(l), shape (modes,)")
+      .def_property_readonly("tip_slope", &LinkModes::tip_slope, "φ_j'(l), shape (modes,)")
+      .def("tip_condition_residual", &LinkModes::tip_condition_residual, py::arg("mode"),
+           "Backward errors of the two tip boundary conditions of a mode (0-based).")
+      .def("coefficients", &LinkModes::coefficients, py::arg("mode"),
+           "Coefficients (a, b, c, d) of φ = a cos βx + b sin βx + c e^{−βx} + d e^{−β(l−x)}.");
+}
+
+}  // namespace flexarm::python

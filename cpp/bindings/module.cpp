@@ -1,0 +1,6 @@
+#include "bindings.hpp"
+
+PYBIND11_MODULE(_core, m) {
+  m.doc() = "flexarm C++ core: link modes, arm dynamics, simulation (see flexarm for the Python API)";
+  flexarm::python::bind_modes(m);
+}

@@ -1,0 +1,33 @@
+"""flexarm: dynamics of planar robot arms with flexible links.
+
+The physics (modes, assumed-mode Lagrangian model, integrators, inverse
+dynamics) lives in the C++ core ``flexarm._core``; this package adds analysis,
+plots, model files and the command line. SI units throughout.
+"""
+
+from __future__ import annotations
+
+from ._core import Link, LinkModes, count_roots_below, frequency_equation, frequency_roots
+
+__version__ = "0.1.0"
+
+
+def link_modes(link: Link, tip_mass: float = 0.0, tip_inertia: float = 0.0) -> LinkModes:
+    """Solve the modes of one link with a tip body (MODEL.md §5).
+
+    link: a :class:`Link` (its ``modes`` sets how many); tip_mass M_L [kg] and
+    tip_inertia J_L [kg m²] at x = l. Returns a :class:`LinkModes` with
+    ``.beta`` [1/m], ``.omega`` [rad/s], ``.frequency_hz`` [Hz] (each of shape
+    (modes,)) and ``.shape(x, derivative=0)`` → array (modes, len(x)).
+    """
+    return LinkModes(link, tip_mass, tip_inertia)
+
+
+__all__ = [
+    "Link",
+    "LinkModes",
+    "count_roots_below",
+    "frequency_equation",
+    "frequency_roots",
+    "link_modes",
+]

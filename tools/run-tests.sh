@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Installs flexarm with its test dependencies, then runs every test:
+# the C++ unit tests (ctest), the C++ consumer example against an installed
+# flexarm, the benchmark smoke run, and the Python tests (pytest).
+# Needs: Python >= 3.11 with pip, a C++17 compiler, and GoogleTest and Google
+# Benchmark (Debian: apt-get install libgtest-dev libbenchmark-dev).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PY=${PYTHON:-python3}
+JOBS=${JOBS:-2}
+
+echo "== installing flexarm with test extras"
+"$PY" -m pip install -e '.[test]'
+
+PURELIB=$("$PY" -c "import sysconfig; print(sysconfig.get_paths()['purelib'])")
+PYBIND11_DIR=$("$PY" -c "import pybind11; print(pybind11.get_cmake_dir())")
+
+echo "== C++ unit tests"
+cmake -S . -B build/cpp -DCMAKE_BUILD_TYPE=Release -DFLEXARM_BUILD_TESTS=ON -DFLEXARM_BUILD_BENCH=ON \
+      -DCMAKE_PREFIX_PATH="$PURELIB" -Dpybind11_DIR="$PYBIND11_DIR"
+cmake --build build/cpp -j "$JOBS"
+ctest --test-dir build/cpp --output-on-failure -j "$JOBS"
+
+echo "== C++ consumer example against an installed flexarm"
+rm -rf build/install build/consumer
+cmake --install build/cpp --prefix build/install --component dev
+cmake -S examples/cpp -B build/consumer -DCMAKE_BUILD_TYPE=Release \
+      -DCMAKE_PREFIX_PATH="$PWD/build/install;$PURELIB/cmeel.prefix"
+cmake --build build/consumer -j "$JOBS"
+./build/consumer/flexarm_consumer
+
+if [ -x build/cpp/bench/flexarm-bench ]; then
+  echo "== benchmark smoke run"
+  ./build/cpp/bench/flexarm-bench --benchmark_filter='frequency_roots/2$' --benchmark_min_time=0.01s
+fi
+
+echo "== Python tests"
+"$PY" -m pytest -q

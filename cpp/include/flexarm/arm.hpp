@@ -1,0 +1,86 @@
+// The arm model (MODEL.md §1–§2, §5): links, hubs, payload and gravity, with
+// the solved modes and modal integrals of every link. Immutable once built;
+// evaluations take a separate Workspace (workspace.hpp) for scratch space.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "flexarm/link.hpp"
+#include "flexarm/modes.hpp"
+
+namespace flexarm {
+
+// Actuator at a joint: mass m_h (never moves for hub 0, which sits on the
+// base), rotary inertia J_h (rotates with the link it drives), viscous joint
+// friction b.
+struct Hub {
+  double mass = 0.0;      // [kg]
+  double inertia = 0.0;   // [kg m^2]
+  double friction = 0.0;  // [N m s/rad]
+  void validate(const std::string& name = "hub") const;
+};
+
+// Point mass with rotary inertia at the tip of the last link.
+struct Payload {
+  double mass = 0.0;     // [kg]
+  double inertia = 0.0;  // [kg m^2]
+  void validate(const std::string& name = "payload") const;
+};
+
+class Arm {
+ public:
+  // One hub per link (hubs[i] drives link i). Throws std::invalid_argument
+  // naming the offending field.
+  Arm(std::vector<Link> links, std::vector<Hub> hubs, Payload payload = {},
+      Eigen::Vector2d gravity = Eigen::Vector2d::Zero());
+
+  int n_links() const { return static_cast<int>(links_.size()); }
+  // N = n + Σ m_i: q = (θ_0..θ_{n−1}, δ_0*, …, δ_{n−1}*) (MODEL.md §2, 0-based).
+  int dof() const { return dof_; }
+  int mode_count(int link) const { return links_[link].modes; }
+  // Index in q of the first modal coordinate of `link`.
+  int mode_index(int link) const { return mode_index_[link]; }
+
+  const std::vector<Link>& links() const { return links_; }
+  const std::vector<Hub>& hubs() const { return hubs_; }
+  const Link& link(int i) const { return links_.at(i); }
+  const Hub& hub(int i) const { return hubs_.at(i); }
+  const Payload& payload() const { return payload_; }
+  const Eigen::Vector2d& gravity() const { return gravity_; }
+  bool has_gravity() const { return gravity_.squaredNorm() > 0.0; }
+
+  // Solved modes of link i with the tip body it sees (MODEL.md §5 defaults,
+  // or the link's tip_mass / tip_inertia overrides).
+  const LinkModes& modes(int i) const { return modes_.at(i); }
+  double default_tip_mass(int i) const;
+  double default_tip_inertia(int i) const;
+
+  // Diagonals of K and D (MODEL.md §4): K = diag(0_n, ω_ij²),
+  // D = diag(b_i, 2 ζ_ij ω_ij).
+  const Eigen::VectorXd& stiffness_diagonal() const { return stiffness_; }
+  const Eigen::VectorXd& damping_diagonal() const { return damping_; }
+  Eigen::MatrixXd stiffness_matrix() const { return stiffness_.asDiagonal(); }
+  Eigen::MatrixXd damping_matrix() const { return damping_.asDiagonal(); }
+
+  // Highest natural frequency [rad/s] of the assembled arm in the straight
+  // configuration with the joints free (sets the RK4 stability limit).
+  double max_angular_frequency() const { return max_omega_; }
+
+  // Same arm with another gravity vector.
+  Arm with_gravity(const Eigen::Vector2d& gravity) const;
+
+ private:
+  std::vector<Link> links_;
+  std::vector<Hub> hubs_;
+  Payload payload_;
+  Eigen::Vector2d gravity_;
+  std::vector<LinkModes> modes_;
+  std::vector<int> mode_index_;
+  int dof_ = 0;
+  Eigen::VectorXd stiffness_, damping_;
+  double max_omega_ = 0.0;
+};
+
+}  // namespace flexarm

@@ -1,0 +1,44 @@
+// Scratch space for evaluating one Arm: kinematic state of every link and
+// buffers for the mass matrix and its factorisation. One workspace per thread;
+// after construction no evaluation allocates.
+#pragma once
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <vector>
+
+#include "flexarm/arm.hpp"
+
+namespace flexarm {
+
+class Workspace {
+ public:
+  explicit Workspace(const Arm& arm);
+  int dof() const { return static_cast<int>(mass.rows()); }
+
+  // Per link i (0-based), filled by the kinematic pass (MODEL.md §3).
+  struct LinkState {
+    double alpha = 0, alpha_dot = 0, alpha_ddot = 0;  // absolute angle of frame i and rates
+    Eigen::Vector2d r = Eigen::Vector2d::Zero();      // joint position r_i
+    Eigen::Vector2d acc = Eigen::Vector2d::Zero();    // joint acceleration r̈_i (minus g)
+    Eigen::Matrix2d R = Eigen::Matrix2d::Identity();  // R(α_i)
+    double cw = 0, cwd = 0, cwdd = 0;  // Σ c_j δ_j and rates (c_j = ∫ρφ_j)
+    double wl = 0, wld = 0, wldd = 0;  // w(l), ẇ(l), ẅ(l)
+    Eigen::Vector2d force = Eigen::Vector2d::Zero();  // resultant force of links ≥ i (with hubs > i)
+    double moment = 0;                                // its moment about the origin
+  };
+  std::vector<LinkState> links;
+  Eigen::Vector2d tip = Eigen::Vector2d::Zero();  // end effector r_n
+
+  // Rigid-motion "twists" of the generalised coordinates: coordinate k moves
+  // the material beyond it with angular rate omega[k] and velocity
+  // v0.col(k) + omega[k] S p at point p.
+  Eigen::VectorXd omega;
+  Eigen::Matrix2Xd v0;
+
+  Eigen::MatrixXd mass;
+  Eigen::VectorXd bias, rhs, tmp, modal_tmp;
+  Eigen::LLT<Eigen::MatrixXd> llt;
+};
+
+}  // namespace flexarm

@@ -6,4 +6,5 @@
 
 namespace flexarm::python {
 void bind_modes(pybind11::module_& m);
+void bind_arm(pybind11::module_& m);
 }  // namespace flexarm::python

@@ -7,7 +7,10 @@ plots, model files and the command line. SI units throughout.
 
 from __future__ import annotations
 
-from ._core import Link, LinkModes, count_roots_below, frequency_equation, frequency_roots
+from ._core import Hub, Link, LinkModes, Payload, count_roots_below, frequency_equation, frequency_roots
+from .arm import Arm
+from .model_file import ModelFile, ModelFileError, load_model
+from .presets import list_presets, preset_path
 
 __version__ = "0.1.0"
 
@@ -24,10 +27,18 @@ def link_modes(link: Link, tip_mass: float = 0.0, tip_inertia: float = 0.0) -> L
 
 
 __all__ = [
+    "Arm",
+    "Hub",
+    "Payload",
     "Link",
     "LinkModes",
     "count_roots_below",
     "frequency_equation",
     "frequency_roots",
     "link_modes",
+    "ModelFile",
+    "ModelFileError",
+    "load_model",
+    "list_presets",
+    "preset_path",
 ]

@@ -54,6 +54,9 @@ Eigen::VectorXd inverse_dynamics(const Arm& arm, const VectorRef& q, const Vecto
                                  const VectorRef& qdd);
 
 namespace unchecked {
+// Frames of every link (ws.links[i].alpha, R, r, cw, wl; ws.tip) and the
+// twists of every coordinate (ws.omega, ws.v0) at q.
+void position_kinematics(const Arm& arm, Workspace& ws, const VectorRef& q);
 // The same without input checks, for inner loops whose inputs were checked once.
 void mass_matrix(const Arm& arm, Workspace& ws, const VectorRef& q, Eigen::Ref<Eigen::MatrixXd> M);
 // M q̈ + h (+ G when with_gravity), by the recursive pass.

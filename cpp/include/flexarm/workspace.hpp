@@ -3,7 +3,6 @@
 // after construction no evaluation allocates.
 #pragma once
 
-#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <vector>
 
@@ -20,6 +19,7 @@ class Workspace {
   struct LinkState {
     double alpha = 0, alpha_dot = 0, alpha_ddot = 0;  // absolute angle of frame i and rates
     Eigen::Vector2d r = Eigen::Vector2d::Zero();      // joint position r_i
+    Eigen::Vector2d vel = Eigen::Vector2d::Zero();    // joint velocity ṙ_i
     Eigen::Vector2d acc = Eigen::Vector2d::Zero();    // joint acceleration r̈_i (minus g)
     Eigen::Matrix2d R = Eigen::Matrix2d::Identity();  // R(α_i)
     double cw = 0, cwd = 0, cwdd = 0;  // Σ c_j δ_j and rates (c_j = ∫ρφ_j)
@@ -28,7 +28,10 @@ class Workspace {
     double moment = 0;                                // its moment about the origin
   };
   std::vector<LinkState> links;
-  Eigen::Vector2d tip = Eigen::Vector2d::Zero();  // end effector r_n
+  Eigen::Vector2d tip = Eigen::Vector2d::Zero();      // end effector r_n
+  Eigen::Vector2d tip_vel = Eigen::Vector2d::Zero();  // its velocity
+  Eigen::Vector2d tip_acc = Eigen::Vector2d::Zero();  // its acceleration (minus g)
+  double tip_alpha = 0, tip_alpha_dot = 0, tip_alpha_ddot = 0;  // payload angle α_n + w_n'(l_n)
 
   // Rigid-motion "twists" of the generalised coordinates: coordinate k moves
   // the material beyond it with angular rate omega[k] and velocity
@@ -38,7 +41,6 @@ class Workspace {
 
   Eigen::MatrixXd mass;
   Eigen::VectorXd bias, rhs, tmp, modal_tmp;
-  Eigen::LLT<Eigen::MatrixXd> llt;
 };
 
 }  // namespace flexarm

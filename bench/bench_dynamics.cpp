@@ -1,0 +1,78 @@
+// Cost of one evaluation of the model for arms of growing size.
+#include <benchmark/benchmark.h>
+
+#include "flexarm/dynamics.hpp"
+
+namespace {
+
+// n links of De Luca–Siciliano-like parameters with m modes each.
+flexarm::Arm make_arm(int n, int m) {
+  std::vector<flexarm::Link> links;
+  std::vector<flexarm::Hub> hubs;
+  for (int i = 0; i < n; ++i) {
+    flexarm::Link l;
+    l.length = 0.5;
+    l.mass_per_length = 0.2;
+    l.flexural_rigidity = 1.0;
+    l.modes = m;
+    links.push_back(l);
+    hubs.push_back({i == 0 ? 0.0 : 1.0, 0.1, 0.0});
+  }
+  return flexarm::Arm(links, hubs, {0.1, 0.0005});
+}
+
+void arm_args(benchmark::internal::Benchmark* b) {
+  b->Args({2, 2})->Args({2, 5})->Args({5, 3});
+}
+
+Eigen::VectorXd state(int N, double s) {
+  Eigen::VectorXd v(N);
+  for (int k = 0; k < N; ++k) v[k] = s * std::sin(1.0 + k);
+  return v;
+}
+
+void build_arm(benchmark::State& st) {
+  for (auto _ : st) benchmark::DoNotOptimize(make_arm(static_cast<int>(st.range(0)), static_cast<int>(st.range(1))));
+}
+BENCHMARK(build_arm)->Apply(arm_args);
+
+void mass_matrix(benchmark::State& st) {
+  flexarm::Arm arm = make_arm(static_cast<int>(st.range(0)), static_cast<int>(st.range(1)));
+  flexarm::Workspace ws(arm);
+  Eigen::VectorXd q = state(arm.dof(), 0.3);
+  Eigen::MatrixXd M(arm.dof(), arm.dof());
+  for (auto _ : st) {
+    flexarm::unchecked::mass_matrix(arm, ws, q, M);
+    benchmark::DoNotOptimize(M.data());
+  }
+  st.counters["dof"] = arm.dof();
+}
+BENCHMARK(mass_matrix)->Apply(arm_args);
+
+void coriolis_centrifugal(benchmark::State& st) {
+  flexarm::Arm arm = make_arm(static_cast<int>(st.range(0)), static_cast<int>(st.range(1)));
+  flexarm::Workspace ws(arm);
+  Eigen::VectorXd q = state(arm.dof(), 0.3), qd = state(arm.dof(), 1.0), zero = Eigen::VectorXd::Zero(arm.dof());
+  Eigen::VectorXd h(arm.dof());
+  for (auto _ : st) {
+    flexarm::unchecked::inertial_forces(arm, ws, q, qd, zero, false, h);
+    benchmark::DoNotOptimize(h.data());
+  }
+  st.counters["dof"] = arm.dof();
+}
+BENCHMARK(coriolis_centrifugal)->Apply(arm_args);
+
+void forward_dynamics(benchmark::State& st) {
+  flexarm::Arm arm = make_arm(static_cast<int>(st.range(0)), static_cast<int>(st.range(1)));
+  flexarm::Workspace ws(arm);
+  Eigen::VectorXd q = state(arm.dof(), 0.3), qd = state(arm.dof(), 1.0), tau = state(arm.n_links(), 0.1);
+  Eigen::VectorXd qdd(arm.dof());
+  for (auto _ : st) {
+    flexarm::unchecked::forward_dynamics(arm, ws, q, qd, tau, qdd);
+    benchmark::DoNotOptimize(qdd.data());
+  }
+  st.counters["dof"] = arm.dof();
+}
+BENCHMARK(forward_dynamics)->Apply(arm_args);
+
+}  // namespace

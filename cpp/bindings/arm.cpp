@@ -1,0 +1,258 @@
+#include <pybind11/eigen.h>
+#include <pybind11/stl.h>
+
+#include "arm_binding.hpp"
+#include "bindings.hpp"
+#include "flexarm/dynamics.hpp"
+#include "flexarm/kinematics.hpp"
+#include "flexarm/linear_analysis.hpp"
+
+namespace py = pybind11;
+
+namespace flexarm::python {
+namespace {
+
+Joints parse_joints(const std::string& joints) {
+  if (joints == "locked") return Joints::locked;
+  if (joints == "free") return Joints::free;
+  throw py::value_error("joints = '" + joints + "' is invalid: expected 'locked' or 'free'");
+}
+
+Eigen::VectorXd optional_q(const BoundArm& a, const py::object& q) {
+  if (q.is_none()) return Eigen::VectorXd::Zero(a.model.dof());
+  return as_vector(q, "q", a.model.dof());
+}
+
+py::tuple link_state(const Link& l) {
+  return py::make_tuple(l.length, l.mass_per_length, l.flexural_rigidity, l.modes, l.damping_ratio,
+                        l.tip_mass, l.tip_inertia);
+}
+
+Link link_from_state(const py::tuple& t) {
+  if (t.size() != 7) throw std::runtime_error("invalid Link state");
+  Link l;
+  l.length = t[0].cast<double>();
+  l.mass_per_length = t[1].cast<double>();
+  l.flexural_rigidity = t[2].cast<double>();
+  l.modes = t[3].cast<int>();
+  l.damping_ratio = t[4].cast<std::vector<double>>();
+  l.tip_mass = t[5].cast<std::optional<double>>();
+  l.tip_inertia = t[6].cast<std::optional<double>>();
+  return l;
+}
+
+}  // namespace
+
+void bind_arm(py::module_& m) {
+  // Link pickling lives here with the other model records.
+  py::class_<Link> link_class = py::reinterpret_borrow<py::class_<Link>>(m.attr("Link"));
+  link_class.def(py::pickle([](const Link& l) { return link_state(l); },
+                            [](const py::tuple& t) { return link_from_state(t); }));
+
+  py::class_<Hub>(m, "Hub", "Actuator at a joint: mass [kg], rotary inertia [kg m²], viscous friction [N m s/rad].")
+      .def(py::init([](double mass, double inertia, double friction) {
+             Hub h{mass, inertia, friction};
+             h.validate("hub");
+             return h;
+           }),
+           py::arg("mass") = 0.0, py::arg("inertia") = 0.0, py::arg("friction") = 0.0)
+      .def_readonly("mass", &Hub::mass)
+      .def_readonly("inertia", &Hub::inertia)
+      .def_readonly("friction", &Hub::friction)
+      .def("__repr__", [](const Hub& h) {
+        return "Hub(mass=" + std::to_string(h.mass) + ", inertia=" + std::to_string(h.inertia) +
+               ", friction=" + std::to_string(h.friction) + ")";
+      })
+      .def(py::pickle([](const Hub& h) { return py::make_tuple(h.mass, h.inertia, h.friction); },
+                      [](const py::tuple& t) { return Hub{t[0].cast<double>(), t[1].cast<double>(), t[2].cast<double>()}; }));
+
+  py::class_<Payload>(m, "Payload", "Point mass [kg] with rotary inertia [kg m²] at the tip of the last link.")
+      .def(py::init([](double mass, double inertia) {
+             Payload p{mass, inertia};
+             p.validate("payload");
+             return p;
+           }),
+           py::arg("mass") = 0.0, py::arg("inertia") = 0.0)
+      .def_readonly("mass", &Payload::mass)
+      .def_readonly("inertia", &Payload::inertia)
+      .def("__repr__", [](const Payload& p) {
+        return "Payload(mass=" + std::to_string(p.mass) + ", inertia=" + std::to_string(p.inertia) + ")";
+      })
+      .def(py::pickle([](const Payload& p) { return py::make_tuple(p.mass, p.inertia); },
+                      [](const py::tuple& t) { return Payload{t[0].cast<double>(), t[1].cast<double>()}; }));
+
+  py::class_<BoundArm>(m, "Arm", py::dynamic_attr(), R"(Planar n-link arm with flexible links (MODEL.md).
+
+Arm(links, hubs, payload=Payload(), gravity=(0.0, 0.0)): one Hub per link.
+Generalised coordinates q = (θ_0..θ_{n-1}, δ of link 0, ..., δ of link n-1),
+length dof = n + Σ modes. Immutable after construction.)")
+      .def(py::init([](std::vector<Link> links, std::vector<Hub> hubs, Payload payload, py::object gravity) {
+             Eigen::Vector2d g = as_vector(gravity, "gravity", 2);
+             return BoundArm(Arm(std::move(links), std::move(hubs), payload, g));
+           }),
+           py::arg("links"), py::arg("hubs"), py::arg("payload") = Payload(),
+           py::arg("gravity") = py::make_tuple(0.0, 0.0))
+      .def_property_readonly("n_links", [](const BoundArm& a) { return a.model.n_links(); })
+      .def_property_readonly("dof", [](const BoundArm& a) { return a.model.dof(); }, "N = n + Σ modes")
+      .def_property_readonly("links", [](const BoundArm& a) { return a.model.links(); })
+      .def_property_readonly("hubs", [](const BoundArm& a) { return a.model.hubs(); })
+      .def_property_readonly("payload", [](const BoundArm& a) { return a.model.payload(); })
+      .def_property_readonly("gravity", [](const BoundArm& a) { return Eigen::Vector2d(a.model.gravity()); },
+                             "gravity vector in the plane [m/s²], shape (2,)")
+      .def_property_readonly("max_angular_frequency", [](const BoundArm& a) { return a.model.max_angular_frequency(); },
+                             "highest natural frequency of the straight arm, joints free [rad/s]")
+      .def("modes", [](const BoundArm& a, int i) {
+             if (i < 0 || i >= a.model.n_links()) throw py::index_error("link " + std::to_string(i) + " out of range");
+             return a.model.modes(i);
+           }, py::arg("link"), "Solved modes of a link (0-based) with the tip body it sees.")
+      .def("mode_index", [](const BoundArm& a, int i) {
+             if (i < 0 || i >= a.model.n_links()) throw py::index_error("link " + std::to_string(i) + " out of range");
+             return a.model.mode_index(i);
+           }, py::arg("link"), "Index in q of the link's first modal coordinate.")
+      .def("mode_count", [](const BoundArm& a, int i) {
+             if (i < 0 || i >= a.model.n_links()) throw py::index_error("link " + std::to_string(i) + " out of range");
+             return a.model.mode_count(i);
+           }, py::arg("link"))
+      .def("default_tip_body", [](const BoundArm& a, int i) {
+             if (i < 0 || i >= a.model.n_links()) throw py::index_error("link " + std::to_string(i) + " out of range");
+             return py::make_tuple(a.model.default_tip_mass(i), a.model.default_tip_inertia(i));
+           }, py::arg("link"), "(M_L, J_L) of MODEL.md §5 for a link, before any override.")
+      .def("mass_matrix", [](BoundArm& a, const py::object& q) {
+             Eigen::MatrixXd M(a.model.dof(), a.model.dof());
+             mass_matrix(a.model, a.ws, as_vector(q, "q", a.model.dof()), M);
+             return M;
+           }, py::arg("q"), "M(q), shape (N, N).")
+      .def("coriolis_centrifugal", [](BoundArm& a, const py::object& q, const py::object& qd) {
+             Eigen::VectorXd h(a.model.dof());
+             coriolis_centrifugal(a.model, a.ws, as_vector(q, "q", a.model.dof()), as_vector(qd, "qd", a.model.dof()), h);
+             return h;
+           }, py::arg("q"), py::arg("qd"), "h(q, q̇) of MODEL.md §4, shape (N,).")
+      .def("gravity_forces", [](BoundArm& a, const py::object& q) {
+             Eigen::VectorXd G(a.model.dof());
+             gravity_forces(a.model, a.ws, as_vector(q, "q", a.model.dof()), G);
+             return G;
+           }, py::arg("q"), "G(q) = ∂U_gravity/∂q, shape (N,).")
+      .def("stiffness_matrix", [](const BoundArm& a) { return a.model.stiffness_matrix(); }, "K, shape (N, N).")
+      .def("damping_matrix", [](const BoundArm& a) { return a.model.damping_matrix(); }, "D, shape (N, N).")
+      .def("forward_dynamics", [](BoundArm& a, const py::object& q, const py::object& qd, const py::object& tau) {
+             const int N = a.model.dof();
+             Eigen::VectorXd qv = as_vector(q, "q", N), qdv = as_vector(qd, "qd", N),
+                             tv = as_vector(tau, "tau", a.model.n_links());
+             Eigen::VectorXd qdd(N);
+             forward_dynamics(a.model, a.ws, qv, qdv, tv, qdd);
+             return qdd;
+           }, py::arg("q"), py::arg("qd"), py::arg("tau"), "q̈ for joint torques tau (n,) [N m], shape (N,).")
+      .def("inverse_dynamics", [](BoundArm& a, const py::object& q, const py::object& qd, const py::object& qdd) {
+             const int N = a.model.dof();
+             Eigen::VectorXd f(N);
+             inverse_dynamics(a.model, a.ws, as_vector(q, "q", N), as_vector(qd, "qd", N), as_vector(qdd, "qdd", N), f);
+             return f;
+           }, py::arg("q"), py::arg("qd"), py::arg("qdd"), "M q̈ + h + K q + D q̇ + G, shape (N,).")
+      .def("energy", [](BoundArm& a, const py::object& q, const py::object& qd) {
+             const int N = a.model.dof();
+             Energy e = energy(a.model, a.ws, as_vector(q, "q", N), as_vector(qd, "qd", N));
+             return py::make_tuple(e.kinetic, e.potential);
+           }, py::arg("q"), py::arg("qd"), "(kinetic, potential) [J].")
+      .def("joint_reaction_forces", [](BoundArm& a, const py::object& q, const py::object& qd, const py::object& qdd) {
+             const int N = a.model.dof();
+             Eigen::Matrix2Xd F(2, a.model.n_links());
+             joint_reaction_forces(a.model, a.ws, as_vector(q, "q", N), as_vector(qd, "qd", N), as_vector(qdd, "qdd", N), F);
+             return Eigen::MatrixXd(F.transpose());
+           }, py::arg("q"), py::arg("qd"), py::arg("qdd"),
+           "Force [N] exerted at each joint on everything beyond it (gravity included), shape (n, 2).")
+      .def("point_position", [](const BoundArm& a, const py::object& q, int link, const py::object& x) -> py::object {
+             Eigen::VectorXd qv = as_vector(q, "q", a.model.dof());
+             if (py::isinstance<py::float_>(x) || py::isinstance<py::int_>(x)) {
+               Eigen::VectorXd xv(1);
+               xv[0] = x.cast<double>();
+               return py::cast(Eigen::Vector2d(point_positions(a.model, qv, link, xv).col(0)));
+             }
+             py::array_t<double, py::array::c_style | py::array::forcecast> xa(x);
+             if (xa.ndim() == 0) {
+               Eigen::VectorXd xv(1);
+               xv[0] = *xa.data();
+               return py::cast(Eigen::Vector2d(point_positions(a.model, qv, link, xv).col(0)));
+             }
+             if (xa.ndim() != 1) throw py::value_error("x must be a number or a 1-D array of distances [m]");
+             Eigen::Map<const Eigen::VectorXd> xv(xa.data(), xa.size());
+             return py::cast(Eigen::MatrixXd(point_positions(a.model, qv, link, xv).transpose()));
+           }, py::arg("q"), py::arg("link"), py::arg("x"),
+           "World position [m] of the point at distance x from the joint of `link`: (2,) for scalar x, (len(x), 2) for an array.")
+      .def("end_effector", [](const BoundArm& a, const py::object& q) {
+             return Eigen::Vector2d(end_effector(a.model, as_vector(q, "q", a.model.dof())));
+           }, py::arg("q"), "End-effector position p_n(l_n) [m], shape (2,).")
+      .def("tip_deflection", [](const BoundArm& a, const py::object& q, int link) {
+             return tip_deflection(a.model, as_vector(q, "q", a.model.dof()), link);
+           }, py::arg("q"), py::arg("link"), "w_link(l) [m], in the link's frame.")
+      .def("joint_positions", [](const BoundArm& a, const py::object& q) {
+             return Eigen::MatrixXd(joint_positions(a.model, as_vector(q, "q", a.model.dof())).transpose());
+           }, py::arg("q"), "Joints r_0..r_{n-1} and the end effector [m], shape (n+1, 2).")
+      .def("link_angles", [](const BoundArm& a, const py::object& q) {
+             return link_angles(a.model, as_vector(q, "q", a.model.dof()));
+           }, py::arg("q"), "Absolute angles α_i of the link frames [rad], shape (n,).")
+      .def("link_shape", [](const BoundArm& a, const py::object& q, int link, int points) {
+             if (points < 2) throw py::value_error("points = " + std::to_string(points) + " is invalid: expected at least 2");
+             if (link < 0 || link >= a.model.n_links())
+               throw py::value_error("link = " + std::to_string(link) + " is invalid: expected 0 to " + std::to_string(a.model.n_links() - 1));
+             Eigen::VectorXd x = Eigen::VectorXd::LinSpaced(points, 0.0, a.model.link(link).length);
+             return Eigen::MatrixXd(point_positions(a.model, as_vector(q, "q", a.model.dof()), link, x).transpose());
+           }, py::arg("q"), py::arg("link"), py::arg("points") = 50,
+           "Points along the deformed link for drawing [m], shape (points, 2).")
+      .def("point_jacobian", [](const BoundArm& a, const py::object& q, int link, double x) {
+             return Eigen::MatrixXd(point_jacobian(a.model, as_vector(q, "q", a.model.dof()), link, x));
+           }, py::arg("q"), py::arg("link"), py::arg("x"), "∂p_link(x)/∂q, shape (2, N).")
+      .def("point_motion", [](const BoundArm& a, const py::object& q, const py::object& qd, const py::object& qdd, int link, double x) {
+             const int N = a.model.dof();
+             PointMotion pm = point_motion(a.model, as_vector(q, "q", N), as_vector(qd, "qd", N), as_vector(qdd, "qdd", N), link, x);
+             return py::make_tuple(pm.position, pm.velocity, pm.acceleration);
+           }, py::arg("q"), py::arg("qd"), py::arg("qdd"), py::arg("link"), py::arg("x"),
+           "(position, velocity, acceleration) of a material point, each (2,).")
+      .def("link_center_of_mass_motion", [](const BoundArm& a, const py::object& q, const py::object& qd, const py::object& qdd, int link) {
+             const int N = a.model.dof();
+             PointMotion pm = link_center_of_mass_motion(a.model, as_vector(q, "q", N), as_vector(qd, "qd", N), as_vector(qdd, "qdd", N), link);
+             return py::make_tuple(pm.position, pm.velocity, pm.acceleration);
+           }, py::arg("q"), py::arg("qd"), py::arg("qdd"), py::arg("link"),
+           "(position, velocity, acceleration) of the deformed link's centre of mass, each (2,).")
+      .def("natural_frequencies", [](const BoundArm& a, const py::object& q, const std::string& joints) {
+             return natural_frequencies(a.model, optional_q(a, q), parse_joints(joints));
+           }, py::arg("q") = py::none(), py::arg("joints") = "locked",
+           "Natural frequencies [Hz] at q (default straight arm), joints 'locked' or 'free' (zero roots dropped).")
+      .def("natural_modes", [](const BoundArm& a, const py::object& q, const std::string& joints) {
+             auto r = natural_modes(a.model, optional_q(a, q), parse_joints(joints));
+             return py::make_tuple(r.first, r.second);
+           }, py::arg("q") = py::none(), py::arg("joints") = "locked",
+           "(frequencies [Hz], mode vectors in q as columns).")
+      .def("linearize", [](const BoundArm& a, const py::object& q, const py::object& tau) {
+             Eigen::VectorXd t = tau.is_none() ? Eigen::VectorXd::Zero(a.model.n_links())
+                                               : as_vector(tau, "tau", a.model.n_links());
+             auto r = linearize(a.model, optional_q(a, q), t);
+             return py::make_tuple(r.first, r.second);
+           }, py::arg("q") = py::none(), py::arg("tau") = py::none(),
+           "(A (2N, 2N), B (2N, n)) of ẋ = A x + B u in x = (q, q̇) about (q, q̇ = 0) with torque tau.")
+      .def("with_gravity", [](const BoundArm& a, const py::object& g) {
+             return BoundArm(a.model.with_gravity(as_vector(g, "gravity", 2)));
+           }, py::arg("gravity"), "The same arm with another gravity vector [m/s²].")
+      .def(py::pickle(
+          [](const BoundArm& a) {
+            py::list links;
+            for (const Link& l : a.model.links()) links.append(link_state(l));
+            py::list hubs;
+            for (const Hub& h : a.model.hubs()) hubs.append(py::make_tuple(h.mass, h.inertia, h.friction));
+            return py::make_tuple(links, hubs, py::make_tuple(a.model.payload().mass, a.model.payload().inertia),
+                                  Eigen::Vector2d(a.model.gravity()));
+          },
+          [](const py::tuple& t) {
+            std::vector<Link> links;
+            for (auto item : t[0].cast<py::list>()) links.push_back(link_from_state(item.cast<py::tuple>()));
+            std::vector<Hub> hubs;
+            for (auto item : t[1].cast<py::list>()) {
+              auto h = item.cast<py::tuple>();
+              hubs.push_back(Hub{h[0].cast<double>(), h[1].cast<double>(), h[2].cast<double>()});
+            }
+            auto p = t[2].cast<py::tuple>();
+            return BoundArm(Arm(links, hubs, Payload{p[0].cast<double>(), p[1].cast<double>()},
+                                t[3].cast<Eigen::Vector2d>()));
+          }));
+}
+
+}  // namespace flexarm::python

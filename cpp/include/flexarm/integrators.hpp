@@ -1,0 +1,129 @@
+// Time integrators for second-order systems q̈ = f(t, q, q̇), such as the
+// equations of motion of MODEL.md §4. The state is x = (q, q̇) (2N entries,
+// positions first). Every stepper preallocates its stages: a step never
+// allocates.
+//
+// - Rk4: classic fixed-step Runge–Kutta of order 4. Stable for the undamped
+//   oscillator while ω h < 2√2 ≈ 2.83; rk4_stability_factor = 2.78 keeps a
+//   small margin for modal damping and for the frequencies changing with the
+//   configuration.
+// - SemiImplicitEuler: symplectic Euler (q̇ first, then q with the new q̇),
+//   order 1, stable while ω h < 2; its energy error stays bounded instead of
+//   drifting.
+// - DormandPrince54: explicit embedded pair of orders 5(4) (Dormand & Prince
+//   1980) with the step-size controller of Hairer, Nørsett & Wanner, Solving
+//   ODEs I, §II.4 (error norm, safety factor, PI stabilisation β = 0.04 as in
+//   their DOPRI5 code). advance() lands exactly on a target time by clipping
+//   the last step, so breakpoints of the inputs and output times are hit
+//   exactly without interpolation.
+//
+// A step that ends on a breakpoint of the inputs (a time where τ(t) jumps)
+// evaluates its last stages just before the breakpoint (the left limit), so
+// that each step only sees one smooth piece of the input and keeps its order.
+#pragma once
+
+#include <Eigen/Core>
+#include <functional>
+#include <limits>
+#include <string>
+
+namespace flexarm {
+
+using VectorRef = Eigen::Ref<const Eigen::VectorXd>;
+
+enum class Method { rk4, semi_implicit_euler, dopri5 };
+
+// "rk4", "euler" / "semi_implicit_euler" / "symplectic_euler", "dopri5" /
+// "rk45"; throws std::invalid_argument naming `method` otherwise.
+Method method_from_name(const std::string& name);
+// Canonical name: "rk4", "semi_implicit_euler", "dopri5".
+std::string method_name(Method method);
+
+// ω h limits of the fixed-step methods for an undamped mode of angular frequency ω.
+constexpr double rk4_stability_factor = 2.78;
+constexpr double semi_implicit_euler_stability_factor = 2.0;
+// Largest stable fixed step [s] for a highest angular frequency omega_max
+// [rad/s]: factor / ω_max; +inf for dopri5 (adaptive) or omega_max = 0.
+double stable_step_limit(Method method, double omega_max);
+
+// q̈ = f(t, q, q̇).
+class SecondOrderSystem {
+ public:
+  virtual ~SecondOrderSystem() = default;
+  virtual int dof() const = 0;
+  virtual void acceleration(double t, const VectorRef& q, const VectorRef& qd,
+                            Eigen::Ref<Eigen::VectorXd> qdd) = 0;
+};
+
+class Rk4 {
+ public:
+  explicit Rk4(int dof);
+  // x ← x(t + h), in place. end_on_breakpoint: evaluate the stage at t + h
+  // with the left limit of the inputs.
+  void step(SecondOrderSystem& system, double t, double h, Eigen::Ref<Eigen::VectorXd> x,
+            bool end_on_breakpoint = false);
+
+ private:
+  int n_;
+  Eigen::VectorXd k1_, k2_, k3_, k4_, xs_;
+};
+
+class SemiImplicitEuler {
+ public:
+  explicit SemiImplicitEuler(int dof);
+  // q̇ ← q̇ + h f(t, q, q̇), then q ← q + h q̇ (the new q̇).
+  void step(SecondOrderSystem& system, double t, double h, Eigen::Ref<Eigen::VectorXd> x,
+            bool end_on_breakpoint = false);
+
+ private:
+  int n_;
+  Eigen::VectorXd qdd_;
+};
+
+struct AdaptiveSettings {
+  double rtol = 1e-8;   // relative tolerance per component
+  double atol = 1e-10;  // absolute tolerance per component (units of q and q̇)
+  double safety = 0.9;
+  double min_factor = 0.2;  // bounds of h_new / h
+  double max_factor = 10.0;
+  double beta = 0.04;  // PI stabilisation exponent (0 gives the plain controller)
+  double max_step = std::numeric_limits<double>::infinity();
+  long max_steps = 100'000'000;  // accepted + rejected, over the whole run
+  // Called every poll_interval accepted steps (e.g. to check for Ctrl-C); may throw.
+  std::function<void()> poll;
+  long poll_interval = 4096;
+};
+
+class DormandPrince54 {
+ public:
+  DormandPrince54(int dof, AdaptiveSettings settings = {});
+
+  // Integrate from (t, x) to exactly t_target > t; on return t == t_target.
+  // target_is_breakpoint: the inputs jump at t_target, so the last stages
+  // use their left limit and the next step starts afresh (no FSAL reuse).
+  // Throws std::domain_error when the step size underflows or the state
+  // becomes non-finite, std::runtime_error after settings.max_steps steps.
+  void advance(SecondOrderSystem& system, double& t, double t_target, Eigen::Ref<Eigen::VectorXd> x,
+               bool target_is_breakpoint = false);
+
+  long accepted_steps() const { return accepted_; }
+  long rejected_steps() const { return rejected_; }
+  long evaluations() const { return evaluations_; }
+  // Step size the controller proposes next (0 before the first step).
+  double proposed_step() const { return h_; }
+
+ private:
+  void evaluate(SecondOrderSystem& system, double t, const Eigen::VectorXd& x, Eigen::VectorXd& k);
+  double initial_step(SecondOrderSystem& system, double t, const Eigen::VectorXd& x, double span);
+  double error_norm(const Eigen::VectorXd& x0, const Eigen::VectorXd& x1) const;
+
+  int n_;
+  AdaptiveSettings s_;
+  Eigen::VectorXd x0_, xs_, x1_, err_, k1_, k2_, k3_, k4_, k5_, k6_, k7_;
+  bool have_k1_ = false;  // k1_ holds f(t, x) (first same as last)
+  double h_ = 0.0, previous_error_ = 1e-4;
+  bool last_rejected_ = false;
+  long accepted_ = 0, rejected_ = 0, evaluations_ = 0;
+};
+
+}  // namespace flexarm

@@ -1,0 +1,122 @@
+// Joint torque inputs τ(t, q, q̇) for simulation (MODEL.md §4: the motor
+// torques of B τ). One source per joint: a time profile (Constant, Step,
+// BangBang, Sine, Table) or a joint PD controller with an optional
+// feed-forward profile. Profiles are right-continuous: at a switching time the
+// new value applies. Each source lists its breakpoints (times where its value
+// or its slope jumps) so that the integrators can stop exactly on them.
+//
+// Evaluation never allocates; sources are plain values (std::variant), so a
+// list of them is cheap to copy and safe to share between threads.
+#pragma once
+
+#include <Eigen/Core>
+#include <functional>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+namespace flexarm {
+
+using VectorRef = Eigen::Ref<const Eigen::VectorXd>;
+
+// τ = value for all t.
+struct Constant {
+  double value = 0.0;  // [N m]
+};
+
+// τ = 0 for t < time, amplitude for t >= time.
+struct Step {
+  double amplitude = 0.0;  // [N m]
+  double time = 0.0;       // [s]
+};
+
+// τ = +amplitude on [start_time, switch_time), −amplitude on
+// [switch_time, end_time), 0 elsewhere. Requires start <= switch <= end.
+struct BangBang {
+  double amplitude = 0.0;    // [N m]
+  double switch_time = 0.0;  // [s]
+  double end_time = 0.0;     // [s]
+  double start_time = 0.0;   // [s]
+};
+
+// τ = offset + amplitude sin(2π frequency_hz t + phase).
+struct Sine {
+  double amplitude = 0.0;     // [N m]
+  double frequency_hz = 0.0;  // [Hz], >= 0
+  double phase = 0.0;         // [rad]
+  double offset = 0.0;        // [N m]
+};
+
+// Piecewise linear through (times[k], values[k]); held at the first value
+// before times[0] and at the last after times.back(). Times strictly
+// increasing, at least one point.
+struct Table {
+  std::vector<double> times;   // [s]
+  std::vector<double> values;  // [N m]
+};
+
+using TorqueProfile = std::variant<Constant, Step, BangBang, Sine, Table>;
+
+// τ = kp (target − θ_joint) − kd θ̇_joint + feedforward(t). joint = -1 means
+// "the joint this source drives" (its position in the list of sources).
+struct JointPD {
+  double kp = 0.0;      // [N m/rad], >= 0
+  double kd = 0.0;      // [N m s/rad], >= 0
+  double target = 0.0;  // [rad]
+  std::optional<TorqueProfile> feedforward;
+  int joint = -1;
+};
+
+using TorqueInput = std::variant<Constant, Step, BangBang, Sine, Table, JointPD>;
+
+// Value of a profile at time t.
+double profile_value(const TorqueProfile& profile, double t);
+// Value of a source at (t, q, q̇); q and q̇ are only read by JointPD, whose
+// joint must have been resolved (>= 0) and be < q.size().
+double torque_value(const TorqueInput& input, double t, const VectorRef& q, const VectorRef& qd);
+// Times at which the value or the slope of the source jumps (sorted, may
+// repeat across sources; Sine and Constant have none).
+std::vector<double> breakpoints(const TorqueInput& input);
+// Throws std::invalid_argument naming `name` and the field (e.g.
+// "torques[1].times") when a parameter is out of range. n_joints >= 0 checks
+// a JointPD's joint index; pass -1 to skip that check.
+void validate(const TorqueInput& input, const std::string& name, int n_joints = -1);
+// A short description, e.g. "BangBang(amplitude=1, switch_time=0.5, ...)".
+std::string describe(const TorqueInput& input);
+
+// The torques of all n joints of an arm: either one TorqueInput per joint
+// (evaluated in C++), or a function f(t, q, q̇, τ) that fills τ (used for a
+// Python callable; it may throw, and the exception propagates out of the
+// simulation).
+class JointTorques {
+ public:
+  using Function = std::function<void(double t, const VectorRef& q, const VectorRef& qd,
+                                      Eigen::Ref<Eigen::VectorXd> tau)>;
+
+  // One source per joint; a JointPD with joint = -1 is bound to its position.
+  explicit JointTorques(std::vector<TorqueInput> inputs);
+  JointTorques(int n_joints, Function function);
+  // Torques sampled at `times` (strictly increasing, K entries): values is
+  // K × n, linear in between, held outside (one Table per joint).
+  static JointTorques sampled(const std::vector<double>& times, const Eigen::Ref<const Eigen::MatrixXd>& values);
+
+  int size() const { return n_joints_; }
+  bool is_function() const { return static_cast<bool>(function_); }
+  const std::vector<TorqueInput>& inputs() const { return inputs_; }
+
+  // Checks the parameters of every source for an arm with n_joints joints;
+  // `name` prefixes messages ("torques" gives "torques[1].switch_time ...").
+  void validate(int n_joints, const std::string& name = "torques") const;
+  // τ at (t, q, q̇): n entries. No allocation for the C++ sources.
+  void evaluate(double t, const VectorRef& q, const VectorRef& qd, Eigen::Ref<Eigen::VectorXd> tau) const;
+  // Sorted, unique breakpoints of all sources strictly inside (t_begin, t_end).
+  std::vector<double> breakpoints(double t_begin, double t_end) const;
+
+ private:
+  int n_joints_ = 0;
+  std::vector<TorqueInput> inputs_;
+  Function function_;
+};
+
+}  // namespace flexarm

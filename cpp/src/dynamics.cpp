@@ -1,0 +1,404 @@
+// Equations of motion of MODEL.md §4; the method is described in dynamics.hpp.
+//
+// Notation per link i: frame angle α_i, rotation R_i = R(α_i), joint r_i,
+// normal n_i = R_i e_y; modal integrals c_j = ∫ρφ_j, d_j = ∫ρxφ_j,
+// Mφ = ∫ρφφᵀ, S1 = ρl²/2, I0 = ρl³/3; cw = cᵀδ, w(l) = φ(l)ᵀδ.
+// A point of link i is p = r_i + R_i u with u = [x, w(x)]; S is the rotation
+// by +90°, so that d/dt R = α̇ S R.
+#include "flexarm/dynamics.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "flexarm/validation.hpp"
+
+namespace flexarm {
+namespace {
+
+inline Eigen::Vector2d perp(const Eigen::Vector2d& v) { return {-v.y(), v.x()}; }  // S v
+inline double cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
+inline Eigen::Matrix2d rotation(double a) {
+  const double c = std::cos(a), s = std::sin(a);
+  Eigen::Matrix2d R;
+  R << c, -s, s, c;
+  return R;
+}
+
+}  // namespace
+
+namespace unchecked {
+// Positions and the rigid-motion twists of every coordinate (for M).
+void position_kinematics(const Arm& arm, Workspace& ws, const VectorRef& q) {
+  const int n = arm.n_links();
+  double alpha = 0.0;
+  Eigen::Vector2d r = Eigen::Vector2d::Zero();
+  for (int i = 0; i < n; ++i) {
+    const LinkModes& lm = arm.modes(i);
+    const int m = lm.count(), k0 = arm.mode_index(i);
+    auto& st = ws.links[i];
+    alpha += q[i];
+    st.alpha = alpha;
+    st.R = rotation(alpha);
+    st.r = r;
+    // θ_i rotates everything beyond joint i about r_i.
+    ws.omega[i] = 1.0;
+    ws.v0.col(i) = -perp(r);
+    const auto delta = q.segment(k0, m);
+    st.cw = lm.mass_integral().dot(delta);
+    st.wl = lm.tip_value().dot(delta);
+    const Eigen::Vector2d r_next = r + st.R * Eigen::Vector2d(lm.length(), st.wl);
+    // δ_ij translates everything beyond joint i+1 by R_i [0, φ_j(l)] and
+    // turns it by φ_j'(l) about r_{i+1}.
+    const Eigen::Vector2d normal = st.R.col(1);
+    for (int j = 0; j < m; ++j) {
+      const double w = lm.tip_slope()[j];
+      ws.omega[k0 + j] = w;
+      ws.v0.col(k0 + j) = lm.tip_value()[j] * normal - w * perp(r_next);
+    }
+    alpha += lm.tip_slope().dot(delta);
+    r = r_next;
+  }
+  ws.tip = r;
+  ws.tip_alpha = alpha;
+}
+}  // namespace unchecked
+
+namespace {
+// Solves M x = b in place for the small symmetric positive-definite M
+// (M is overwritten by its Cholesky factor in the lower triangle). Plain
+// loops: for the N of an arm (6 to a few dozen) this is several times
+// faster than a general blocked factorisation.
+void cholesky_solve_in_place(Eigen::MatrixXd& M, Eigen::VectorXd& b) {
+  const Eigen::Index N = M.rows();
+  for (Eigen::Index j = 0; j < N; ++j) {
+    double d = M(j, j);
+    for (Eigen::Index k = 0; k < j; ++k) d -= M(j, k) * M(j, k);
+    if (!(d > 0.0))
+      throw std::domain_error("the mass matrix is not positive definite at this state (pivot " +
+                              std::to_string(j) + " = " + std::to_string(d) +
+                              "): check the arm parameters and that the state is finite");
+    const double ljj = std::sqrt(d);
+    M(j, j) = ljj;
+    for (Eigen::Index i = j + 1; i < N; ++i) {
+      double v = M(i, j);
+      for (Eigen::Index k = 0; k < j; ++k) v -= M(i, k) * M(j, k);
+      M(i, j) = v / ljj;
+    }
+  }
+  for (Eigen::Index i = 0; i < N; ++i) {
+    double v = b[i];
+    for (Eigen::Index k = 0; k < i; ++k) v -= M(i, k) * b[k];
+    b[i] = v / M(i, i);
+  }
+  for (Eigen::Index i = N - 1; i >= 0; --i) {
+    double v = b[i];
+    for (Eigen::Index k = i + 1; k < N; ++k) v -= M(k, i) * b[k];
+    b[i] = v / M(i, i);
+  }
+}
+
+// Planar rigid-body inertia about the world origin: mass, first moment, second moment.
+struct Inertia {
+  double m = 0.0;
+  Eigen::Vector2d h = Eigen::Vector2d::Zero();
+  double I = 0.0;
+  void add_point(double mass, double J, const Eigen::Vector2d& p) {
+    m += mass;
+    h += mass * p;
+    I += mass * p.squaredNorm() + J;
+  }
+};
+
+}  // namespace
+
+namespace unchecked {
+
+void mass_matrix(const Arm& arm, Workspace& ws, const VectorRef& q, Eigen::Ref<Eigen::MatrixXd> M) {
+  position_kinematics(arm, ws, q);
+  const int n = arm.n_links();
+  // Composite inertia of everything beyond joint b (link b onward), b = n..0.
+  Inertia composite;
+  composite.add_point(arm.payload().mass, arm.payload().inertia, ws.tip);
+  Inertia beyond_next;  // composite beyond joint b+1
+  for (int b = n - 1; b >= 0; --b) {
+    beyond_next = composite;
+    const LinkModes& lm = arm.modes(b);
+    const auto& st = ws.links[b];
+    const int m = lm.count(), k0 = arm.mode_index(b);
+    const double rho = lm.mass_per_length(), l = lm.length();
+    const double mass = rho * l, S1 = 0.5 * rho * l * l, I0 = rho * l * l * l / 3.0;
+    const auto delta = q.segment(k0, m);
+
+    // Modal columns: pairs (a, δ_bj) for every a before δ_bj in the chain.
+    const Eigen::Vector2d normal = st.R.col(1);
+    const Eigen::Vector2d Sh = perp(beyond_next.h);
+    for (int j = 0; j < m; ++j) {
+      const int k = k0 + j;
+      const Eigen::Vector2d vk = ws.v0.col(k);
+      const double wk = ws.omega[k];
+      // Momentum of C_{b+1} under the twist of δ_bj.
+      const Eigen::Vector2d P = beyond_next.m * vk + wk * Sh;
+      const double L = vk.dot(Sh) + wk * beyond_next.I;
+      const double cj = lm.mass_integral()[j], dj = lm.first_moment_integral()[j];
+      auto own_and_beyond = [&](int a) {
+        const Eigen::Vector2d va = ws.v0.col(a);
+        const double wa = ws.omega[a];
+        // ∫ρ φ_j n_b·(velocity of the twist a at p): c_j n_b·v_a(r_b) + ω_a d_j.
+        const double own = cj * normal.dot(va + wa * perp(st.r)) + wa * dj;
+        const double value = own + va.dot(P) + wa * L;
+        M(a, k) = value;
+        M(k, a) = value;
+      };
+      for (int a = 0; a <= b; ++a) own_and_beyond(a);
+      for (int c = 0; c < b; ++c)
+        for (int i = 0; i < arm.mode_count(c); ++i) own_and_beyond(arm.mode_index(c) + i);
+      for (int i = 0; i <= j; ++i) {
+        const int a = k0 + i;
+        const double value = lm.beam_mass_matrix()(i, j) + ws.v0.col(a).dot(P) + ws.omega[a] * L;
+        M(a, k) = value;
+        M(k, a) = value;
+      }
+    }
+
+    // Composite beyond joint b: add link b (deformed) and hub b.
+    const Eigen::Vector2d first = st.R * Eigen::Vector2d(S1, st.cw);  // ∫ρ R_b u
+    composite.m += mass;
+    composite.h += mass * st.r + first;
+    composite.I += mass * st.r.squaredNorm() + 2.0 * st.r.dot(first) + I0 +
+                   delta.dot(lm.beam_mass_matrix() * delta);
+    composite.add_point(arm.hub(b).mass, arm.hub(b).inertia, st.r);
+
+    // Joint column θ_b: pairs (a, θ_b) for every a before θ_b, and itself.
+    const Eigen::Vector2d vk = ws.v0.col(b);
+    const Eigen::Vector2d ShC = perp(composite.h);
+    const Eigen::Vector2d P = composite.m * vk + ShC;
+    const double L = vk.dot(ShC) + composite.I;
+    auto joint_pair = [&](int a) {
+      const double value = ws.v0.col(a).dot(P) + ws.omega[a] * L;
+      M(a, b) = value;
+      M(b, a) = value;
+    };
+    for (int a = 0; a <= b; ++a) joint_pair(a);
+    for (int c = 0; c < b; ++c)
+      for (int i = 0; i < arm.mode_count(c); ++i) joint_pair(arm.mode_index(c) + i);
+  }
+}
+
+void inertial_forces(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd,
+                     const VectorRef& qdd, bool with_gravity, Eigen::Ref<Eigen::VectorXd> out) {
+  const int n = arm.n_links();
+  // Forward pass: frames, joint velocities and accelerations (MODEL.md §3).
+  double alpha = 0.0, ad = 0.0, add = 0.0;
+  Eigen::Vector2d r = Eigen::Vector2d::Zero(), v = Eigen::Vector2d::Zero();
+  // A uniform gravity field is the same as accelerating the base by −g.
+  Eigen::Vector2d A = with_gravity ? Eigen::Vector2d(-arm.gravity()) : Eigen::Vector2d::Zero();
+  for (int i = 0; i < n; ++i) {
+    const LinkModes& lm = arm.modes(i);
+    const int m = lm.count(), k0 = arm.mode_index(i);
+    auto& st = ws.links[i];
+    alpha += q[i];
+    ad += qd[i];
+    add += qdd[i];
+    st.alpha = alpha;
+    st.alpha_dot = ad;
+    st.alpha_ddot = add;
+    st.R = rotation(alpha);
+    st.r = r;
+    st.vel = v;
+    st.acc = A;
+    const auto delta = q.segment(k0, m), delta_d = qd.segment(k0, m), delta_dd = qdd.segment(k0, m);
+    st.cw = lm.mass_integral().dot(delta);
+    st.cwd = lm.mass_integral().dot(delta_d);
+    st.cwdd = lm.mass_integral().dot(delta_dd);
+    st.wl = lm.tip_value().dot(delta);
+    st.wld = lm.tip_value().dot(delta_d);
+    st.wldd = lm.tip_value().dot(delta_dd);
+    const double l = lm.length();
+    // p̈ = r̈_i + R_i(α̈[−w, x] − α̇²[x, w] − 2α̇[ẇ, 0] + [0, ẅ]) at x = l.
+    r += st.R * Eigen::Vector2d(l, st.wl);
+    v += st.R * Eigen::Vector2d(-ad * st.wl, ad * l + st.wld);
+    A += st.R * Eigen::Vector2d(-add * st.wl - ad * ad * l - 2.0 * ad * st.wld,
+                                add * l - ad * ad * st.wl + st.wldd);
+    alpha += lm.tip_slope().dot(delta);
+    ad += lm.tip_slope().dot(delta_d);
+    add += lm.tip_slope().dot(delta_dd);
+  }
+  ws.tip = r;
+  ws.tip_vel = v;
+  ws.tip_acc = A;
+  ws.tip_alpha = alpha;
+  ws.tip_alpha_dot = ad;
+  ws.tip_alpha_ddot = add;
+
+  // Backward pass: resultant inertial force F and its moment N about the
+  // origin of everything beyond each joint; generalised forces by Kane's
+  // form Q_k = Σ ∫ρ (∂p/∂q_k)·p̈ + Σ J α̈ ∂α/∂q_k.
+  const Payload& payload = arm.payload();
+  Eigen::Vector2d F = payload.mass * ws.tip_acc;
+  double N = cross(ws.tip, F) + payload.inertia * ws.tip_alpha_ddot;
+  Eigen::Vector2d r_next = ws.tip;
+  for (int i = n - 1; i >= 0; --i) {
+    const LinkModes& lm = arm.modes(i);
+    auto& st = ws.links[i];
+    const int m = lm.count(), k0 = arm.mode_index(i);
+    const double rho = lm.mass_per_length(), l = lm.length();
+    const double mass = rho * l, S1 = 0.5 * rho * l * l, I0 = rho * l * l * l / 3.0;
+    const double a1 = st.alpha_dot, a2 = st.alpha_ddot;
+    const auto delta = q.segment(k0, m), delta_d = qd.segment(k0, m), delta_dd = qdd.segment(k0, m);
+
+    if (m > 0) {
+      const Eigen::Vector2d normal = st.R.col(1);
+      const double n_acc = normal.dot(st.acc);               // (R_iᵀ r̈_i)_y
+      const double n_force = normal.dot(F);                  // n_i·F beyond joint i+1
+      const double moment_next = N - cross(r_next, F);       // about joint i+1
+      auto Md = ws.modal_tmp.head(m);
+      Md.noalias() = lm.beam_mass_matrix() * (delta_dd - a1 * a1 * delta);
+      for (int j = 0; j < m; ++j)
+        out[k0 + j] = lm.mass_integral()[j] * n_acc + a2 * lm.first_moment_integral()[j] + Md[j] +
+                      lm.tip_value()[j] * n_force + lm.tip_slope()[j] * moment_next;
+    }
+
+    // Link i itself.
+    const Eigen::Vector2d first = st.R * Eigen::Vector2d(S1, st.cw);
+    const Eigen::Vector2d F_link =
+        mass * st.acc + st.R * Eigen::Vector2d(-a2 * st.cw - a1 * a1 * S1 - 2.0 * a1 * st.cwd,
+                                               a2 * S1 - a1 * a1 * st.cw + st.cwdd);
+    double modal_inertia = 0.0, modal_coupling = 0.0;
+    if (m > 0) {
+      auto Md = ws.modal_tmp.head(m);
+      Md.noalias() = lm.beam_mass_matrix() * delta;
+      modal_inertia = delta.dot(Md);     // ∫ρw²
+      modal_coupling = delta_d.dot(Md);  // ∫ρwẇ
+    }
+    const double N_link = cross(st.r, F_link) + cross(first, st.acc) + a2 * (I0 + modal_inertia) +
+                          2.0 * a1 * modal_coupling + lm.first_moment_integral().dot(delta_dd);
+    F += F_link;
+    N += N_link;
+    st.force = F;  // beyond joint i, hub i's mass excluded
+    const Hub& hub = arm.hub(i);
+    const Eigen::Vector2d F_hub = hub.mass * st.acc;
+    F += F_hub;
+    N += cross(st.r, F_hub) + hub.inertia * a2;
+    st.moment = N;
+    out[i] = N - cross(st.r, F);
+    r_next = st.r;
+  }
+}
+
+void forward_dynamics(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd,
+                      const VectorRef& tau, Eigen::Ref<Eigen::VectorXd> qdd) {
+  const int n = arm.n_links();
+  unchecked::mass_matrix(arm, ws, q, ws.mass);
+  ws.tmp.setZero();
+  unchecked::inertial_forces(arm, ws, q, qd, ws.tmp, true, ws.bias);
+  ws.rhs = -ws.bias - arm.stiffness_diagonal().cwiseProduct(q) - arm.damping_diagonal().cwiseProduct(qd);
+  ws.rhs.head(n) += tau;
+  cholesky_solve_in_place(ws.mass, ws.rhs);
+  qdd = ws.rhs;
+}
+
+Energy energy(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd) {
+  unchecked::mass_matrix(arm, ws, q, ws.mass);
+  Energy e;
+  ws.tmp.noalias() = ws.mass * qd;
+  e.kinetic = 0.5 * qd.dot(ws.tmp);
+  double elastic = 0.5 * q.dot(arm.stiffness_diagonal().cwiseProduct(q));
+  // Gravity: U_g = −gᵀ(Σ ∫ρ p + Σ_{i≥1} m_h r_i + m_p p_n(l_n)); frames from mass_matrix's pass.
+  Eigen::Vector2d first = arm.payload().mass * ws.tip;
+  for (int i = 0; i < arm.n_links(); ++i) {
+    const LinkModes& lm = arm.modes(i);
+    const auto& st = ws.links[i];
+    const double rho = lm.mass_per_length(), l = lm.length();
+    first += rho * l * st.r + st.R * Eigen::Vector2d(0.5 * rho * l * l, st.cw) + arm.hub(i).mass * st.r;
+  }
+  e.potential = elastic - arm.gravity().dot(first);
+  return e;
+}
+
+}  // namespace unchecked
+
+namespace {
+void check_state(const Arm& arm, const Workspace& ws, const VectorRef& q) {
+  if (ws.dof() != arm.dof() || static_cast<int>(ws.links.size()) != arm.n_links())
+    invalid("workspace", "a workspace for " + std::to_string(ws.dof()) + " coordinates",
+            "Workspace(arm) of this arm (" + std::to_string(arm.dof()) + " coordinates)");
+  require_vector("q", q, arm.dof());
+}
+}  // namespace
+
+void mass_matrix(const Arm& arm, Workspace& ws, const VectorRef& q, Eigen::Ref<Eigen::MatrixXd> M) {
+  check_state(arm, ws, q);
+  if (M.rows() != arm.dof() || M.cols() != arm.dof())
+    invalid("M", std::to_string(M.rows()) + "x" + std::to_string(M.cols()), "an N x N output, N = dof");
+  unchecked::mass_matrix(arm, ws, q, M);
+}
+
+void coriolis_centrifugal(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd,
+                          Eigen::Ref<Eigen::VectorXd> h) {
+  check_state(arm, ws, q);
+  require_vector("qd", qd, arm.dof());
+  ws.tmp.setZero();
+  unchecked::inertial_forces(arm, ws, q, qd, ws.tmp, false, h);
+}
+
+void gravity_forces(const Arm& arm, Workspace& ws, const VectorRef& q, Eigen::Ref<Eigen::VectorXd> G) {
+  check_state(arm, ws, q);
+  ws.tmp.setZero();
+  unchecked::inertial_forces(arm, ws, q, ws.tmp, ws.tmp, true, G);
+}
+
+void inverse_dynamics(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd,
+                      const VectorRef& qdd, Eigen::Ref<Eigen::VectorXd> force) {
+  check_state(arm, ws, q);
+  require_vector("qd", qd, arm.dof());
+  require_vector("qdd", qdd, arm.dof());
+  unchecked::inertial_forces(arm, ws, q, qd, qdd, true, force);
+  force += arm.stiffness_diagonal().cwiseProduct(q) + arm.damping_diagonal().cwiseProduct(qd);
+}
+
+void forward_dynamics(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd,
+                      const VectorRef& tau, Eigen::Ref<Eigen::VectorXd> qdd) {
+  check_state(arm, ws, q);
+  require_vector("qd", qd, arm.dof());
+  require_vector("tau", tau, arm.n_links());
+  unchecked::forward_dynamics(arm, ws, q, qd, tau, qdd);
+}
+
+Energy energy(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd) {
+  check_state(arm, ws, q);
+  require_vector("qd", qd, arm.dof());
+  return unchecked::energy(arm, ws, q, qd);
+}
+
+void joint_reaction_forces(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd,
+                           const VectorRef& qdd, Eigen::Ref<Eigen::Matrix2Xd> forces) {
+  check_state(arm, ws, q);
+  require_vector("qd", qd, arm.dof());
+  require_vector("qdd", qdd, arm.dof());
+  unchecked::inertial_forces(arm, ws, q, qd, qdd, true, ws.rhs);
+  for (int i = 0; i < arm.n_links(); ++i) forces.col(i) = ws.links[i].force;
+}
+
+Eigen::MatrixXd mass_matrix(const Arm& arm, const VectorRef& q) {
+  Workspace ws(arm);
+  Eigen::MatrixXd M(arm.dof(), arm.dof());
+  mass_matrix(arm, ws, q, M);
+  return M;
+}
+
+Eigen::VectorXd forward_dynamics(const Arm& arm, const VectorRef& q, const VectorRef& qd, const VectorRef& tau) {
+  Workspace ws(arm);
+  Eigen::VectorXd qdd(arm.dof());
+  forward_dynamics(arm, ws, q, qd, tau, qdd);
+  return qdd;
+}
+
+Eigen::VectorXd inverse_dynamics(const Arm& arm, const VectorRef& q, const VectorRef& qd, const VectorRef& qdd) {
+  Workspace ws(arm);
+  Eigen::VectorXd f(arm.dof());
+  inverse_dynamics(arm, ws, q, qd, qdd, f);
+  return f;
+}
+
+}  // namespace flexarm

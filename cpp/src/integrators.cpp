@@ -1,0 +1,218 @@
+#include "flexarm/integrators.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "flexarm/validation.hpp"
+
+namespace flexarm {
+
+Method method_from_name(const std::string& name) {
+  if (name == "rk4") return Method::rk4;
+  if (name == "semi_implicit_euler" || name == "euler" || name == "symplectic_euler")
+    return Method::semi_implicit_euler;
+  if (name == "dopri5" || name == "rk45") return Method::dopri5;
+  invalid("method", "'" + name + "'", "one of 'rk4' (default), 'semi_implicit_euler' (or 'euler'), 'dopri5'");
+}
+
+std::string method_name(Method method) {
+  switch (method) {
+    case Method::rk4: return "rk4";
+    case Method::semi_implicit_euler: return "semi_implicit_euler";
+    case Method::dopri5: return "dopri5";
+  }
+  return "unknown";
+}
+
+double stable_step_limit(Method method, double omega_max) {
+  const double inf = std::numeric_limits<double>::infinity();
+  if (!(omega_max > 0.0)) return inf;
+  switch (method) {
+    case Method::rk4: return rk4_stability_factor / omega_max;
+    case Method::semi_implicit_euler: return semi_implicit_euler_stability_factor / omega_max;
+    case Method::dopri5: return inf;
+  }
+  return inf;
+}
+
+namespace {
+// k = (q̇, f(t, q, q̇)) for x = (q, q̇).
+inline void derivative(SecondOrderSystem& system, int n, double t, const Eigen::VectorXd& x,
+                       Eigen::VectorXd& k) {
+  k.head(n) = x.tail(n);
+  system.acceleration(t, x.head(n), x.tail(n), k.tail(n));
+}
+// Time at which to evaluate the inputs for a stage at the end of a step.
+inline double end_time(double t, double h, bool end_on_breakpoint) {
+  return end_on_breakpoint ? std::nextafter(t + h, t) : t + h;
+}
+}  // namespace
+
+Rk4::Rk4(int dof)
+    : n_(dof), k1_(2 * dof), k2_(2 * dof), k3_(2 * dof), k4_(2 * dof), xs_(2 * dof) {}
+
+void Rk4::step(SecondOrderSystem& system, double t, double h, Eigen::Ref<Eigen::VectorXd> x,
+               bool end_on_breakpoint) {
+  xs_ = x;
+  derivative(system, n_, t, xs_, k1_);
+  xs_ = x + (0.5 * h) * k1_;
+  derivative(system, n_, t + 0.5 * h, xs_, k2_);
+  xs_ = x + (0.5 * h) * k2_;
+  derivative(system, n_, t + 0.5 * h, xs_, k3_);
+  xs_ = x + h * k3_;
+  derivative(system, n_, end_time(t, h, end_on_breakpoint), xs_, k4_);
+  x += (h / 6.0) * (k1_ + 2.0 * (k2_ + k3_) + k4_);
+}
+
+SemiImplicitEuler::SemiImplicitEuler(int dof) : n_(dof), qdd_(dof) {}
+
+void SemiImplicitEuler::step(SecondOrderSystem& system, double t, double h, Eigen::Ref<Eigen::VectorXd> x,
+                             bool /*end_on_breakpoint: the only stage is at t*/) {
+  system.acceleration(t, x.head(n_), x.tail(n_), qdd_);
+  x.tail(n_) += h * qdd_;
+  x.head(n_) += h * x.tail(n_);
+}
+
+// Dormand–Prince 5(4) tableau (Hairer, Nørsett & Wanner, table II.5.2).
+namespace dp {
+constexpr double c2 = 1.0 / 5, c3 = 3.0 / 10, c4 = 4.0 / 5, c5 = 8.0 / 9;
+constexpr double a21 = 1.0 / 5;
+constexpr double a31 = 3.0 / 40, a32 = 9.0 / 40;
+constexpr double a41 = 44.0 / 45, a42 = -56.0 / 15, a43 = 32.0 / 9;
+constexpr double a51 = 19372.0 / 6561, a52 = -25360.0 / 2187, a53 = 64448.0 / 6561, a54 = -212.0 / 729;
+constexpr double a61 = 9017.0 / 3168, a62 = -355.0 / 33, a63 = 46732.0 / 5247, a64 = 49.0 / 176,
+                 a65 = -5103.0 / 18656;
+constexpr double a71 = 35.0 / 384, a73 = 500.0 / 1113, a74 = 125.0 / 192, a75 = -2187.0 / 6784,
+                 a76 = 11.0 / 84;
+// Error weights b_i − b̂_i.
+constexpr double e1 = 71.0 / 57600, e3 = -71.0 / 16695, e4 = 71.0 / 1920, e5 = -17253.0 / 339200,
+                 e6 = 22.0 / 525, e7 = -1.0 / 40;
+}  // namespace dp
+
+DormandPrince54::DormandPrince54(int dof, AdaptiveSettings settings)
+    : n_(dof), s_(std::move(settings)) {
+  require_non_negative("rtol", s_.rtol);
+  require_non_negative("atol", s_.atol);
+  if (!(s_.rtol > 0.0 || s_.atol > 0.0)) invalid("rtol, atol", "both 0", "rtol > 0 or atol > 0");
+  for (auto* v : {&x0_, &xs_, &x1_, &err_, &k1_, &k2_, &k3_, &k4_, &k5_, &k6_, &k7_}) v->resize(2 * dof);
+}
+
+void DormandPrince54::evaluate(SecondOrderSystem& system, double t, const Eigen::VectorXd& x,
+                               Eigen::VectorXd& k) {
+  derivative(system, n_, t, x, k);
+  ++evaluations_;
+}
+
+double DormandPrince54::error_norm(const Eigen::VectorXd& x0, const Eigen::VectorXd& x1) const {
+  double sum = 0.0;
+  for (Eigen::Index i = 0; i < x0.size(); ++i) {
+    const double sc = s_.atol + s_.rtol * std::max(std::abs(x0[i]), std::abs(x1[i]));
+    const double r = err_[i] / sc;
+    sum += r * r;
+  }
+  return std::sqrt(sum / static_cast<double>(x0.size()));
+}
+
+// Initial step of Hairer, Nørsett & Wanner §II.4 (their HINIT), with k1_ = f(t, x).
+double DormandPrince54::initial_step(SecondOrderSystem& system, double t, const Eigen::VectorXd& x,
+                                     double span) {
+  const Eigen::Index m = x.size();
+  double dnf = 0.0, dny = 0.0;
+  for (Eigen::Index i = 0; i < m; ++i) {
+    const double sc = s_.atol + s_.rtol * std::abs(x[i]);
+    dnf += (k1_[i] / sc) * (k1_[i] / sc);
+    dny += (x[i] / sc) * (x[i] / sc);
+  }
+  dnf /= m;
+  dny /= m;
+  const double hmax = std::min(s_.max_step, span);
+  double h = (dnf <= 1e-10 || dny <= 1e-10) ? 1e-6 : 0.01 * std::sqrt(dny / dnf);
+  h = std::min(h, hmax);
+  xs_ = x + h * k1_;
+  evaluate(system, t + h, xs_, k2_);
+  double der2 = 0.0;
+  for (Eigen::Index i = 0; i < m; ++i) {
+    const double sc = s_.atol + s_.rtol * std::abs(x[i]);
+    const double d = (k2_[i] - k1_[i]) / sc;
+    der2 += d * d;
+  }
+  der2 = std::sqrt(der2 / m) / h;
+  const double der12 = std::max(der2, std::sqrt(dnf));
+  const double h1 = der12 <= 1e-15 ? std::max(1e-6, h * 1e-3) : std::pow(0.01 / der12, 0.2);
+  return std::min({100.0 * h, h1, hmax});
+}
+
+void DormandPrince54::advance(SecondOrderSystem& system, double& t, double t_target,
+                              Eigen::Ref<Eigen::VectorXd> x, bool target_is_breakpoint) {
+  using namespace dp;
+  if (!(t_target > t)) return;
+  x0_ = x;
+  if (!have_k1_) {
+    evaluate(system, t, x0_, k1_);
+    have_k1_ = true;
+  }
+  if (h_ <= 0.0) h_ = initial_step(system, t, x0_, t_target - t);
+
+  const double expo = 0.2 - 0.75 * s_.beta;
+  while (t < t_target) {
+    if (accepted_ + rejected_ >= s_.max_steps)
+      throw std::runtime_error("dopri5: more than max_steps = " + std::to_string(s_.max_steps) +
+                               " steps before t = " + detail::format_value(t_target) +
+                               " s; loosen rtol/atol or use a fixed-step method");
+    double h = std::min(h_, s_.max_step);
+    // Clip onto the target; a remainder below 1% of h would waste a step.
+    const bool last = t + 1.01 * h >= t_target;
+    if (last) h = t_target - t;
+    if (!(h > 1e-14 * std::max(1.0, std::abs(t))))
+      throw std::domain_error("dopri5: step size underflow (h = " + detail::format_value(h) + " s) at t = " +
+                              detail::format_value(t) +
+                              " s; the equations are too stiff or the state diverged — loosen rtol/atol "
+                              "or check the torques");
+    const double t_end_stage = (last && target_is_breakpoint) ? std::nextafter(t_target, t) : t + h;
+
+    xs_ = x0_ + h * (a21 * k1_);
+    evaluate(system, t + c2 * h, xs_, k2_);
+    xs_ = x0_ + h * (a31 * k1_ + a32 * k2_);
+    evaluate(system, t + c3 * h, xs_, k3_);
+    xs_ = x0_ + h * (a41 * k1_ + a42 * k2_ + a43 * k3_);
+    evaluate(system, t + c4 * h, xs_, k4_);
+    xs_ = x0_ + h * (a51 * k1_ + a52 * k2_ + a53 * k3_ + a54 * k4_);
+    evaluate(system, t + c5 * h, xs_, k5_);
+    xs_ = x0_ + h * (a61 * k1_ + a62 * k2_ + a63 * k3_ + a64 * k4_ + a65 * k5_);
+    evaluate(system, t_end_stage, xs_, k6_);
+    x1_ = x0_ + h * (a71 * k1_ + a73 * k3_ + a74 * k4_ + a75 * k5_ + a76 * k6_);
+    evaluate(system, t_end_stage, x1_, k7_);
+    err_ = h * (e1 * k1_ + e3 * k3_ + e4 * k4_ + e5 * k5_ + e6 * k6_ + e7 * k7_);
+    double err = error_norm(x0_, x1_);
+    if (!std::isfinite(err) || !x1_.allFinite()) err = std::numeric_limits<double>::infinity();
+
+    // Controller of Hairer's DOPRI5: h_new = h / fac, fac = err^expo / err_old^β / safety.
+    const double fac11 = std::isfinite(err) ? std::pow(err, expo) : 1e300;
+    if (err <= 1.0) {
+      double fac = fac11 / std::pow(previous_error_, s_.beta) / s_.safety;
+      fac = std::clamp(fac, 1.0 / s_.max_factor, 1.0 / s_.min_factor);
+      double h_new = h / fac;
+      if (last_rejected_) h_new = std::min(h_new, h);
+      previous_error_ = std::max(err, 1e-4);
+      last_rejected_ = false;
+      ++accepted_;
+      t = last ? t_target : t + h;
+      x0_ = x1_;
+      k1_.swap(k7_);  // FSAL: f(t + h, x1)
+      // A step clipped onto the target says nothing against the step
+      // proposed before it: keep the larger of the two.
+      h_ = last ? std::max(h_, h_new) : h_new;
+      if (s_.poll && s_.poll_interval > 0 && accepted_ % s_.poll_interval == 0) s_.poll();
+    } else {
+      h_ = h / std::min(1.0 / s_.min_factor, fac11 / s_.safety);
+      last_rejected_ = true;
+      ++rejected_;
+    }
+  }
+  x = x0_;
+  // After a breakpoint k1 must be re-evaluated with the inputs' right limit.
+  if (target_is_breakpoint) have_k1_ = false;
+}
+
+}  // namespace flexarm

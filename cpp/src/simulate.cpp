@@ -1,0 +1,240 @@
+#include "flexarm/simulate.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include "flexarm/dynamics.hpp"
+#include "flexarm/validation.hpp"
+
+namespace flexarm {
+
+namespace {
+
+// M q̈ = B τ(t, q, q̇) − h − K q − D q̇ − G (MODEL.md §4), inputs checked once.
+class ArmSystem final : public SecondOrderSystem {
+ public:
+  ArmSystem(const Arm& arm, Workspace& ws, const JointTorques& torques)
+      : arm_(arm), ws_(ws), torques_(torques), tau_(arm.n_links()) {}
+  int dof() const override { return arm_.dof(); }
+  void acceleration(double t, const VectorRef& q, const VectorRef& qd, Eigen::Ref<Eigen::VectorXd> qdd) override {
+    torques_.evaluate(t, q, qd, tau_);
+    unchecked::forward_dynamics(arm_, ws_, q, qd, tau_, qdd);
+    ++evaluations;
+  }
+  long evaluations = 0;
+
+ private:
+  const Arm& arm_;
+  Workspace& ws_;
+  const JointTorques& torques_;
+  Eigen::VectorXd tau_;
+};
+
+// Fills row k of the trajectory from the state x = (q, q̇) at time t.
+class Recorder {
+ public:
+  Recorder(const Arm& arm, Workspace& ws, const JointTorques& torques, Trajectory& traj)
+      : arm_(arm), ws_(ws), torques_(torques), traj_(traj), tau_(arm.n_links()) {}
+  void operator()(Eigen::Index k, double t, const Eigen::VectorXd& x) {
+    const int N = arm_.dof(), n = arm_.n_links();
+    const auto q = x.head(N), qd = x.tail(N);
+    traj_.t[k] = t;
+    traj_.q.row(k) = q.transpose();
+    traj_.qd.row(k) = qd.transpose();
+    torques_.evaluate(t, q, qd, tau_);
+    traj_.tau.row(k) = tau_.transpose();
+    const Energy e = unchecked::energy(arm_, ws_, q, qd);
+    traj_.energy(k, 0) = e.kinetic;
+    traj_.energy(k, 1) = e.potential;
+    // energy() runs the position pass, which leaves the end effector in ws.tip.
+    traj_.end_effector.row(k) = ws_.tip.transpose();
+    for (int i = 0; i < n; ++i)
+      traj_.tip_deflections(k, i) = arm_.modes(i).tip_value().dot(q.segment(arm_.mode_index(i), arm_.mode_count(i)));
+  }
+
+ private:
+  const Arm& arm_;
+  Workspace& ws_;
+  const JointTorques& torques_;
+  Trajectory& traj_;
+  Eigen::VectorXd tau_;
+};
+
+[[noreturn]] void diverged(double t, const SimulationOptions& o, double omega_max) {
+  std::ostringstream s;
+  s.precision(6);
+  s << "the state became non-finite (NaN or inf) at t = " << t << " s with method " << method_name(o.method)
+    << " and dt = " << o.dt << " s: the integration diverged. Try a smaller dt";
+  const double limit = stable_step_limit(Method::rk4, omega_max);
+  if (std::isfinite(limit)) s << " (the highest mode alone needs dt <= " << limit << " s with rk4)";
+  s << ", method='dopri5', or check that the torques (e.g. JointPD gains) are not too stiff for the step";
+  throw std::domain_error(s.str());
+}
+
+// Time tolerance for matching breakpoints to grid times: far below any step,
+// far above the rounding of k·dt.
+double time_tolerance(double t_end, double dt) { return std::min(1e-12 * std::max(1.0, t_end), 1e-6 * dt); }
+
+template <class Stepper>
+void run_fixed(Stepper& stepper, ArmSystem& system, Recorder& record, const SimulationOptions& o,
+               const std::vector<double>& breaks, Eigen::VectorXd& x, double omega_max, Trajectory& traj) {
+  const long n_steps = step_count(o.t_end, o.dt);
+  const double eps = time_tolerance(o.t_end, o.dt);
+  auto grid = [&](long k) { return k == n_steps ? o.t_end : static_cast<double>(k) * o.dt; };
+  std::size_t p = 0;
+  Eigen::Index row = 1;
+  for (long k = 0; k < n_steps; ++k) {
+    const double ta = grid(k), tb = grid(k + 1);
+    double s = ta;
+    while (p < breaks.size() && breaks[p] <= s + eps) ++p;
+    while (p < breaks.size() && breaks[p] < tb - eps) {
+      stepper.step(system, s, breaks[p] - s, x, true);
+      s = breaks[p++];
+    }
+    const bool end_on_break = p < breaks.size() && std::abs(breaks[p] - tb) <= eps;
+    stepper.step(system, s, tb - s, x, end_on_break);
+    if (!x.allFinite()) diverged(tb, o, omega_max);
+    if ((k + 1) % o.record_every == 0 || k + 1 == n_steps) record(row++, tb, x);
+    if (o.poll && (k + 1) % o.poll_interval == 0) o.poll();
+  }
+  traj.steps = n_steps;
+}
+
+void run_adaptive(ArmSystem& system, Recorder& record, const SimulationOptions& o,
+                  const std::vector<double>& breaks, const std::vector<double>& times, Eigen::VectorXd& x,
+                  double omega_max, Trajectory& traj) {
+  AdaptiveSettings settings;
+  settings.rtol = o.rtol;
+  settings.atol = o.atol;
+  settings.poll = o.poll;
+  settings.poll_interval = o.poll_interval;
+  DormandPrince54 dp(system.dof(), settings);
+  const double eps = time_tolerance(o.t_end, o.dt);
+  double t = 0.0;
+  std::size_t p = 0;
+  for (std::size_t j = 1; j < times.size(); ++j) {
+    const double target = times[j];
+    for (; p < breaks.size() && breaks[p] < target - eps; ++p)
+      if (breaks[p] > t + eps) dp.advance(system, t, breaks[p], x, true);
+    const bool end_on_break = p < breaks.size() && std::abs(breaks[p] - target) <= eps;
+    if (end_on_break) ++p;
+    dp.advance(system, t, target, x, end_on_break);
+    if (!x.allFinite()) diverged(target, o, omega_max);
+    record(static_cast<Eigen::Index>(j), target, x);
+  }
+  traj.steps = dp.accepted_steps();
+  traj.rejected_steps = dp.rejected_steps();
+}
+
+}  // namespace
+
+long step_count(double t_end, double dt) {
+  const double ratio = t_end / dt;
+  const double nearest = std::round(ratio);
+  if (nearest >= 1.0 && std::abs(ratio - nearest) <= 1e-9 * nearest) return static_cast<long>(nearest);
+  return std::max(1L, static_cast<long>(std::ceil(ratio)));
+}
+
+std::vector<double> output_times(double t_end, double dt, int record_every) {
+  require_positive("t_end", t_end);
+  require_positive("dt", dt);
+  if (record_every < 1) invalid("record_every", std::to_string(record_every), "a whole number >= 1");
+  const long n_steps = step_count(t_end, dt);
+  std::vector<double> times;
+  times.reserve(static_cast<std::size_t>(n_steps / record_every + 2));
+  for (long k = 0; k < n_steps; k += record_every) times.push_back(static_cast<double>(k) * dt);
+  times.push_back(t_end);
+  return times;
+}
+
+void validate(const Arm& arm, const JointTorques& torques, const SimulationOptions& o) {
+  require_positive("t_end", o.t_end);
+  require_positive("dt", o.dt);
+  if (o.record_every < 1)
+    invalid("record_every", std::to_string(o.record_every), "a whole number >= 1 (1 records every step)");
+  if (o.method == Method::dopri5) {
+    require_non_negative("rtol", o.rtol);
+    require_non_negative("atol", o.atol);
+    if (!(o.rtol > 0.0 || o.atol > 0.0)) invalid("rtol", "0 with atol = 0", "rtol > 0 or atol > 0");
+  }
+  if (o.q0.size() != 0) require_vector("q0", o.q0, arm.dof());
+  if (o.qd0.size() != 0) require_vector("qd0", o.qd0, arm.dof());
+  if (o.poll_interval < 1) invalid("poll_interval", std::to_string(o.poll_interval), "a whole number >= 1");
+  torques.validate(arm.n_links(), "torques");
+
+  const double step = std::min(o.dt, o.t_end);
+  const double limit = stable_step_limit(o.method, arm.max_angular_frequency());
+  if (o.check_stability && step > limit) {
+    const double factor = o.method == Method::rk4 ? rk4_stability_factor : semi_implicit_euler_stability_factor;
+    invalid("dt", detail::format_value(o.dt),
+            "dt <= " + detail::format_value(limit) + " s, the largest stable step of " + method_name(o.method) +
+                " for the arm's highest mode (" + detail::format_value(factor) + "/ω_max, ω_max = " +
+                detail::format_value(arm.max_angular_frequency()) +
+                " rad/s); use a smaller dt, method='dopri5', or check_stability=False to integrate anyway");
+  }
+  const long n_steps = step_count(o.t_end, o.dt);
+  const double rows = static_cast<double>(n_steps / o.record_every + 2);
+  const double doubles = rows * (2.0 * arm.dof() + 2.0 * arm.n_links() + 5.0);
+  if (doubles > 5e8)
+    invalid("record_every", std::to_string(o.record_every),
+            "a larger record_every: recording " + detail::format_value(rows) + " samples would need " +
+                detail::format_value(std::round(doubles * 8e-9)) + " GB");
+}
+
+Trajectory simulate(const Arm& arm, Workspace& ws, const JointTorques& torques, const SimulationOptions& o) {
+  validate(arm, torques, o);
+  if (ws.dof() != arm.dof() || static_cast<int>(ws.links.size()) != arm.n_links())
+    invalid("workspace", "a workspace for " + std::to_string(ws.dof()) + " coordinates",
+            "Workspace(arm) of this arm (" + std::to_string(arm.dof()) + " coordinates)");
+  const int N = arm.dof(), n = arm.n_links();
+  const std::vector<double> times = output_times(o.t_end, o.dt, o.record_every);
+  const std::vector<double> breaks = torques.breakpoints(0.0, o.t_end);
+  const auto K = static_cast<Eigen::Index>(times.size());
+
+  Trajectory traj;
+  traj.method = method_name(o.method);
+  traj.dt = o.dt;
+  traj.record_every = o.record_every;
+  traj.rtol = o.rtol;
+  traj.atol = o.atol;
+  traj.t.resize(K);
+  traj.q.resize(K, N);
+  traj.qd.resize(K, N);
+  traj.tau.resize(K, n);
+  traj.energy.resize(K, 2);
+  traj.end_effector.resize(K, 2);
+  traj.tip_deflections.resize(K, n);
+
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(2 * N);
+  if (o.q0.size() != 0) x.head(N) = o.q0;
+  if (o.qd0.size() != 0) x.tail(N) = o.qd0;
+
+  ArmSystem system(arm, ws, torques);
+  Recorder record(arm, ws, torques, traj);
+  record(0, 0.0, x);
+  const double omega_max = arm.max_angular_frequency();
+  switch (o.method) {
+    case Method::rk4: {
+      Rk4 stepper(N);
+      run_fixed(stepper, system, record, o, breaks, x, omega_max, traj);
+      break;
+    }
+    case Method::semi_implicit_euler: {
+      SemiImplicitEuler stepper(N);
+      run_fixed(stepper, system, record, o, breaks, x, omega_max, traj);
+      break;
+    }
+    case Method::dopri5: run_adaptive(system, record, o, breaks, times, x, omega_max, traj); break;
+  }
+  traj.evaluations = system.evaluations;
+  return traj;
+}
+
+Trajectory simulate(const Arm& arm, const JointTorques& torques, const SimulationOptions& options) {
+  Workspace ws(arm);
+  return simulate(arm, ws, torques, options);
+}
+
+}  // namespace flexarm

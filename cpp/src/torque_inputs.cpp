@@ -1,0 +1,230 @@
+#include "flexarm/torque_inputs.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include "flexarm/validation.hpp"
+
+namespace flexarm {
+
+namespace {
+
+template <class... Ts>
+struct overloaded : Ts... {
+  using Ts::operator()...;
+};
+template <class... Ts>
+overloaded(Ts...) -> overloaded<Ts...>;
+
+double table_value(const Table& table, double t) {
+  const auto& ts = table.times;
+  const auto& vs = table.values;
+  if (t <= ts.front()) return vs.front();
+  if (t >= ts.back()) return vs.back();
+  // First time > t; 1 <= k <= size − 1 here.
+  const auto k = static_cast<std::size_t>(std::upper_bound(ts.begin(), ts.end(), t) - ts.begin());
+  const double s = (t - ts[k - 1]) / (ts[k] - ts[k - 1]);
+  return vs[k - 1] + s * (vs[k] - vs[k - 1]);
+}
+
+struct ProfileValue {
+  double t;
+  double operator()(const Constant& c) const { return c.value; }
+  double operator()(const Step& s) const { return t >= s.time ? s.amplitude : 0.0; }
+  double operator()(const BangBang& b) const {
+    if (t < b.start_time || t >= b.end_time) return 0.0;
+    return t < b.switch_time ? b.amplitude : -b.amplitude;
+  }
+  double operator()(const Sine& s) const {
+    return s.offset + s.amplitude * std::sin(2.0 * M_PI * s.frequency_hz * t + s.phase);
+  }
+  double operator()(const Table& table) const { return table_value(table, t); }
+};
+
+std::vector<double> profile_breakpoints(const TorqueProfile& p) {
+  return std::visit(overloaded{[](const Constant&) { return std::vector<double>{}; },
+                               [](const Step& s) { return std::vector<double>{s.time}; },
+                               [](const BangBang& b) {
+                                 return std::vector<double>{b.start_time, b.switch_time, b.end_time};
+                               },
+                               [](const Sine&) { return std::vector<double>{}; },
+                               [](const Table& t) { return t.times; }},
+                    p);
+}
+
+void validate_profile(const TorqueProfile& p, const std::string& name) {
+  std::visit(overloaded{[&](const Constant& c) { require_finite(name + ".value", c.value); },
+                        [&](const Step& s) {
+                          require_finite(name + ".amplitude", s.amplitude);
+                          require_finite(name + ".time", s.time);
+                        },
+                        [&](const BangBang& b) {
+                          require_finite(name + ".amplitude", b.amplitude);
+                          require_finite(name + ".start_time", b.start_time);
+                          require_finite(name + ".switch_time", b.switch_time);
+                          require_finite(name + ".end_time", b.end_time);
+                          if (b.switch_time < b.start_time)
+                            invalid(name + ".switch_time", detail::format_value(b.switch_time),
+                                    "a time >= start_time = " + detail::format_value(b.start_time));
+                          if (b.end_time < b.switch_time)
+                            invalid(name + ".end_time", detail::format_value(b.end_time),
+                                    "a time >= switch_time = " + detail::format_value(b.switch_time));
+                        },
+                        [&](const Sine& s) {
+                          require_finite(name + ".amplitude", s.amplitude);
+                          require_non_negative(name + ".frequency_hz", s.frequency_hz);
+                          require_finite(name + ".phase", s.phase);
+                          require_finite(name + ".offset", s.offset);
+                        },
+                        [&](const Table& t) {
+                          if (t.times.empty())
+                            invalid(name + ".times", "an empty list", "at least one time");
+                          if (t.values.size() != t.times.size())
+                            invalid(name + ".values", std::to_string(t.values.size()) + " values",
+                                    "one value per time (" + std::to_string(t.times.size()) + ")");
+                          for (std::size_t k = 0; k < t.times.size(); ++k) {
+                            require_finite(name + ".times[" + std::to_string(k) + "]", t.times[k]);
+                            require_finite(name + ".values[" + std::to_string(k) + "]", t.values[k]);
+                            if (k > 0 && !(t.times[k] > t.times[k - 1]))
+                              invalid(name + ".times[" + std::to_string(k) + "]",
+                                      detail::format_value(t.times[k]),
+                                      "strictly increasing times (times[" + std::to_string(k - 1) +
+                                          "] = " + detail::format_value(t.times[k - 1]) +
+                                          "); sort the table and remove repeated times");
+                          }
+                        }},
+             p);
+}
+
+std::string g(double v) {
+  std::ostringstream s;
+  s.precision(12);
+  s << v;
+  return s.str();
+}
+
+std::string describe_profile(const TorqueProfile& p) {
+  return std::visit(
+      overloaded{[](const Constant& c) { return "Constant(" + g(c.value) + ")"; },
+                 [](const Step& s) { return "Step(amplitude=" + g(s.amplitude) + ", time=" + g(s.time) + ")"; },
+                 [](const BangBang& b) {
+                   return "BangBang(amplitude=" + g(b.amplitude) + ", switch_time=" + g(b.switch_time) +
+                          ", end_time=" + g(b.end_time) + ", start_time=" + g(b.start_time) + ")";
+                 },
+                 [](const Sine& s) {
+                   return "Sine(amplitude=" + g(s.amplitude) + ", frequency_hz=" + g(s.frequency_hz) +
+                          ", phase=" + g(s.phase) + ", offset=" + g(s.offset) + ")";
+                 },
+                 [](const Table& t) { return "Table(" + std::to_string(t.times.size()) + " points)"; }},
+      p);
+}
+
+// A TorqueInput that is not a JointPD, as a TorqueProfile.
+TorqueProfile as_profile(const TorqueInput& input) {
+  return std::visit(overloaded{[](const JointPD&) -> TorqueProfile { return Constant{}; },
+                               [](const auto& p) -> TorqueProfile { return p; }},
+                    input);
+}
+
+}  // namespace
+
+double profile_value(const TorqueProfile& profile, double t) { return std::visit(ProfileValue{t}, profile); }
+
+double torque_value(const TorqueInput& input, double t, const VectorRef& q, const VectorRef& qd) {
+  return std::visit(overloaded{[&](const JointPD& pd) {
+                                 double tau = pd.kp * (pd.target - q[pd.joint]) - pd.kd * qd[pd.joint];
+                                 if (pd.feedforward) tau += profile_value(*pd.feedforward, t);
+                                 return tau;
+                               },
+                               [&](const auto& p) { return ProfileValue{t}(p); }},
+                    input);
+}
+
+std::vector<double> breakpoints(const TorqueInput& input) {
+  if (const auto* pd = std::get_if<JointPD>(&input))
+    return pd->feedforward ? profile_breakpoints(*pd->feedforward) : std::vector<double>{};
+  return profile_breakpoints(as_profile(input));
+}
+
+void validate(const TorqueInput& input, const std::string& name, int n_joints) {
+  if (const auto* pd = std::get_if<JointPD>(&input)) {
+    require_non_negative(name + ".kp", pd->kp);
+    require_non_negative(name + ".kd", pd->kd);
+    require_finite(name + ".target", pd->target);
+    if (pd->joint < -1 || (n_joints >= 0 && pd->joint >= n_joints))
+      invalid(name + ".joint", std::to_string(pd->joint),
+              n_joints >= 0 ? "a joint index from 0 to " + std::to_string(n_joints - 1) + " (or None)"
+                            : std::string("a joint index >= 0 (or None)"));
+    if (pd->feedforward) validate_profile(*pd->feedforward, name + ".feedforward");
+    return;
+  }
+  validate_profile(as_profile(input), name);
+}
+
+std::string describe(const TorqueInput& input) {
+  if (const auto* pd = std::get_if<JointPD>(&input)) {
+    std::string s = "JointPD(kp=" + g(pd->kp) + ", kd=" + g(pd->kd) + ", target=" + g(pd->target);
+    if (pd->feedforward) s += ", feedforward=" + describe_profile(*pd->feedforward);
+    if (pd->joint >= 0) s += ", joint=" + std::to_string(pd->joint);
+    return s + ")";
+  }
+  return describe_profile(as_profile(input));
+}
+
+JointTorques::JointTorques(std::vector<TorqueInput> inputs)
+    : n_joints_(static_cast<int>(inputs.size())), inputs_(std::move(inputs)) {
+  for (std::size_t i = 0; i < inputs_.size(); ++i)
+    if (auto* pd = std::get_if<JointPD>(&inputs_[i]); pd && pd->joint == -1) pd->joint = static_cast<int>(i);
+}
+
+JointTorques::JointTorques(int n_joints, Function function)
+    : n_joints_(n_joints), function_(std::move(function)) {
+  if (!function_) invalid("torques", "an empty function", "a callable f(t, q, qd) -> tau");
+}
+
+JointTorques JointTorques::sampled(const std::vector<double>& times,
+                                   const Eigen::Ref<const Eigen::MatrixXd>& values) {
+  if (static_cast<Eigen::Index>(times.size()) != values.rows())
+    invalid("torques", "an array with " + std::to_string(values.rows()) + " rows",
+            "one row per output time (" + std::to_string(times.size()) + " rows, shape (K, n_links))");
+  std::vector<TorqueInput> inputs;
+  for (Eigen::Index j = 0; j < values.cols(); ++j) {
+    Table table;
+    table.times = times;
+    table.values.resize(times.size());
+    for (Eigen::Index k = 0; k < values.rows(); ++k) table.values[k] = values(k, j);
+    inputs.emplace_back(std::move(table));
+  }
+  return JointTorques(std::move(inputs));
+}
+
+void JointTorques::validate(int n_joints, const std::string& name) const {
+  if (n_joints_ != n_joints)
+    invalid(name, std::to_string(n_joints_) + " torque entries",
+            "one entry per joint (" + std::to_string(n_joints) + ")");
+  for (std::size_t i = 0; i < inputs_.size(); ++i)
+    flexarm::validate(inputs_[i], name + "[" + std::to_string(i) + "]", n_joints);
+}
+
+void JointTorques::evaluate(double t, const VectorRef& q, const VectorRef& qd,
+                            Eigen::Ref<Eigen::VectorXd> tau) const {
+  if (function_) {
+    function_(t, q, qd, tau);
+    return;
+  }
+  for (int i = 0; i < n_joints_; ++i) tau[i] = torque_value(inputs_[i], t, q, qd);
+}
+
+std::vector<double> JointTorques::breakpoints(double t_begin, double t_end) const {
+  std::vector<double> out;
+  for (const auto& input : inputs_)
+    for (double b : flexarm::breakpoints(input))
+      if (b > t_begin && b < t_end) out.push_back(b);
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
+}  // namespace flexarm

@@ -1,0 +1,21 @@
+#include "flexarm/workspace.hpp"
+
+namespace flexarm {
+
+Workspace::Workspace(const Arm& arm)
+    : links(arm.n_links()),
+      omega(arm.dof()),
+      v0(2, arm.dof()),
+      mass(arm.dof(), arm.dof()),
+      bias(arm.dof()),
+      rhs(arm.dof()),
+      tmp(arm.dof()) {
+  int max_modes = 0;
+  for (int i = 0; i < arm.n_links(); ++i) max_modes = std::max(max_modes, arm.mode_count(i));
+  modal_tmp.resize(max_modes);
+  mass.setZero();
+  omega.setZero();
+  v0.setZero();
+}
+
+}  // namespace flexarm

@@ -1,0 +1,53 @@
+"""The arm model as Python sees it.
+
+:class:`Arm` is the C++ model (``flexarm._core.Arm``: dynamics, kinematics and
+linear analysis, see its docstrings) plus file and dictionary I/O.
+"""
+
+from __future__ import annotations
+
+from os import PathLike
+from typing import Any
+
+from . import _core
+
+
+class Arm(_core.Arm):
+    __doc__ = _core.Arm.__doc__
+
+    @classmethod
+    def from_toml(cls, path: str | PathLike[str]) -> "Arm":
+        """Read an arm from a TOML model file or a preset name."""
+        from .model_file import load_arm
+
+        return load_arm(path)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str = "<dict>") -> "Arm":
+        """Build an arm from the dictionary form of a model file."""
+        from .model_file import arm_from_dict
+
+        return arm_from_dict(data, source)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The dictionary form of this arm (the [arm] part of a model file)."""
+        from .model_file import arm_to_dict
+
+        return arm_to_dict(self)
+
+    def to_toml(self, path: str | PathLike[str] | None = None) -> str:
+        """This arm as TOML text; also written to `path` when given."""
+        from .model_file import arm_to_toml
+
+        return arm_to_toml(self, path)
+
+    def with_gravity(self, gravity) -> "Arm":
+        """The same arm with another gravity vector [m/s²]."""
+        return Arm(self.links, self.hubs, self.payload, gravity)
+
+    def __reduce__(self):
+        return (Arm, (self.links, self.hubs, self.payload, tuple(self.gravity)))
+
+    def __repr__(self) -> str:
+        modes = ", ".join(str(self.mode_count(i)) for i in range(self.n_links))
+        return f"Arm(n_links={self.n_links}, modes=({modes}), dof={self.dof}, gravity=({self.gravity[0]:g}, {self.gravity[1]:g}))"

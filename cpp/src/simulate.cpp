@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -19,11 +20,20 @@ class ArmSystem final : public SecondOrderSystem {
       : arm_(arm), ws_(ws), torques_(torques), tau_(arm.n_links()) {}
   int dof() const override { return arm_.dof(); }
   void acceleration(double t, const VectorRef& q, const VectorRef& qd, Eigen::Ref<Eigen::VectorXd> qdd) override {
-    torques_.evaluate(t, q, qd, tau_);
-    unchecked::forward_dynamics(arm_, ws_, q, qd, tau_, qdd);
     ++evaluations;
+    torques_.evaluate(t, q, qd, tau_);
+    try {
+      unchecked::forward_dynamics(arm_, ws_, q, qd, tau_, qdd);
+    } catch (const std::domain_error& e) {
+      // The state has diverged so far that M(q) cannot be factorised (its
+      // entries overflow): report NaN, so that the fixed-step loop stops
+      // with the time and dopri5 rejects the step; keep the reason.
+      if (failure.empty()) failure = e.what();
+      qdd.setConstant(std::numeric_limits<double>::quiet_NaN());
+    }
   }
   long evaluations = 0;
+  std::string failure;  // first forward-dynamics failure, if any
 
  private:
   const Arm& arm_;
@@ -62,7 +72,7 @@ class Recorder {
   Eigen::VectorXd tau_;
 };
 
-[[noreturn]] void diverged(double t, const SimulationOptions& o, double omega_max) {
+[[noreturn]] void diverged(double t, const SimulationOptions& o, double omega_max, const std::string& reason) {
   std::ostringstream s;
   s.precision(6);
   s << "the state became non-finite (NaN or inf) at t = " << t << " s with method " << method_name(o.method)
@@ -70,6 +80,7 @@ class Recorder {
   const double limit = stable_step_limit(Method::rk4, omega_max);
   if (std::isfinite(limit)) s << " (the highest mode alone needs dt <= " << limit << " s with rk4)";
   s << ", method='dopri5', or check that the torques (e.g. JointPD gains) are not too stiff for the step";
+  if (!reason.empty()) s << " (forward dynamics: " << reason << ")";
   throw std::domain_error(s.str());
 }
 
@@ -95,7 +106,7 @@ void run_fixed(Stepper& stepper, ArmSystem& system, Recorder& record, const Simu
     }
     const bool end_on_break = p < breaks.size() && std::abs(breaks[p] - tb) <= eps;
     stepper.step(system, s, tb - s, x, end_on_break);
-    if (!x.allFinite()) diverged(tb, o, omega_max);
+    if (!x.allFinite()) diverged(tb, o, omega_max, system.failure);
     if ((k + 1) % o.record_every == 0 || k + 1 == n_steps) record(row++, tb, x);
     if (o.poll && (k + 1) % o.poll_interval == 0) o.poll();
   }
@@ -121,7 +132,7 @@ void run_adaptive(ArmSystem& system, Recorder& record, const SimulationOptions& 
     const bool end_on_break = p < breaks.size() && std::abs(breaks[p] - target) <= eps;
     if (end_on_break) ++p;
     dp.advance(system, t, target, x, end_on_break);
-    if (!x.allFinite()) diverged(target, o, omega_max);
+    if (!x.allFinite()) diverged(target, o, omega_max, system.failure);
     record(static_cast<Eigen::Index>(j), target, x);
   }
   traj.steps = dp.accepted_steps();

@@ -1,0 +1,389 @@
+// Torque inputs and simulate(): argument conversion, the GIL, Ctrl-C.
+//
+// The C++ sources (profiles, JointPD, sampled arrays) run with the GIL
+// released; a poll hook takes it back every few thousand steps to let Python
+// handle signals. A Python callable runs with the GIL held throughout (it
+// needs it for every call anyway); its exceptions propagate unchanged.
+#include <pybind11/numpy.h>
+#include <pybind11/stl.h>
+
+#include <memory>
+#include <sstream>
+
+#include "arm_binding.hpp"
+#include "bindings.hpp"
+#include "flexarm/simulate.hpp"
+#include "flexarm/torque_inputs.hpp"
+
+namespace py = pybind11;
+
+namespace flexarm::python {
+namespace {
+
+using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+// Moves an Eigen object into a NumPy array without copying.
+py::array to_numpy(Eigen::VectorXd&& v) {
+  auto* p = new Eigen::VectorXd(std::move(v));
+  py::capsule owner(p, [](void* o) { delete static_cast<Eigen::VectorXd*>(o); });
+  return py::array_t<double>({p->size()}, {static_cast<py::ssize_t>(sizeof(double))}, p->data(), owner);
+}
+py::array to_numpy(RowMatrix&& m) {
+  auto* p = new RowMatrix(std::move(m));
+  py::capsule owner(p, [](void* o) { delete static_cast<RowMatrix*>(o); });
+  const auto s = static_cast<py::ssize_t>(sizeof(double));
+  return py::array_t<double>({p->rows(), p->cols()}, {p->cols() * s, s}, p->data(), owner);
+}
+
+bool is_torque_input(const py::handle& h) {
+  return py::isinstance<Constant>(h) || py::isinstance<Step>(h) || py::isinstance<BangBang>(h) ||
+         py::isinstance<Sine>(h) || py::isinstance<Table>(h) || py::isinstance<JointPD>(h);
+}
+bool is_number(const py::handle& h) {
+  return py::isinstance<py::float_>(h) || py::isinstance<py::int_>(h) ||
+         (py::isinstance<py::array>(h) && py::reinterpret_borrow<py::array>(h).ndim() == 0);
+}
+
+TorqueProfile to_profile(const py::handle& h, const std::string& name) {
+  if (is_number(h)) return Constant{h.cast<double>()};
+  if (py::isinstance<JointPD>(h))
+    throw py::value_error(name + " is a JointPD: a feed-forward must be a time profile (Constant, Step, "
+                                 "BangBang, Sine, Table) or a number");
+  try {
+    return h.cast<TorqueProfile>();
+  } catch (const py::cast_error&) {
+    throw py::value_error(name + " = " + std::string(py::repr(h)) +
+                          " is invalid: expected a number or one of Constant, Step, BangBang, Sine, Table");
+  }
+}
+
+// A column of torques sampled at the output times, as a Table.
+Table sampled_column(const Array& column, const std::vector<double>& times, const std::string& name) {
+  if (column.ndim() != 1 || static_cast<std::size_t>(column.size()) != times.size())
+    throw py::value_error(name + " has " + std::to_string(column.size()) + " samples: an array of torques must " +
+                          "have one sample per output time (" + std::to_string(times.size()) +
+                          " here, see flexarm.output_times(t_end, dt, record_every))");
+  Table t;
+  t.times = times;
+  t.values.assign(column.data(), column.data() + column.size());
+  return t;
+}
+
+// torques as given (list of per-joint entries or a (K, n) array) → sources.
+std::vector<TorqueInput> to_inputs(const py::handle& torques, int n, const std::vector<double>& times) {
+  std::vector<TorqueInput> inputs;
+  if (py::isinstance<py::array>(torques) && py::reinterpret_borrow<py::array>(torques).ndim() == 2) {
+    Array a = Array::ensure(torques);
+    if (!a) throw py::value_error("torques must be an array of numbers");
+    if (a.shape(1) != n || static_cast<std::size_t>(a.shape(0)) != times.size())
+      throw py::value_error("torques has shape (" + std::to_string(a.shape(0)) + ", " + std::to_string(a.shape(1)) +
+                            "): a torque array must have shape (K, n_links) = (" + std::to_string(times.size()) +
+                            ", " + std::to_string(n) + "), one row per output time");
+    for (int j = 0; j < n; ++j) {
+      Table t;
+      t.times = times;
+      t.values.resize(times.size());
+      for (std::size_t k = 0; k < times.size(); ++k) t.values[k] = a.at(k, j);
+      inputs.emplace_back(std::move(t));
+    }
+    return inputs;
+  }
+  if (is_torque_input(torques) || is_number(torques) || !py::isinstance<py::sequence>(torques) ||
+      py::isinstance<py::str>(torques))
+    throw py::value_error("torques = " + std::string(py::repr(torques)) +
+                          " is invalid: expected a list with one entry per joint (" + std::to_string(n) +
+                          "), a (K, n_links) array, or a callable f(t, q, qd) -> tau");
+  const auto seq = py::reinterpret_borrow<py::sequence>(torques);
+  if (static_cast<int>(seq.size()) != n)
+    throw py::value_error("torques has " + std::to_string(seq.size()) + " entries: expected one per joint (" +
+                          std::to_string(n) + ")");
+  for (int i = 0; i < n; ++i) {
+    const std::string name = "torques[" + std::to_string(i) + "]";
+    py::object e = seq[i];
+    if (py::isinstance<JointPD>(e)) {
+      inputs.emplace_back(e.cast<JointPD>());
+    } else if (is_torque_input(e) || is_number(e)) {
+      inputs.emplace_back(std::visit([](const auto& p) -> TorqueInput { return p; }, to_profile(e, name)));
+    } else if (PyCallable_Check(e.ptr())) {
+      throw py::value_error(name + " is a callable: a Python function must compute all joints, pass it as "
+                                   "torques=f with f(t, q, qd) -> tau (n_links values)");
+    } else {
+      Array column;
+      try {
+        column = Array::ensure(e);
+      } catch (const py::error_already_set&) {
+      }
+      if (!column)
+        throw py::value_error(name + " = " + std::string(py::repr(e)) +
+                              " is invalid: expected a number, a profile (Constant, Step, BangBang, Sine, "
+                              "Table, JointPD) or an array of torques at the output times");
+      inputs.emplace_back(sampled_column(column, times, name));
+    }
+  }
+  return inputs;
+}
+
+// f(t, q, qd) -> tau for the callable path (GIL held).
+JointTorques::Function wrap_callable(py::function f, int n) {
+  return [f = std::move(f), n](double t, const VectorRef& q, const VectorRef& qd, Eigen::Ref<Eigen::VectorXd> tau) {
+    py::array_t<double> qa(q.size(), q.data()), qda(qd.size(), qd.data());
+    py::object r = f(t, qa, qda);
+    Array a;
+    try {
+      a = Array::ensure(r);
+    } catch (const py::error_already_set&) {
+    }
+    if (!a || a.ndim() > 1 || a.size() != n)
+      throw py::value_error("torques(t, q, qd) returned " + std::string(py::repr(r)) + " at t = " +
+                            std::to_string(t) + ": expected " + std::to_string(n) + " torques (one per joint)");
+    for (int i = 0; i < n; ++i) {
+      tau[i] = a.data()[i];
+      if (!std::isfinite(tau[i]))
+        throw py::value_error("torques(t, q, qd) returned a non-finite torque for joint " + std::to_string(i) +
+                              " at t = " + std::to_string(t));
+    }
+  };
+}
+
+py::dict run(const BoundArm& arm, const py::object& torques, double t_end, double dt, const py::object& q0,
+             const py::object& qd0, const std::string& method, int record_every, double rtol, double atol,
+             bool check_stability) {
+  const Arm& model = arm.model;
+  const int n = model.n_links();
+  SimulationOptions o;
+  o.t_end = t_end;
+  o.dt = dt;
+  o.method = method_from_name(method);
+  o.record_every = record_every;
+  o.rtol = rtol;
+  o.atol = atol;
+  o.check_stability = check_stability;
+  if (!q0.is_none()) o.q0 = as_vector(q0, "q0", model.dof());
+  if (!qd0.is_none()) o.qd0 = as_vector(qd0, "qd0", model.dof());
+  // Ctrl-C: take the GIL (held already on the callable path) and ask Python.
+  o.poll = [] {
+    py::gil_scoped_acquire gil;
+    if (PyErr_CheckSignals() != 0) throw py::error_already_set();
+  };
+  o.poll_interval = 2048;
+
+  const bool callable = !is_torque_input(torques) && !py::isinstance<py::sequence>(torques) &&
+                        !py::isinstance<py::array>(torques) && PyCallable_Check(torques.ptr());
+  std::unique_ptr<JointTorques> sources;
+  std::vector<std::string> described;
+  if (callable) {
+    sources = std::make_unique<JointTorques>(n, wrap_callable(torques.cast<py::function>(), n));
+    described.push_back("callable " + std::string(py::repr(torques)));
+  } else {
+    const std::vector<double> times = output_times(t_end, dt, record_every);  // checks t_end, dt, record_every
+    sources = std::make_unique<JointTorques>(to_inputs(torques, n, times));
+    for (const auto& input : sources->inputs()) described.push_back(describe(input));
+  }
+
+  Trajectory tr;
+  if (callable) {
+    tr = simulate(model, *sources, o);
+  } else {
+    py::gil_scoped_release release;
+    tr = simulate(model, *sources, o);
+  }
+  py::dict d;
+  d["t"] = to_numpy(std::move(tr.t));
+  d["q"] = to_numpy(std::move(tr.q));
+  d["qd"] = to_numpy(std::move(tr.qd));
+  d["tau"] = to_numpy(std::move(tr.tau));
+  d["energy"] = to_numpy(std::move(tr.energy));
+  d["end_effector"] = to_numpy(std::move(tr.end_effector));
+  d["tip_deflections"] = to_numpy(std::move(tr.tip_deflections));
+  d["method"] = tr.method;
+  d["dt"] = tr.dt;
+  d["t_end"] = t_end;
+  d["record_every"] = tr.record_every;
+  d["rtol"] = tr.rtol;
+  d["atol"] = tr.atol;
+  d["steps"] = tr.steps;
+  d["rejected_steps"] = tr.rejected_steps;
+  d["evaluations"] = tr.evaluations;
+  d["torques"] = described;
+  return d;
+}
+
+// Common methods of the profile classes: validation at construction,
+// vectorised evaluation, breakpoints, repr, equality, pickling.
+template <class T, class State, class FromState>
+py::class_<T> profile_class(py::module_& m, const char* name, const char* doc, State state, FromState from_state) {
+  py::class_<T> c(m, name, doc);
+  c.def_property_readonly(
+       "breakpoints", [](const T& p) { return breakpoints(TorqueInput(p)); },
+       "Times [s] where the value or its slope jumps (the adaptive integrator stops on them).")
+      .def("__repr__", [](const T& p) { return describe(TorqueInput(p)); })
+      .def(py::pickle(state, from_state));
+  return c;
+}
+
+template <class T>
+void add_call(py::class_<T>& c) {
+  c.def(
+      "__call__",
+      [](const T& p, const py::object& t) -> py::object {
+        if (is_number(t)) return py::float_(profile_value(p, t.cast<double>()));
+        Array ta = Array::ensure(t);
+        if (!ta) throw py::value_error("t must be a number or an array of times");
+        py::array_t<double> out(std::vector<py::ssize_t>(ta.shape(), ta.shape() + ta.ndim()));
+        auto* o = out.mutable_data();
+        for (py::ssize_t k = 0; k < ta.size(); ++k) o[k] = profile_value(p, ta.data()[k]);
+        return std::move(out);
+      },
+      py::arg("t"), "Torque [N m] at time(s) t [s]: a float, or an array shaped like t.");
+}
+
+template <class T>
+T checked(T p, const char* name) {
+  validate(TorqueInput(p), name);
+  return p;
+}
+
+}  // namespace
+
+void bind_simulate(py::module_& m) {
+  auto constant = profile_class<Constant>(
+      m, "Constant", "Constant(value): τ = value [N m] at all times.",
+      [](const Constant& p) { return py::make_tuple(p.value); },
+      [](const py::tuple& s) { return Constant{s[0].cast<double>()}; });
+  constant.def(py::init([](double v) { return checked(Constant{v}, "Constant"); }), py::arg("value"))
+      .def_readonly("value", &Constant::value);
+  add_call(constant);
+
+  auto step = profile_class<Step>(
+      m, "Step", "Step(amplitude, time=0.0): τ = 0 for t < time, amplitude [N m] from time [s] on.",
+      [](const Step& p) { return py::make_tuple(p.amplitude, p.time); },
+      [](const py::tuple& s) { return Step{s[0].cast<double>(), s[1].cast<double>()}; });
+  step.def(py::init([](double a, double t) { return checked(Step{a, t}, "Step"); }), py::arg("amplitude"),
+           py::arg("time") = 0.0)
+      .def_readonly("amplitude", &Step::amplitude)
+      .def_readonly("time", &Step::time);
+  add_call(step);
+
+  auto bang = profile_class<BangBang>(
+      m, "BangBang",
+      R"(BangBang(amplitude, switch_time, end_time, start_time=0.0): τ = +amplitude on
+[start_time, switch_time), −amplitude on [switch_time, end_time), 0 elsewhere [N m, s].
+switch_time − start_time = end_time − switch_time gives a rest-to-rest pulse with zero net impulse.)",
+      [](const BangBang& p) { return py::make_tuple(p.amplitude, p.switch_time, p.end_time, p.start_time); },
+      [](const py::tuple& s) {
+        return BangBang{s[0].cast<double>(), s[1].cast<double>(), s[2].cast<double>(), s[3].cast<double>()};
+      });
+  bang.def(py::init([](double a, double sw, double end, double start) {
+             return checked(BangBang{a, sw, end, start}, "BangBang");
+           }),
+           py::arg("amplitude"), py::arg("switch_time"), py::arg("end_time"), py::arg("start_time") = 0.0)
+      .def_readonly("amplitude", &BangBang::amplitude)
+      .def_readonly("switch_time", &BangBang::switch_time)
+      .def_readonly("end_time", &BangBang::end_time)
+      .def_readonly("start_time", &BangBang::start_time);
+  add_call(bang);
+
+  auto sine = profile_class<Sine>(
+      m, "Sine",
+      "Sine(amplitude, frequency_hz, phase=0.0, offset=0.0): τ = offset + amplitude sin(2π frequency_hz t + phase).",
+      [](const Sine& p) { return py::make_tuple(p.amplitude, p.frequency_hz, p.phase, p.offset); },
+      [](const py::tuple& s) {
+        return Sine{s[0].cast<double>(), s[1].cast<double>(), s[2].cast<double>(), s[3].cast<double>()};
+      });
+  sine.def(py::init([](double a, double f, double ph, double off) { return checked(Sine{a, f, ph, off}, "Sine"); }),
+           py::arg("amplitude"), py::arg("frequency_hz"), py::arg("phase") = 0.0, py::arg("offset") = 0.0)
+      .def_readonly("amplitude", &Sine::amplitude)
+      .def_readonly("frequency_hz", &Sine::frequency_hz)
+      .def_readonly("phase", &Sine::phase)
+      .def_readonly("offset", &Sine::offset);
+  add_call(sine);
+
+  auto table = profile_class<Table>(
+      m, "Table",
+      R"(Table(times, values): piecewise linear through the points (times strictly increasing [s],
+values [N m]); held at the first value before times[0] and at the last after times[-1].)",
+      [](const Table& p) { return py::make_tuple(p.times, p.values); },
+      [](const py::tuple& s) { return Table{s[0].cast<std::vector<double>>(), s[1].cast<std::vector<double>>()}; });
+  table.def(py::init([](const Array& times, const Array& values) {
+              if (times.ndim() != 1) throw py::value_error("Table.times must be a 1-D array of times");
+              if (values.ndim() != 1) throw py::value_error("Table.values must be a 1-D array of torques");
+              Table t{{times.data(), times.data() + times.size()}, {values.data(), values.data() + values.size()}};
+              return checked(std::move(t), "Table");
+            }),
+            py::arg("times"), py::arg("values"))
+      .def_property_readonly("times", [](const Table& t) { return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(t.times.data(), t.times.size())); })
+      .def_property_readonly("values", [](const Table& t) { return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(t.values.data(), t.values.size())); });
+  add_call(table);
+
+  auto pd = profile_class<JointPD>(
+      m, "JointPD",
+      R"(JointPD(kp, kd, target=0.0, feedforward=None, joint=None): a joint PD controller,
+τ = kp (target − θ_j) − kd θ̇_j + feedforward(t) [N m], with kp [N m/rad] >= 0,
+kd [N m s/rad] >= 0, target [rad]; feedforward a time profile or a number. θ_j is
+the joint the controller drives (its position in the torques list) unless `joint` is given.
+High gains stiffen the system: keep kd·dt/J and dt·sqrt(kp/J) small for fixed steps.)",
+      [](const JointPD& p) {
+        py::object ff = p.feedforward ? py::cast(*p.feedforward) : py::none();
+        return py::make_tuple(p.kp, p.kd, p.target, ff, p.joint);
+      },
+      [](const py::tuple& s) {
+        JointPD p{s[0].cast<double>(), s[1].cast<double>(), s[2].cast<double>(), std::nullopt, s[4].cast<int>()};
+        if (!s[3].is_none()) p.feedforward = s[3].cast<TorqueProfile>();
+        return p;
+      });
+  pd.def(py::init([](double kp, double kd, double target, const py::object& ff, const py::object& joint) {
+           JointPD p{kp, kd, target, std::nullopt, -1};
+           if (!ff.is_none()) p.feedforward = to_profile(ff, "JointPD.feedforward");
+           if (!joint.is_none()) {
+             p.joint = joint.cast<int>();
+             if (p.joint < 0) throw py::value_error("JointPD.joint = " + std::to_string(p.joint) +
+                                                    " is invalid: expected a joint index >= 0 or None");
+           }
+           return checked(std::move(p), "JointPD");
+         }),
+         py::arg("kp"), py::arg("kd"), py::arg("target") = 0.0, py::arg("feedforward") = py::none(),
+         py::arg("joint") = py::none())
+      .def_readonly("kp", &JointPD::kp)
+      .def_readonly("kd", &JointPD::kd)
+      .def_readonly("target", &JointPD::target)
+      .def_property_readonly("feedforward", [](const JointPD& p) -> py::object {
+        return p.feedforward ? py::cast(*p.feedforward) : py::none();
+      })
+      .def_property_readonly("joint", [](const JointPD& p) -> py::object {
+        return p.joint >= 0 ? py::cast(p.joint) : py::none();
+      });
+  pd.def(
+      "__call__",
+      [](const JointPD& p, double t, const Array& q, const Array& qd) {
+        const int j = p.joint >= 0 ? p.joint : 0;
+        if (q.ndim() != 1 || qd.ndim() != 1 || q.size() <= j || qd.size() <= j)
+          throw py::value_error("q and qd must be 1-D arrays with more than " + std::to_string(j) + " entries");
+        return torque_value(TorqueInput(p), t, Eigen::Map<const Eigen::VectorXd>(q.data(), q.size()),
+                            Eigen::Map<const Eigen::VectorXd>(qd.data(), qd.size()));
+      },
+      py::arg("t"), py::arg("q"), py::arg("qd"),
+      "Torque [N m] at time t for the state (q, qd) (joint = 0 unless set explicitly).");
+
+  m.def("output_times", [](double t_end, double dt, int record_every) {
+          std::vector<double> t = output_times(t_end, dt, record_every);
+          return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(t.data(), t.size()));
+        },
+        py::arg("t_end"), py::arg("dt"), py::arg("record_every") = 1,
+        R"(The times [s] at which simulate() records the state: every record_every-th step of the
+grid k·dt (k = 0 … round(t_end/dt)) and t_end itself. Torque arrays are sampled at these times.)");
+
+  m.def("stable_step", [](const BoundArm& arm, const std::string& method) {
+          return stable_step_limit(method_from_name(method), arm.model.max_angular_frequency());
+        },
+        py::arg("arm"), py::arg("method") = "rk4",
+        "Largest stable fixed step [s] for the arm's highest mode: 2.78/ω_max (rk4), 2/ω_max "
+        "(semi_implicit_euler), inf (dopri5).");
+
+  m.def("simulate", &run, py::arg("arm"), py::arg("torques"), py::arg("t_end"), py::arg("dt"),
+        py::arg("q0") = py::none(), py::arg("qd0") = py::none(), py::arg("method") = "rk4",
+        py::arg("record_every") = 1, py::arg("rtol") = 1e-8, py::arg("atol") = 1e-10,
+        py::arg("check_stability") = true,
+        "Low-level simulate: returns a dict of arrays and run information (use flexarm.simulate).");
+}
+
+}  // namespace flexarm::python

@@ -21,6 +21,13 @@ cmake -S . -B build/cpp -DCMAKE_BUILD_TYPE=Release -DFLEXARM_BUILD_TESTS=ON -DFL
 cmake --build build/cpp -j "$JOBS"
 ctest --test-dir build/cpp --output-on-failure -j "$JOBS"
 
+echo "== C++ unit tests under AddressSanitizer and UndefinedBehaviorSanitizer"
+cmake -S . -B build/cpp-sanitize -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFLEXARM_BUILD_TESTS=ON -DFLEXARM_SANITIZE=ON \
+      -DCMAKE_PREFIX_PATH="$PURELIB"
+cmake --build build/cpp-sanitize -j "$JOBS" --target flexarm_tests
+ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+  ctest --test-dir build/cpp-sanitize --output-on-failure -j "$JOBS"
+
 echo "== C++ consumer example against an installed flexarm"
 rm -rf build/install build/consumer
 cmake --install build/cpp --prefix build/install --component dev

@@ -189,7 +189,8 @@ def fe_arm_matrices(
     free: base pinned (w = 0, slope free), each joint a hinge: separate slope
     DOFs on the two sides of a joint; hub i's inertia on the distal (link i) side,
     i.e. the rotation of link i's frame at its joint.
-    Returns (K, M) with the constrained DOFs removed.
+    Returns (K, M) with the constrained DOFs removed, the kept DOF indices, the
+    total DOF count and the elements as (h, EI, DOF indices) for _strain_energy.
     """
     if joints not in ("locked", "free"):
         raise ValueError("joints must be 'locked' or 'free'")
@@ -224,19 +225,42 @@ def fe_arm_matrices(
     if joints == "locked":
         fixed.append(rot_idx(0, 0))
     keep = np.setdiff1d(np.arange(n_dof), fixed)
-    return K[np.ix_(keep, keep)], M[np.ix_(keep, keep)]
+    elements = [
+        (links[i][0] / ne, links[i][2], [w_idx(i, e), rot_idx(i, e), w_idx(i, e + 1), rot_idx(i, e + 1)])
+        for i in range(n)
+        for e in range(ne)
+    ]
+    return K[np.ix_(keep, keep)], M[np.ix_(keep, keep)], keep, n_dof, elements
+
+
+def _strain_energy(V, elements):
+    """Σ_e ∫EI w''² dx of the columns of V (full DOF vectors), element by element:
+    the Hermite curvature is linear in an element, w''(a) = ca, w''(b) = cb."""
+    total = 0.0
+    for h, EI, (wa, ra, wb, rb) in elements:
+        dw = V[wb] - V[wa]
+        ca = (6.0 * dw - h * (4.0 * V[ra] + 2.0 * V[rb])) / h**2
+        cb = (-6.0 * dw + h * (2.0 * V[ra] + 4.0 * V[rb])) / h**2
+        total = total + EI * h * (ca * ca + ca * cb + cb * cb) / 3.0
+    return total
 
 
 def fe_arm_frequencies(links, hubs, payload=(0.0, 0.0), joints="locked", elements_per_link=40, count=4):
     """Natural frequencies [Hz] of the straight arm from fe_arm_matrices. For
-    joints="free" the n zero roots of the mechanism are dropped."""
-    K, M = fe_arm_matrices(links, hubs, payload, joints, elements_per_link)
+    joints="free" the n zero roots of the mechanism are dropped. As in
+    fe_beam_frequencies, the frequencies are the Rayleigh quotients of eigh's
+    eigenvectors with the strain energy summed element by element."""
+    K, M, keep, n_dof, elements = fe_arm_matrices(links, hubs, payload, joints, elements_per_link)
     skip = len(links) if joints == "free" else 0
-    w2 = scipy.linalg.eigh(K, M, eigvals_only=True, subset_by_index=[0, skip + count - 1])
+    w2, V = scipy.linalg.eigh(K, M, subset_by_index=[0, skip + count - 1])
     if skip:
         # the mechanism roots must really be (numerically) zero
         assert np.all(np.abs(w2[:skip]) < 1e-6 * w2[skip]), w2[: skip + 1]
-    return np.sqrt(w2[skip:]) / (2.0 * math.pi)
+    V = V[:, skip:]
+    full = np.zeros((n_dof, V.shape[1]))
+    full[keep] = V
+    kinetic = np.einsum("ik,ij,jk->k", V, M, V)
+    return np.sqrt(_strain_energy(full, elements) / kinetic) / (2.0 * math.pi)
 
 
 # ---------------------------------------------------------------------------

@@ -143,6 +143,9 @@ SIMULATION_FIELDS: dict[str, Field] = {
     "method": Field("str", "", doc="integrator name, as flexarm.simulate's `method`"),
     "q0": Field("float_list", "", doc="initial q, length arm.dof"),
     "qd0": Field("float_list", "", doc="initial q̇, length arm.dof"),
+    "record_every": Field("int", "", doc="record every k-th step (>= 1)"),
+    "rtol": Field("positive", "", doc="relative tolerance of dopri5"),
+    "atol": Field("positive", "", doc="absolute tolerance of dopri5"),
 }
 TOP_FIELDS: dict[str, Field] = {
     "name": Field("str"),

@@ -1,0 +1,587 @@
+"""The ``flexarm`` command line (click). Also runs as ``python -m flexarm``.
+
+MODEL is a model file (.toml) or a preset name (``flexarm presets``). Tables
+go to standard output (``--format text|markdown|latex|csv``); progress bars,
+notes and errors to standard error. Exit status: 0 on success, 2 with a
+one-line message on bad input (a malformed model file, a bad option).
+"""
+
+from __future__ import annotations
+
+import inspect
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import click
+import numpy as np
+
+from . import __version__
+from .model_file import TORQUE_TYPES, ModelFileError
+
+TABLE_FORMATS = ["text", "markdown", "latex", "csv"]
+DEFAULT_T_END = 2.0  # [s] when neither the model nor the command line gives one
+
+
+class InputError(click.ClickException):
+    """Bad input from the user: exit status 2, one line."""
+
+    exit_code = 2
+
+    def __init__(self, message: str):
+        super().__init__(message)
+        self.ctx = click.get_current_context(silent=True)
+
+
+class _Cli(click.Group):
+    """A group whose errors are one line on stderr: ``flexarm <command>: error: ...``."""
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        try:
+            rv = super().main(args, prog_name or "flexarm", complete_var, standalone_mode=False, **extra)
+        except click.ClickException as err:
+            ctx = getattr(err, "ctx", None)
+            where = ctx.command_path if ctx is not None else "flexarm"
+            message = " ".join(err.format_message().split())
+            hint = f" (see {where} --help)" if isinstance(err, click.UsageError) else ""
+            click.echo(f"{where}: error: {message}{hint}", err=True)
+            sys.exit(err.exit_code)
+        except click.exceptions.Abort:
+            click.echo("flexarm: aborted", err=True)
+            sys.exit(1)
+        sys.exit(rv if isinstance(rv, int) else 0)
+
+
+def _input_errors(fn):
+    """Turn ModelFileError / ValueError (bad input, named by the core) into exit status 2."""
+    import functools
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except (ModelFileError, ValueError) as err:
+            raise InputError(" ".join(str(err).split())) from err
+
+    return wrapper
+
+
+def _quiet_option(fn):
+    return click.option("-q", "--quiet", is_flag=True, help="No progress bars or notes (tables and files only).")(fn)
+
+
+def _is_quiet(quiet: bool) -> bool:
+    ctx = click.get_current_context()
+    root = ctx.find_root()
+    return bool(quiet or (root.obj or {}).get("quiet"))
+
+
+def _note(quiet: bool, text: str) -> None:
+    if not quiet:
+        click.echo(text, err=True)
+
+
+def _format_option(fn):
+    return click.option("--format", "fmt", type=click.Choice(TABLE_FORMATS), default="text", show_default=True,
+                        help="Table format on standard output.")(fn)
+
+
+def _load(model: str):
+    from .model_file import load_model
+
+    return load_model(model)
+
+
+def _echo_table(table, fmt: str, title: str | None = None, quiet: bool = False) -> None:
+    from .analysis import format_table
+
+    if title and fmt == "text" and not quiet:
+        click.echo(title)
+    click.echo(format_table(table, fmt), nl=False)
+
+
+class _Progress:
+    """tqdm bar on stderr, shown only for work that lasts over a second.
+
+    With ``total`` it counts steps; without, it shows the elapsed time of one
+    long call (updated from a thread while the C++ core runs).
+    """
+
+    def __init__(self, quiet: bool, desc: str, total: int | None = None, unit: str = "step"):
+        from tqdm.auto import tqdm
+
+        self._bar = tqdm(total=total, desc=desc, unit=unit, disable=quiet, file=sys.stderr, leave=False,
+                         delay=1.0, bar_format=None if total else "{desc}: {elapsed}")
+        self._stop = threading.Event()
+        self._thread = None
+        if total is None and not quiet:
+            self._thread = threading.Thread(target=self._tick, daemon=True)
+
+    def _tick(self):
+        while not self._stop.wait(0.25):
+            self._bar.refresh()
+
+    def update(self, k: int = 1):
+        self._bar.update(k)
+
+    def __enter__(self):
+        if self._thread is not None:
+            self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+        self._bar.close()
+        return False
+
+
+# ---------------------------------------------------------------------------
+# Simulation glue (flexarm.simulate is the C++ loop; this only gathers settings)
+# ---------------------------------------------------------------------------
+
+
+def _torques_for(model, torque_options: tuple[str, ...], quiet: bool):
+    from .model_file import make_torques, parse_torque_option
+
+    n = model.arm.n_links
+    if torque_options:
+        if len(torque_options) != n:
+            raise InputError(f"--torque given {len(torque_options)} times for {n} joints: "
+                             f"give one --torque per joint, in joint order")
+        specs = [parse_torque_option(t, "--torque", f"torques[{i}]") for i, t in enumerate(torque_options)]
+        return specs, make_torques(specs, "--torque")
+    if model.torques is not None:
+        return model.torques, model.make_torques()
+    _note(quiet, "note: no --torque and no [[torques]] in the model: every joint at zero torque")
+    specs = [{"type": "constant", "value": 0.0} for _ in range(n)]
+    return specs, make_torques(specs, "<default>")
+
+
+def run_simulation(model, torques, t_end=None, dt=None, method=None, record_every=None, quiet=True):
+    """flexarm.simulate with the model's [simulation] settings overridden by the given ones."""
+    import flexarm
+
+    if not hasattr(flexarm, "simulate"):
+        raise click.ClickException("flexarm.simulate is not available in this build")
+    settings = dict(model.simulation)
+    for key, value in (("t_end", t_end), ("dt", dt), ("method", method), ("record_every", record_every)):
+        if value is not None:
+            settings[key] = value
+    settings.setdefault("method", "rk4")
+    if "t_end" not in settings:
+        settings["t_end"] = DEFAULT_T_END
+        _note(quiet, f"note: no --t-end and no [simulation] t_end in the model: t_end = {DEFAULT_T_END:g} s")
+    if "dt" not in settings:
+        # Half the stability limit of the highest mode, at most 1 ms (output spacing for dopri5).
+        limit = float(flexarm.stable_step(model.arm, settings["method"]))
+        settings["dt"] = float(min(1e-3, 0.5 * limit))
+        _note(quiet, f"note: no --dt and no [simulation] dt in the model: dt = {settings['dt']:.3g} s")
+    params = inspect.signature(flexarm.simulate).parameters
+    kwargs = {k: v for k, v in settings.items() if k in params}
+    for k in ("q0", "qd0"):
+        if k in kwargs:
+            kwargs[k] = np.asarray(kwargs[k], dtype=float)
+    with _Progress(quiet, "simulating"):
+        traj = flexarm.simulate(model.arm, torques, **kwargs)
+    return traj, settings
+
+
+def save_trajectory(traj, arm, path: Path, model_toml: str | None = None) -> Path:
+    """Write a trajectory to .npz (arrays, plus the model as TOML text) or .csv (one row per sample)."""
+    from . import analysis as an
+
+    suffix = path.suffix.lower()
+    if suffix not in (".npz", ".csv"):
+        raise InputError(f"--out {path}: expected a file name ending in .npz or .csv")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if hasattr(traj, "save"):  # flexarm.Trajectory: its own format, read back by Trajectory.load
+        if model_toml is not None and hasattr(traj, "metadata"):
+            traj.metadata["model_toml"] = model_toml
+        return traj.save(path)
+    tr = an.as_trajectory(traj)
+    w = an.tip_deflections(arm, tr)
+    ee = an.end_effector_path(arm, tr)
+    e = an.energies(arm, tr)
+    if suffix == ".npz":
+        arrays = dict(t=tr.t, q=tr.q, qd=tr.qd, tip_deflections=w, end_effector=ee, energy=e)
+        if tr.tau is not None:
+            arrays["tau"] = tr.tau
+        if model_toml is not None:
+            arrays["model_toml"] = np.array(model_toml)
+        np.savez(path, **arrays)
+    elif suffix == ".csv":
+        import pandas as pd
+
+        cols: dict[str, Any] = {"t [s]": tr.t}
+        for k in range(tr.q.shape[1]):
+            cols[f"q[{k}]"] = tr.q[:, k]
+        for k in range(tr.qd.shape[1]):
+            cols[f"qd[{k}]"] = tr.qd[:, k]
+        if tr.tau is not None:
+            for k in range(tr.tau.shape[1]):
+                cols[f"tau[{k}] [N m]"] = tr.tau[:, k]
+        for k in range(w.shape[1]):
+            cols[f"tip[{k}] [m]"] = w[:, k]
+        cols["ee_x [m]"], cols["ee_y [m]"] = ee[:, 0], ee[:, 1]
+        cols["T [J]"], cols["U [J]"] = e[:, 0], e[:, 1]
+        pd.DataFrame(cols).to_csv(path, index=False, float_format="%.10g")
+    return path
+
+
+def write_figures(traj, arm, directory: Path, fmt: str = "png", quiet: bool = True, psd_signal: str = "tip[0]"):
+    """The standard figures of a run into a directory; returns their paths."""
+    from . import analysis as an
+    from . import plots
+
+    directory.mkdir(parents=True, exist_ok=True)
+    res = an.resonance_table(traj, arm, psd_signal)
+    jobs = [
+        ("hub_angles", lambda p: plots.plot_hub_angles(traj, p)),
+        ("tip_deflections", lambda p: plots.plot_tip_deflections(traj, arm, p)),
+        ("end_effector", lambda p: plots.plot_end_effector_path(traj, arm, p)),
+        ("torques", lambda p: plots.plot_torques(traj, p)),
+        ("energy", lambda p: plots.plot_energy(traj, arm, p)),
+        ("psd", lambda p: plots.plot_psd(res["f"], res["psd"], {"joints locked": res["table"]["locked [Hz]"],
+                                                                "joints free": res["table"]["free [Hz]"]},
+                                         res["peaks"], p, unit=res["unit"], label=psd_signal)),
+        ("snapshots", lambda p: plots.plot_snapshots(traj, arm, p)),
+        ("mode_shapes", lambda p: plots.plot_mode_shapes(arm, p)),
+    ]
+    paths = []
+    with _Progress(quiet, "figures", total=len(jobs), unit="fig") as bar:
+        for name, job in jobs:
+            p = directory / f"{name}.{fmt}"
+            job(p)
+            paths.append(p)
+            bar.update()
+    return paths
+
+
+# ---------------------------------------------------------------------------
+# Commands
+# ---------------------------------------------------------------------------
+
+
+@click.group(name="flexarm", cls=_Cli, context_settings={"help_option_names": ["-h", "--help"]})
+@click.option("-q", "--quiet", is_flag=True, help="No progress bars or notes, for every command.")
+@click.version_option(version=__version__, prog_name="flexarm", message="%(prog)s %(version)s")
+@click.pass_context
+def cli(ctx, quiet):
+    """Dynamics of planar robot arms with flexible links.
+
+    MODEL is a TOML model file or a preset name (see `flexarm presets`).
+    """
+    ctx.obj = {"quiet": quiet}
+
+
+@cli.command()
+@_format_option
+@_quiet_option
+def presets(fmt, quiet):
+    """List the built-in model presets."""
+    import pandas as pd
+
+    from .presets import list_presets, preset_path
+
+    rows = []
+    for name in list_presets():
+        model = _load(name)
+        arm = model.arm
+        rows.append({"name": name, "links": arm.n_links,
+                     "modes": "+".join(str(arm.mode_count(i)) for i in range(arm.n_links)),
+                     "description": model.description, "file": preset_path(name).name})
+    _echo_table(pd.DataFrame(rows, columns=["name", "links", "modes", "description", "file"]), fmt)
+
+
+@cli.command()
+@click.argument("model")
+@_format_option
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path),
+              help="Also save the mode shapes figure (.png, .svg or .pdf).")
+@_quiet_option
+@_input_errors
+def modes(model, fmt, plot_path, quiet):
+    """Modes of each link: λ = βl, frequencies and the tip body each link sees."""
+    from .analysis import mode_table
+
+    quiet = _is_quiet(quiet)
+    m = _load(model)
+    _echo_table(mode_table(m.arm), fmt, f"# {m.name}: link modes (clamped, with tip body)", quiet)
+    if plot_path is not None:
+        from .plots import plot_mode_shapes
+
+        plot_mode_shapes(m.arm, plot_path)
+        _note(quiet, f"wrote {plot_path}")
+
+
+@cli.command()
+@click.argument("model")
+@click.option("--joints", type=click.Choice(["locked", "free", "both"]), default="both", show_default=True,
+              help="Joints locked (M_δδ, K_δδ) or free (full M, K).")
+@click.option("--q", "q_values", help="Configuration q as comma-separated numbers (default: straight arm).")
+@_format_option
+@_quiet_option
+@_input_errors
+def frequencies(model, joints, q_values, fmt, quiet):
+    """Natural frequencies [Hz] of the assembled arm at a configuration."""
+    import pandas as pd
+
+    from .analysis import natural_frequency_table
+
+    quiet = _is_quiet(quiet)
+    m = _load(model)
+    q = None
+    if q_values:
+        try:
+            q = np.array([float(x) for x in q_values.split(",")])
+        except ValueError:
+            raise InputError(f"--q {q_values!r}: expected {m.arm.dof} comma-separated numbers") from None
+        if q.size != m.arm.dof:
+            raise InputError(f"--q has {q.size} values: expected arm.dof = {m.arm.dof} (joint angles, then modes)")
+    table = natural_frequency_table(m.arm, q)
+    if joints != "both":
+        table = pd.DataFrame({"mode": table["mode"], f"{joints} [Hz]": table[f"{joints} [Hz]"]})
+    where = "straight arm" if q is None else "q = (" + ", ".join(f"{x:g}" for x in q) + ")"
+    _echo_table(table, fmt, f"# {m.name}: natural frequencies, {where}", quiet)
+
+
+torque_help = ("Torque of one joint, once per joint in order: TYPE[:key=value,...] with TYPE one of "
+               + ", ".join(TORQUE_TYPES) + "; e.g. bang-bang:amplitude=0.5,switch_time=0.5,end_time=1. "
+               "Default: the model's [[torques]].")
+
+
+@cli.command()
+@click.argument("model")
+@click.option("--torque", "torque_options", multiple=True, metavar="SPEC", help=torque_help)
+@click.option("--t-end", type=float, help="End time [s] (default: the model's [simulation] t_end).")
+@click.option("--dt", type=float, help="Time step [s] (output spacing for dopri5).")
+@click.option("--method", type=click.Choice(["rk4", "semi_implicit_euler", "euler", "dopri5", "rk45"]),
+              help="Integrator (default: the model's, else rk4).")
+@click.option("--record-every", type=int, help="Record every k-th step.")
+@click.option("--out", "out_path", type=click.Path(dir_okay=False, path_type=Path),
+              help="Save the trajectory (.npz or .csv).")
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path),
+              help="Save the response figure (.png, .svg or .pdf).")
+@click.option("--figures", "figures_dir", type=click.Path(file_okay=False, path_type=Path),
+              help="Write all standard figures (angles, deflections, path, torques, energy, PSD, snapshots).")
+@click.option("--animate", "anim_path", type=click.Path(dir_okay=False, path_type=Path),
+              help="Write an animation (.gif; .mp4 needs ffmpeg).")
+@_format_option
+@_quiet_option
+@_input_errors
+def simulate(model, torque_options, t_end, dt, method, record_every, out_path, plot_path, figures_dir, anim_path,
+             fmt, quiet):
+    """Simulate the arm under joint torques and print summary statistics."""
+    from .analysis import summary_statistics
+    from .model_file import dumps_toml
+
+    quiet = _is_quiet(quiet)
+    m = _load(model)
+    specs, torques = _torques_for(m, torque_options, quiet)
+    traj, settings = run_simulation(m, torques, t_end, dt, method, record_every, quiet)
+    _echo_table(summary_statistics(traj, m.arm), fmt, f"# {m.name}: simulation summary", quiet)
+    if out_path is not None:
+        data = m.to_dict()
+        data["torques"] = specs
+        data["simulation"] = {k: v for k, v in settings.items()}
+        save_trajectory(traj, m.arm, out_path, dumps_toml(data))
+        _note(quiet, f"wrote {out_path}")
+    if plot_path is not None:
+        from .plots import plot_response
+
+        plot_response(traj, m.arm, plot_path, title=f"{m.name}: response")
+        _note(quiet, f"wrote {plot_path}")
+    if figures_dir is not None:
+        paths = write_figures(traj, m.arm, figures_dir, quiet=quiet)
+        _note(quiet, f"wrote {len(paths)} figures to {figures_dir}")
+    if anim_path is not None:
+        from .plots import animate
+
+        try:
+            with _Progress(quiet, "animating"):
+                animate(traj, m.arm, anim_path)
+        except RuntimeError as err:
+            raise InputError(str(err)) from err
+        _note(quiet, f"wrote {anim_path}")
+
+
+@cli.command()
+@click.argument("model")
+@click.option("--max-modes", type=click.IntRange(1, 20), default=8, show_default=True,
+              help="Largest number of modes per link.")
+@click.option("--joints", type=click.Choice(["locked", "free"]), default="locked", show_default=True)
+@click.option("--count", type=click.IntRange(1, 40), help="Frequencies to tabulate (default 2 × links).")
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path), help="Save the figure.")
+@_format_option
+@_quiet_option
+@_input_errors
+def convergence(model, max_modes, joints, count, plot_path, fmt, quiet):
+    """Arm frequencies as the modes per link grow from 1 to --max-modes."""
+    from .analysis import mode_convergence
+
+    quiet = _is_quiet(quiet)
+    m = _load(model)
+    with _Progress(quiet, "mode counts", total=max_modes, unit="count") as bar:
+        table = mode_convergence(m.arm, range(1, max_modes + 1), joints, count, progress=bar.update)
+    _echo_table(table, fmt, f"# {m.name}: frequencies vs modes per link (joints {joints}, straight arm)", quiet)
+    if plot_path is not None:
+        from .plots import plot_mode_convergence
+
+        plot_mode_convergence(table, plot_path)
+        _note(quiet, f"wrote {plot_path}")
+
+
+@cli.command("payload-sweep")
+@click.argument("model")
+@click.option("--masses", default="0,0.05,0.1,0.2,0.5,1,2", show_default=True,
+              help="Payload masses [kg], comma-separated.")
+@click.option("--joints", type=click.Choice(["locked", "free"]), default="locked", show_default=True)
+@click.option("--count", type=click.IntRange(1, 40), help="Frequencies to tabulate (default 2 × links).")
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path), help="Save the figure.")
+@_format_option
+@_quiet_option
+@_input_errors
+def payload_sweep(model, masses, joints, count, plot_path, fmt, quiet):
+    """Arm frequencies against the payload mass (payload inertia kept)."""
+    from .analysis import payload_sweep as sweep
+
+    quiet = _is_quiet(quiet)
+    m = _load(model)
+    try:
+        values = [float(x) for x in masses.split(",") if x.strip()]
+    except ValueError:
+        raise InputError(f"--masses {masses!r}: expected comma-separated numbers [kg]") from None
+    with _Progress(quiet, "payloads", total=len(values), unit="mass") as bar:
+        table = sweep(m.arm, values, joints, count, progress=bar.update)
+    _echo_table(table, fmt, f"# {m.name}: frequencies vs payload (joints {joints}, straight arm)", quiet)
+    if plot_path is not None:
+        from .plots import plot_payload_sweep
+
+        plot_payload_sweep(table, plot_path)
+        _note(quiet, f"wrote {plot_path}")
+
+
+@cli.command()
+@click.argument("model")
+@click.option("--outputs", type=click.Choice(["state", "joints", "tips"]), default="tips", show_default=True,
+              help="Rows of C: the full state, the hub angles, or hub angles and tip deflections.")
+@click.option("--out", "out_path", type=click.Path(dir_okay=False, path_type=Path), required=True,
+              help="Write A, B, C, D (.npz).")
+@_quiet_option
+@_input_errors
+def linearize(model, outputs, out_path, quiet):
+    """Linear state-space model about the straight arm at rest (A, B, C, D to .npz)."""
+    from .analysis import state_space
+
+    quiet = _is_quiet(quiet)
+    if out_path.suffix.lower() != ".npz":
+        raise InputError(f"--out {out_path}: expected a file name ending in .npz")
+    m = _load(model)
+    ss = state_space(m.arm, outputs=outputs)
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez(out_path, A=ss["A"], B=ss["B"], C=ss["C"], D=ss["D"], state_names=np.array(ss["state_names"]),
+             output_names=np.array(ss["output_names"]))
+    eig = np.linalg.eigvals(ss["A"])
+    click.echo(f"states {ss['A'].shape[0]}, inputs {ss['B'].shape[1]}, outputs {ss['C'].shape[0]}, "
+               f"max |Re λ| {np.max(np.abs(eig.real)):.6g} 1/s, max |Im λ|/2π {np.max(np.abs(eig.imag)) / (2 * np.pi):.6g} Hz")
+    _note(quiet, f"wrote {out_path}")
+
+
+@cli.command(context_settings={"ignore_unknown_options": True, "allow_extra_args": True})
+@click.argument("model")
+@click.option("--out", "out_path", type=click.Path(path_type=Path), help="Passed to flexarm.study as out=.")
+@_format_option
+@_quiet_option
+@click.pass_context
+@_input_errors
+def study(ctx, model, out_path, fmt, quiet):
+    """Rigid vs flexible study of a model (runs flexarm.study).
+
+    Extra --key value options are passed to flexarm.study as keywords
+    (values read as TOML: numbers, strings, [lists]).
+    """
+    import flexarm
+
+    quiet = _is_quiet(quiet)
+    if not hasattr(flexarm, "study"):
+        raise click.ClickException("flexarm.study is not available in this version of flexarm")
+    kwargs = _extra_keywords(ctx.args)
+    if out_path is not None:
+        kwargs["out"] = out_path
+    m = _load(model)
+    params = inspect.signature(flexarm.study).parameters
+    if "progress" in params:
+        kwargs.setdefault("progress", not quiet)
+    with _Progress(quiet, "study"):
+        result = flexarm.study(m.arm if "model" not in params else m, **kwargs)
+    table = getattr(result, "table", result)
+    if hasattr(table, "columns"):
+        _echo_table(table, fmt, f"# {m.name}: rigid vs flexible", quiet)
+    elif result is not None:
+        click.echo(str(result))
+
+
+def _extra_keywords(args: list[str]) -> dict[str, Any]:
+    import tomllib
+
+    out: dict[str, Any] = {}
+    it = iter(args)
+    for a in it:
+        if not a.startswith("--"):
+            raise InputError(f"unexpected argument {a!r}: expected --key value pairs")
+        key, _, value = a[2:].partition("=")
+        if not value:
+            value = next(it, None)
+            if value is None:
+                raise InputError(f"--{key}: expected a value")
+        try:
+            out[key.replace("-", "_")] = tomllib.loads(f"v = {value}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[key.replace("-", "_")] = value
+    return out
+
+
+@cli.command()
+@click.argument("model")
+@click.option("-o", "--output", "out_path", type=click.Path(dir_okay=False, path_type=Path), required=True,
+              help="The HTML file to write.")
+@click.option("--torque", "torque_options", multiple=True, metavar="SPEC", help=torque_help)
+@click.option("--t-end", type=float, help="End time [s].")
+@click.option("--dt", type=float, help="Time step [s].")
+@click.option("--method", type=click.Choice(["rk4", "semi_implicit_euler", "euler", "dopri5", "rk45"]))
+@click.option("--signal", default="tip[0]", show_default=True, help="Signal whose PSD is shown.")
+@click.option("--convergence/--no-convergence", default=True, show_default=True,
+              help="Include the mode-count convergence table (1…8 modes per link).")
+@click.option("--svg", is_flag=True, help="Embed SVG figures instead of PNG.")
+@_quiet_option
+@_input_errors
+def report(model, out_path, torque_options, t_end, dt, method, signal, convergence, svg, quiet):
+    """A self-contained HTML report: modes, frequencies, bang-bang response, PSD."""
+    from .report import build_report
+
+    quiet = _is_quiet(quiet)
+    if out_path.suffix.lower() not in (".html", ".htm"):
+        raise InputError(f"-o {out_path}: expected a file name ending in .html")
+    m = _load(model)
+    specs, torques = _torques_for(m, torque_options, quiet)
+    traj, settings = run_simulation(m, torques, t_end, dt, method, None, quiet)
+    html = build_report(m, traj, specs, settings, signal=signal, convergence=convergence,
+                        figure_format="svg" if svg else "png", quiet=quiet)
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    out_path.write_text(html, encoding="utf-8")
+    _note(quiet, f"wrote {out_path}")
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Console script entry point ``flexarm``."""
+    cli.main(args=argv, prog_name="flexarm")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,149 @@
+"""Self-contained HTML report of a model and one simulation run.
+
+One file, no external resources: figures are embedded as base64 PNG (or
+inline SVG), tables are HTML. Contents: model parameters, link modes, arm
+natural frequencies (joints locked and free), the response to the model's
+torques (the bang-bang manoeuvre of the presets), its PSD with the predicted
+frequencies and the resonance table, summary statistics, mode shapes and,
+optionally, mode-count convergence.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+from datetime import datetime, timezone
+from typing import Any, Sequence
+
+import pandas as pd
+
+from . import __version__
+from . import analysis as an
+from . import plots
+
+__all__ = ["build_report", "figure_html"]
+
+_CSS = """
+body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; max-width: 1100px; margin: 2em auto;
+       padding: 0 1em; color: #222; line-height: 1.45; }
+h1 { font-size: 1.6em; margin-bottom: 0.2em; } h2 { font-size: 1.25em; margin-top: 1.8em;
+     border-bottom: 1px solid #ddd; padding-bottom: 0.2em; }
+table { border-collapse: collapse; margin: 0.6em 0; font-size: 0.9em; }
+th, td { padding: 0.25em 0.7em; border-bottom: 1px solid #e5e5e5; text-align: right; }
+th { background: #f5f5f5; } figure { margin: 1em 0; } figure img, figure svg { max-width: 100%; height: auto; }
+figcaption { font-size: 0.9em; color: #555; } .meta { color: #666; font-size: 0.9em; }
+code, pre { background: #f6f6f6; padding: 0.1em 0.3em; } pre { padding: 0.6em; overflow-x: auto; }
+"""
+
+
+def figure_html(fig, caption: str = "", fmt: str = "png", dpi: int = 110) -> str:
+    """A <figure> with the figure embedded (base64 PNG or inline SVG)."""
+    buf = io.BytesIO()
+    if fmt == "svg":
+        fig.savefig(buf, format="svg")
+        svg = buf.getvalue().decode("utf-8")
+        body = svg[svg.index("<svg"):]  # drop the XML prolog and DOCTYPE
+    elif fmt == "png":
+        fig.savefig(buf, format="png", dpi=dpi)
+        data = base64.b64encode(buf.getvalue()).decode("ascii")
+        body = f'<img alt="{html.escape(caption)}" src="data:image/png;base64,{data}">'
+    else:
+        raise ValueError(f"fmt = {fmt!r} is invalid: expected 'png' or 'svg'")
+    cap = f"<figcaption>{html.escape(caption)}</figcaption>" if caption else ""
+    return f"<figure>{body}{cap}</figure>"
+
+
+def _table(df: pd.DataFrame, digits: int = 6) -> str:
+    return an.format_table(df, "html", digits)
+
+
+def _parameters(model) -> str:
+    arm = model.arm
+    links = pd.DataFrame([{
+        "link": i, "length [m]": l.length, "ρ [kg/m]": l.mass_per_length, "EI [N m²]": l.flexural_rigidity,
+        "modes": l.modes, "ζ": ", ".join(f"{z:g}" for z in l.damping_ratio) or "0",
+        "tip mass [kg]": arm.modes(i).tip_mass, "tip inertia [kg m²]": arm.modes(i).tip_inertia,
+        "override": "yes" if (l.tip_mass is not None or l.tip_inertia is not None) else "no",
+    } for i, l in enumerate(arm.links)])
+    hubs = pd.DataFrame([{"hub": i, "mass [kg]": h.mass, "inertia [kg m²]": h.inertia,
+                          "friction [N m s/rad]": h.friction} for i, h in enumerate(arm.hubs)])
+    p = arm.payload
+    g = arm.gravity
+    return (f"<h3>Links</h3>{_table(links)}<h3>Hubs</h3>{_table(hubs)}"
+            f"<p>Payload: {p.mass:g} kg, {p.inertia:g} kg m². Gravity: ({g[0]:g}, {g[1]:g}) m/s². "
+            f"Degrees of freedom N = {arm.dof}.</p>")
+
+
+def _torque_text(specs: Sequence[dict]) -> str:
+    items = []
+    for i, s in enumerate(specs):
+        params = ", ".join(f"{k} = {v}" for k, v in s.items() if k != "type")
+        items.append(f"<li>joint {i}: <code>{html.escape(s['type'])}</code> ({html.escape(params)})</li>")
+    return "<ul>" + "".join(items) + "</ul>"
+
+
+def build_report(model, traj, torque_specs: Sequence[dict], settings: dict[str, Any], signal: str = "tip[0]",
+                 convergence: bool = True, figure_format: str = "png", quiet: bool = True) -> str:
+    """HTML text of the report for a loaded model (:class:`flexarm.ModelFile`) and its trajectory."""
+    from tqdm.auto import tqdm
+
+    arm = model.arm
+    steps = ["modes", "frequencies", "response", "spectrum", "statistics", "convergence"]
+    bar = tqdm(total=len(steps), desc="report", disable=quiet, leave=False, delay=1.0)
+    parts: list[str] = []
+    fig = lambda f, cap: figure_html(f, cap, figure_format)  # noqa: E731
+
+    parts.append(f"<h2>Model</h2><p>{html.escape(model.description or '')}</p>"
+                 f"<p class='meta'>Source: {html.escape(str(model.source))}</p>{_parameters(model)}")
+
+    parts.append("<h2>Link modes</h2><p>Each link clamped at its joint, with the tip body it sees "
+                 "(MODEL.md §5).</p>" + _table(an.mode_table(arm)))
+    parts.append(fig(plots.plot_mode_shapes(arm), "Mode shapes of each link, unit modal mass."))
+    bar.update()
+
+    parts.append("<h2>Natural frequencies of the arm</h2><p>Straight arm (q = 0): joints locked "
+                 "(M<sub>δδ</sub>, K<sub>δδ</sub>) and free (full M and K).</p>"
+                 + _table(an.natural_frequency_table(arm)))
+    bar.update()
+
+    t_end = float(traj.t[-1]) if hasattr(traj, "t") else float(an.as_trajectory(traj).t[-1])
+    sim = ", ".join(f"{k} = {v}" for k, v in settings.items() if k not in ("q0", "qd0"))
+    method = getattr(traj, "method", settings.get("method", ""))
+    parts.append(f"<h2>Response</h2><p>Torques:</p>{_torque_text(torque_specs)}"
+                 f"<p>Simulation: {html.escape(sim) or 'defaults'}; method {html.escape(str(method))}; "
+                 f"t = 0 … {t_end:g} s.</p>")
+    parts.append(fig(plots.plot_response(traj, arm), "Hub angles, tip deflections, torques and end-effector path."))
+    parts.append(fig(plots.plot_energy(traj, arm), "Kinetic, potential and total energy."))
+    parts.append(fig(plots.plot_snapshots(traj, arm), "The deformed arm at evenly spaced times."))
+    bar.update()
+
+    res = an.resonance_table(traj, arm, signal)
+    parts.append(f"<h2>Spectrum of {html.escape(res['label'])}</h2>"
+                 "<p>Welch PSD; dashed and dotted lines: natural frequencies at the final configuration "
+                 "with the joints locked and free; triangles: resonance peaks found.</p>")
+    parts.append(fig(plots.plot_psd(res["f"], res["psd"], {"joints locked": res["table"]["locked [Hz]"],
+                                                            "joints free": res["table"]["free [Hz]"]},
+                                    res["peaks"], unit=res["unit"], label=signal),
+                     f"PSD of {signal} [{res['unit']}²/Hz]."))
+    parts.append("<h3>Predicted frequencies and the nearest peaks</h3>" + _table(res["table"]))
+    parts.append("<h3>Peaks found</h3>" + _table(res["peaks"]))
+    bar.update()
+
+    parts.append("<h2>Summary statistics</h2>" + _table(an.summary_statistics(traj, arm)))
+    bar.update()
+
+    if convergence:
+        conv = an.mode_convergence(arm, range(1, 9), "locked")
+        parts.append("<h2>Mode-count convergence</h2><p>Arm frequencies (straight arm, joints locked) "
+                     "with 1 … 8 modes per link.</p>" + _table(conv))
+        parts.append(fig(plots.plot_mode_convergence(conv), "Frequencies against modes per link."))
+    bar.update()
+    bar.close()
+
+    stamp = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    title = html.escape(f"flexarm report: {model.name}")
+    return ("<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"
+            f"<title>{title}</title><style>{_CSS}</style></head><body>"
+            f"<h1>{title}</h1><p class='meta'>flexarm {__version__}, {stamp}</p>"
+            + "\n".join(parts) + "</body></html>\n")

@@ -1,0 +1,184 @@
+"""Every flexarm command on small problems: exit status, files written, and
+the numbers in the tables equal to the Python API."""
+
+from __future__ import annotations
+
+import io
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+
+import flexarm
+from flexarm import analysis as an
+from flexarm.cli import cli
+
+PRESET = "deluca-siciliano-1991"
+SHORT = ["--t-end", "1.5", "--dt", "0.002"]
+
+
+def run(*args, ok=True):
+    result = CliRunner().invoke(cli, list(args), catch_exceptions=False)
+    if ok:
+        assert result.exit_code == 0, result.output
+    return result
+
+
+def csv_table(text: str) -> pd.DataFrame:
+    return pd.read_csv(io.StringIO(text))
+
+
+def test_presets_lists_every_preset():
+    table = csv_table(run("presets", "--format", "csv").stdout)
+    assert list(table["name"]) == flexarm.list_presets()
+    assert set(table["links"]) == {2, 3}
+
+
+def test_modes_matches_link_modes(tmp_path):
+    res = run("modes", PRESET, "--format", "csv", "--plot", str(tmp_path / "modes.png"))
+    table = csv_table(res.stdout)
+    arm = flexarm.load_model(PRESET).arm
+    np.testing.assert_allclose(table[table.link == 0]["f [Hz]"], arm.modes(0).frequency_hz, rtol=1e-5)
+    np.testing.assert_allclose(table["λ = βl"], np.concatenate([arm.modes(i).lam for i in range(2)]), rtol=1e-5)
+    assert (tmp_path / "modes.png").stat().st_size > 1000
+
+
+@pytest.mark.parametrize("joints", ["locked", "free"])
+def test_frequencies_match_api(joints):
+    table = csv_table(run("frequencies", PRESET, "--joints", joints, "--format", "csv").stdout)
+    arm = flexarm.load_model(PRESET).arm
+    np.testing.assert_allclose(table[f"{joints} [Hz]"], arm.natural_frequencies(None, joints), rtol=1e-5)
+
+
+def test_frequencies_at_a_configuration():
+    arm = flexarm.load_model(PRESET).arm
+    q = np.zeros(arm.dof)
+    q[1] = 1.0
+    res = run("frequencies", PRESET, "--q", ",".join(map(str, q)), "--format", "csv")
+    np.testing.assert_allclose(csv_table(res.stdout)["locked [Hz]"], arm.natural_frequencies(q, "locked"), rtol=1e-5)
+
+
+def test_text_and_markdown_tables():
+    text = run("frequencies", PRESET).stdout
+    assert text.startswith("# deluca-siciliano-1991: natural frequencies") and "locked [Hz]" in text
+    md = run("frequencies", PRESET, "--format", "markdown").stdout
+    assert md.splitlines()[1].startswith("|---:")
+
+
+def test_simulate_writes_npz_csv_and_figures(tmp_path):
+    npz, csv, fig, figs = tmp_path / "run.npz", tmp_path / "run.csv", tmp_path / "fig.png", tmp_path / "figs"
+    res = run("-q", "simulate", PRESET, *SHORT, "--out", str(npz), "--plot", str(fig), "--format", "csv")
+    run("-q", "simulate", PRESET, *SHORT, "--out", str(csv), "--figures", str(figs))
+    assert fig.stat().st_size > 1000
+    assert sorted(p.name for p in figs.iterdir()) == sorted(
+        f"{n}.png" for n in ["hub_angles", "tip_deflections", "end_effector", "torques", "energy", "psd",
+                             "snapshots", "mode_shapes"])
+    model = flexarm.load_model(PRESET)
+    ref = flexarm.simulate(model.arm, model.make_torques(), t_end=1.5, dt=0.002, method="rk4")
+    saved = flexarm.Trajectory.load(npz)
+    np.testing.assert_array_equal(saved.q, ref.q)
+    np.testing.assert_array_equal(flexarm.Trajectory.load(csv).q, ref.q)
+    # the summary table is the API's summary of the same run
+    table = csv_table(res.stdout).set_index("signal")
+    api = an.summary_statistics(ref, model.arm).set_index("signal")
+    np.testing.assert_allclose(table[["min", "max", "mean", "final"]].to_numpy(),
+                               api[["min", "max", "mean", "final"]].to_numpy(), rtol=1e-5, atol=1e-12)
+
+
+def test_simulate_torque_option_overrides_the_model(tmp_path):
+    res = run("-q", "simulate", PRESET, *SHORT, "--format", "csv",
+              "--torque", "step:amplitude=0.05", "--torque", "constant:value=0")
+    table = csv_table(res.stdout).set_index("signal")
+    assert table.loc["tau[0]", "max"] == pytest.approx(0.05)
+    assert table.loc["tau[1]", "max"] == 0.0
+
+
+def test_simulate_animation(tmp_path):
+    run("-q", "simulate", PRESET, "--t-end", "0.5", "--dt", "0.005", "--animate", str(tmp_path / "a.gif"))
+    assert (tmp_path / "a.gif").read_bytes()[:3] == b"GIF"
+
+
+def test_convergence_and_payload_sweep(tmp_path):
+    arm = flexarm.load_model(PRESET).arm
+    res = run("-q", "convergence", PRESET, "--max-modes", "3", "--format", "csv", "--plot", str(tmp_path / "c.png"))
+    table = csv_table(res.stdout)
+    np.testing.assert_allclose(table.iloc[:, 1:].to_numpy(dtype=float),
+                               an.mode_convergence(arm, range(1, 4)).iloc[:, 1:].to_numpy(dtype=float), rtol=1e-5)
+    assert (tmp_path / "c.png").exists()
+    res = run("-q", "payload-sweep", PRESET, "--masses", "0,0.5", "--format", "csv", "--plot", str(tmp_path / "p.svg"))
+    np.testing.assert_allclose(csv_table(res.stdout)["f1 [Hz]"], an.payload_sweep(arm, [0, 0.5])["f1 [Hz]"], rtol=1e-5)
+    assert (tmp_path / "p.svg").exists()
+
+
+def test_linearize(tmp_path):
+    out = tmp_path / "ss.npz"
+    run("-q", "linearize", PRESET, "--out", str(out))
+    arm = flexarm.load_model(PRESET).arm
+    with np.load(out) as f:
+        np.testing.assert_array_equal(f["A"], arm.linearize()[0])
+        assert f["C"].shape == (4, 2 * arm.dof)
+
+
+def test_report_is_self_contained(tmp_path):
+    out = tmp_path / "report.html"
+    run("-q", "report", PRESET, "-o", str(out), *SHORT, "--no-convergence")
+    html = out.read_text()
+    assert html.startswith("<!DOCTYPE html>")
+    assert html.count("data:image/png;base64,") >= 5
+    assert "src=\"http" not in html and "<link" not in html and "<script" not in html
+    arm = flexarm.load_model(PRESET).arm
+    for f in arm.natural_frequencies(None, "free"):
+        assert f"{f:.6g}" in html
+    for heading in ["Link modes", "Natural frequencies of the arm", "Response", "Spectrum of", "Summary statistics"]:
+        assert heading in html
+
+
+def test_study_uses_flexarm_study_or_says_it_is_missing(tmp_path):
+    result = CliRunner().invoke(cli, ["-q", "study", PRESET])
+    if hasattr(flexarm, "study"):
+        assert result.exit_code == 0, result.output
+    else:
+        assert result.exit_code != 0 and "flexarm.study is not available" in result.output
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["modes", "no-such-model"], "no such file or preset"),
+    (["modes"], "Missing argument 'MODEL'"),
+    (["frequencies", PRESET, "--joints", "sideways"], "Invalid value for '--joints'"),
+    (["frequencies", PRESET, "--q", "1,2"], "expected arm.dof = 6"),
+    (["simulate", PRESET, "--torque", "step:amplitude=1"], "one --torque per joint"),
+    (["simulate", PRESET, "--torque", "kick:amplitude=1", "--torque", "step:amplitude=1"], "torques[0].type"),
+    (["simulate", PRESET, "--t-end", "-1"], "t_end"),
+    (["simulate", PRESET, *SHORT, "--out", "run.txt"], ".npz or .csv"),
+    (["report", PRESET, "-o", "report.pdf"], ".html"),
+])
+def test_bad_input_exits_2_with_one_line(args, needle):
+    result = CliRunner().invoke(cli, args)
+    assert result.exit_code == 2, result.output
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0] and lines[0].startswith("flexarm"), lines
+
+
+def test_malformed_model_file_message(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(flexarm.preset_path(PRESET).read_text().replace("flexural_rigidity = 1.0", "flexural_rigidity = 0", 1))
+    result = CliRunner().invoke(cli, ["modes", str(bad)])
+    assert result.exit_code == 2
+    assert result.stderr.strip() == (f"flexarm modes: error: {bad}: links[0].flexural_rigidity: got 0.0; "
+                                     "expected a positive number [N m²]")
+
+
+def test_python_dash_m_and_quiet(tmp_path):
+    env = dict(os.environ, MPLBACKEND="Agg",
+               PYTHONPATH=os.pathsep.join([str(Path(flexarm.__file__).parent.parent), os.environ.get("PYTHONPATH", "")]))
+    out = subprocess.run([sys.executable, "-m", "flexarm", "frequencies", PRESET, "--quiet", "--format", "csv"],
+                         capture_output=True, text=True, env=env, check=False)
+    assert out.returncode == 0 and out.stderr == ""
+    assert out.stdout.splitlines()[0] == "mode,locked [Hz],free [Hz]"
+    bad = subprocess.run([sys.executable, "-m", "flexarm", "modes", "nope"], capture_output=True, text=True, env=env)
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1

@@ -4,6 +4,7 @@
 // released; a poll hook takes it back every few thousand steps to let Python
 // handle signals. A Python callable runs with the GIL held throughout (it
 // needs it for every call anyway); its exceptions propagate unchanged.
+#include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 

@@ -11,6 +11,9 @@ from ._core import Hub, Link, LinkModes, Payload, count_roots_below, frequency_e
 from .arm import Arm
 from .model_file import ModelFile, ModelFileError, load_model
 from .presets import list_presets, preset_path
+from ._core import BangBang, Constant, JointPD, Sine, Step, Table, output_times, stable_step
+from .simulation import Trajectory, simulate
+from .batch import SimulationError, simulate_batch
 
 __version__ = "0.1.0"
 
@@ -41,4 +44,16 @@ __all__ = [
     "load_model",
     "list_presets",
     "preset_path",
+    "simulate",
+    "Trajectory",
+    "BangBang",
+    "Step",
+    "Constant",
+    "Sine",
+    "Table",
+    "JointPD",
+    "output_times",
+    "stable_step",
+    "simulate_batch",
+    "SimulationError",
 ]

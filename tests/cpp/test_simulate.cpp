@@ -296,22 +296,31 @@ TEST(SimulateRigid, JointPDGivesTheDampedOscillator) {
 // Flexible two-link arm.
 
 TEST(SimulateFlexible, ConvergenceOrdersOfTheFixedStepMethods) {
+  // Error: the largest state error over the output times (every 0.01 s)
+  // against a tight dopri5 reference. (The error at one final time can
+  // cancel between oscillating components and mislead the fit.)
   const Arm arm = two_link_arm();
   const JointTorques torques({Sine{0.3, 2.0}, Sine{0.1, 3.0, 0.5}});
-  SimulationOptions ref_opt = options(0.5, 1e-4, Method::dopri5);
+  SimulationOptions ref_opt = options(0.5, 0.01, Method::dopri5);
   ref_opt.rtol = 1e-13;
   ref_opt.atol = 1e-15;
-  const Eigen::VectorXd ref = final_state(simulate(arm, torques, ref_opt));
-  std::vector<double> dts{2e-3, 1e-3, 5e-4, 2.5e-4}, rk4_err, euler_err;
-  for (double dt : dts) {
-    rk4_err.push_back((final_state(simulate(arm, torques, options(0.5, dt))) - ref).norm());
-    euler_err.push_back(
-        (final_state(simulate(arm, torques, options(0.5, dt / 8, Method::semi_implicit_euler))) - ref).norm());
-  }
-  const double rk4_order = log_slope(dts, rk4_err), euler_order = log_slope(dts, euler_err);
+  const Trajectory ref = simulate(arm, torques, ref_opt);
+  auto error = [&](double dt, Method method) {
+    SimulationOptions o = options(0.5, dt, method);
+    o.record_every = static_cast<int>(std::lround(0.01 / dt));
+    const Trajectory tr = simulate(arm, torques, o);
+    EXPECT_EQ(tr.t.size(), ref.t.size());
+    return std::max((tr.q - ref.q).cwiseAbs().maxCoeff(), (tr.qd - ref.qd).cwiseAbs().maxCoeff());
+  };
+  // Semi-implicit Euler's O(h) term only dominates its O(h²) phase error
+  // (it is symplectic) below about 1e-4 s on this arm.
+  std::vector<double> rk4_dts{2e-3, 1e-3, 5e-4, 2.5e-4}, euler_dts{1e-4, 5e-5, 2.5e-5, 1.25e-5}, rk4_err, euler_err;
+  for (double dt : rk4_dts) rk4_err.push_back(error(dt, Method::rk4));
+  for (double dt : euler_dts) euler_err.push_back(error(dt, Method::semi_implicit_euler));
+  const double rk4_order = log_slope(rk4_dts, rk4_err), euler_order = log_slope(euler_dts, euler_err);
   std::printf("measured orders on the flexible arm: rk4 %.3f, semi-implicit Euler %.3f\n", rk4_order, euler_order);
-  EXPECT_NEAR(rk4_order, 4.0, 0.2);
-  EXPECT_NEAR(euler_order, 1.0, 0.15);
+  EXPECT_NEAR(rk4_order, 4.0, 0.15);
+  EXPECT_NEAR(euler_order, 1.0, 0.1);
   EXPECT_LT(rk4_err.back(), 1e-5);
 }
 

@@ -1,0 +1,245 @@
+"""Simulation of the arm under joint torques, and the recorded trajectory.
+
+:func:`simulate` runs entirely in C++ (``flexarm._core.simulate``): the
+integrator, the torque profiles and the recording. Only a Python callable
+passed as ``torques`` is called from the loop (once per integrator stage plus
+once per recorded sample), which makes that path one to two orders of
+magnitude slower: prefer the profiles, ``JointPD`` or a sampled array.
+
+:class:`Trajectory` holds the arrays and the run's metadata and saves to and
+loads from ``.npz`` and ``.csv`` files.
+"""
+
+from __future__ import annotations
+
+import json
+import operator
+from os import PathLike
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from . import _core
+
+__all__ = ["simulate", "Trajectory"]
+
+_FORMAT = "flexarm-trajectory"
+_FORMAT_VERSION = 1
+
+
+def simulate(
+    arm,
+    torques: Sequence[Any] | np.ndarray | Callable[[float, np.ndarray, np.ndarray], Any],
+    t_end: float,
+    dt: float,
+    q0=None,
+    qd0=None,
+    method: str = "rk4",
+    record_every: int = 1,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    check_stability: bool = True,
+) -> "Trajectory":
+    """Simulate the arm from t = 0 to t_end under joint torques (MODEL.md §4).
+
+    arm: a :class:`flexarm.Arm`.
+    torques: one entry per joint, each a profile (:class:`Constant`, :class:`Step`,
+        :class:`BangBang`, :class:`Sine`, :class:`Table`), a :class:`JointPD`
+        controller, a number (constant torque [N m]) or an array of K torques
+        sampled at the output times (:func:`flexarm.output_times`; linear in
+        between). Also accepted: a (K, n_links) array of torques at the output
+        times, or a Python callable ``f(t, q, qd) -> tau`` (n_links values) —
+        the slow path, called from the integration loop.
+    t_end: duration [s] (> 0). dt: the fixed step [s] (> 0) of ``"rk4"`` and
+        ``"semi_implicit_euler"``; for ``"dopri5"`` (adaptive Dormand–Prince 5(4)
+        with tolerances rtol, atol) only the spacing of the output times.
+    q0, qd0: initial q and q̇ (arm.dof entries each; default zero).
+    record_every: record every record_every-th step (t_end is always recorded).
+    check_stability: refuse a fixed dt above the stability limit of the
+        arm's highest mode (:func:`flexarm.stable_step`); False integrates anyway.
+
+    Returns a :class:`Trajectory` with K samples. Raises ValueError naming the
+    argument for bad input, and when the state diverges (with the time).
+    """
+    try:
+        record_every = operator.index(record_every)
+    except TypeError:
+        raise ValueError(f"record_every = {record_every!r} is invalid: expected a whole number >= 1") from None
+    if not isinstance(method, str):
+        raise ValueError(f"method = {method!r} is invalid: expected 'rk4', 'semi_implicit_euler' or 'dopri5'")
+    run = _core.simulate(arm, torques, float(t_end), float(dt), q0, qd0, method, record_every,
+                         float(rtol), float(atol), bool(check_stability))
+    metadata = {key: run[key] for key in ("method", "dt", "t_end", "record_every", "rtol", "atol", "steps",
+                                          "rejected_steps", "evaluations", "torques")}
+    metadata["n_links"] = int(arm.n_links)
+    metadata["dof"] = int(arm.dof)
+    return Trajectory(run["t"], run["q"], run["qd"], run["tau"], run["energy"], run["end_effector"],
+                      run["tip_deflections"], metadata, arm=arm)
+
+
+class Trajectory:
+    """A simulated motion: K samples of the state and what was recorded with it.
+
+    Arrays (SI units): ``t`` (K,) [s]; ``q``, ``qd`` (K, N); ``tau`` (K, n) [N m],
+    the torques applied at the recorded states; ``energy`` (K, 2): kinetic T
+    and potential U [J]; ``end_effector`` (K, 2) [m]; ``tip_deflections`` (K, n)
+    [m], w_i(l_i) of each link. ``metadata``: method, dt, t_end, record_every,
+    rtol, atol, steps, rejected_steps, evaluations, torques (descriptions),
+    n_links, dof and, once saved or loaded, the arm's model dictionary.
+    """
+
+    _ARRAYS = ("t", "q", "qd", "tau", "energy", "end_effector", "tip_deflections")
+
+    def __init__(self, t, q, qd, tau, energy, end_effector, tip_deflections, metadata=None, arm=None):
+        self.t = np.asarray(t, dtype=float)
+        self.q = np.asarray(q, dtype=float)
+        self.qd = np.asarray(qd, dtype=float)
+        self.tau = np.asarray(tau, dtype=float)
+        self.energy = np.asarray(energy, dtype=float)
+        self.end_effector = np.asarray(end_effector, dtype=float)
+        self.tip_deflections = np.asarray(tip_deflections, dtype=float)
+        self.metadata = dict(metadata or {})
+        self._arm = arm
+        K = self.t.shape[0]
+        for name in self._ARRAYS:
+            a = getattr(self, name)
+            if a.shape[0] != K:
+                raise ValueError(f"Trajectory.{name} has {a.shape[0]} rows, expected one per time ({K})")
+
+    # -- views -----------------------------------------------------------------
+    @property
+    def n_links(self) -> int:
+        return int(self.tau.shape[1])
+
+    @property
+    def dof(self) -> int:
+        return int(self.q.shape[1])
+
+    @property
+    def hub_angles(self) -> np.ndarray:
+        """Joint angles θ (K, n) [rad]."""
+        return self.q[:, : self.n_links]
+
+    @property
+    def hub_velocities(self) -> np.ndarray:
+        """Joint rates θ̇ (K, n) [rad/s]."""
+        return self.qd[:, : self.n_links]
+
+    @property
+    def total_energy(self) -> np.ndarray:
+        """T + U (K,) [J]."""
+        return self.energy.sum(axis=1)
+
+    @property
+    def method(self) -> str | None:
+        return self.metadata.get("method")
+
+    @property
+    def dt(self) -> float | None:
+        return self.metadata.get("dt")
+
+    @property
+    def arm(self):
+        """The simulated :class:`flexarm.Arm` (rebuilt from the metadata after load), or None."""
+        if self._arm is None and self.metadata.get("arm") is not None:
+            from .arm import Arm
+
+            self._arm = Arm.from_dict(self.metadata["arm"], source="trajectory metadata")
+        return self._arm
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+    def __repr__(self) -> str:
+        span = f"{self.t[0]:g}..{self.t[-1]:g} s" if len(self) else "empty"
+        return (f"Trajectory({len(self)} samples, {span}, n_links={self.n_links}, dof={self.dof}, "
+                f"method={self.method!r}, dt={self.dt!r})")
+
+    # -- files -----------------------------------------------------------------
+    def _full_metadata(self) -> dict[str, Any]:
+        meta = {"format": _FORMAT, "format_version": _FORMAT_VERSION}
+        meta.update(self.metadata)
+        if meta.get("arm") is None and self._arm is not None and hasattr(self._arm, "to_dict"):
+            meta["arm"] = self._arm.to_dict()
+        from . import __version__
+
+        meta.setdefault("flexarm_version", __version__)
+        return meta
+
+    def _columns(self) -> list[tuple[str, np.ndarray]]:
+        n, N = self.n_links, self.dof
+        cols = [("t", self.t[:, None])]
+        cols += [(f"q[{k}]", self.q[:, k:k + 1]) for k in range(N)]
+        cols += [(f"qd[{k}]", self.qd[:, k:k + 1]) for k in range(N)]
+        cols += [(f"tau[{i}]", self.tau[:, i:i + 1]) for i in range(n)]
+        cols += [("kinetic", self.energy[:, 0:1]), ("potential", self.energy[:, 1:2])]
+        cols += [("end_effector_x", self.end_effector[:, 0:1]), ("end_effector_y", self.end_effector[:, 1:2])]
+        cols += [(f"tip_deflection[{i}]", self.tip_deflections[:, i:i + 1]) for i in range(n)]
+        return cols
+
+    def save(self, path: str | PathLike[str]) -> Path:
+        """Write to ``.npz`` (arrays + JSON metadata) or ``.csv`` (metadata as a
+        ``# metadata:`` JSON comment line, then one column per quantity, full
+        precision). Returns the path."""
+        path = Path(path)
+        meta = self._full_metadata()
+        suffix = path.suffix.lower()
+        if suffix == ".npz":
+            np.savez(path, metadata=np.array(json.dumps(meta)),
+                     **{name: getattr(self, name) for name in self._ARRAYS})
+        elif suffix == ".csv":
+            cols = self._columns()
+            data = np.hstack([c for _, c in cols]) if len(self) else np.zeros((0, len(cols)))
+            header = "\n".join([_FORMAT, "metadata: " + json.dumps(meta), ",".join(name for name, _ in cols)])
+            np.savetxt(path, data, delimiter=",", fmt="%.17g", header=header, comments="# ")
+        else:
+            raise ValueError(f"path = '{path}' is invalid: expected a file name ending in .npz or .csv")
+        return path
+
+    @classmethod
+    def load(cls, path: str | PathLike[str]) -> "Trajectory":
+        """Read a trajectory written by :meth:`save` (.npz or .csv)."""
+        path = Path(path)
+        suffix = path.suffix.lower()
+        if suffix == ".npz":
+            with np.load(path, allow_pickle=False) as f:
+                missing = [name for name in (*cls._ARRAYS, "metadata") if name not in f.files]
+                if missing:
+                    raise ValueError(f"{path}: not a flexarm trajectory (missing {', '.join(missing)})")
+                meta = json.loads(str(f["metadata"]))
+                arrays = {name: f[name] for name in cls._ARRAYS}
+        elif suffix == ".csv":
+            meta, names = None, None
+            with open(path, encoding="utf-8") as fh:
+                comments = []
+                for line in fh:
+                    if not line.startswith("#"):
+                        break
+                    comments.append(line[1:].strip())
+            for line in comments:
+                if line.startswith("metadata:"):
+                    meta = json.loads(line[len("metadata:"):])
+            if meta is None or meta.get("format") != _FORMAT or len(comments) < 3:
+                raise ValueError(f"{path}: not a flexarm trajectory CSV (no '# metadata:' line)")
+            names = comments[-1].split(",")
+            data = np.loadtxt(path, delimiter=",", comments="#", ndmin=2)
+            if data.shape[1] != len(names):
+                raise ValueError(f"{path}: {data.shape[1]} columns but {len(names)} names in the header")
+            col = {name: data[:, k] for k, name in enumerate(names)}
+            N, n = int(meta["dof"]), int(meta["n_links"])
+            arrays = {
+                "t": col["t"],
+                "q": np.column_stack([col[f"q[{k}]"] for k in range(N)]),
+                "qd": np.column_stack([col[f"qd[{k}]"] for k in range(N)]),
+                "tau": np.column_stack([col[f"tau[{i}]"] for i in range(n)]),
+                "energy": np.column_stack([col["kinetic"], col["potential"]]),
+                "end_effector": np.column_stack([col["end_effector_x"], col["end_effector_y"]]),
+                "tip_deflections": np.column_stack([col[f"tip_deflection[{i}]"] for i in range(n)]),
+            }
+        else:
+            raise ValueError(f"path = '{path}' is invalid: expected a file name ending in .npz or .csv")
+        if meta.get("format") != _FORMAT:
+            raise ValueError(f"{path}: not a flexarm trajectory (format = {meta.get('format')!r})")
+        metadata = {k: v for k, v in meta.items() if k not in ("format", "format_version")}
+        return cls(**arrays, metadata=metadata)

@@ -24,6 +24,8 @@ from typing import Callable, Sequence
 import numpy as np
 import scipy.linalg
 import scipy.optimize
+import scipy.sparse
+import scipy.sparse.linalg
 
 # ---------------------------------------------------------------------------
 # 1. Frequency equation (MODEL.md §5)
@@ -120,6 +122,17 @@ def beam_element(length: float, rho: float, EI: float):
     return k, m
 
 
+def lowest_modes(K, M, count, shift=-1.0):
+    """The `count` lowest eigenpairs of K v = ω² M v (K symmetric positive
+    semi-definite, M positive definite, both banded) by shift-invert Lanczos
+    about `shift` < 0 with a sparse LU (scipy.sparse.linalg.eigsh). Avoids dense
+    multithreaded LAPACK, which is slow on a loaded CI machine."""
+    Ks, Ms = scipy.sparse.csc_matrix(K), scipy.sparse.csc_matrix(M)
+    w2, V = scipy.sparse.linalg.eigsh(Ks, k=count, M=Ms, sigma=shift, which="LM", tol=0.0)
+    order = np.argsort(w2)
+    return w2[order], V[:, order]
+
+
 def fe_beam_frequencies(
     length: float,
     rho: float,
@@ -133,11 +146,11 @@ def fe_beam_frequencies(
     rotary inertia: `elements` Hermite-cubic elements, clamp at node 0, tip body
     lumped on the last node's (w, w') DOFs.
 
-    The eigenvectors come from scipy.linalg.eigh; the frequencies are their
-    Rayleigh quotients with the strain energy summed element by element
-    (∫EI w''² of the linear curvature). The eigenvalues of eigh itself carry a
-    round-off error of about eps·ω_max²/ω² (1e-7 relative at 400 elements);
-    the Rayleigh quotient is insensitive to it (error quadratic in the vector's).
+    The eigenvectors come from lowest_modes; the frequencies are their Rayleigh
+    quotients with the strain energy summed element by element (∫EI w''² of the
+    linear curvature). Eigenvalues from the assembled K carry a round-off error
+    of about eps·ω_max²/ω² (1e-7 relative at 400 elements with dense eigh); the
+    Rayleigh quotient is insensitive to it (error quadratic in the vector's).
     """
     n_dof = 2 * (elements + 1)
     h = length / elements
@@ -150,7 +163,7 @@ def fe_beam_frequencies(
         M[s, s] += me
     M[-2, -2] += tip_mass
     M[-1, -1] += tip_inertia
-    _, V = scipy.linalg.eigh(K[2:, 2:], M[2:, 2:], subset_by_index=[0, count - 1])
+    _, V = lowest_modes(K[2:, 2:], M[2:, 2:], count)
     V = np.vstack([np.zeros((2, count)), V])
     w, r = V[0::2], V[1::2]
     dw = w[1:] - w[:-1]
@@ -252,7 +265,7 @@ def fe_arm_frequencies(links, hubs, payload=(0.0, 0.0), joints="locked", element
     eigenvectors with the strain energy summed element by element."""
     K, M, keep, n_dof, elements = fe_arm_matrices(links, hubs, payload, joints, elements_per_link)
     skip = len(links) if joints == "free" else 0
-    w2, V = scipy.linalg.eigh(K, M, subset_by_index=[0, skip + count - 1])
+    w2, V = lowest_modes(K, M, skip + count)
     if skip:
         # the mechanism roots must really be (numerically) zero
         assert np.all(np.abs(w2[:skip]) < 1e-6 * w2[skip]), w2[: skip + 1]

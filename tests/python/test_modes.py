@@ -207,8 +207,8 @@ def test_frequencies_match_a_finite_element_eigen_solve(tip):
     ml, jl = tip
     link = flexarm.Link(0.7, 2.3, 5.0, modes=5)
     modes = flexarm.link_modes(link, ml, jl)
-    fe = ref.fe_beam_frequencies_extrapolated(0.7, 2.3, 5.0, ml, jl, elements=200, count=5)
-    # FE (200/400 elements, Richardson) is accurate to ~1e-12 for these modes
+    fe = ref.fe_beam_frequencies_extrapolated(0.7, 2.3, 5.0, ml, jl, elements=100, count=5)
+    # FE (100/200 elements, Richardson) is accurate to ~1e-11 for these modes
     np.testing.assert_allclose(modes.omega, fe, rtol=1e-9)
 
 

@@ -5,4 +5,5 @@ PYBIND11_MODULE(_core, m) {
   flexarm::python::bind_modes(m);
   flexarm::python::bind_arm(m);
   flexarm::python::bind_simulate(m);
+  flexarm::python::bind_batch(m);
 }

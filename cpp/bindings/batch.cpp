@@ -1,0 +1,170 @@
+// simulate_batch(): many simulations on the C++ thread pool (batch.hpp) with
+// the GIL released. The Python layer (flexarm/batch.py) has already turned
+// every torque entry into a profile object; here they become C++ values, the
+// batch runs without the GIL, and each case comes back as the same dict that
+// _core.simulate returns, or as its error message.
+//
+// Ctrl-C: while the workers run, the calling thread takes the GIL every 50 ms
+// to let Python check for signals; a KeyboardInterrupt cancels the batch.
+#include <pybind11/numpy.h>
+#include <pybind11/stl.h>
+
+#include <memory>
+#include <stdexcept>
+
+#include "arm_binding.hpp"
+#include "bindings.hpp"
+#include "flexarm/batch.hpp"
+#include "flexarm/simulate.hpp"
+#include "flexarm/torque_inputs.hpp"
+
+namespace py = pybind11;
+
+namespace flexarm::python {
+namespace {
+
+py::array to_numpy(Eigen::VectorXd&& v) {
+  auto* p = new Eigen::VectorXd(std::move(v));
+  py::capsule owner(p, [](void* o) { delete static_cast<Eigen::VectorXd*>(o); });
+  return py::array_t<double>({p->size()}, {static_cast<py::ssize_t>(sizeof(double))}, p->data(), owner);
+}
+py::array to_numpy(RowMatrix&& m) {
+  auto* p = new RowMatrix(std::move(m));
+  py::capsule owner(p, [](void* o) { delete static_cast<RowMatrix*>(o); });
+  const auto s = static_cast<py::ssize_t>(sizeof(double));
+  return py::array_t<double>({p->rows(), p->cols()}, {p->cols() * s, s}, p->data(), owner);
+}
+
+TorqueInput to_input(const py::handle& e, const std::string& name) {
+  if (py::isinstance<py::float_>(e) || py::isinstance<py::int_>(e)) return Constant{e.cast<double>()};
+  try {
+    return e.cast<TorqueInput>();
+  } catch (const py::cast_error&) {
+    throw py::value_error(name + " = " + std::string(py::repr(e)) +
+                          " is invalid: expected a number or one of Constant, Step, BangBang, Sine, Table, JointPD");
+  }
+}
+
+// Thrown by the poll hook when Python has a pending signal exception.
+struct Interrupted {};
+
+py::list run_batch(const py::sequence& arms, const py::sequence& torques, double t_end, double dt,
+                   const py::sequence& q0, const py::sequence& qd0, const std::string& method, int record_every,
+                   double rtol, double atol, bool check_stability, int threads) {
+  const std::size_t count = py::len(arms);
+  if (py::len(torques) != count || py::len(q0) != count || py::len(qd0) != count)
+    throw py::value_error("arms, torques, q0 and qd0 must have one entry per case (" + std::to_string(count) + ")");
+  const Method m = method_from_name(method);
+  batch_threads(threads, count);  // checks threads
+
+  std::vector<BatchCase> cases;
+  std::vector<std::vector<std::string>> described(count);
+  cases.reserve(count);
+  for (std::size_t k = 0; k < count; ++k) {
+    const std::string case_name = "torques[" + std::to_string(k) + "]";
+    const BoundArm* arm = nullptr;
+    try {
+      arm = &arms[k].cast<const BoundArm&>();
+    } catch (const py::cast_error&) {
+      throw py::value_error("arms[" + std::to_string(k) + "] = " + std::string(py::repr(arms[k])) +
+                            " is invalid: expected a flexarm.Arm");
+    }
+    py::sequence seq;
+    try {
+      seq = torques[k].cast<py::sequence>();
+    } catch (const py::cast_error&) {
+      throw py::value_error(case_name + " must be a list of per-joint torque inputs");
+    }
+    std::vector<TorqueInput> inputs;
+    for (std::size_t i = 0; i < py::len(seq); ++i)
+      inputs.push_back(to_input(seq[i], case_name + "[" + std::to_string(i) + "]"));
+
+    SimulationOptions o;
+    o.t_end = t_end;
+    o.dt = dt;
+    o.method = m;
+    o.record_every = record_every;
+    o.rtol = rtol;
+    o.atol = atol;
+    o.check_stability = check_stability;
+    // Sizes are checked per case by simulate()'s validation (so that a
+    // mismatch fails that case only); here only the conversion.
+    auto vector_of = [](const py::handle& h, const std::string& name) -> Eigen::VectorXd {
+      if (h.is_none()) return {};
+      py::array_t<double, py::array::c_style | py::array::forcecast> a;
+      try {
+        a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(h);
+      } catch (const py::error_already_set&) {
+      }
+      if (!a || a.ndim() != 1) throw py::value_error(name + " must be a 1-D array of numbers");
+      return Eigen::Map<const Eigen::VectorXd>(a.data(), a.size());
+    };
+    o.q0 = vector_of(q0[k], "q0[" + std::to_string(k) + "]");
+    o.qd0 = vector_of(qd0[k], "qd0[" + std::to_string(k) + "]");
+    cases.push_back(BatchCase{&arm->model, JointTorques(std::move(inputs)), std::move(o)});
+    // Described as simulate() does: after JointPD joints are resolved.
+    for (const auto& input : cases.back().torques.inputs()) described[k].push_back(describe(input));
+  }
+
+  BatchOptions options;
+  options.threads = threads;
+  options.poll = [] {
+    py::gil_scoped_acquire gil;
+    if (PyErr_CheckSignals() != 0) throw Interrupted{};  // the Python error stays set
+  };
+  std::vector<BatchResult> results;
+  bool interrupted = false;
+  {
+    py::gil_scoped_release release;
+    try {
+      results = simulate_batch(cases, options);
+    } catch (const Interrupted&) {
+      interrupted = true;
+    }
+  }
+  if (interrupted) throw py::error_already_set();
+
+  py::list out;
+  for (std::size_t k = 0; k < count; ++k) {
+    BatchResult& r = results[k];
+    if (!r.ok()) {
+      out.append(py::str(r.error));
+      continue;
+    }
+    Trajectory& tr = r.trajectory;
+    py::dict d;
+    d["t"] = to_numpy(std::move(tr.t));
+    d["q"] = to_numpy(std::move(tr.q));
+    d["qd"] = to_numpy(std::move(tr.qd));
+    d["tau"] = to_numpy(std::move(tr.tau));
+    d["energy"] = to_numpy(std::move(tr.energy));
+    d["end_effector"] = to_numpy(std::move(tr.end_effector));
+    d["tip_deflections"] = to_numpy(std::move(tr.tip_deflections));
+    d["method"] = tr.method;
+    d["dt"] = tr.dt;
+    d["t_end"] = t_end;
+    d["record_every"] = tr.record_every;
+    d["rtol"] = tr.rtol;
+    d["atol"] = tr.atol;
+    d["steps"] = tr.steps;
+    d["rejected_steps"] = tr.rejected_steps;
+    d["evaluations"] = tr.evaluations;
+    d["torques"] = described[k];
+    out.append(std::move(d));
+  }
+  return out;
+}
+
+}  // namespace
+
+void bind_batch(py::module_& m) {
+  m.def("simulate_batch", &run_batch, py::arg("arms"), py::arg("torques"), py::arg("t_end"), py::arg("dt"),
+        py::arg("q0"), py::arg("qd0"), py::arg("method") = "rk4", py::arg("record_every") = 1,
+        py::arg("rtol") = 1e-8, py::arg("atol") = 1e-10, py::arg("check_stability") = true,
+        py::arg("threads") = 0,
+        "Low-level batch: one entry per case in arms, torques (lists of torque inputs), q0, qd0 "
+        "(None or arrays); returns per case the dict of _core.simulate or the error message "
+        "(use flexarm.simulate_batch).");
+}
+
+}  // namespace flexarm::python

@@ -54,10 +54,11 @@ std::pair<Eigen::MatrixXd, Eigen::MatrixXd> linearize(const Arm& arm,
 
   // ∂/∂q [M(q) q̈0 + G(q) + K q] with q̈0 held fixed (h and its q-derivative
   // vanish at q̇ = 0). The q-dependence is through sines and cosines of the
-  // frame angles and is smooth: central differences with a step of 1e-6 of
-  // each coordinate's natural scale give about 1e-12 relative accuracy.
+  // frame angles and is smooth: a fourth-order central difference with a
+  // step of 1e-3 of each coordinate's natural scale has truncation ~1e-13
+  // and round-off ~1e-13 relative.
   Eigen::MatrixXd dF(N, N);
-  Eigen::VectorXd qp = q0, fp(N), fm(N);
+  Eigen::VectorXd qp = q0, f1(N), f2(N), f3(N), f4(N);
   for (int k = 0; k < N; ++k) {
     double scale = 1.0;
     if (k >= n) {
@@ -66,13 +67,17 @@ std::pair<Eigen::MatrixXd, Eigen::MatrixXd> linearize(const Arm& arm,
       const double l = arm.link(link).length, rho = arm.link(link).mass_per_length;
       scale = l * std::sqrt(rho * l);  // δ giving a deflection of order l
     }
-    const double h = 1e-6 * scale;
-    qp[k] = q0[k] + h;
-    unchecked::inertial_forces(arm, ws, qp, zero, qdd0, true, fp);
-    qp[k] = q0[k] - h;
-    unchecked::inertial_forces(arm, ws, qp, zero, qdd0, true, fm);
+    const double h = 1e-3 * scale;
+    auto at = [&](double offset, Eigen::VectorXd& out) {
+      qp[k] = q0[k] + offset;
+      unchecked::inertial_forces(arm, ws, qp, zero, qdd0, true, out);
+    };
+    at(2 * h, f1);
+    at(h, f2);
+    at(-h, f3);
+    at(-2 * h, f4);
     qp[k] = q0[k];
-    dF.col(k) = (fp - fm) / (2.0 * h);
+    dF.col(k) = (-f1 + 8.0 * f2 - 8.0 * f3 + f4) / (12.0 * h);
   }
   dF += arm.stiffness_matrix();
   Eigen::MatrixXd A = Eigen::MatrixXd::Zero(2 * N, 2 * N), B = Eigen::MatrixXd::Zero(2 * N, n);

@@ -14,6 +14,7 @@ from .presets import list_presets, preset_path
 from ._core import BangBang, Constant, JointPD, Sine, Step, Table, output_times, stable_step
 from .simulation import Trajectory, simulate
 from .batch import SimulationError, simulate_batch
+from .sweep import sweep
 
 __version__ = "0.1.0"
 
@@ -56,4 +57,5 @@ __all__ = [
     "stable_step",
     "simulate_batch",
     "SimulationError",
+    "sweep",
 ]

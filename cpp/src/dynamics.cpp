@@ -185,8 +185,12 @@ void mass_matrix(const Arm& arm, Workspace& ws, const VectorRef& q, Eigen::Ref<E
   }
 }
 
-void inertial_forces(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd,
-                     const VectorRef& qdd, bool with_gravity, Eigen::Ref<Eigen::VectorXd> out) {
+namespace {
+// The recursive pass; frames_ready: ws.links[i].R already holds R(α_i) for
+// this q (set by position_kinematics), so the trigonometry is not repeated.
+void inertial_forces_impl(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd,
+                          const VectorRef& qdd, bool with_gravity, bool frames_ready,
+                          Eigen::Ref<Eigen::VectorXd> out) {
   const int n = arm.n_links();
   // Forward pass: frames, joint velocities and accelerations (MODEL.md §3).
   double alpha = 0.0, ad = 0.0, add = 0.0;
@@ -203,7 +207,7 @@ void inertial_forces(const Arm& arm, Workspace& ws, const VectorRef& q, const Ve
     st.alpha = alpha;
     st.alpha_dot = ad;
     st.alpha_ddot = add;
-    st.R = rotation(alpha);
+    if (!frames_ready) st.R = rotation(alpha);
     st.r = r;
     st.vel = v;
     st.acc = A;
@@ -286,12 +290,19 @@ void inertial_forces(const Arm& arm, Workspace& ws, const VectorRef& q, const Ve
   }
 }
 
+}  // namespace
+
+void inertial_forces(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd,
+                     const VectorRef& qdd, bool with_gravity, Eigen::Ref<Eigen::VectorXd> out) {
+  inertial_forces_impl(arm, ws, q, qd, qdd, with_gravity, false, out);
+}
+
 void forward_dynamics(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd,
                       const VectorRef& tau, Eigen::Ref<Eigen::VectorXd> qdd) {
   const int n = arm.n_links();
   unchecked::mass_matrix(arm, ws, q, ws.mass);
   ws.tmp.setZero();
-  unchecked::inertial_forces(arm, ws, q, qd, ws.tmp, true, ws.bias);
+  inertial_forces_impl(arm, ws, q, qd, ws.tmp, true, true, ws.bias);
   ws.rhs = -ws.bias - arm.stiffness_diagonal().cwiseProduct(q) - arm.damping_diagonal().cwiseProduct(qd);
   ws.rhs.head(n) += tau;
   cholesky_solve_in_place(ws.mass, ws.rhs);

@@ -364,3 +364,15 @@ def test_payload_sweep_example(tmp_path):
                                   heavy.natural_frequencies(joints="free"))
     # frequencies fall as the payload grows
     assert (np.diff(table["free_frequencies[0]"]) < 0).all() and (np.diff(table["locked_frequencies[0]"]) < 0).all()
+
+
+def test_parquet_checkpoint_without_pyarrow_falls_back_to_npz(tmp_path, monkeypatch):
+    sweep_module = sys.modules["flexarm.sweep"]  # (the name flexarm.sweep is the function)
+
+    monkeypatch.setattr(sweep_module, "_parquet_available", lambda: False)
+    with pytest.warns(RuntimeWarning, match="pyarrow"):
+        table = sweep(one_link_arm(), {"payload.mass": [0.0, 0.1]}, torques=bang(), t_end=0.2, dt=1e-3,
+                      metrics=["peak_torque"], checkpoint=tmp_path / "s.parquet", progress=False)
+    assert not (tmp_path / "s.parquet").exists()
+    saved = read_checkpoint(tmp_path / "s.npz")
+    assert list(saved["case_id"]) == list(table["case_id"]) and (saved["peak_torque"] == 0.1).all()

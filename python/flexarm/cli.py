@@ -35,6 +35,14 @@ class InputError(click.ClickException):
         self.ctx = click.get_current_context(silent=True)
 
 
+class CommandError(click.ClickException):
+    """A command that cannot run (not the user's input): exit status 1, one line."""
+
+    def __init__(self, message: str):
+        super().__init__(message)
+        self.ctx = click.get_current_context(silent=True)
+
+
 class _Cli(click.Group):
     """A group whose errors are one line on stderr: ``flexarm <command>: error: ...``."""
 
@@ -114,6 +122,8 @@ class _Progress:
     def __init__(self, quiet: bool, desc: str, total: int | None = None, unit: str = "step"):
         from tqdm.auto import tqdm
 
+        if total is None:  # an elapsed-time line only makes sense on a terminal
+            quiet = quiet or not sys.stderr.isatty()
         self._bar = tqdm(total=total, desc=desc, unit=unit, disable=quiet, file=sys.stderr, leave=False,
                          delay=1.0, bar_format=None if total else "{desc}: {elapsed}")
         self._stop = threading.Event()
@@ -168,7 +178,7 @@ def run_simulation(model, torques, t_end=None, dt=None, method=None, record_ever
     import flexarm
 
     if not hasattr(flexarm, "simulate"):
-        raise click.ClickException("flexarm.simulate is not available in this build")
+        raise CommandError("flexarm.simulate is not available in this build")
     settings = dict(model.simulation)
     for key, value in (("t_end", t_end), ("dt", dt), ("method", method), ("record_every", record_every)):
         if value is not None:
@@ -495,36 +505,68 @@ def linearize(model, outputs, out_path, quiet):
 
 @cli.command(context_settings={"ignore_unknown_options": True, "allow_extra_args": True})
 @click.argument("model")
-@click.option("--out", "out_path", type=click.Path(path_type=Path), help="Passed to flexarm.study as out=.")
+@click.option("--payloads", help="Payload masses [kg], comma-separated (default: flexarm.study's).")
+@click.option("--planes", type=click.Choice(["horizontal", "vertical", "both"]), default="both", show_default=True)
+@click.option("--cases", help="Comma-separated cases such as rigid-rigid,flexible-rigid, or 'all' "
+              "(default: flexarm.study's).")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
+              help="Directory for the study's tables, study.md and plots.")
+@click.option("--no-plots", is_flag=True, help="Tables only (with --out).")
 @_format_option
 @_quiet_option
 @click.pass_context
 @_input_errors
-def study(ctx, model, out_path, fmt, quiet):
-    """Rigid vs flexible study of a model (runs flexarm.study).
+def study(ctx, model, payloads, planes, cases, out_dir, no_plots, fmt, quiet):
+    """Rigid vs flexible study of the model's links and hubs (runs flexarm.study).
 
-    Extra --key value options are passed to flexarm.study as keywords
-    (values read as TOML: numbers, strings, [lists]).
+    Links are made rigid or flexible per case; flexible links keep the
+    model's mode counts. Extra --key value options are passed to
+    flexarm.study as keywords, values read as TOML (numbers, "strings",
+    [lists]), e.g. --duration 1.0 --steps 100.
     """
+    quiet = _is_quiet(quiet)
+    run_study = _study_function()
+    m = _load(model)
+    arm = m.arm
+    kwargs = _extra_keywords(ctx.args)
+    kwargs["hubs"] = list(arm.hubs)
+    kwargs["modes"] = [max(1, arm.mode_count(i)) for i in range(arm.n_links)]
+    kwargs["planes"] = ["horizontal", "vertical"] if planes == "both" else [planes]
+    if payloads:
+        try:
+            kwargs["payloads"] = [float(x) for x in payloads.split(",") if x.strip()]
+        except ValueError:
+            raise InputError(f"--payloads {payloads!r}: expected comma-separated numbers [kg]") from None
+    if cases:
+        kwargs["cases"] = "all" if cases == "all" else [c.strip() for c in cases.split(",") if c.strip()]
+    if out_dir is not None:
+        kwargs["out_dir"] = out_dir
+        kwargs["plots"] = not no_plots
+    with _Progress(quiet, "study"):
+        try:
+            result = run_study(list(arm.links), **kwargs)
+        except TypeError as err:  # an unknown extra --key
+            raise InputError(f"flexarm.study: {err}") from err
+    _echo_table(result.summary, fmt, f"# {m.name}: rigid vs flexible (summary)", quiet)
+    if out_dir is not None:
+        _note(quiet, f"wrote {len(result.files)} files to {out_dir}")
+
+
+def _study_function():
+    """flexarm.study (the function; the submodule of the same name also works)."""
+    import importlib
+
     import flexarm
 
-    quiet = _is_quiet(quiet)
-    if not hasattr(flexarm, "study"):
-        raise click.ClickException("flexarm.study is not available in this version of flexarm")
-    kwargs = _extra_keywords(ctx.args)
-    if out_path is not None:
-        kwargs["out"] = out_path
-    m = _load(model)
-    params = inspect.signature(flexarm.study).parameters
-    if "progress" in params:
-        kwargs.setdefault("progress", not quiet)
-    with _Progress(quiet, "study"):
-        result = flexarm.study(m.arm if "model" not in params else m, **kwargs)
-    table = getattr(result, "table", result)
-    if hasattr(table, "columns"):
-        _echo_table(table, fmt, f"# {m.name}: rigid vs flexible", quiet)
-    elif result is not None:
-        click.echo(str(result))
+    fn = getattr(flexarm, "study", None)
+    if fn is None or inspect.ismodule(fn):
+        try:
+            fn = getattr(importlib.import_module("flexarm.study"), "study", None)
+        except ImportError:
+            fn = None
+    if not callable(fn):
+        raise CommandError("flexarm.study is not available in this version of flexarm")
+    return fn
 
 
 def _extra_keywords(args: list[str]) -> dict[str, Any]:

@@ -138,12 +138,17 @@ def test_report_is_self_contained(tmp_path):
         assert heading in html
 
 
-def test_study_uses_flexarm_study_or_says_it_is_missing(tmp_path):
-    result = CliRunner().invoke(cli, ["-q", "study", PRESET])
-    if hasattr(flexarm, "study"):
-        assert result.exit_code == 0, result.output
-    else:
-        assert result.exit_code != 0 and "flexarm.study is not available" in result.output
+def test_study_runs_flexarm_study(tmp_path):
+    pytest.importorskip("flexarm.study")
+    out = tmp_path / "study"
+    res = run("-q", "study", PRESET, "--planes", "horizontal", "--payloads", "0.1",
+              "--cases", "rigid-rigid,flexible-flexible", "--steps", "40", "--duration", "0.8",
+              "--out", str(out), "--no-plots", "--format", "csv")
+    table = csv_table(res.stdout)
+    assert list(table["case"]) == ["rigid-rigid", "flexible-flexible"]
+    assert any(out.iterdir())
+    bad = CliRunner().invoke(cli, ["study", PRESET, "--no-such-keyword", "1"])
+    assert bad.exit_code == 2 and "flexarm.study" in bad.stderr
 
 
 @pytest.mark.parametrize("args,needle", [

@@ -7,6 +7,7 @@
 namespace flexarm::python {
 void bind_modes(pybind11::module_& m);
 void bind_arm(pybind11::module_& m);
+void bind_trajectory(pybind11::module_& m);
 void bind_simulate(pybind11::module_& m);
 void bind_batch(pybind11::module_& m);
 }  // namespace flexarm::python

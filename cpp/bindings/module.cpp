@@ -4,6 +4,7 @@ PYBIND11_MODULE(_core, m) {
   m.doc() = "flexarm C++ core: link modes, arm dynamics, simulation (see flexarm for the Python API)";
   flexarm::python::bind_modes(m);
   flexarm::python::bind_arm(m);
+  flexarm::python::bind_trajectory(m);
   flexarm::python::bind_simulate(m);
   flexarm::python::bind_batch(m);
 }

@@ -15,6 +15,10 @@ from ._core import BangBang, Constant, JointPD, Sine, Step, Table, output_times,
 from .simulation import Trajectory, simulate
 from .batch import SimulationError, simulate_batch
 from .sweep import sweep
+from ._core import DlsResult, JointTrajectory, dls_ik, rigid_end_effector, rigid_jacobian, two_link_ik, two_link_ik_motion
+from .trajectories import TaskPath, joint_trajectory_from_path, line, out_and_back, piecewise_linear
+from .tracking import TrackingResult, track, tracking_step_limit
+from .study import StudyResult, study
 
 __version__ = "0.1.0"
 
@@ -58,4 +62,7 @@ __all__ = [
     "simulate_batch",
     "SimulationError",
     "sweep",
+    "DlsResult", "JointTrajectory", "dls_ik", "rigid_end_effector", "rigid_jacobian", "two_link_ik",
+    "two_link_ik_motion", "TaskPath", "joint_trajectory_from_path", "line", "out_and_back", "piecewise_linear",
+    "TrackingResult", "track", "tracking_step_limit", "StudyResult", "study",
 ]

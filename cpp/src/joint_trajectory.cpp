@@ -1,0 +1,133 @@
+// Piecewise Hermite joint trajectories; see joint_trajectory.hpp.
+#include "flexarm/joint_trajectory.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "flexarm/validation.hpp"
+
+namespace flexarm {
+
+Interpolation interpolation_from_name(const std::string& name) {
+  if (name == "cubic") return Interpolation::cubic;
+  if (name == "quintic") return Interpolation::quintic;
+  invalid("profile", "'" + name + "'", "'cubic' or 'quintic'");
+}
+
+std::string interpolation_name(Interpolation interpolation) {
+  return interpolation == Interpolation::cubic ? "cubic" : "quintic";
+}
+
+namespace {
+void check_matrix(const std::string& name, const JointTrajectory::Matrix& m, Eigen::Index rows, Eigen::Index cols) {
+  if (m.rows() != rows || m.cols() != cols)
+    invalid(name, "an array of shape (" + std::to_string(m.rows()) + ", " + std::to_string(m.cols()) + ")",
+            "shape (" + std::to_string(rows) + ", " + std::to_string(cols) + "): one row per knot time, one column per joint");
+  for (Eigen::Index i = 0; i < rows; ++i)
+    for (Eigen::Index j = 0; j < cols; ++j)
+      if (!std::isfinite(m(i, j)))
+        invalid(name + "[" + std::to_string(i) + ", " + std::to_string(j) + "]", detail::format_value(m(i, j)),
+                "a finite number");
+}
+}  // namespace
+
+JointTrajectory::JointTrajectory(Eigen::VectorXd times, Matrix positions, Matrix velocities, Matrix accelerations,
+                                 Interpolation interpolation)
+    : times_(std::move(times)),
+      positions_(std::move(positions)),
+      velocities_(std::move(velocities)),
+      accelerations_(std::move(accelerations)),
+      interpolation_(interpolation) {
+  const Eigen::Index K = times_.size();
+  if (K < 2) invalid("times", "a vector of length " + std::to_string(K), "at least two knot times");
+  for (Eigen::Index k = 0; k < K; ++k) {
+    require_finite("times[" + std::to_string(k) + "]", times_[k]);
+    if (k > 0 && !(times_[k] > times_[k - 1]))
+      invalid("times[" + std::to_string(k) + "]", detail::format_value(times_[k]),
+              "strictly increasing times: a value greater than times[" + std::to_string(k - 1) +
+                  "] = " + detail::format_value(times_[k - 1]) + " (sort them and remove duplicates)");
+  }
+  const Eigen::Index n = positions_.cols();
+  if (n < 1) invalid("positions", "an array with no columns", "one column per joint");
+  check_matrix("positions", positions_, K, n);
+  check_matrix("velocities", velocities_, K, n);
+  if (interpolation_ == Interpolation::quintic)
+    check_matrix("accelerations", accelerations_, K, n);
+  else
+    accelerations_ = Matrix::Zero(K, n);  // unused by cubic pieces
+}
+
+JointTrajectory JointTrajectory::rest_to_rest(const Eigen::Ref<const Eigen::VectorXd>& start,
+                                              const Eigen::Ref<const Eigen::VectorXd>& end, double duration,
+                                              Interpolation profile, double start_time) {
+  require_vector("start", start, start.size());
+  require_vector("end", end, start.size());
+  require_positive("duration", duration);
+  require_finite("start_time", start_time);
+  const Eigen::Index n = start.size();
+  Matrix p(2, n);
+  p.row(0) = start.transpose();
+  p.row(1) = end.transpose();
+  return JointTrajectory(Eigen::Vector2d(start_time, start_time + duration), p, Matrix::Zero(2, n),
+                         Matrix::Zero(2, n), profile);
+}
+
+JointTrajectory JointTrajectory::via_points(Eigen::VectorXd times, Matrix points, Interpolation profile) {
+  const Eigen::Index K = points.rows(), n = points.cols();
+  return JointTrajectory(std::move(times), std::move(points), Matrix::Zero(K, n), Matrix::Zero(K, n), profile);
+}
+
+std::vector<double> JointTrajectory::breakpoints() const {
+  std::vector<double> b;
+  if (interpolation_ == Interpolation::cubic)
+    for (Eigen::Index k = 1; k + 1 < times_.size(); ++k) b.push_back(times_[k]);
+  return b;
+}
+
+void JointTrajectory::evaluate(double t, Eigen::Ref<Eigen::VectorXd> theta, Eigen::Ref<Eigen::VectorXd> theta_dot,
+                               Eigen::Ref<Eigen::VectorXd> theta_ddot, bool left_limit) const {
+  const Eigen::Index K = times_.size();
+  const double t0 = times_[0], t1 = times_[K - 1], slack = 1e-12 * (t1 - t0);
+  if (!(t >= t0 - slack && t <= t1 + slack))
+    invalid("t", detail::format_value(t),
+            "a time within the trajectory, from " + detail::format_value(t0) + " to " + detail::format_value(t1) + " s");
+  const Eigen::Index n = positions_.cols();
+  if (theta.size() != n || theta_dot.size() != n || theta_ddot.size() != n)
+    invalid("theta", "outputs of length " + std::to_string(theta.size()), "length " + std::to_string(n) + " (joints)");
+  t = std::clamp(t, t0, t1);
+  // Piece [times_[k], times_[k+1]] holding t; at a knot, the one starting
+  // there unless left_limit (or t is the last knot).
+  const double* begin = times_.data();
+  const double* end = begin + K;
+  Eigen::Index k = left_limit ? (std::lower_bound(begin, end, t) - begin) - 1 : (std::upper_bound(begin, end, t) - begin) - 1;
+  k = std::clamp<Eigen::Index>(k, 0, K - 2);
+  const double h = times_[k + 1] - times_[k];
+  const double s = (t - times_[k]) / h;
+  const double s2 = s * s, s3 = s2 * s;
+  for (Eigen::Index j = 0; j < positions_.cols(); ++j) {
+    const double p0 = positions_(k, j), p1 = positions_(k + 1, j);
+    const double v0 = h * velocities_(k, j), v1 = h * velocities_(k + 1, j);
+    const double dp = p1 - p0;
+    double p, dps, ddps;  // value and derivatives in s
+    if (interpolation_ == Interpolation::cubic) {
+      const double c2 = 3.0 * dp - 2.0 * v0 - v1, c3 = -2.0 * dp + v0 + v1;
+      p = p0 + v0 * s + c2 * s2 + c3 * s3;
+      dps = v0 + 2.0 * c2 * s + 3.0 * c3 * s2;
+      ddps = 2.0 * c2 + 6.0 * c3 * s;
+    } else {
+      const double a0 = h * h * accelerations_(k, j), a1 = h * h * accelerations_(k + 1, j);
+      const double c2 = 0.5 * a0;
+      const double c3 = 10.0 * dp - 6.0 * v0 - 4.0 * v1 - 1.5 * a0 + 0.5 * a1;
+      const double c4 = -15.0 * dp + 8.0 * v0 + 7.0 * v1 + 1.5 * a0 - a1;
+      const double c5 = 6.0 * dp - 3.0 * v0 - 3.0 * v1 - 0.5 * a0 + 0.5 * a1;
+      p = p0 + s * (v0 + s * (c2 + s * (c3 + s * (c4 + s * c5))));
+      dps = v0 + s * (2.0 * c2 + s * (3.0 * c3 + s * (4.0 * c4 + s * 5.0 * c5)));
+      ddps = 2.0 * c2 + s * (6.0 * c3 + s * (12.0 * c4 + s * 20.0 * c5));
+    }
+    theta[j] = p;
+    theta_dot[j] = dps / h;
+    theta_ddot[j] = ddps / (h * h);
+  }
+}
+
+}  // namespace flexarm

@@ -1,0 +1,209 @@
+"""Flexible inverse dynamics along a commanded motion: :func:`track`.
+
+The computation is in C++ (``tracking.hpp``): with the joint motion θ(t)
+prescribed, the modal rows of MODEL.md §4 are integrated by RK4 for the link
+vibrations, and the joint rows give the torques. This module wraps the result
+in :class:`TrackingResult` and writes it to files.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, field
+from os import PathLike
+from typing import Any
+
+import numpy as np
+
+from . import _core
+from ._core import JointTrajectory
+from .trajectories import TaskPath, joint_trajectory_from_path
+
+
+@dataclass
+class TrackingResult:
+    """Output of :func:`track`: K samples at times ``t``; n links, N = arm.dof.
+
+    - ``q``, ``qd``, ``qdd`` (K, N): joint angles prescribed, modal coordinates integrated;
+    - ``tau`` (K, n) joint torques [N m];
+    - ``reaction_forces`` (K, n, 2): world-frame force [N] at each joint on everything beyond it (gravity included);
+    - ``tip_deflections`` (K, n): w_i(l_i) [m];
+    - ``end_effector``, ``end_effector_velocity``, ``end_effector_acceleration`` (K, 2): the deformed arm's tip;
+    - ``commanded_end_effector`` (K, 2): the rigid arm at θ(t) (the commanded path);
+    - ``com_position``, ``com_velocity``, ``com_acceleration`` (K, n, 2): link centres of mass;
+    - ``dt`` (RK4 step), ``record_every``, ``steps``, ``stable_step`` (2.78/ω_max [s]).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    tau: np.ndarray
+    reaction_forces: np.ndarray
+    tip_deflections: np.ndarray
+    end_effector: np.ndarray
+    end_effector_velocity: np.ndarray
+    end_effector_acceleration: np.ndarray
+    commanded_end_effector: np.ndarray
+    com_position: np.ndarray
+    com_velocity: np.ndarray
+    com_acceleration: np.ndarray
+    dt: float
+    record_every: int
+    steps: int
+    stable_step: float
+    static_iterations: int = 0
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def n_links(self) -> int:
+        return self.tau.shape[1]
+
+    @property
+    def theta(self) -> np.ndarray:
+        """Joint angles (K, n) [rad]."""
+        return self.q[:, : self.n_links]
+
+    @property
+    def modal_coordinates(self) -> np.ndarray:
+        """δ (K, N − n)."""
+        return self.q[:, self.n_links :]
+
+    @property
+    def deviation(self) -> np.ndarray:
+        """End effector minus commanded path (K, 2) [m]."""
+        return self.end_effector - self.commanded_end_effector
+
+    @property
+    def deviation_norm(self) -> np.ndarray:
+        """|deviation| (K,) [m]."""
+        return np.linalg.norm(self.deviation, axis=1)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Flat named columns (one value per sample) for tables and CSV."""
+        n, N = self.n_links, self.q.shape[1]
+        cols: dict[str, np.ndarray] = {"t": self.t}
+        for k in range(N):
+            name = f"theta_{k}" if k < n else f"delta_{k - n}"
+            cols[name] = self.q[:, k]
+        for k in range(N):
+            name = f"theta_dot_{k}" if k < n else f"delta_dot_{k - n}"
+            cols[name] = self.qd[:, k]
+        for k in range(N):
+            name = f"theta_ddot_{k}" if k < n else f"delta_ddot_{k - n}"
+            cols[name] = self.qdd[:, k]
+        for i in range(n):
+            cols[f"tau_{i}"] = self.tau[:, i]
+        for i in range(n):
+            cols[f"reaction_{i}_x"] = self.reaction_forces[:, i, 0]
+            cols[f"reaction_{i}_y"] = self.reaction_forces[:, i, 1]
+        for i in range(n):
+            cols[f"tip_deflection_{i}"] = self.tip_deflections[:, i]
+        for name, arr in (("ee", self.end_effector), ("ee_vel", self.end_effector_velocity),
+                          ("ee_acc", self.end_effector_acceleration), ("commanded", self.commanded_end_effector),
+                          ("deviation", self.deviation)):
+            cols[f"{name}_x"] = arr[:, 0]
+            cols[f"{name}_y"] = arr[:, 1]
+        for i in range(n):
+            for name, arr in (("com", self.com_position), ("com_vel", self.com_velocity), ("com_acc", self.com_acceleration)):
+                cols[f"{name}_{i}_x"] = arr[:, i, 0]
+                cols[f"{name}_{i}_y"] = arr[:, i, 1]
+        return cols
+
+    def to_dataframe(self):
+        """The columns as a pandas DataFrame."""
+        import pandas as pd
+
+        return pd.DataFrame(self.columns())
+
+    def to_csv(self, path: str | PathLike[str]) -> None:
+        """Write one row per sample (header: the names of :meth:`columns`)."""
+        cols = self.columns()
+        names = list(cols)
+        data = np.column_stack([cols[k] for k in names])
+        with open(path, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(names)
+            for row in data:
+                w.writerow([repr(float(x)) for x in row])
+
+    def to_npz(self, path: str | PathLike[str]) -> None:
+        """Write every array and the scalars to a NumPy .npz file (see :meth:`from_npz`)."""
+        arrays = {k: getattr(self, k) for k in _ARRAYS}
+        scalars = {k: np.asarray(getattr(self, k)) for k in _SCALARS}
+        np.savez(path, **arrays, **scalars)
+
+    @classmethod
+    def from_npz(cls, path: str | PathLike[str]) -> "TrackingResult":
+        with np.load(path) as d:
+            kw = {k: np.array(d[k]) for k in _ARRAYS}
+            kw.update({k: d[k].item() for k in _SCALARS})
+        return cls(**kw)
+
+
+_ARRAYS = ("t", "q", "qd", "qdd", "tau", "reaction_forces", "tip_deflections", "end_effector", "end_effector_velocity",
+           "end_effector_acceleration", "commanded_end_effector", "com_position", "com_velocity", "com_acceleration")
+_SCALARS = ("dt", "record_every", "steps", "stable_step", "static_iterations")
+
+
+def tracking_step_limit(arm, joint_trajectory=None) -> float:
+    """Largest RK4 step [s] :func:`track` accepts (2.78/ω_max of the joints-locked modes).
+
+    joint_trajectory: a :class:`JointTrajectory` (configurations sampled along it),
+    joint angles (n,), or None (straight arm). inf when every link is rigid.
+    """
+    return _core.tracking_step_limit(arm, joint_trajectory)
+
+
+def track(arm, joint_trajectory, dt: float, *, record_every: int = 1, t_end: float | None = None,
+          initial_modes: str = "static", check_stability: bool = True, elbow: str = "down") -> TrackingResult:
+    """Joint torques that make `arm` follow a commanded motion (flexible inverse dynamics).
+
+    joint_trajectory: a :class:`JointTrajectory` (θ(t) prescribed), or a
+    :class:`~flexarm.trajectories.TaskPath`, turned into one by the rigid-arm
+    inverse kinematics with `elbow`, sampled at the RK4 stage times of `dt`
+    (so the joint motion is exact wherever it is evaluated).
+    dt: RK4 step [s], at most :func:`tracking_step_limit` (ValueError otherwise,
+    giving the largest stable step). record_every: output every k-th step
+    (and the last). t_end: stop before the trajectory's end [s].
+    initial_modes: "static" (the links start in their static deflection
+    under gravity and the initial joint motion) or "zero".
+
+    Rigid links (0 modes) give exactly the rigid-arm inverse dynamics.
+    """
+    if isinstance(record_every, bool) or not isinstance(record_every, (int, np.integer)) or record_every < 1:
+        raise ValueError(f"record_every = {record_every!r} is invalid: expected a whole number >= 1")
+    try:
+        dt_value = float(dt)
+    except (TypeError, ValueError):
+        raise ValueError(f"dt = {dt!r} is invalid: expected a positive step [s]") from None
+    if not np.isfinite(dt_value) or dt_value <= 0:
+        raise ValueError(f"dt = {dt!r} is invalid: expected a positive finite step [s]")
+    if initial_modes not in ("static", "zero"):
+        raise ValueError(f"initial_modes = {initial_modes!r} is invalid: expected 'static' or 'zero'")
+    metadata: dict[str, Any] = {}
+    if isinstance(joint_trajectory, TaskPath):
+        metadata["path"] = joint_trajectory
+        joint_trajectory = joint_trajectory_from_path(joint_trajectory, arm, dt_value, elbow)
+    elif not isinstance(joint_trajectory, JointTrajectory):
+        raise ValueError(f"joint_trajectory = {joint_trajectory!r} is invalid: expected a JointTrajectory or a TaskPath")
+    if joint_trajectory.joints != arm.n_links:
+        raise ValueError(f"joint_trajectory has {joint_trajectory.joints} joints, expected {arm.n_links} (one per link of the arm)")
+    d = _core.track(arm, joint_trajectory, dt_value, int(record_every), t_end, initial_modes, bool(check_stability))
+    n = arm.n_links
+    K = d["t"].shape[0]
+    return TrackingResult(
+        t=d["t"], q=d["q"], qd=d["qd"], qdd=d["qdd"], tau=d["tau"],
+        reaction_forces=d["reaction_forces"].reshape(K, n, 2),
+        tip_deflections=d["tip_deflections"],
+        end_effector=d["end_effector"], end_effector_velocity=d["end_effector_velocity"],
+        end_effector_acceleration=d["end_effector_acceleration"],
+        commanded_end_effector=d["commanded_end_effector"],
+        com_position=d["com_position"].reshape(K, n, 2), com_velocity=d["com_velocity"].reshape(K, n, 2),
+        com_acceleration=d["com_acceleration"].reshape(K, n, 2),
+        dt=d["dt"], record_every=d["record_every"], steps=d["steps"], stable_step=d["stable_step"],
+        static_iterations=d["static_iterations"], metadata=metadata,
+    )
+
+
+__all__ = ["TrackingResult", "track", "tracking_step_limit"]

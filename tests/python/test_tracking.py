@@ -1,0 +1,123 @@
+"""flexarm.track: flexible inverse dynamics along a commanded motion."""
+
+import numpy as np
+import pytest
+
+import flexarm
+from flexarm import trajectories as tj
+
+
+def steel_arm(modes=(2, 2), payload=1.0, g=0.0, ei_scale=1.0):
+    links = []
+    for length, m in zip((0.3, 0.4), modes):
+        k = flexarm.Link.rectangular(length, 0.04, 0.02, 200e9, 7800.0, modes=m)
+        links.append(flexarm.Link(k.length, k.mass_per_length, k.flexural_rigidity * ei_scale, m))
+    return flexarm.Arm(links, [flexarm.Hub(), flexarm.Hub()], flexarm.Payload(payload), (0.0, -g))
+
+
+def textbook_2r(m1, m2, mp, l1, l2, g, th, thd, thdd):
+    """Rigid 2R arm of uniform rods with a tip payload, gravity −g ŷ (written out independently)."""
+    c2, s2 = np.cos(th[:, 1]), np.sin(th[:, 1])
+    c1, c12 = np.cos(th[:, 0]), np.cos(th[:, 0] + th[:, 1])
+    M11 = m1 * l1**2 / 3 + m2 * (l1**2 + l2**2 / 3 + l1 * l2 * c2) + mp * (l1**2 + l2**2 + 2 * l1 * l2 * c2)
+    M12 = m2 * (l2**2 / 3 + l1 * l2 * c2 / 2) + mp * (l2**2 + l1 * l2 * c2)
+    M22 = m2 * l2**2 / 3 + mp * l2**2
+    k = (m2 / 2 + mp) * l1 * l2 * s2
+    tau1 = M11 * thdd[:, 0] + M12 * thdd[:, 1] - k * (2 * thd[:, 0] * thd[:, 1] + thd[:, 1] ** 2) \
+        + g * ((m1 / 2 + m2 + mp) * l1 * c1 + (m2 / 2 + mp) * l2 * c12)
+    tau2 = M12 * thdd[:, 0] + M22 * thdd[:, 1] + k * thd[:, 0] ** 2 + g * (m2 / 2 + mp) * l2 * c12
+    return np.column_stack([tau1, tau2])
+
+
+PATH = tj.out_and_back((0.5, 0.0), (0.65, 0.05), 1.0)
+
+
+@pytest.mark.parametrize("payload,g", [(0.0, 0.0), (1.0, 0.0), (5.0, 9.81)])
+def test_rigid_links_equal_textbook_inverse_dynamics(payload, g):
+    arm = steel_arm((0, 0), payload, g)
+    res = flexarm.track(arm, PATH, 1e-2)
+    m1, m2 = arm.links[0].mass, arm.links[1].mass
+    ref = textbook_2r(m1, m2, payload, 0.3, 0.4, g, res.theta, res.qd, res.qdd)
+    assert np.max(np.abs(res.tau - ref)) < 1e-10 * max(1.0, np.max(np.abs(ref)))
+    np.testing.assert_allclose(res.end_effector, PATH.evaluate(res.t)[0], atol=1e-14)
+    assert np.all(res.tip_deflections == 0)
+
+
+def test_stiff_links_converge_to_rigid():
+    rigid = flexarm.track(steel_arm((0, 0), 1.0, 9.81), PATH, 1e-4)
+    diffs = []
+    for scale in (1.0, 100.0):
+        arm = steel_arm((2, 2), 1.0, 9.81, scale)
+        dt = 1e-4 / np.ceil(1e-4 / (0.9 * flexarm.tracking_step_limit(arm, None)))
+        res = flexarm.track(arm, PATH, dt, record_every=int(round(1e-4 / dt)))
+        np.testing.assert_allclose(res.t, rigid.t, atol=1e-12)
+        diffs.append(np.max(np.abs(res.tau - rigid.tau)))
+    # Residual vibration after the quintic's jerk steps: ~1/ω ∝ EI^-1/2.
+    assert diffs[1] < 0.15 * diffs[0]
+    assert diffs[1] < 0.05 * np.max(np.abs(rigid.tau))
+
+
+def test_inverse_then_forward_dynamics_reproduces_joint_motion():
+    arm = steel_arm((2, 1), 1.0, 9.81)
+    traj = flexarm.JointTrajectory.rest_to_rest([-0.3, 1.2], [0.9, 0.2], 0.4)
+    dt = 0.5 * flexarm.stable_step(arm, "rk4")  # forward dynamics: joints free
+    dt = 0.4 / np.ceil(0.4 / dt)
+    inv = flexarm.track(arm, traj, dt)
+    sim = flexarm.simulate(arm, inv.tau, 0.4, dt, q0=inv.q[0], qd0=inv.qd[0])
+    np.testing.assert_allclose(sim.t, inv.t, atol=1e-12)
+    # Torques are linear between samples in simulate: O(dt²) differences.
+    assert np.max(np.abs(sim.q[:, :2] - inv.theta)) < 1e-5
+    assert np.max(np.abs(sim.q[:, 2:] - inv.modal_coordinates)) < 1e-2 * np.max(np.abs(inv.modal_coordinates))
+
+
+def test_outputs_shapes_deviation_and_files(tmp_path):
+    arm = steel_arm((2, 2), 5.0, 9.81)
+    res = flexarm.track(arm, PATH, 2e-4, record_every=50)
+    K = res.t.size
+    assert K == 101
+    assert res.q.shape == (K, 6) and res.tau.shape == (K, 2)
+    assert res.reaction_forces.shape == (K, 2, 2) and res.com_position.shape == (K, 2, 2)
+    # Static start in the vertical plane: deflected downwards, deviation below the path.
+    assert res.tip_deflections[0, 0] < 0 and res.deviation[0, 1] < 0
+    assert 1e-5 < np.max(res.deviation_norm) < 1e-2
+    # Reaction force at joint 0 at rest = weight of everything beyond it.
+    weight = (arm.links[0].mass + arm.links[1].mass + 5.0) * 9.81
+    np.testing.assert_allclose(res.reaction_forces[0, 0], [0.0, weight], rtol=1e-9, atol=1e-9)
+    # Each reported point motion equals the arm's own kinematics.
+    for k in (0, 37, K - 1):
+        pos, vel, acc = arm.link_center_of_mass_motion(res.q[k], res.qd[k], res.qdd[k], 1)
+        np.testing.assert_allclose(res.com_position[k, 1], pos, atol=1e-13)
+        np.testing.assert_allclose(res.com_velocity[k, 1], vel, atol=1e-12)
+        np.testing.assert_allclose(res.com_acceleration[k, 1], acc, atol=1e-10)
+        np.testing.assert_allclose(res.end_effector[k], arm.end_effector(res.q[k]), atol=1e-14)
+        np.testing.assert_allclose(res.reaction_forces[k], arm.joint_reaction_forces(res.q[k], res.qd[k], res.qdd[k]), atol=1e-9)
+        f = arm.inverse_dynamics(res.q[k], res.qd[k], res.qdd[k])
+        np.testing.assert_allclose(f[:2], res.tau[k], atol=1e-9)
+        np.testing.assert_allclose(f[2:], 0.0, atol=1e-8 * np.max(np.abs(f)))
+    res.to_npz(tmp_path / "r.npz")
+    back = flexarm.TrackingResult.from_npz(tmp_path / "r.npz")
+    np.testing.assert_array_equal(back.tau, res.tau)
+    res.to_csv(tmp_path / "r.csv")
+    data = np.genfromtxt(tmp_path / "r.csv", delimiter=",", names=True)
+    np.testing.assert_allclose(data["tau_1"], res.tau[:, 1])
+    assert res.to_dataframe().shape[0] == K
+
+
+def test_bad_input():
+    arm = steel_arm((2, 2))
+    limit = flexarm.tracking_step_limit(arm, None)
+    with pytest.raises(ValueError, match=r"dt = .*use dt <="):
+        flexarm.track(arm, PATH, 1.5 * limit)
+    for dt in (0.0, -1e-3, np.nan, "x"):
+        with pytest.raises(ValueError, match="dt"):
+            flexarm.track(arm, PATH, dt)
+    with pytest.raises(ValueError, match="record_every"):
+        flexarm.track(arm, PATH, 1e-4, record_every=0)
+    with pytest.raises(ValueError, match="initial_modes"):
+        flexarm.track(arm, PATH, 1e-4, initial_modes="dynamic")
+    with pytest.raises(ValueError, match="joint_trajectory"):
+        flexarm.track(arm, flexarm.JointTrajectory.rest_to_rest([0, 0, 0], [1, 1, 1], 1.0), 1e-4)
+    with pytest.raises(ValueError, match="joint_trajectory"):
+        flexarm.track(arm, np.zeros((3, 2)), 1e-4)
+    with pytest.raises(ValueError, match="t_end"):
+        flexarm.track(arm, PATH, 1e-4, t_end=5.0)

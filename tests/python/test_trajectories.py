@@ -1,0 +1,152 @@
+"""Task-space paths, time scalings, joint trajectories and inverse kinematics."""
+
+import numpy as np
+import pytest
+
+import flexarm
+from flexarm import trajectories as tj
+
+L0, L1 = 0.3, 0.4
+
+
+@pytest.mark.parametrize("kind", ["cubic", "quintic", "trapezoidal"])
+def test_time_scaling_rest_to_rest_and_derivatives(kind):
+    tau = np.linspace(0.0, 1.0, 2001)
+    s, sd, sdd = tj.time_scaling(kind, tau, blend=0.2)
+    assert s[0] == pytest.approx(0.0, abs=1e-15) and s[-1] == pytest.approx(1.0, abs=1e-14)
+    assert sd[0] == pytest.approx(0.0, abs=1e-14) and sd[-1] == pytest.approx(0.0, abs=1e-12)
+    # Derivatives agree with central differences of s (to h·a/2 at the trapezoid's acceleration jumps).
+    h = tau[1] - tau[0]
+    np.testing.assert_allclose(np.gradient(s, h)[5:-5], sd[5:-5], atol=1e-3 if kind == "trapezoidal" else 2e-5)
+    np.testing.assert_allclose(np.trapezoid(sdd, tau), sd[-1] - sd[0], atol=1e-2 if kind == "trapezoidal" else 1e-3)
+    assert np.all(np.diff(s) >= -1e-15)
+
+
+def test_time_scaling_bad_input():
+    with pytest.raises(ValueError, match="time_scaling"):
+        tj.line((0, 0), (1, 0), 1.0, time_scaling="septic")
+    with pytest.raises(ValueError, match="blend"):
+        tj.time_scaling("trapezoidal", 0.5, blend=0.7)
+
+
+def test_line_path_positions_velocities_accelerations():
+    path = tj.line((0.5, 0.0), (0.6, 0.1), 2.0, time_scaling="quintic")
+    t = np.linspace(0, 2, 401)
+    p, v, a = path.evaluate(t)
+    np.testing.assert_allclose(p[0], [0.5, 0.0], atol=1e-15)
+    np.testing.assert_allclose(p[-1], [0.6, 0.1], atol=1e-15)
+    # On the straight line: p − start is parallel to the direction.
+    d = np.array([0.1, 0.1]) / np.sqrt(0.02)
+    np.testing.assert_allclose((p - [0.5, 0.0]) @ np.array([-d[1], d[0]]), 0.0, atol=1e-15)
+    np.testing.assert_allclose(np.gradient(p[:, 0], t)[2:-2], v[2:-2, 0], atol=1e-5)
+    np.testing.assert_allclose(np.gradient(v[:, 1], t)[2:-2], a[2:-2, 1], atol=1e-4)
+
+
+def test_piecewise_linear_via_points_stop_at_each_point():
+    pts = [(0.5, 0.0), (0.55, 0.1), (0.4, 0.2), (0.5, 0.0)]
+    path = tj.piecewise_linear(pts, durations=[0.5, 1.0, 0.5], time_scaling="trapezoidal", blend=0.3)
+    np.testing.assert_allclose(path.times, [0.0, 0.5, 1.5, 2.0])
+    p, v, _ = path.evaluate(path.times)
+    np.testing.assert_allclose(p, pts, atol=1e-15)
+    np.testing.assert_allclose(v, 0.0, atol=1e-12)
+    with pytest.raises(ValueError, match="durations"):
+        tj.piecewise_linear(pts, durations=[0.5, -1.0, 0.5])
+    with pytest.raises(ValueError, match="times"):
+        tj.piecewise_linear(pts, times=[0.0, 1.0, 0.5, 2.0])
+    with pytest.raises(ValueError, match="points"):
+        tj.piecewise_linear([(0, 0, 0), (1, 1, 1)], durations=1.0)
+
+
+@pytest.mark.parametrize("elbow", ["up", "down"])
+def test_two_link_ik_round_trip(elbow):
+    rng = np.random.default_rng(3)
+    r = rng.uniform(0.12, 0.69, 50)
+    phi = rng.uniform(-np.pi, np.pi, 50)
+    targets = np.column_stack([r * np.cos(phi), r * np.sin(phi)])
+    th = flexarm.two_link_ik(L0, L1, targets, elbow)
+    assert th.shape == (50, 2)
+    assert np.all(th[:, 1] >= 0) if elbow == "down" else np.all(th[:, 1] <= 0)
+    for k in range(50):
+        np.testing.assert_allclose(flexarm.rigid_end_effector([L0, L1], th[k]), targets[k], atol=1e-14)
+
+
+def test_two_link_ik_out_of_reach_names_target():
+    with pytest.raises(ValueError, match=r"target = \(0\.8"):
+        flexarm.two_link_ik(L0, L1, [0.8, 0.0])
+    with pytest.raises(ValueError, match=r"target\[1\]"):
+        flexarm.two_link_ik(L0, L1, [[0.5, 0.0], [0.05, 0.0]])
+    with pytest.raises(ValueError, match="elbow"):
+        flexarm.two_link_ik(L0, L1, [0.5, 0.0], "sideways")
+    with pytest.raises(ValueError, match="target"):
+        flexarm.two_link_ik(L0, L1, [np.nan, 0.0])
+
+
+def test_dls_ik_three_links_round_trip_and_errors():
+    lengths = [0.3, 0.25, 0.2]
+    res = flexarm.dls_ik(lengths, [0.1, 0.5])
+    assert res.residual <= 1e-12
+    np.testing.assert_allclose(flexarm.rigid_end_effector(lengths, res.theta), [0.1, 0.5], atol=1e-12)
+    with pytest.raises(ValueError, match="target"):
+        flexarm.dls_ik(lengths, [1.0, 0.0])
+    with pytest.raises(RuntimeError, match="did not converge"):
+        flexarm.dls_ik(lengths, [0.1, 0.5], max_iterations=1)
+
+
+def test_joint_trajectory_from_path_is_exact_at_samples():
+    path = tj.out_and_back((0.5, 0.0), (0.65, 0.05), 2.0)
+    dt = 1e-3
+    traj = tj.joint_trajectory_from_path(path, [L0, L1], dt, elbow="down")
+    assert traj.interpolation == "quintic"
+    np.testing.assert_allclose(np.diff(traj.times), dt / 2, rtol=1e-9)
+    # At every RK4 stage time of track(dt): θ is the IK of the path.
+    t = np.arange(0, 2000) * dt + dt / 2
+    th, thd, thdd = traj.evaluate(t)
+    p, v, a = path.evaluate(t)
+    ref = flexarm.two_link_ik_motion(L0, L1, p, v, a, "down")
+    np.testing.assert_allclose(th, ref[0], atol=1e-13)
+    np.testing.assert_allclose(thd, ref[1], atol=1e-12)
+    np.testing.assert_allclose(thdd, ref[2], atol=1e-10)
+    # Between samples the quintic interpolant stays close to the IK of the path.
+    tm = t[:-1] + dt / 4
+    p, v, a = path.evaluate(tm)
+    np.testing.assert_allclose(traj.evaluate(tm)[0], flexarm.two_link_ik(L0, L1, p, "down"), atol=1e-12)
+
+
+def test_joint_trajectory_from_path_rejects_singular_and_unreachable():
+    with pytest.raises(ValueError, match="stretched"):
+        tj.joint_trajectory_from_path(tj.line((0.5, 0.0), (0.7, 0.0), 1.0), [L0, L1], 1e-2)
+    with pytest.raises(ValueError, match="target|reach"):
+        tj.joint_trajectory_from_path(tj.line((0.5, 0.0), (0.75, 0.0), 1.0), [L0, L1], 1e-2)
+    with pytest.raises(ValueError, match="dt"):
+        tj.joint_trajectory_from_path(tj.line((0.5, 0.0), (0.6, 0.0), 1.0), [L0, L1], 0.0)
+
+
+def test_three_link_path_by_dls():
+    lengths = [0.3, 0.25, 0.2]
+    path = tj.line((0.4, 0.2), (0.3, 0.4), 1.0)
+    traj = tj.joint_trajectory_from_path(path, lengths, 1e-2)
+    t = np.linspace(0, 1, 11)
+    th = traj.evaluate(t)[0]
+    p = path.evaluate(t)[0]
+    for k in range(t.size):
+        np.testing.assert_allclose(flexarm.rigid_end_effector(lengths, th[k]), p[k], atol=1e-10)
+
+
+def test_joint_profiles_and_bad_input():
+    tr = tj.joint_rest_to_rest([0.0, 1.0], [1.0, 0.0], 2.0, profile="cubic")
+    th, thd, thdd = tr.evaluate(1.0)
+    np.testing.assert_allclose(th, [0.5, 0.5])
+    np.testing.assert_allclose(thd, [0.75, -0.75])
+    via = tj.joint_via_points([[0, 0], [1, 2], [0, 1]], durations=[1.0, 2.0])
+    np.testing.assert_allclose(via.evaluate(1.0)[0], [1, 2])
+    np.testing.assert_allclose(via.evaluate(1.0)[1], [0, 0], atol=1e-15)
+    with pytest.raises(ValueError, match="duration"):
+        tj.joint_rest_to_rest([0.0], [1.0], -1.0)
+    with pytest.raises(ValueError, match="times"):
+        flexarm.JointTrajectory([0.0, 0.0], [[0.0], [1.0]], [[0.0], [0.0]], [[0.0], [0.0]])
+    with pytest.raises(ValueError, match="positions"):
+        flexarm.JointTrajectory([0.0, 1.0], [0.0, 1.0], [[0.0], [0.0]], [[0.0], [0.0]])
+    with pytest.raises(ValueError, match="profile"):
+        tj.joint_rest_to_rest([0.0], [1.0], 1.0, profile="septic")
+    with pytest.raises(ValueError, match="t = "):
+        tr.evaluate(3.0)

@@ -3,8 +3,10 @@
 :func:`simulate` runs entirely in C++ (``flexarm._core.simulate``): the
 integrator, the torque profiles and the recording. Only a Python callable
 passed as ``torques`` is called from the loop (once per integrator stage plus
-once per recorded sample), which makes that path one to two orders of
-magnitude slower: prefer the profiles, ``JointPD`` or a sampled array.
+once per recorded sample, holding the GIL), the slow path: about 4x slower
+than the C++ profiles for a trivial function on the two-link arm, and slower
+still for real Python controllers. Prefer the profiles, ``JointPD`` or a
+sampled array.
 
 :class:`Trajectory` holds the arrays and the run's metadata and saves to and
 loads from ``.npz`` and ``.csv`` files.

@@ -229,10 +229,19 @@ angles theta0 (n,); None: straight arm only). inf when every link is rigid.)");
         if (!t_end.is_none()) o.t_end = t_end.cast<double>();
         o.initial_modes = initial_modes_from_name(initial_modes);
         o.check_stability = check_stability;
+        // The loop runs without the GIL (so that threads and sweeps run in
+        // parallel) on a workspace of its own; the poll hook takes the GIL
+        // back to let Python handle signals such as Ctrl-C.
         o.poll = [] {
+          py::gil_scoped_acquire gil;
           if (PyErr_CheckSignals() != 0) throw py::error_already_set();
         };
-        TrackingResult r = track(a.model, a.ws, trajectory, o);
+        TrackingResult r;
+        {
+          Workspace ws(a.model);
+          py::gil_scoped_release release;
+          r = track(a.model, ws, trajectory, o);
+        }
         py::dict d;
         d["t"] = r.t;
         d["q"] = r.q;

@@ -3,7 +3,8 @@
 # the C++ unit tests (ctest), the C++ consumer example against an installed
 # flexarm, the benchmark smoke run, and the Python tests (pytest).
 # Needs: Python >= 3.11 with pip, a C++17 compiler, and GoogleTest and Google
-# Benchmark (Debian: apt-get install libgtest-dev libbenchmark-dev).
+# Benchmark (Debian: apt-get install libgtest-dev libbenchmark-dev). Eigen for
+# the C++ builds comes with the test extras (cmeel-eigen), or from the system.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python3}
@@ -13,11 +14,10 @@ echo "== installing flexarm with test extras"
 "$PY" -m pip install -e '.[test]'
 
 PURELIB=$("$PY" -c "import sysconfig; print(sysconfig.get_paths()['purelib'])")
-PYBIND11_DIR=$("$PY" -c "import pybind11; print(pybind11.get_cmake_dir())")
 
 echo "== C++ unit tests"
 cmake -S . -B build/cpp -DCMAKE_BUILD_TYPE=Release -DFLEXARM_BUILD_TESTS=ON -DFLEXARM_BUILD_BENCH=ON \
-      -DCMAKE_PREFIX_PATH="$PURELIB" -Dpybind11_DIR="$PYBIND11_DIR"
+      -DCMAKE_PREFIX_PATH="$PURELIB"
 cmake --build build/cpp -j "$JOBS"
 ctest --test-dir build/cpp --output-on-failure -j "$JOBS"
 

@@ -91,52 +91,56 @@ Eigen::Matrix2Xd point_jacobian(const Arm& arm, const VectorRef& q, int link, do
   return J;
 }
 
+namespace {
+
+// Frames, velocities and accelerations of every link for (q, q̇, q̈).
+Workspace motion_state(const Arm& arm, const VectorRef& q, const VectorRef& qd, const VectorRef& qdd, int link) {
+  check_link(arm, link);
+  require_vector("q", q, arm.dof());
+  require_vector("qd", qd, arm.dof());
+  require_vector("qdd", qdd, arm.dof());
+  Workspace ws(arm);
+  Eigen::VectorXd scratch(arm.dof());
+  unchecked::inertial_forces(arm, ws, q, qd, qdd, false, scratch);
+  return ws;
+}
+
+// Motion of the point u = [x, y] of a link frame, y moving with ẏ, ÿ:
+// p = r + R u, ṗ = ṙ + R(α̇[−y, x] + [0, ẏ]),
+// p̈ = r̈ + R(α̈[−y, x] − α̇²[x, y] − 2α̇[ẏ, 0] + [0, ÿ]).
+PointMotion motion_in_frame(const Workspace::LinkState& st, double x, double y, double yd, double ydd) {
+  const double a1 = st.alpha_dot, a2 = st.alpha_ddot;
+  PointMotion out;
+  out.position = st.r + st.R * Eigen::Vector2d(x, y);
+  out.velocity = st.vel + st.R * Eigen::Vector2d(-a1 * y, a1 * x + yd);
+  out.acceleration = st.acc + st.R * Eigen::Vector2d(-a2 * y - a1 * a1 * x - 2.0 * a1 * yd,
+                                                     a2 * x - a1 * a1 * y + ydd);
+  return out;
+}
+
+}  // namespace
+
 PointMotion point_motion(const Arm& arm, const VectorRef& q, const VectorRef& qd, const VectorRef& qdd,
                          int link, double x) {
   check_link(arm, link);
   check_x(arm, link, x);
-  require_vector("q", q, arm.dof());
-  require_vector("qd", qd, arm.dof());
-  require_vector("qdd", qdd, arm.dof());
-  Workspace ws(arm);
-  Eigen::VectorXd scratch(arm.dof());
-  unchecked::inertial_forces(arm, ws, q, qd, qdd, false, scratch);
+  Workspace ws = motion_state(arm, q, qd, qdd, link);
   const LinkModes& lm = arm.modes(link);
   const int k0 = arm.mode_index(link), m = lm.count();
   Eigen::VectorXd phi(m);
   lm.shapes_at(x, 0, phi);
-  const double w = phi.dot(q.segment(k0, m)), wd = phi.dot(qd.segment(k0, m)), wdd = phi.dot(qdd.segment(k0, m));
-  const auto& st = ws.links[link];
-  const double a1 = st.alpha_dot, a2 = st.alpha_ddot;
-  PointMotion out;
-  out.position = st.r + st.R * Eigen::Vector2d(x, w);
-  out.velocity = st.vel + st.R * Eigen::Vector2d(-a1 * w, a1 * x + wd);
-  out.acceleration = st.acc + st.R * Eigen::Vector2d(-a2 * w - a1 * a1 * x - 2.0 * a1 * wd,
-                                                     a2 * x - a1 * a1 * w + wdd);
-  return out;
+  return motion_in_frame(ws.links[link], x, phi.dot(q.segment(k0, m)), phi.dot(qd.segment(k0, m)),
+                         phi.dot(qdd.segment(k0, m)));
 }
 
 PointMotion link_center_of_mass_motion(const Arm& arm, const VectorRef& q, const VectorRef& qd,
                                        const VectorRef& qdd, int link) {
-  check_link(arm, link);
-  require_vector("q", q, arm.dof());
-  require_vector("qd", qd, arm.dof());
-  require_vector("qdd", qdd, arm.dof());
-  Workspace ws(arm);
-  Eigen::VectorXd scratch(arm.dof());
-  unchecked::inertial_forces(arm, ws, q, qd, qdd, false, scratch);
+  Workspace ws = motion_state(arm, q, qd, qdd, link);
   const LinkModes& lm = arm.modes(link);
   const auto& st = ws.links[link];
+  // Centre of mass [l/2, cᵀδ/m] of the deformed link in its frame.
   const double mass = lm.mass_per_length() * lm.length();
-  // Centre of mass r + R[S1, cᵀδ]/m of the deformed link and its rates.
-  const double cx = 0.5 * lm.length(), cy = st.cw / mass, cyd = st.cwd / mass, cydd = st.cwdd / mass;
-  const double a1 = st.alpha_dot, a2 = st.alpha_ddot;
-  PointMotion out;
-  out.position = st.r + st.R * Eigen::Vector2d(cx, cy);
-  out.velocity = st.vel + st.R * Eigen::Vector2d(-a1 * cy, a1 * cx + cyd);
-  out.acceleration = st.acc + st.R * Eigen::Vector2d(-a2 * cy - a1 * a1 * cx - 2.0 * a1 * cyd,
-                                                     a2 * cx - a1 * a1 * cy + cydd);
-  return out;
+  return motion_in_frame(st, 0.5 * lm.length(), st.cw / mass, st.cwd / mass, st.cwdd / mass);
 }
 
 }  // namespace flexarm

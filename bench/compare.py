@@ -222,12 +222,20 @@ class NumpyArm:
 # ---------------------------------------------------------------------------
 
 
-def median_time(fn, repeats):
-    times = []
+WALL = {}  # median wall-clock time of each timed run, by label
+
+
+def median_time(fn, repeats, label=None):
+    """Median, min and max CPU time of the process (the runs are single-threaded; CPU time
+    is what a shared machine disturbs least) over `repeats` runs, and the last result."""
+    times, walls = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        w0, t0 = time.perf_counter(), time.process_time()
         out = fn()
-        times.append(time.perf_counter() - t0)
+        times.append(time.process_time() - t0)
+        walls.append(time.perf_counter() - w0)
+    if label:
+        WALL[label] = float(np.median(walls))
     return float(np.median(times)), float(np.min(times)), float(np.max(times)), out
 
 
@@ -293,17 +301,16 @@ def main():
     # 2. Timing, same process.
     load0 = os.getloadavg()[0]
     tf, tf_min, tf_max, tr = median_time(
-        lambda: flexarm.simulate(arm, flexarm_torques(), T_END, DT, record_every=every), args.repeats)
+        lambda: flexarm.simulate(arm, flexarm_torques(), T_END, DT, record_every=every), args.repeats, "rk4")
     td, td_min, td_max, trd = median_time(
         lambda: flexarm.simulate(arm, flexarm_torques(), T_END, 0.01, method="dopri5", rtol=args.rtol,
-                                 atol=args.atol), args.repeats)
-    t0 = time.perf_counter()
-    tb_t, tb_y, tb_evals = base.simulate(T_END, t_out, args.rtol, args.atol)
-    tb = time.perf_counter() - t0
+                                 atol=args.atol), args.repeats, "dopri5")
+    tb, _, _, (tb_t, tb_y, tb_evals) = median_time(lambda: base.simulate(T_END, t_out, args.rtol, args.atol), 1,
+                                                   "baseline")
     load1 = os.getloadavg()[0]
     assert np.allclose(tb_t, ref.t, atol=1e-12, rtol=0)
     e_rk4, e_dp, e_base = q_error(tr.q), q_error(trd.q), q_error(tb_y[:, :6])
-    print(f"\n2. 2 s two-link bang-bang simulation (errors in q vs flexarm dopri5 rtol 1e-12, "
+    print(f"\n2. 2 s two-link bang-bang simulation, CPU time (errors in q vs flexarm dopri5 rtol 1e-12, "
           f"relative to each coordinate's range):")
     print(f"   flexarm rk4 dt=1e-5     {tf * 1e3:9.1f} ms (median of {args.repeats}; {tf_min * 1e3:.1f}..{tf_max * 1e3:.1f})"
           f"  {tr.metadata['steps'] / tf:,.0f} steps/s   error {e_rk4:.1e}")
@@ -320,7 +327,7 @@ def main():
             break
     te, te_min, te_max, tre = median_time(
         lambda: flexarm.simulate(arm, flexarm_torques(), T_END, dt_eq, record_every=int(round(0.01 / dt_eq))),
-        args.repeats)
+        args.repeats, "rk4_equal")
     e_eq = q_error(tre.q)
     print(f"   flexarm rk4 dt={dt_eq:g} (largest step of the ladder at least as accurate as the baseline) "
           f"{te * 1e3:9.2f} ms (median of {args.repeats})   error {e_eq:.1e}")
@@ -328,6 +335,9 @@ def main():
     print(f"   ratio baseline / flexarm, equal accuracy, rk4 at dt={dt_eq:g}: {tb / te:,.0f}x")
     print(f"   ratio baseline / flexarm rk4 dt=1e-5 (the benchmark case: {tr.metadata['evaluations'] / tb_evals:.0f}x "
           f"the evaluations, error {e_rk4:.0e} vs {e_base:.0e}): {tb / tf:,.0f}x")
+    print(f"   (CPU times of the process; wall-clock medians: " +
+          ", ".join(f"{k} {v:.3g} s" for k, v in WALL.items()) + f"; wall-clock ratio baseline / rk4 dt=1e-5 "
+          f"{WALL['baseline'] / WALL['rk4']:,.0f}x)")
     print(f"   load average {load0:.2f} -> {load1:.2f} during the timings")
 
     # 3. Per-call overhead from Python.
@@ -353,7 +363,7 @@ def main():
                    error_rk4=e_rk4, error_dopri5=e_dp, error_baseline=e_base,
                    ratio_rk4=tb / tf, ratio_dopri5=tb / td, rk4_equal_dt=dt_eq, rk4_equal_s=te, error_rk4_equal=e_eq,
                    ratio_rk4_equal=tb / te, python_forward_dynamics_ns=py_ns,
-                   cpp_forward_dynamics_ns=cpp_ns, cpp_source=source, baseline_forward_dynamics_ns=base_ns)
+                   cpp_forward_dynamics_ns=cpp_ns, cpp_source=source, baseline_forward_dynamics_ns=base_ns, wall_s=WALL)
     if args.json:
         Path(args.json).write_text(json.dumps(figures, indent=2))
     goal = 300

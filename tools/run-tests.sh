@@ -38,7 +38,7 @@ cmake --build build/consumer -j "$JOBS"
 
 if [ -x build/cpp/bench/flexarm-bench ]; then
   echo "== benchmark smoke run"
-  ./build/cpp/bench/flexarm-bench --benchmark_filter='frequency_roots/2$' --benchmark_min_time=0.01s
+  ./build/cpp/bench/flexarm-bench --benchmark_filter='frequency_roots/2$' --benchmark_min_time=0.01
 fi
 
 echo "== Python tests"

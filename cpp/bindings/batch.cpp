@@ -13,6 +13,7 @@
 #include <stdexcept>
 
 #include "arm_binding.hpp"
+#include "trajectory_dict.hpp"
 #include "bindings.hpp"
 #include "flexarm/batch.hpp"
 #include "flexarm/simulate.hpp"
@@ -23,17 +24,6 @@ namespace py = pybind11;
 namespace flexarm::python {
 namespace {
 
-py::array to_numpy(Eigen::VectorXd&& v) {
-  auto* p = new Eigen::VectorXd(std::move(v));
-  py::capsule owner(p, [](void* o) { delete static_cast<Eigen::VectorXd*>(o); });
-  return py::array_t<double>({p->size()}, {static_cast<py::ssize_t>(sizeof(double))}, p->data(), owner);
-}
-py::array to_numpy(RowMatrix&& m) {
-  auto* p = new RowMatrix(std::move(m));
-  py::capsule owner(p, [](void* o) { delete static_cast<RowMatrix*>(o); });
-  const auto s = static_cast<py::ssize_t>(sizeof(double));
-  return py::array_t<double>({p->rows(), p->cols()}, {p->cols() * s, s}, p->data(), owner);
-}
 
 TorqueInput to_input(const py::handle& e, const std::string& name) {
   if (py::isinstance<py::float_>(e) || py::isinstance<py::int_>(e)) return Constant{e.cast<double>()};
@@ -132,25 +122,7 @@ py::list run_batch(const py::sequence& arms, const py::sequence& torques, double
       continue;
     }
     Trajectory& tr = r.trajectory;
-    py::dict d;
-    d["t"] = to_numpy(std::move(tr.t));
-    d["q"] = to_numpy(std::move(tr.q));
-    d["qd"] = to_numpy(std::move(tr.qd));
-    d["tau"] = to_numpy(std::move(tr.tau));
-    d["energy"] = to_numpy(std::move(tr.energy));
-    d["end_effector"] = to_numpy(std::move(tr.end_effector));
-    d["tip_deflections"] = to_numpy(std::move(tr.tip_deflections));
-    d["method"] = tr.method;
-    d["dt"] = tr.dt;
-    d["t_end"] = t_end;
-    d["record_every"] = tr.record_every;
-    d["rtol"] = tr.rtol;
-    d["atol"] = tr.atol;
-    d["steps"] = tr.steps;
-    d["rejected_steps"] = tr.rejected_steps;
-    d["evaluations"] = tr.evaluations;
-    d["torques"] = described[k];
-    out.append(std::move(d));
+    out.append(trajectory_dict(std::move(tr), t_end, py::cast(described[k])));
   }
   return out;
 }

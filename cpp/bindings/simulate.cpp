@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "arm_binding.hpp"
+#include "trajectory_dict.hpp"
 #include "bindings.hpp"
 #include "flexarm/simulate.hpp"
 #include "flexarm/torque_inputs.hpp"
@@ -23,18 +24,6 @@ namespace {
 
 using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
-// Moves an Eigen object into a NumPy array without copying.
-py::array to_numpy(Eigen::VectorXd&& v) {
-  auto* p = new Eigen::VectorXd(std::move(v));
-  py::capsule owner(p, [](void* o) { delete static_cast<Eigen::VectorXd*>(o); });
-  return py::array_t<double>({p->size()}, {static_cast<py::ssize_t>(sizeof(double))}, p->data(), owner);
-}
-py::array to_numpy(RowMatrix&& m) {
-  auto* p = new RowMatrix(std::move(m));
-  py::capsule owner(p, [](void* o) { delete static_cast<RowMatrix*>(o); });
-  const auto s = static_cast<py::ssize_t>(sizeof(double));
-  return py::array_t<double>({p->rows(), p->cols()}, {p->cols() * s, s}, p->data(), owner);
-}
 
 bool is_torque_input(const py::handle& h) {
   return py::isinstance<Constant>(h) || py::isinstance<Step>(h) || py::isinstance<BangBang>(h) ||
@@ -188,25 +177,7 @@ py::dict run(const BoundArm& arm, const py::object& torques, double t_end, doubl
     py::gil_scoped_release release;
     tr = simulate(model, *sources, o);
   }
-  py::dict d;
-  d["t"] = to_numpy(std::move(tr.t));
-  d["q"] = to_numpy(std::move(tr.q));
-  d["qd"] = to_numpy(std::move(tr.qd));
-  d["tau"] = to_numpy(std::move(tr.tau));
-  d["energy"] = to_numpy(std::move(tr.energy));
-  d["end_effector"] = to_numpy(std::move(tr.end_effector));
-  d["tip_deflections"] = to_numpy(std::move(tr.tip_deflections));
-  d["method"] = tr.method;
-  d["dt"] = tr.dt;
-  d["t_end"] = t_end;
-  d["record_every"] = tr.record_every;
-  d["rtol"] = tr.rtol;
-  d["atol"] = tr.atol;
-  d["steps"] = tr.steps;
-  d["rejected_steps"] = tr.rejected_steps;
-  d["evaluations"] = tr.evaluations;
-  d["torques"] = described;
-  return d;
+  return trajectory_dict(std::move(tr), t_end, py::cast(described));
 }
 
 // Common methods of the profile classes: validation at construction,

@@ -1,29 +1,12 @@
 // Cost of one evaluation of the model for arms of growing size.
 #include <benchmark/benchmark.h>
 
+#include "bench_arms.hpp"
 #include "flexarm/dynamics.hpp"
 
 namespace {
 
-// n links of De Luca–Siciliano-like parameters with m modes each.
-flexarm::Arm make_arm(int n, int m) {
-  std::vector<flexarm::Link> links;
-  std::vector<flexarm::Hub> hubs;
-  for (int i = 0; i < n; ++i) {
-    flexarm::Link l;
-    l.length = 0.5;
-    l.mass_per_length = 0.2;
-    l.flexural_rigidity = 1.0;
-    l.modes = m;
-    links.push_back(l);
-    hubs.push_back({i == 0 ? 0.0 : 1.0, 0.1, 0.0});
-  }
-  return flexarm::Arm(links, hubs, {0.1, 0.0005});
-}
-
-void arm_args(benchmark::internal::Benchmark* b) {
-  b->Args({2, 2})->Args({2, 5})->Args({5, 3});
-}
+using flexarm_bench::arm_args;
 
 Eigen::VectorXd state(int N, double s) {
   Eigen::VectorXd v(N);
@@ -32,12 +15,12 @@ Eigen::VectorXd state(int N, double s) {
 }
 
 void build_arm(benchmark::State& st) {
-  for (auto _ : st) benchmark::DoNotOptimize(make_arm(static_cast<int>(st.range(0)), static_cast<int>(st.range(1))));
+  for (auto _ : st) benchmark::DoNotOptimize(flexarm_bench::arm_of(st));
 }
 BENCHMARK(build_arm)->Apply(arm_args);
 
 void mass_matrix(benchmark::State& st) {
-  flexarm::Arm arm = make_arm(static_cast<int>(st.range(0)), static_cast<int>(st.range(1)));
+  flexarm::Arm arm = flexarm_bench::arm_of(st);
   flexarm::Workspace ws(arm);
   Eigen::VectorXd q = state(arm.dof(), 0.3);
   Eigen::MatrixXd M(arm.dof(), arm.dof());
@@ -50,7 +33,7 @@ void mass_matrix(benchmark::State& st) {
 BENCHMARK(mass_matrix)->Apply(arm_args);
 
 void coriolis_centrifugal(benchmark::State& st) {
-  flexarm::Arm arm = make_arm(static_cast<int>(st.range(0)), static_cast<int>(st.range(1)));
+  flexarm::Arm arm = flexarm_bench::arm_of(st);
   flexarm::Workspace ws(arm);
   Eigen::VectorXd q = state(arm.dof(), 0.3), qd = state(arm.dof(), 1.0), zero = Eigen::VectorXd::Zero(arm.dof());
   Eigen::VectorXd h(arm.dof());
@@ -63,7 +46,7 @@ void coriolis_centrifugal(benchmark::State& st) {
 BENCHMARK(coriolis_centrifugal)->Apply(arm_args);
 
 void forward_dynamics(benchmark::State& st) {
-  flexarm::Arm arm = make_arm(static_cast<int>(st.range(0)), static_cast<int>(st.range(1)));
+  flexarm::Arm arm = flexarm_bench::arm_of(st);
   flexarm::Workspace ws(arm);
   Eigen::VectorXd q = state(arm.dof(), 0.3), qd = state(arm.dof(), 1.0), tau = state(arm.n_links(), 0.1);
   Eigen::VectorXd qdd(arm.dof());

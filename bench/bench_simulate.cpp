@@ -4,24 +4,16 @@
 // one core. Same machine only; run with --benchmark_repetitions for spread.
 #include <benchmark/benchmark.h>
 
+#include "bench_arms.hpp"
+
 #include "flexarm/arm.hpp"
 #include "flexarm/dynamics.hpp"
 #include "flexarm/simulate.hpp"
 
 namespace {
 
-flexarm::Arm two_link_arm() {
-  flexarm::Link link;
-  link.length = 0.5;
-  link.mass_per_length = 0.2;
-  link.flexural_rigidity = 1.0;
-  link.modes = 2;
-  return flexarm::Arm({link, link}, {flexarm::Hub{0.0, 0.1, 0.0}, flexarm::Hub{1.0, 0.1, 0.0}},
-                      flexarm::Payload{0.1, 0.0005});
-}
-
 void simulate_bang_bang(benchmark::State& state, flexarm::Method method, int record_every) {
-  const flexarm::Arm arm = two_link_arm();
+  const flexarm::Arm arm = flexarm_bench::make_arm(2, 2);
   flexarm::Workspace ws(arm);
   const flexarm::JointTorques torques({flexarm::BangBang{1.0, 0.5, 1.0}, flexarm::BangBang{0.2, 0.5, 1.0}});
   flexarm::SimulationOptions o;
@@ -39,7 +31,7 @@ void simulate_bang_bang(benchmark::State& state, flexarm::Method method, int rec
 }
 
 void forward_dynamics_call(benchmark::State& state) {
-  const flexarm::Arm arm = two_link_arm();
+  const flexarm::Arm arm = flexarm_bench::make_arm(2, 2);
   flexarm::Workspace ws(arm);
   Eigen::VectorXd q = Eigen::VectorXd::Constant(arm.dof(), 0.01), qd = Eigen::VectorXd::Constant(arm.dof(), 0.1),
                   tau = Eigen::VectorXd::Constant(arm.n_links(), 0.5), qdd(arm.dof());

@@ -9,6 +9,8 @@
 // (--benchmark_format=json or --benchmark_out=file.json).
 #include <benchmark/benchmark.h>
 
+#include "bench_arms.hpp"
+
 #include <cmath>
 #include <fstream>
 #include <string>
@@ -21,28 +23,8 @@
 
 namespace {
 
-// Same arms as bench_dynamics.cpp: n links of De Luca–Siciliano-like
-// parameters with m modes each.
-flexarm::Arm make_arm(int n, int m) {
-  std::vector<flexarm::Link> links;
-  std::vector<flexarm::Hub> hubs;
-  for (int i = 0; i < n; ++i) {
-    flexarm::Link l;
-    l.length = 0.5;
-    l.mass_per_length = 0.2;
-    l.flexural_rigidity = 1.0;
-    l.modes = m;
-    links.push_back(l);
-    hubs.push_back({i == 0 ? 0.0 : 1.0, 0.1, 0.0});
-  }
-  return flexarm::Arm(links, hubs, {0.1, 0.0005});
-}
-
-void arm_args(benchmark::internal::Benchmark* b) { b->Args({2, 2})->Args({2, 5})->Args({5, 3}); }
-
-flexarm::Arm arm_of(const benchmark::State& st) {
-  return make_arm(static_cast<int>(st.range(0)), static_cast<int>(st.range(1)));
-}
+using flexarm_bench::arm_args;
+using flexarm_bench::arm_of;
 
 // Bang-bang pulse on every joint: +a on [0, 0.5), −a on [0.5, 1) s.
 flexarm::JointTorques bang_bang(int n) {

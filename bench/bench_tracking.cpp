@@ -9,6 +9,8 @@
 // at dt = 1e-4 (20,000 steps) from the static start.
 #include <benchmark/benchmark.h>
 
+#include "bench_arms.hpp"
+
 #include <vector>
 
 #include "flexarm/arm.hpp"
@@ -17,26 +19,8 @@
 
 namespace {
 
-flexarm::Arm make_arm(int n, int m) {  // as in bench_dynamics.cpp
-  std::vector<flexarm::Link> links;
-  std::vector<flexarm::Hub> hubs;
-  for (int i = 0; i < n; ++i) {
-    flexarm::Link l;
-    l.length = 0.5;
-    l.mass_per_length = 0.2;
-    l.flexural_rigidity = 1.0;
-    l.modes = m;
-    links.push_back(l);
-    hubs.push_back({i == 0 ? 0.0 : 1.0, 0.1, 0.0});
-  }
-  return flexarm::Arm(links, hubs, {0.1, 0.0005});
-}
-
-void arm_args(benchmark::internal::Benchmark* b) { b->Args({2, 2})->Args({2, 5})->Args({5, 3}); }
-
-flexarm::Arm arm_of(const benchmark::State& st) {
-  return make_arm(static_cast<int>(st.range(0)), static_cast<int>(st.range(1)));
-}
+using flexarm_bench::arm_args;
+using flexarm_bench::arm_of;
 
 flexarm::JointTrajectory study_trajectory(int n) {
   Eigen::VectorXd times(3);

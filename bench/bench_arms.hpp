@@ -1,0 +1,38 @@
+// The arms every benchmark uses: n links of De Luca & Siciliano (1991)
+// parameters (l = 0.5 m, ρ = 0.2 kg/m, EI = 1 N m²), hubs of 1 kg and
+// 0.1 kg m² (the first one's mass on the base), payload 0.1 kg with
+// 5e-4 kg m², m modes per link; and the three sizes that show how the cost
+// grows with the number of coordinates N.
+#pragma once
+
+#include <benchmark/benchmark.h>
+
+#include <vector>
+
+#include "flexarm/arm.hpp"
+
+namespace flexarm_bench {
+
+inline flexarm::Arm make_arm(int n, int m) {
+  std::vector<flexarm::Link> links;
+  std::vector<flexarm::Hub> hubs;
+  for (int i = 0; i < n; ++i) {
+    flexarm::Link l;
+    l.length = 0.5;
+    l.mass_per_length = 0.2;
+    l.flexural_rigidity = 1.0;
+    l.modes = m;
+    links.push_back(l);
+    hubs.push_back({i == 0 ? 0.0 : 1.0, 0.1, 0.0});
+  }
+  return flexarm::Arm(links, hubs, {0.1, 0.0005});
+}
+
+// (links, modes): 2/2 (N = 6), 2/5 (N = 12), 5/3 (N = 20).
+inline void arm_args(benchmark::internal::Benchmark* b) { b->Args({2, 2})->Args({2, 5})->Args({5, 3}); }
+
+inline flexarm::Arm arm_of(const benchmark::State& st) {
+  return make_arm(static_cast<int>(st.range(0)), static_cast<int>(st.range(1)));
+}
+
+}  // namespace flexarm_bench

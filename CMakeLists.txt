@@ -13,6 +13,7 @@ option(FLEXARM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSaniti
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
+include(GNUInstallDirs)  # before any use of CMAKE_INSTALL_*DIR
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
@@ -63,7 +64,6 @@ target_link_libraries(flexarm PUBLIC Eigen3::Eigen Threads::Threads)
 target_compile_features(flexarm PUBLIC cxx_std_17)
 target_compile_options(flexarm PRIVATE -Wall -Wextra -Wpedantic)
 
-include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 install(TARGETS flexarm EXPORT flexarmTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT dev

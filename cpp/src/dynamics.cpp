@@ -43,7 +43,8 @@ void position_kinematics(const Arm& arm, Workspace& ws, const VectorRef& q) {
     st.r = r;
     // θ_i rotates everything beyond joint i about r_i.
     ws.omega[i] = 1.0;
-    ws.v0.col(i) = -perp(r);
+    ws.translation.col(i).setZero();
+    ws.center.col(i) = r;
     const auto delta = q.segment(k0, m);
     st.cw = lm.mass_integral().dot(delta);
     st.wl = lm.tip_value().dot(delta);
@@ -54,7 +55,8 @@ void position_kinematics(const Arm& arm, Workspace& ws, const VectorRef& q) {
     for (int j = 0; j < m; ++j) {
       const double w = lm.tip_slope()[j];
       ws.omega[k0 + j] = w;
-      ws.v0.col(k0 + j) = lm.tip_value()[j] * normal - w * perp(r_next);
+      ws.translation.col(k0 + j) = lm.tip_value()[j] * normal;
+      ws.center.col(k0 + j) = r_next;
     }
     alpha += lm.tip_slope().dot(delta);
     r = r_next;
@@ -98,15 +100,16 @@ void cholesky_solve_in_place(Eigen::MatrixXd& M, Eigen::VectorXd& b) {
   }
 }
 
-// Planar rigid-body inertia about the world origin: mass, first moment, second moment.
+// Planar rigid-body inertia about a reference point o (a joint): mass, first
+// moment Σ m (p − o), second moment Σ (m |p − o|² + J).
 struct Inertia {
   double m = 0.0;
   Eigen::Vector2d h = Eigen::Vector2d::Zero();
   double I = 0.0;
-  void add_point(double mass, double J, const Eigen::Vector2d& p) {
-    m += mass;
-    h += mass * p;
-    I += mass * p.squaredNorm() + J;
+  // Moves the reference point by −d (from o to o − d).
+  void shift(const Eigen::Vector2d& d) {
+    I += 2.0 * d.dot(h) + m * d.squaredNorm();
+    h += m * d;
   }
 };
 
@@ -117,71 +120,76 @@ namespace unchecked {
 void mass_matrix(const Arm& arm, Workspace& ws, const VectorRef& q, Eigen::Ref<Eigen::MatrixXd> M) {
   position_kinematics(arm, ws, q);
   const int n = arm.n_links();
-  // Composite inertia of everything beyond joint b (link b onward), b = n..0.
+  // Velocity at point p of the twist of coordinate a.
+  auto twist_velocity = [&](int a, const Eigen::Vector2d& p) -> Eigen::Vector2d {
+    return ws.translation.col(a) + ws.omega[a] * perp(p - ws.center.col(a));
+  };
+  // Composite inertia of everything beyond joint b+1 about r_{b+1}; starts
+  // as the payload about the tip.
   Inertia composite;
-  composite.add_point(arm.payload().mass, arm.payload().inertia, ws.tip);
-  Inertia beyond_next;  // composite beyond joint b+1
+  composite.m = arm.payload().mass;
+  composite.I = arm.payload().inertia;
   for (int b = n - 1; b >= 0; --b) {
-    beyond_next = composite;
     const LinkModes& lm = arm.modes(b);
     const auto& st = ws.links[b];
     const int m = lm.count(), k0 = arm.mode_index(b);
     const double rho = lm.mass_per_length(), l = lm.length();
-    const double mass = rho * l, S1 = 0.5 * rho * l * l, I0 = rho * l * l * l / 3.0;
     const auto delta = q.segment(k0, m);
+    const Eigen::Vector2d r_next = (b + 1 < n) ? ws.links[b + 1].r : ws.tip;
 
-    // Modal columns: pairs (a, δ_bj) for every a before δ_bj in the chain.
-    const Eigen::Vector2d normal = st.R.col(1);
-    const Eigen::Vector2d Sh = perp(beyond_next.h);
-    for (int j = 0; j < m; ++j) {
-      const int k = k0 + j;
-      const Eigen::Vector2d vk = ws.v0.col(k);
-      const double wk = ws.omega[k];
-      // Momentum of C_{b+1} under the twist of δ_bj.
-      const Eigen::Vector2d P = beyond_next.m * vk + wk * Sh;
-      const double L = vk.dot(Sh) + wk * beyond_next.I;
-      const double cj = lm.mass_integral()[j], dj = lm.first_moment_integral()[j];
-      auto own_and_beyond = [&](int a) {
-        const Eigen::Vector2d va = ws.v0.col(a);
-        const double wa = ws.omega[a];
-        // ∫ρ φ_j n_b·(velocity of the twist a at p): c_j n_b·v_a(r_b) + ω_a d_j.
-        const double own = cj * normal.dot(va + wa * perp(st.r)) + wa * dj;
-        const double value = own + va.dot(P) + wa * L;
-        M(a, k) = value;
-        M(k, a) = value;
-      };
-      for (int a = 0; a <= b; ++a) own_and_beyond(a);
+    // Every coordinate before link b's modes: θ_0..θ_b and the modes of links < b.
+    auto for_each_proximal = [&](auto&& f) {
+      for (int a = 0; a <= b; ++a) f(a);
       for (int c = 0; c < b; ++c)
-        for (int i = 0; i < arm.mode_count(c); ++i) own_and_beyond(arm.mode_index(c) + i);
-      for (int i = 0; i <= j; ++i) {
-        const int a = k0 + i;
-        const double value = lm.beam_mass_matrix()(i, j) + ws.v0.col(a).dot(P) + ws.omega[a] * L;
-        M(a, k) = value;
-        M(k, a) = value;
+        for (int i = 0; i < arm.mode_count(c); ++i) f(arm.mode_index(c) + i);
+    };
+
+    if (m > 0) {
+      // Twist velocities at joint b+1, once per link.
+      for_each_proximal([&](int a) { ws.velocity_at.col(a) = twist_velocity(a, r_next); });
+      const Eigen::Vector2d normal = st.R.col(1);
+      const Eigen::Vector2d Sh = perp(composite.h);
+      for (int j = 0; j < m; ++j) {
+        const int k = k0 + j;
+        // δ_bj turns about r_{b+1} itself: its velocity there is the translation.
+        const Eigen::Vector2d vk = ws.translation.col(k);
+        const double wk = ws.omega[k];
+        // Momentum (linear P, angular L about r_{b+1}) of C_{b+1} under the twist of δ_bj.
+        const Eigen::Vector2d P = composite.m * vk + wk * Sh;
+        const double L = vk.dot(Sh) + wk * composite.I;
+        const double cj = lm.mass_integral()[j], dj = lm.first_moment_integral()[j];
+        for_each_proximal([&](int a) {
+          const double wa = ws.omega[a];
+          // ∫ρ φ_j n_b·(velocity of twist a at p) = c_j n_b·v_a(r_b) + ω_a d_j.
+          const double own = cj * normal.dot(twist_velocity(a, st.r)) + wa * dj;
+          const double value = own + ws.velocity_at.col(a).dot(P) + wa * L;
+          M(a, k) = value;
+          M(k, a) = value;
+        });
+        for (int i = 0; i <= j; ++i) {
+          const int a = k0 + i;
+          const double value = lm.beam_mass_matrix()(i, j) + ws.translation.col(a).dot(P) + ws.omega[a] * L;
+          M(a, k) = value;
+          M(k, a) = value;
+        }
       }
     }
 
-    // Composite beyond joint b: add link b (deformed) and hub b.
-    const Eigen::Vector2d first = st.R * Eigen::Vector2d(S1, st.cw);  // ∫ρ R_b u
-    composite.m += mass;
-    composite.h += mass * st.r + first;
-    composite.I += mass * st.r.squaredNorm() + 2.0 * st.r.dot(first) + I0 +
-                   delta.dot(lm.beam_mass_matrix() * delta);
-    composite.add_point(arm.hub(b).mass, arm.hub(b).inertia, st.r);
+    // Composite beyond joint b about r_b: C_{b+1} moved from r_{b+1} to r_b,
+    // link b (deformed) and hub b.
+    composite.shift(st.R * Eigen::Vector2d(l, st.wl));  // r_{b+1} − r_b
+    composite.m += rho * l + arm.hub(b).mass;
+    composite.h += st.R * Eigen::Vector2d(0.5 * rho * l * l, st.cw);
+    composite.I += rho * l * l * l / 3.0 + delta.dot(lm.beam_mass_matrix() * delta) + arm.hub(b).inertia;
 
-    // Joint column θ_b: pairs (a, θ_b) for every a before θ_b, and itself.
-    const Eigen::Vector2d vk = ws.v0.col(b);
-    const Eigen::Vector2d ShC = perp(composite.h);
-    const Eigen::Vector2d P = composite.m * vk + ShC;
-    const double L = vk.dot(ShC) + composite.I;
-    auto joint_pair = [&](int a) {
-      const double value = ws.v0.col(a).dot(P) + ws.omega[a] * L;
+    // Joint column θ_b: a pure rotation about r_b, so at r_b P = S h, L = I.
+    const Eigen::Vector2d P = perp(composite.h);
+    const double L = composite.I;
+    for_each_proximal([&](int a) {
+      const double value = twist_velocity(a, st.r).dot(P) + ws.omega[a] * L;
       M(a, b) = value;
       M(b, a) = value;
-    };
-    for (int a = 0; a <= b; ++a) joint_pair(a);
-    for (int c = 0; c < b; ++c)
-      for (int i = 0; i < arm.mode_count(c); ++i) joint_pair(arm.mode_index(c) + i);
+    });
   }
 }
 
@@ -235,13 +243,13 @@ void inertial_forces_impl(const Arm& arm, Workspace& ws, const VectorRef& q, con
   ws.tip_alpha_dot = ad;
   ws.tip_alpha_ddot = add;
 
-  // Backward pass: resultant inertial force F and its moment N about the
-  // origin of everything beyond each joint; generalised forces by Kane's
-  // form Q_k = Σ ∫ρ (∂p/∂q_k)·p̈ + Σ J α̈ ∂α/∂q_k.
+  // Backward pass: resultant inertial force F of everything beyond each
+  // joint and its moment N about that joint; generalised forces by Kane's
+  // form Q_k = Σ ∫ρ (∂p/∂q_k)·p̈ + Σ J α̈ ∂α/∂q_k. Moments are taken about
+  // the joints (not the world origin) so that nothing large cancels.
   const Payload& payload = arm.payload();
   Eigen::Vector2d F = payload.mass * ws.tip_acc;
-  double N = cross(ws.tip, F) + payload.inertia * ws.tip_alpha_ddot;
-  Eigen::Vector2d r_next = ws.tip;
+  double N = payload.inertia * ws.tip_alpha_ddot;  // about the tip
   for (int i = n - 1; i >= 0; --i) {
     const LinkModes& lm = arm.modes(i);
     auto& st = ws.links[i];
@@ -253,18 +261,18 @@ void inertial_forces_impl(const Arm& arm, Workspace& ws, const VectorRef& q, con
 
     if (m > 0) {
       const Eigen::Vector2d normal = st.R.col(1);
-      const double n_acc = normal.dot(st.acc);               // (R_iᵀ r̈_i)_y
-      const double n_force = normal.dot(F);                  // n_i·F beyond joint i+1
-      const double moment_next = N - cross(r_next, F);       // about joint i+1
+      const double n_acc = normal.dot(st.acc);  // (R_iᵀ r̈_i)_y
+      const double n_force = normal.dot(F);     // n_i·F beyond joint i+1
       auto Md = ws.modal_tmp.head(m);
       Md.noalias() = lm.beam_mass_matrix() * (delta_dd - a1 * a1 * delta);
+      // N is the moment about joint i+1 here.
       for (int j = 0; j < m; ++j)
         out[k0 + j] = lm.mass_integral()[j] * n_acc + a2 * lm.first_moment_integral()[j] + Md[j] +
-                      lm.tip_value()[j] * n_force + lm.tip_slope()[j] * moment_next;
+                      lm.tip_value()[j] * n_force + lm.tip_slope()[j] * N;
     }
 
-    // Link i itself.
-    const Eigen::Vector2d first = st.R * Eigen::Vector2d(S1, st.cw);
+    // Link i itself, its force and its moment about r_i.
+    const Eigen::Vector2d first = st.R * Eigen::Vector2d(S1, st.cw);  // ∫ρ R_i u
     const Eigen::Vector2d F_link =
         mass * st.acc + st.R * Eigen::Vector2d(-a2 * st.cw - a1 * a1 * S1 - 2.0 * a1 * st.cwd,
                                                a2 * S1 - a1 * a1 * st.cw + st.cwdd);
@@ -275,18 +283,17 @@ void inertial_forces_impl(const Arm& arm, Workspace& ws, const VectorRef& q, con
       modal_inertia = delta.dot(Md);     // ∫ρw²
       modal_coupling = delta_d.dot(Md);  // ∫ρwẇ
     }
-    const double N_link = cross(st.r, F_link) + cross(first, st.acc) + a2 * (I0 + modal_inertia) +
-                          2.0 * a1 * modal_coupling + lm.first_moment_integral().dot(delta_dd);
+    const double N_link = cross(first, st.acc) + a2 * (I0 + modal_inertia) + 2.0 * a1 * modal_coupling +
+                          lm.first_moment_integral().dot(delta_dd);
+    // Move the moment of the distal part from r_{i+1} to r_i, add link i.
+    N += cross(st.R * Eigen::Vector2d(l, st.wl), F) + N_link;
     F += F_link;
-    N += N_link;
     st.force = F;  // beyond joint i, hub i's mass excluded
     const Hub& hub = arm.hub(i);
-    const Eigen::Vector2d F_hub = hub.mass * st.acc;
-    F += F_hub;
-    N += cross(st.r, F_hub) + hub.inertia * a2;
+    F += hub.mass * st.acc;  // at r_i: no moment about r_i
+    N += hub.inertia * a2;
     st.moment = N;
-    out[i] = N - cross(st.r, F);
-    r_next = st.r;
+    out[i] = N;
   }
 }
 

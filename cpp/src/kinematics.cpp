@@ -81,11 +81,11 @@ Eigen::Matrix2Xd point_jacobian(const Arm& arm, const VectorRef& q, int link, do
   const Eigen::Vector2d p = st.r + st.R * Eigen::Vector2d(x, phi.dot(q.segment(arm.mode_index(link), lm.count())));
   Eigen::Matrix2Xd J = Eigen::Matrix2Xd::Zero(2, arm.dof());
   // Every coordinate before link `link`'s own modes moves p rigidly.
-  for (int a = 0; a <= link; ++a) J.col(a) = ws.v0.col(a) + ws.omega[a] * perp(p);
+  for (int a = 0; a <= link; ++a) J.col(a) = ws.translation.col(a) + ws.omega[a] * perp(p - ws.center.col(a));
   for (int c = 0; c < link; ++c)
     for (int j = 0; j < arm.mode_count(c); ++j) {
       const int a = arm.mode_index(c) + j;
-      J.col(a) = ws.v0.col(a) + ws.omega[a] * perp(p);
+      J.col(a) = ws.translation.col(a) + ws.omega[a] * perp(p - ws.center.col(a));
     }
   for (int j = 0; j < lm.count(); ++j) J.col(arm.mode_index(link) + j) = phi[j] * st.R.col(1);
   return J;

@@ -5,7 +5,9 @@ namespace flexarm {
 Workspace::Workspace(const Arm& arm)
     : links(arm.n_links()),
       omega(arm.dof()),
-      v0(2, arm.dof()),
+      translation(2, arm.dof()),
+      center(2, arm.dof()),
+      velocity_at(2, arm.dof()),
       mass(arm.dof(), arm.dof()),
       bias(arm.dof()),
       rhs(arm.dof()),
@@ -15,7 +17,9 @@ Workspace::Workspace(const Arm& arm)
   modal_tmp.resize(max_modes);
   mass.setZero();
   omega.setZero();
-  v0.setZero();
+  translation.setZero();
+  center.setZero();
+  velocity_at.setZero();
 }
 
 }  // namespace flexarm

@@ -25,7 +25,7 @@ class Workspace {
     double cw = 0, cwd = 0, cwdd = 0;  // Σ c_j δ_j and rates (c_j = ∫ρφ_j)
     double wl = 0, wld = 0, wldd = 0;  // w(l), ẇ(l), ẅ(l)
     Eigen::Vector2d force = Eigen::Vector2d::Zero();  // resultant force of links ≥ i (with hubs > i)
-    double moment = 0;                                // its moment about the origin
+    double moment = 0;  // moment about joint i of everything beyond it (hub i included)
   };
   std::vector<LinkState> links;
   Eigen::Vector2d tip = Eigen::Vector2d::Zero();      // end effector r_n
@@ -34,10 +34,15 @@ class Workspace {
   double tip_alpha = 0, tip_alpha_dot = 0, tip_alpha_ddot = 0;  // payload angle α_n + w_n'(l_n)
 
   // Rigid-motion "twists" of the generalised coordinates: coordinate k moves
-  // the material beyond it with angular rate omega[k] and velocity
-  // v0.col(k) + omega[k] S p at point p.
+  // the material beyond it with angular rate omega[k] about the point
+  // center.col(k) plus the translation translation.col(k): the velocity at a
+  // point p is translation.col(k) + omega[k] S (p − center.col(k)). (θ_i turns
+  // about joint i; δ_ij translates by φ_j(l) n_i and turns by φ_j'(l) about
+  // joint i+1.) Kept relative to the joints, not the world origin, so that
+  // large tip slopes of high modes do not cancel against far-away positions.
   Eigen::VectorXd omega;
-  Eigen::Matrix2Xd v0;
+  Eigen::Matrix2Xd translation, center;
+  Eigen::Matrix2Xd velocity_at;  // scratch: twist velocities at one joint
 
   Eigen::MatrixXd mass;
   Eigen::VectorXd bias, rhs, tmp, modal_tmp;

@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, note, settings
 from hypothesis import strategies as st
 
 import flexarm
@@ -56,7 +56,16 @@ def arms(draw, max_links: int = 5, max_modes: int = 6, gravity: bool | None = No
     payload = flexarm.Payload(draw(st.sampled_from([0.0, 0.1, 2.0])), draw(st.sampled_from([0.0, 1e-3])))
     use_gravity = draw(st.booleans()) if gravity is None else gravity
     g = (0.0, -9.81) if use_gravity else (0.0, 0.0)
-    return flexarm.Arm(links, hubs, payload, gravity=g)
+    arm = flexarm.Arm(links, hubs, payload, gravity=g)
+    # Keep each link's tip body within the range the mode solver is specified
+    # for (μ, η ≤ 1e3): beyond it the arm is physically degenerate (a gram-scale
+    # link carrying hundreds of kilograms gives cond(M) ~ 1e16).
+    for i, link in enumerate(links):
+        tip_mass, tip_inertia = arm.default_tip_body(i)
+        assume(tip_mass <= 1e3 * link.mass and tip_inertia <= 1e3 * link.mass * link.length**2)
+    note(f"links={[(l.length, l.mass_per_length, l.flexural_rigidity, l.modes, l.damping_ratio) for l in links]} "
+         f"hubs={[(h.mass, h.inertia, h.friction) for h in hubs]} payload={payload} gravity={g}")
+    return arm
 
 
 @st.composite
@@ -99,7 +108,7 @@ def test_forward_then_inverse_dynamics_round_trip(case):
     M = arm.mass_matrix(q)
     # Residual relative to the size of the terms M q̈ (conditioning of M).
     scale = np.abs(M) @ np.abs(qdd) + np.abs(tau).max() + 1e-300
-    assert np.all(np.abs(force - expected) <= 1e-7 * scale.max())
+    assert np.all(np.abs(force - expected) <= 1e-9 * scale.max())
 
 
 @settings(max_examples=2500, **SETTINGS)
@@ -109,8 +118,13 @@ def test_instantaneous_power_balance(case):
     # q̇ᵀh = ½ q̇ᵀ Ṁ q̇ (Ṁ along q̇ by a central difference) is what makes
     # d(T+U)/dt = θ̇ᵀτ − q̇ᵀDq̇ for the forward dynamics.
     h = arm.coriolis_centrifugal(q, qd)
-    # Fourth-order central difference: truncation ~e⁴, round-off ~1e-16/e.
-    e = 1e-3 / max(1.0, float(np.abs(qd).max()))
+    # Fourth-order central difference along q̇. M depends on q through sines
+    # and cosines of the frame angles α (linear in q, including the tip slopes
+    # of the links) and polynomially on δ; a step that turns every frame by at
+    # most 2e-3 rad keeps the truncation near 1e-13 relative, while the
+    # round-off of M (~1e-16 of its entries) is amplified only by 1/e.
+    angle_rate = float(np.abs(arm.link_angles(qd)).max())
+    e = 2e-3 / max(1.0, angle_rate, float(np.abs(qd).max()))
     Mdot = (
         -arm.mass_matrix(q + 2 * e * qd)
         + 8 * arm.mass_matrix(q + e * qd)

@@ -8,6 +8,21 @@
 namespace py = pybind11;
 
 namespace flexarm::python {
+namespace {
+
+// One damping ratio for every mode, a sequence of one per mode, or None.
+std::vector<double> damping_ratios(const py::object& value) {
+  if (value.is_none()) return {};
+  if (py::isinstance<py::float_>(value) || py::isinstance<py::int_>(value)) return {value.cast<double>()};
+  try {
+    return value.cast<std::vector<double>>();
+  } catch (const py::cast_error&) {
+    throw py::value_error("damping_ratio = " + std::string(py::repr(value)) +
+                          " is invalid: expected a number or a list of numbers, one per mode");
+  }
+}
+
+}  // namespace
 
 void bind_modes(py::module_& m) {
   m.def("frequency_roots", &frequency_roots, py::arg("count"), py::arg("mass_ratio") = 0.0,
@@ -40,10 +55,7 @@ tip_mass [kg] / tip_inertia [kg m²]: override the tip body the mode shapes see
              link.mass_per_length = mass_per_length;
              link.flexural_rigidity = flexural_rigidity;
              link.modes = modes;
-             if (py::isinstance<py::float_>(damping_ratio) || py::isinstance<py::int_>(damping_ratio))
-               link.damping_ratio = {damping_ratio.cast<double>()};
-             else if (!damping_ratio.is_none())
-               link.damping_ratio = damping_ratio.cast<std::vector<double>>();
+             link.damping_ratio = damping_ratios(damping_ratio);
              link.tip_mass = tip_mass;
              link.tip_inertia = tip_inertia;
              link.validate("link");
@@ -52,9 +64,21 @@ tip_mass [kg] / tip_inertia [kg m²]: override the tip body the mode shapes see
            py::arg("length"), py::arg("mass_per_length"), py::arg("flexural_rigidity"),
            py::arg("modes") = 2, py::arg("damping_ratio") = 0.0, py::arg("tip_mass") = py::none(),
            py::arg("tip_inertia") = py::none())
-      .def_static("rectangular", &Link::rectangular, py::arg("length"), py::arg("width"),
-                  py::arg("depth"), py::arg("youngs_modulus"), py::arg("density"), py::arg("modes") = 2,
-                  "A solid rectangular bar: ρ = density·width·depth, EI = E·width·depth³/12 (SI units).")
+      .def_static("rectangular",
+                  [](double length, double width, double depth, double youngs_modulus, double density, int modes,
+                     py::object damping_ratio, std::optional<double> tip_mass, std::optional<double> tip_inertia) {
+                    Link link = Link::rectangular(length, width, depth, youngs_modulus, density, modes);
+                    link.damping_ratio = damping_ratios(damping_ratio);
+                    link.tip_mass = tip_mass;
+                    link.tip_inertia = tip_inertia;
+                    link.validate("link");
+                    return link;
+                  },
+                  py::arg("length"), py::arg("width"), py::arg("depth"), py::arg("youngs_modulus"),
+                  py::arg("density"), py::arg("modes") = 2, py::arg("damping_ratio") = 0.0,
+                  py::arg("tip_mass") = py::none(), py::arg("tip_inertia") = py::none(),
+                  "A solid rectangular bar: ρ = density·width·depth, EI = E·width·depth³/12 (SI units);\n"
+                  "the other arguments as for Link().")
       .def_readonly("length", &Link::length)
       .def_readonly("mass_per_length", &Link::mass_per_length)
       .def_readonly("flexural_rigidity", &Link::flexural_rigidity)

@@ -517,8 +517,9 @@ def format_table(table: pd.DataFrame, fmt: str = "text", digits: int = 6) -> str
     if fmt == "html":
         return table.to_html(index=False, float_format=lambda v: _fmt(v, digits), na_rep="—", border=0)
     if fmt == "markdown":
-        lines = ["| " + " | ".join(cols) + " |", "|" + "|".join("---:" for _ in cols) + "|"]
-        lines += ["| " + " | ".join(r) + " |" for r in rows]
+        esc = lambda s: s.replace("|", r"\|")  # noqa: E731  (a literal | would split the column)
+        lines = ["| " + " | ".join(esc(c) for c in cols) + " |", "|" + "|".join("---:" for _ in cols) + "|"]
+        lines += ["| " + " | ".join(esc(v) for v in r) + " |" for r in rows]
         return "\n".join(lines) + "\n"
     if fmt == "latex":
         esc = lambda s: (s.replace("\\", r"\textbackslash{}").replace("&", r"\&").replace("%", r"\%")  # noqa: E731

@@ -278,13 +278,20 @@ def study(links: Sequence[Link] | None = None, payloads: Sequence[float] = (1.0,
     return out
 
 
+def _markdown_cell(value) -> str:
+    """Text of a table cell with Markdown's column separator escaped (|τ| → \\|τ\\|)."""
+    if isinstance(value, tuple):
+        value = ", ".join(f"{v:g}" if isinstance(v, float) else str(v) for v in value)
+    return str(value).replace("|", "\\|")
+
+
 def _markdown_table(df, float_format: str = "{:.6g}") -> str:
-    header = "| quantity | " + " | ".join(df.columns) + " |"
+    header = "| quantity | " + " | ".join(_markdown_cell(c) for c in df.columns) + " |"
     sep = "|---|" + "---|" * len(df.columns)
     lines = [header, sep]
     for name, row in df.iterrows():
         cells = ["" if (isinstance(v, float) and np.isnan(v)) else float_format.format(v) for v in row.to_numpy()]
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        lines.append(f"| {_markdown_cell(name)} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 

@@ -144,8 +144,9 @@ void mass_matrix(const Arm& arm, Workspace& ws, const VectorRef& q, Eigen::Ref<E
         for (int i = 0; i < arm.mode_count(c); ++i) f(arm.mode_index(c) + i);
     };
 
+    // Twist velocities at joints b and b+1, once per link.
+    for_each_proximal([&](int a) { ws.velocity_at_joint.col(a) = twist_velocity(a, st.r); });
     if (m > 0) {
-      // Twist velocities at joint b+1, once per link.
       for_each_proximal([&](int a) { ws.velocity_at.col(a) = twist_velocity(a, r_next); });
       const Eigen::Vector2d normal = st.R.col(1);
       const Eigen::Vector2d Sh = perp(composite.h);
@@ -161,7 +162,7 @@ void mass_matrix(const Arm& arm, Workspace& ws, const VectorRef& q, Eigen::Ref<E
         for_each_proximal([&](int a) {
           const double wa = ws.omega[a];
           // ∫ρ φ_j n_b·(velocity of twist a at p) = c_j n_b·v_a(r_b) + ω_a d_j.
-          const double own = cj * normal.dot(twist_velocity(a, st.r)) + wa * dj;
+          const double own = cj * normal.dot(ws.velocity_at_joint.col(a)) + wa * dj;
           const double value = own + ws.velocity_at.col(a).dot(P) + wa * L;
           M(a, k) = value;
           M(k, a) = value;
@@ -186,7 +187,7 @@ void mass_matrix(const Arm& arm, Workspace& ws, const VectorRef& q, Eigen::Ref<E
     const Eigen::Vector2d P = perp(composite.h);
     const double L = composite.I;
     for_each_proximal([&](int a) {
-      const double value = twist_velocity(a, st.r).dot(P) + ws.omega[a] * L;
+      const double value = ws.velocity_at_joint.col(a).dot(P) + ws.omega[a] * L;
       M(a, b) = value;
       M(b, a) = value;
     });

@@ -8,6 +8,7 @@ Workspace::Workspace(const Arm& arm)
       translation(2, arm.dof()),
       center(2, arm.dof()),
       velocity_at(2, arm.dof()),
+      velocity_at_joint(2, arm.dof()),
       mass(arm.dof(), arm.dof()),
       bias(arm.dof()),
       rhs(arm.dof()),
@@ -20,6 +21,7 @@ Workspace::Workspace(const Arm& arm)
   translation.setZero();
   center.setZero();
   velocity_at.setZero();
+  velocity_at_joint.setZero();
 }
 
 }  // namespace flexarm

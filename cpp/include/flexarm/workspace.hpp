@@ -42,7 +42,7 @@ class Workspace {
   // large tip slopes of high modes do not cancel against far-away positions.
   Eigen::VectorXd omega;
   Eigen::Matrix2Xd translation, center;
-  Eigen::Matrix2Xd velocity_at;  // scratch: twist velocities at one joint
+  Eigen::Matrix2Xd velocity_at, velocity_at_joint;  // scratch: twist velocities at joints b+1 and b
 
   Eigen::MatrixXd mass;
   Eigen::VectorXd bias, rhs, tmp, modal_tmp;

@@ -362,6 +362,19 @@ def _freq_row(arm, joints: str, count: int, q=None) -> np.ndarray:
     return out
 
 
+def _frequency_sweep(arm, variants, label: str, values, joints: str, count: int | None, progress) -> pd.DataFrame:
+    """Arm frequencies for each variant (a function editing the arm's dict): one row per value."""
+    count = count or 2 * arm.n_links
+    rows = []
+    for modify in variants:
+        rows.append(_freq_row(_with(arm, modify), joints, count))
+        if progress:
+            progress(1)
+    table = pd.DataFrame(np.array(rows), columns=[f"f{k + 1} [Hz]" for k in range(count)])
+    table.insert(0, label, values)
+    return table
+
+
 def mode_convergence(arm, modes: Iterable[int] = range(1, 9), joints: str = "locked",
                      count: int | None = None, progress=None) -> pd.DataFrame:
     """Arm natural frequencies as the number of modes per link grows.
@@ -375,16 +388,8 @@ def mode_convergence(arm, modes: Iterable[int] = range(1, 9), joints: str = "loc
     modes = list(modes)
     if not modes or any(int(m) < 1 for m in modes):
         raise ValueError(f"modes = {modes}: expected mode counts >= 1")
-    count = count or 2 * arm.n_links
-    rows = []
-    for m in modes:
-        a = _with(arm, lambda d, m=m: _set_modes(d, int(m)))
-        rows.append(_freq_row(a, joints, count))
-        if progress:
-            progress(1)
-    table = pd.DataFrame(np.array(rows), columns=[f"f{k + 1} [Hz]" for k in range(count)])
-    table.insert(0, "modes per link", modes)
-    return table
+    variants = [lambda d, m=m: _set_modes(d, int(m)) for m in modes]
+    return _frequency_sweep(arm, variants, "modes per link", modes, joints, count, progress)
 
 
 def _set_modes(d: dict, m: int) -> None:
@@ -414,16 +419,9 @@ def payload_sweep(arm, masses: Sequence[float], joints: str = "locked", count: i
         inertias = [float(x) for x in inertia]
         if len(inertias) != len(masses):
             raise ValueError(f"inertia: {len(inertias)} values for {len(masses)} masses; expected one per mass")
-    count = count or 2 * arm.n_links
-    rows = []
-    for m, j in zip(masses, inertias):
-        a = _with(arm, lambda d, m=m, j=j: d.__setitem__("payload", {"mass": m, "inertia": j}))
-        rows.append(_freq_row(a, joints, count))
-        if progress:
-            progress(1)
-    table = pd.DataFrame(np.array(rows), columns=[f"f{k + 1} [Hz]" for k in range(count)])
-    table.insert(0, "payload [kg]", masses)
-    return table
+    variants = [lambda d, m=m, j=j: d.__setitem__("payload", {"mass": m, "inertia": j})
+                for m, j in zip(masses, inertias)]
+    return _frequency_sweep(arm, variants, "payload [kg]", masses, joints, count, progress)
 
 
 # ---------------------------------------------------------------------------

@@ -328,6 +328,16 @@ def _write(out: StudyResult, directory: Path, plots: bool) -> None:
     out.files = files
 
 
+def _save(fig, path: Path) -> Path:
+    """Lay out, write at 110 dpi and close a study figure."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def _plots(out: StudyResult, directory: Path) -> list[Path]:
     import matplotlib
 
@@ -351,11 +361,7 @@ def _plots(out: StudyResult, directory: Path) -> list[Path]:
         axes[0, 0].legend(fontsize=8)
         axes[-1, 0].set_xlabel("t [s]")
         fig.suptitle(f"Joint torques, payload {payload:g} kg, {plane} plane")
-        fig.tight_layout()
-        path = directory / f"torques_{payload:g}kg_{plane}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        files.append(path)
+        files.append(_save(fig, directory / f"torques_{payload:g}kg_{plane}.png"))
     for key, r in out.results.items():
         if not np.any(r.tip_deflections) and not np.any(r.deviation_norm):
             continue
@@ -370,11 +376,7 @@ def _plots(out: StudyResult, directory: Path) -> list[Path]:
         for ax in axes:
             ax.grid(True, alpha=0.3)
         fig.suptitle(f"Deflections: {key[0]}, payload {key[1]:g} kg, {key[2]} plane")
-        fig.tight_layout()
-        path = directory / f"deflections_{case_label(*key)}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        files.append(path)
+        files.append(_save(fig, directory / f"deflections_{case_label(*key)}.png"))
     return files
 
 

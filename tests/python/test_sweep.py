@@ -355,7 +355,13 @@ def test_payload_sweep_example(tmp_path):
     out = tmp_path / "payload.png"
     peak = example.main([str(out)])
     assert out.stat().st_size > 10_000
-    assert peak == pytest.approx(0.027576, rel=1e-4)  # the example's regression number
+    # The example's number (peak tip deflection at 0.5 kg) against a direct
+    # simulation of that arm with the preset's inputs, outside the sweep.
+    model = fa.load_model(PRESET)
+    base = model.arm
+    arm_05 = fa.Arm(base.links, base.hubs, fa.Payload(0.5, base.payload.inertia))
+    direct = fa.simulate(arm_05, model.make_torques(), **model.simulation)
+    assert peak == pytest.approx(float(np.abs(direct.tip_deflections).max()), rel=1e-12)
     table = example.run(points=3, progress=False)
     arm = fa.load_model(PRESET).arm
     # payload 0.25 kg, built directly

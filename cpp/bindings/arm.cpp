@@ -83,15 +83,24 @@ void bind_arm(py::module_& m) {
 
   py::class_<BoundArm>(m, "Arm", py::dynamic_attr(), R"(Planar n-link arm with flexible links (MODEL.md).
 
-Arm(links, hubs, payload=Payload(), gravity=(0.0, 0.0)): one Hub per link.
+Arm(links, hubs, payload=Payload(), gravity=(0.0, 0.0), geometric_stiffening=True): one Hub per link.
 Generalised coordinates q = (θ_0..θ_{n-1}, δ of link 0, ..., δ of link n-1),
-length dof = n + Σ modes. Immutable after construction.)")
-      .def(py::init([](std::vector<Link> links, std::vector<Hub> hubs, Payload payload, py::object gravity) {
+length dof = n + Σ modes. geometric_stiffening: the links shorten as they bend
+(inextensible to second order, docs/theory.md §8), which brings the stiffening
+by axial (centrifugal, gravity) forces; False gives the classical linear
+assumed-mode model. Immutable after construction.)")
+      .def(py::init([](std::vector<Link> links, std::vector<Hub> hubs, Payload payload, py::object gravity,
+                       py::object stiffening) {
              Eigen::Vector2d g = as_vector(gravity, "gravity", 2);
-             return BoundArm(Arm(std::move(links), std::move(hubs), payload, g));
+             if (!py::isinstance<py::bool_>(stiffening))
+               throw py::value_error("geometric_stiffening = " + std::string(py::repr(stiffening)) +
+                                     " is invalid: expected True or False");
+             return BoundArm(Arm(std::move(links), std::move(hubs), payload, g, stiffening.cast<bool>()));
            }),
            py::arg("links"), py::arg("hubs"), py::arg("payload") = Payload(),
-           py::arg("gravity") = py::make_tuple(0.0, 0.0))
+           py::arg("gravity") = py::make_tuple(0.0, 0.0), py::arg("geometric_stiffening") = true)
+      .def_property_readonly("geometric_stiffening", [](const BoundArm& a) { return a.model.geometric_stiffening(); },
+                             "whether the links shorten as they bend (docs/theory.md §8)")
       .def_property_readonly("n_links", [](const BoundArm& a) { return a.model.n_links(); })
       .def_property_readonly("dof", [](const BoundArm& a) { return a.model.dof(); }, "N = n + Σ modes")
       .def_property_readonly("links", [](const BoundArm& a) { return a.model.links(); })
@@ -239,7 +248,7 @@ length dof = n + Σ modes. Immutable after construction.)")
             py::list hubs;
             for (const Hub& h : a.model.hubs()) hubs.append(py::make_tuple(h.mass, h.inertia, h.friction));
             return py::make_tuple(links, hubs, py::make_tuple(a.model.payload().mass, a.model.payload().inertia),
-                                  Eigen::Vector2d(a.model.gravity()));
+                                  Eigen::Vector2d(a.model.gravity()), a.model.geometric_stiffening());
           },
           [](const py::tuple& t) {
             std::vector<Link> links;
@@ -250,8 +259,9 @@ length dof = n + Σ modes. Immutable after construction.)")
               hubs.push_back(Hub{h[0].cast<double>(), h[1].cast<double>(), h[2].cast<double>()});
             }
             auto p = t[2].cast<py::tuple>();
+            const bool stiff = t.size() > 4 ? t[4].cast<bool>() : true;
             return BoundArm(Arm(links, hubs, Payload{p[0].cast<double>(), p[1].cast<double>()},
-                                t[3].cast<Eigen::Vector2d>()));
+                                t[3].cast<Eigen::Vector2d>(), stiff));
           }));
 }
 

@@ -96,8 +96,35 @@ tip_mass [kg] / tip_inertia [kg m²]: override the tip body the mode shapes see
   py::class_<LinkModes>(m, "LinkModes", R"(Solved modes of one link with its tip body (MODEL.md §5).
 
 Shapes are normalised to unit modal mass including the tip body, φ_j(l) > 0.)")
-      .def(py::init<const Link&, double, double>(), py::arg("link"), py::arg("tip_mass") = 0.0,
-           py::arg("tip_inertia") = 0.0)
+      .def(py::init<const Link&, double, double, bool>(), py::arg("link"), py::arg("tip_mass") = 0.0,
+           py::arg("tip_inertia") = 0.0, py::arg("with_shortening") = false)
+      .def_property_readonly("has_shortening", &LinkModes::has_shortening,
+                             "whether the shortening integrals of docs/theory.md §8 were computed")
+      .def("shortening", &LinkModes::shortening_matrix, py::arg("x"),
+           "H(x) = ∫_0^x φ'φ'ᵀ ds [1/m], shape (modes, modes): a point at x shortens axially by ½ δᵀH(x)δ.")
+      .def_property_readonly("tip_shortening", &LinkModes::tip_shortening, "H(l), shape (modes, modes)")
+      .def_property_readonly("shortening_mass", &LinkModes::shortening_mass, "∫ρ H dx, shape (modes, modes)")
+      .def_property_readonly("shortening_first_moment", &LinkModes::shortening_first_moment,
+                             "∫ρ x H dx, shape (modes, modes)")
+      .def_property_readonly("shortening_coupling", [](const LinkModes& lm) {
+             const int m = lm.count();
+             py::array_t<double> out({m, m, m});
+             auto v = out.mutable_unchecked<3>();
+             for (int l = 0; l < m; ++l)
+               for (int j = 0; j < m; ++j)
+                 for (int k = 0; k < m; ++k) v(l, j, k) = lm.has_shortening() ? lm.shortening_coupling()(l, j * m + k) : 0.0;
+             return out;
+           }, "∫ρ φ_l H_jk dx as an array [l, j, k] (zeros without has_shortening)")
+      .def_property_readonly("shortening_inertia", [](const LinkModes& lm) {
+             const int m = lm.count();
+             py::array_t<double> out({m, m, m, m});
+             auto v = out.mutable_unchecked<4>();
+             for (int j = 0; j < m; ++j)
+               for (int k = 0; k < m; ++k)
+                 for (int r = 0; r < m; ++r)
+                   for (int t = 0; t < m; ++t) v(j, k, r, t) = lm.has_shortening() ? lm.shortening_inertia(j, k, r, t) : 0.0;
+             return out;
+           }, "∫ρ H_jk H_rs dx as an array [j, k, r, s] (zeros without has_shortening)")
       .def_property_readonly("count", &LinkModes::count)
       .def_property_readonly("length", &LinkModes::length)
       .def_property_readonly("tip_mass", &LinkModes::tip_mass)

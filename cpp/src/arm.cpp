@@ -20,8 +20,13 @@ void Payload::validate(const std::string& name) const {
   require_non_negative(name + ".inertia", inertia);
 }
 
-Arm::Arm(std::vector<Link> links, std::vector<Hub> hubs, Payload payload, Eigen::Vector2d gravity)
-    : links_(std::move(links)), hubs_(std::move(hubs)), payload_(payload), gravity_(gravity) {
+Arm::Arm(std::vector<Link> links, std::vector<Hub> hubs, Payload payload, Eigen::Vector2d gravity,
+         bool geometric_stiffening)
+    : links_(std::move(links)),
+      hubs_(std::move(hubs)),
+      payload_(payload),
+      gravity_(gravity),
+      geometric_stiffening_(geometric_stiffening) {
   if (links_.empty()) invalid("links", "an empty list", "at least one Link");
   if (hubs_.size() != links_.size())
     invalid("hubs", std::to_string(hubs_.size()) + " hubs",
@@ -45,7 +50,7 @@ Arm::Arm(std::vector<Link> links, std::vector<Hub> hubs, Payload payload, Eigen:
   for (int i = 0; i < n; ++i) {
     const Link& link = links_[i];
     modes_.emplace_back(link, link.tip_mass.value_or(default_tip_mass(i)),
-                        link.tip_inertia.value_or(default_tip_inertia(i)));
+                        link.tip_inertia.value_or(default_tip_inertia(i)), geometric_stiffening_);
   }
   stiffness_ = Eigen::VectorXd::Zero(dof_);
   damping_ = Eigen::VectorXd::Zero(dof_);
@@ -92,7 +97,9 @@ double Arm::default_tip_inertia(int i) const {
 }
 
 Arm Arm::with_gravity(const Eigen::Vector2d& gravity) const {
-  return Arm(links_, hubs_, payload_, gravity);
+  return Arm(links_, hubs_, payload_, gravity, geometric_stiffening_);
 }
+
+Arm Arm::with_geometric_stiffening(bool on) const { return Arm(links_, hubs_, payload_, gravity_, on); }
 
 }  // namespace flexarm

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "flexarm/validation.hpp"
+#include "recursive_pass.hpp"
 
 namespace flexarm {
 namespace {
@@ -48,10 +49,28 @@ void position_kinematics(const Arm& arm, Workspace& ws, const VectorRef& q) {
     const auto delta = q.segment(k0, m);
     st.cw = lm.mass_integral().dot(delta);
     st.wl = lm.tip_value().dot(delta);
+    const Eigen::Vector2d normal = st.R.col(1);
+    if (arm.geometric_stiffening() && m > 0) {
+      // The tip shortens by s(l) = ½ δᵀH(l)δ (docs/theory.md §8): δ_ij moves
+      // joint i+1 by R_i [−(H(l)δ)_j, φ_j(l)] and turns it by φ_j'(l).
+      auto g = ws.shortening_gradient.segment(k0, m);
+      g.noalias() = lm.tip_shortening() * delta;
+      st.sl = 0.5 * g.dot(delta);
+      st.sx = 0.5 * delta.dot(lm.shortening_mass() * delta);
+      const Eigen::Vector2d r_next = r + st.R * Eigen::Vector2d(lm.length() - st.sl, st.wl);
+      const Eigen::Vector2d tangent = st.R.col(0);
+      for (int j = 0; j < m; ++j) {
+        ws.omega[k0 + j] = lm.tip_slope()[j];
+        ws.translation.col(k0 + j) = lm.tip_value()[j] * normal - g[j] * tangent;
+        ws.center.col(k0 + j) = r_next;
+      }
+      alpha += lm.tip_slope().dot(delta);
+      r = r_next;
+      continue;
+    }
     const Eigen::Vector2d r_next = r + st.R * Eigen::Vector2d(lm.length(), st.wl);
     // δ_ij translates everything beyond joint i+1 by R_i [0, φ_j(l)] and
     // turns it by φ_j'(l) about r_{i+1}.
-    const Eigen::Vector2d normal = st.R.col(1);
     for (int j = 0; j < m; ++j) {
       const double w = lm.tip_slope()[j];
       ws.omega[k0 + j] = w;
@@ -113,6 +132,38 @@ struct Inertia {
   }
 };
 
+// Own-link terms of a bent, shortening link for M (docs/theory.md §8), into
+// ws: stiff_a = ∫ρ (Hδ) dx = Cδ, stiff_b_j = ∫ρ [(Hδ)_j w − φ_j s] dx (the
+// moment arm of mode j's axial motion), stiff_gram = ∫ρ (Hδ)(Hδ)ᵀ dx.
+// Returns (δᵀEδ, δᵀQδ) = (2∫ρ x s dx, 4∫ρ s² dx).
+std::pair<double, double> stiff_mass_terms(const LinkModes& lm, const VectorRef& delta, Workspace& ws) {
+  const int m = lm.count();
+  const auto& T3 = lm.shortening_coupling();
+  auto Cd = ws.stiff_a.head(m);
+  auto arm_b = ws.stiff_b.head(m);
+  auto gram = ws.stiff_gram.topLeftCorner(m, m);
+  Cd.noalias() = lm.shortening_mass() * delta;
+  for (int j = 0; j < m; ++j) {
+    double bd = 0.0, pj = 0.0;
+    for (int l = 0; l < m; ++l)
+      for (int k = 0; k < m; ++k) {
+        bd += T3(l, j * m + k) * delta[l] * delta[k];
+        pj += T3(j, l * m + k) * delta[l] * delta[k];
+      }
+    arm_b[j] = bd - 0.5 * pj;
+  }
+  for (int i = 0; i < m; ++i)
+    for (int j = i; j < m; ++j) {
+      double v = 0.0;
+      for (int r = 0; r < m; ++r)
+        for (int t = 0; t < m; ++t) v += lm.shortening_inertia(i, r, j, t) * delta[r] * delta[t];
+      gram(i, j) = gram(j, i) = v;
+    }
+  const double eE = delta.dot(lm.shortening_first_moment() * delta);
+  const double qQ = delta.dot(gram * delta);
+  return {eE, qQ};
+}
+
 }  // namespace
 
 namespace unchecked {
@@ -146,6 +197,9 @@ void mass_matrix(const Arm& arm, Workspace& ws, const VectorRef& q, Eigen::Ref<E
 
     // Twist velocities at joints b and b+1, once per link.
     for_each_proximal([&](int a) { ws.velocity_at_joint.col(a) = twist_velocity(a, st.r); });
+    const bool stiff = arm.geometric_stiffening() && m > 0;
+    std::pair<double, double> shortening{0.0, 0.0};
+    if (stiff) shortening = stiff_mass_terms(lm, delta, ws);
     if (m > 0) {
       for_each_proximal([&](int a) { ws.velocity_at.col(a) = twist_velocity(a, r_next); });
       const Eigen::Vector2d normal = st.R.col(1);
@@ -162,14 +216,17 @@ void mass_matrix(const Arm& arm, Workspace& ws, const VectorRef& q, Eigen::Ref<E
         for_each_proximal([&](int a) {
           const double wa = ws.omega[a];
           // ∫ρ φ_j n_b·(velocity of twist a at p) = c_j n_b·v_a(r_b) + ω_a d_j.
-          const double own = cj * normal.dot(ws.velocity_at_joint.col(a)) + wa * dj;
+          double own = cj * normal.dot(ws.velocity_at_joint.col(a)) + wa * dj;
+          // Shortening: the axial motion −(H(x)δ)_j along the tangent.
+          if (stiff) own += -ws.stiff_a[j] * st.R.col(0).dot(ws.velocity_at_joint.col(a)) + wa * ws.stiff_b[j];
           const double value = own + ws.velocity_at.col(a).dot(P) + wa * L;
           M(a, k) = value;
           M(k, a) = value;
         });
         for (int i = 0; i <= j; ++i) {
           const int a = k0 + i;
-          const double value = lm.beam_mass_matrix()(i, j) + ws.translation.col(a).dot(P) + ws.omega[a] * L;
+          double value = lm.beam_mass_matrix()(i, j) + ws.translation.col(a).dot(P) + ws.omega[a] * L;
+          if (stiff) value += ws.stiff_gram(i, j);
           M(a, k) = value;
           M(k, a) = value;
         }
@@ -178,10 +235,19 @@ void mass_matrix(const Arm& arm, Workspace& ws, const VectorRef& q, Eigen::Ref<E
 
     // Composite beyond joint b about r_b: C_{b+1} moved from r_{b+1} to r_b,
     // link b (deformed) and hub b.
-    composite.shift(st.R * Eigen::Vector2d(l, st.wl));  // r_{b+1} − r_b
-    composite.m += rho * l + arm.hub(b).mass;
-    composite.h += st.R * Eigen::Vector2d(0.5 * rho * l * l, st.cw);
-    composite.I += rho * l * l * l / 3.0 + delta.dot(lm.beam_mass_matrix() * delta) + arm.hub(b).inertia;
+    if (stiff) {
+      // Shortened link: ∫ρu = [S1 − ∫ρs, cᵀδ], ∫ρ|u|² gains −2∫ρxs + ∫ρs².
+      composite.shift(st.R * Eigen::Vector2d(l - st.sl, st.wl));
+      composite.m += rho * l + arm.hub(b).mass;
+      composite.h += st.R * Eigen::Vector2d(0.5 * rho * l * l - st.sx, st.cw);
+      composite.I += rho * l * l * l / 3.0 + delta.dot(lm.beam_mass_matrix() * delta) - shortening.first +
+                     0.25 * shortening.second + arm.hub(b).inertia;
+    } else {
+      composite.shift(st.R * Eigen::Vector2d(l, st.wl));  // r_{b+1} − r_b
+      composite.m += rho * l + arm.hub(b).mass;
+      composite.h += st.R * Eigen::Vector2d(0.5 * rho * l * l, st.cw);
+      composite.I += rho * l * l * l / 3.0 + delta.dot(lm.beam_mass_matrix() * delta) + arm.hub(b).inertia;
+    }
 
     // Joint column θ_b: a pure rotation about r_b, so at r_b P = S h, L = I.
     const Eigen::Vector2d P = perp(composite.h);
@@ -197,9 +263,13 @@ void mass_matrix(const Arm& arm, Workspace& ws, const VectorRef& q, Eigen::Ref<E
 namespace {
 // The recursive pass; frames_ready: ws.links[i].R already holds R(α_i) for
 // this q (set by position_kinematics), so the trigonometry is not repeated.
+void stiffened_inertial_forces(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd,
+                               const VectorRef& qdd, bool with_gravity, Eigen::Ref<Eigen::VectorXd> out);
+
 void inertial_forces_impl(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd,
                           const VectorRef& qdd, bool with_gravity, bool frames_ready,
                           Eigen::Ref<Eigen::VectorXd> out) {
+  if (arm.geometric_stiffening()) return stiffened_inertial_forces(arm, ws, q, qd, qdd, with_gravity, out);
   const int n = arm.n_links();
   // Forward pass: frames, joint velocities and accelerations (MODEL.md §3).
   double alpha = 0.0, ad = 0.0, add = 0.0;
@@ -298,6 +368,49 @@ void inertial_forces_impl(const Arm& arm, Workspace& ws, const VectorRef& q, con
   }
 }
 
+// The stiffened model through the generic pass (recursive_pass.hpp); the
+// frames and forces are copied into ws.links for the callers that read them.
+void stiffened_inertial_forces(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd,
+                               const VectorRef& qdd, bool with_gravity, Eigen::Ref<Eigen::VectorXd> out) {
+  // VectorRef has unit inner stride, so the inputs are contiguous. The output
+  // goes through ws.pass_out, since callers may pass workspace vectors as
+  // inputs and outputs of one call.
+  auto& res = ws.stiff_pass;
+  detail::recursive_pass(arm, res, q.data(), qd.data(), qdd.data(), with_gravity, ws.pass_out.data());
+  out = ws.pass_out;
+  for (int i = 0; i < arm.n_links(); ++i) {
+    const auto& f = res.links[i];
+    auto& st = ws.links[i];
+    st.alpha = f.alpha;
+    st.alpha_dot = f.alpha_dot;
+    st.alpha_ddot = f.alpha_ddot;
+    st.R << f.c, -f.s, f.s, f.c;
+    st.r = {f.r.x, f.r.y};
+    st.vel = {f.v.x, f.v.y};
+    st.acc = {f.a.x, f.a.y};
+    st.force = {f.force.x, f.force.y};
+    st.moment = f.moment;
+    st.cw = f.cw;
+    st.cwd = f.cwd;
+    st.cwdd = f.cwdd;
+    st.wl = f.wl;
+    st.wld = f.wld;
+    st.wldd = f.wldd;
+    st.sl = f.sl;
+    st.sld = f.sld;
+    st.sldd = f.sldd;
+    st.sx = f.sx;
+    st.sxd = f.sxd;
+    st.sxdd = f.sxdd;
+  }
+  ws.tip = {res.tip.r.x, res.tip.r.y};
+  ws.tip_vel = {res.tip.v.x, res.tip.v.y};
+  ws.tip_acc = {res.tip.a.x, res.tip.a.y};
+  ws.tip_alpha = res.tip.alpha;
+  ws.tip_alpha_dot = res.tip.alpha_dot;
+  ws.tip_alpha_ddot = res.tip.alpha_ddot;
+}
+
 }  // namespace
 
 void inertial_forces(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd,
@@ -329,7 +442,7 @@ Energy energy(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef
     const LinkModes& lm = arm.modes(i);
     const auto& st = ws.links[i];
     const double rho = lm.mass_per_length(), l = lm.length();
-    first += rho * l * st.r + st.R * Eigen::Vector2d(0.5 * rho * l * l, st.cw) + arm.hub(i).mass * st.r;
+    first += rho * l * st.r + st.R * Eigen::Vector2d(0.5 * rho * l * l - st.sx, st.cw) + arm.hub(i).mass * st.r;
   }
   e.potential = elastic - arm.gravity().dot(first);
   return e;

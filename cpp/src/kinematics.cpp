@@ -21,6 +21,13 @@ void check_x(const Arm& arm, int link, double x) {
             "a distance along link " + std::to_string(link) + " from 0 to its length " + detail::format_value(l));
 }
 
+// Axial coordinate of the point at x in its link's frame: x in the linear
+// model, x − ½ δᵀH(x)δ with geometric stiffening (docs/theory.md §8).
+double axial(const Arm& arm, int link, const VectorRef& delta, double x) {
+  if (!arm.geometric_stiffening() || delta.size() == 0) return x;
+  return x - 0.5 * delta.dot(arm.modes(link).shortening_matrix(x) * delta);
+}
+
 Workspace positions(const Arm& arm, const VectorRef& q) {
   require_vector("q", q, arm.dof());
   Workspace ws(arm);
@@ -56,7 +63,7 @@ Eigen::Matrix2Xd point_positions(const Arm& arm, const VectorRef& q, int link, c
   Eigen::VectorXd phi(lm.count());
   for (Eigen::Index k = 0; k < x.size(); ++k) {
     lm.shapes_at(x[k], 0, phi);
-    p.col(k) = st.r + st.R * Eigen::Vector2d(x[k], phi.dot(delta));
+    p.col(k) = st.r + st.R * Eigen::Vector2d(axial(arm, link, delta, x[k]), phi.dot(delta));
   }
   return p;
 }
@@ -78,7 +85,8 @@ Eigen::Matrix2Xd point_jacobian(const Arm& arm, const VectorRef& q, int link, do
   const auto& st = ws.links[link];
   Eigen::VectorXd phi(lm.count());
   lm.shapes_at(x, 0, phi);
-  const Eigen::Vector2d p = st.r + st.R * Eigen::Vector2d(x, phi.dot(q.segment(arm.mode_index(link), lm.count())));
+  const auto delta = q.segment(arm.mode_index(link), lm.count());
+  const Eigen::Vector2d p = st.r + st.R * Eigen::Vector2d(axial(arm, link, delta, x), phi.dot(delta));
   Eigen::Matrix2Xd J = Eigen::Matrix2Xd::Zero(2, arm.dof());
   // Every coordinate before link `link`'s own modes moves p rigidly.
   for (int a = 0; a <= link; ++a) J.col(a) = ws.translation.col(a) + ws.omega[a] * perp(p - ws.center.col(a));
@@ -87,7 +95,10 @@ Eigen::Matrix2Xd point_jacobian(const Arm& arm, const VectorRef& q, int link, do
       const int a = arm.mode_index(c) + j;
       J.col(a) = ws.translation.col(a) + ws.omega[a] * perp(p - ws.center.col(a));
     }
-  for (int j = 0; j < lm.count(); ++j) J.col(arm.mode_index(link) + j) = phi[j] * st.R.col(1);
+  // Own modes: ∂p/∂δ_j = R[−(H(x)δ)_j, φ_j(x)] (the first entry only with stiffening).
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(lm.count());
+  if (arm.geometric_stiffening() && lm.count() > 0) g = lm.shortening_matrix(x) * delta;
+  for (int j = 0; j < lm.count(); ++j) J.col(arm.mode_index(link) + j) = phi[j] * st.R.col(1) - g[j] * st.R.col(0);
   return J;
 }
 
@@ -105,16 +116,17 @@ Workspace motion_state(const Arm& arm, const VectorRef& q, const VectorRef& qd, 
   return ws;
 }
 
-// Motion of the point u = [x, y] of a link frame, y moving with ẏ, ÿ:
-// p = r + R u, ṗ = ṙ + R(α̇[−y, x] + [0, ẏ]),
-// p̈ = r̈ + R(α̈[−y, x] − α̇²[x, y] − 2α̇[ẏ, 0] + [0, ÿ]).
-PointMotion motion_in_frame(const Workspace::LinkState& st, double x, double y, double yd, double ydd) {
+// Motion of the point u = [x, y] of a link frame moving in it with u̇, ü:
+// p = r + R u, ṗ = ṙ + R(α̇ S u + u̇), p̈ = r̈ + R(α̈ S u − α̇² u + 2α̇ S u̇ + ü),
+// S u = [−y, x]. In the linear model only y moves (x fixed).
+PointMotion motion_in_frame(const Workspace::LinkState& st, const Eigen::Vector2d& u, const Eigen::Vector2d& ud,
+                            const Eigen::Vector2d& udd) {
   const double a1 = st.alpha_dot, a2 = st.alpha_ddot;
   PointMotion out;
-  out.position = st.r + st.R * Eigen::Vector2d(x, y);
-  out.velocity = st.vel + st.R * Eigen::Vector2d(-a1 * y, a1 * x + yd);
-  out.acceleration = st.acc + st.R * Eigen::Vector2d(-a2 * y - a1 * a1 * x - 2.0 * a1 * yd,
-                                                     a2 * x - a1 * a1 * y + ydd);
+  out.position = st.r + st.R * u;
+  out.velocity = st.vel + st.R * Eigen::Vector2d(-a1 * u.y() + ud.x(), a1 * u.x() + ud.y());
+  out.acceleration = st.acc + st.R * Eigen::Vector2d(-a2 * u.y() - a1 * a1 * u.x() - 2.0 * a1 * ud.y() + udd.x(),
+                                                     a2 * u.x() - a1 * a1 * u.y() + 2.0 * a1 * ud.x() + udd.y());
   return out;
 }
 
@@ -129,8 +141,17 @@ PointMotion point_motion(const Arm& arm, const VectorRef& q, const VectorRef& qd
   const int k0 = arm.mode_index(link), m = lm.count();
   Eigen::VectorXd phi(m);
   lm.shapes_at(x, 0, phi);
-  return motion_in_frame(ws.links[link], x, phi.dot(q.segment(k0, m)), phi.dot(qd.segment(k0, m)),
-                         phi.dot(qdd.segment(k0, m)));
+  const auto d = q.segment(k0, m), dd = qd.segment(k0, m), ddd = qdd.segment(k0, m);
+  Eigen::Vector2d u(x, phi.dot(d)), ud(0.0, phi.dot(dd)), udd(0.0, phi.dot(ddd));
+  if (arm.geometric_stiffening() && m > 0) {
+    // s = ½δᵀHδ, ṡ = δᵀHδ̇, s̈ = δ̇ᵀHδ̇ + δᵀHδ̈ (docs/theory.md §8)
+    const Eigen::MatrixXd H = lm.shortening_matrix(x);
+    const Eigen::VectorXd g = H * d;
+    u.x() -= 0.5 * g.dot(d);
+    ud.x() = -g.dot(dd);
+    udd.x() = -(dd.dot(H * dd) + g.dot(ddd));
+  }
+  return motion_in_frame(ws.links[link], u, ud, udd);
 }
 
 PointMotion link_center_of_mass_motion(const Arm& arm, const VectorRef& q, const VectorRef& qd,
@@ -138,9 +159,11 @@ PointMotion link_center_of_mass_motion(const Arm& arm, const VectorRef& q, const
   Workspace ws = motion_state(arm, q, qd, qdd, link);
   const LinkModes& lm = arm.modes(link);
   const auto& st = ws.links[link];
-  // Centre of mass [l/2, cᵀδ/m] of the deformed link in its frame.
+  // Centre of mass [l/2 − ∫ρs/m, cᵀδ/m] of the deformed link in its frame
+  // (∫ρs and its rates are zero in the linear model).
   const double mass = lm.mass_per_length() * lm.length();
-  return motion_in_frame(st, 0.5 * lm.length(), st.cw / mass, st.cwd / mass, st.cwdd / mass);
+  return motion_in_frame(st, Eigen::Vector2d(0.5 * lm.length() - st.sx / mass, st.cw / mass),
+                         Eigen::Vector2d(-st.sxd / mass, st.cwd / mass), Eigen::Vector2d(-st.sxdd / mass, st.cwdd / mass));
 }
 
 }  // namespace flexarm

@@ -258,7 +258,7 @@ Eigen::VectorXd frequency_roots(int count, double mu, double eta) {
   return roots;
 }
 
-LinkModes::LinkModes(const Link& link, double tip_mass, double tip_inertia) {
+LinkModes::LinkModes(const Link& link, double tip_mass, double tip_inertia, bool with_shortening) {
   link.validate("link");
   require_non_negative("tip_mass", tip_mass);
   require_non_negative("tip_inertia", tip_inertia);
@@ -329,6 +329,74 @@ LinkModes::LinkModes(const Link& link, double tip_mass, double tip_inertia) {
     tip_value_[j] = shape(j, l, 0);
     tip_slope_[j] = shape(j, l, 1);
   }
+
+  // Shortening H(x) = ∫_0^x φ'φ'ᵀ at the panel edges, always (cheap: it serves
+  // shortening_matrix at any x); the modal integrals of docs/theory.md §8 on request.
+  panels_ = panels;
+  panel_H_.assign(panels + 1, Eigen::MatrixXd::Zero(m, m));
+  for (int p = 0; p < panels; ++p) {
+    panel_H_[p + 1] = panel_H_[p];
+    add_shortening(p * h, (p + 1) * h, panel_H_[p + 1]);
+  }
+  tip_H_ = panel_H_[panels];
+  const int P = m * (m + 1) / 2;
+  pair_j_.resize(P);
+  pair_k_.resize(P);
+  pair_index_.resize(m, m);
+  for (int j = 0, p = 0; j < m; ++j)
+    for (int k = j; k < m; ++k, ++p) {
+      pair_j_[p] = j;
+      pair_k_[p] = k;
+      pair_index_(j, k) = pair_index_(k, j) = p;
+    }
+  if (!with_shortening) return;
+  has_shortening_ = true;
+  // H at every quadrature node: from its panel's left edge by a Gauss rule on [edge, x].
+  Eigen::MatrixXd packed(P, q);  // packed H_jk(x_q), j <= k
+  H_mass_ = Eigen::MatrixXd::Zero(m, m);
+  H_first_ = Eigen::MatrixXd::Zero(m, m);
+  H_coupling_ = Eigen::MatrixXd::Zero(m, m * m);
+  Eigen::MatrixXd Hx(m, m);
+  for (int node = 0; node < q; ++node) {
+    const int p = node / GaussRule::n;
+    Hx = panel_H_[p];
+    add_shortening(p * h, xq[node], Hx);
+    const double w = rho_ * wq[node];
+    H_mass_ += w * Hx;
+    H_first_ += (w * xq[node]) * Hx;
+    for (int r = 0; r < m; ++r)
+      H_coupling_.row(r) += (w * phi(r, node)) * Eigen::Map<const Eigen::RowVectorXd>(Hx.data(), m * m);
+    for (int pp = 0; pp < P; ++pp) packed(pp, node) = Hx(pair_j_[pp], pair_k_[pp]);
+  }
+  H_inertia_ = packed * (rho_ * wq).asDiagonal() * packed.transpose();
+}
+
+void LinkModes::add_shortening(double a, double b, Eigen::MatrixXd& H) const {
+  const GaussRule& g = gauss_rule();
+  const int m = count();
+  Eigen::VectorXd slope(m);
+  for (int i = 0; i < GaussRule::n; ++i) {
+    const double x = a + 0.5 * (b - a) * (g.x[i] + 1.0);
+    shapes_at(x, 1, slope);
+    H.noalias() += (0.5 * (b - a) * g.w[i]) * slope * slope.transpose();
+  }
+}
+
+Eigen::MatrixXd LinkModes::shortening_matrix(double x) const {
+  require_finite("x", x);
+  if (x < -1e-12 * length_ || x > length_ * (1.0 + 1e-12))
+    invalid("x", detail::format_value(x), "a distance along the link from 0 to its length " +
+                                              detail::format_value(length_));
+  x = std::min(std::max(x, 0.0), length_);
+  const double h = length_ / panels_;
+  const int p = std::min(panels_ - 1, static_cast<int>(std::floor(x / h)));
+  Eigen::MatrixXd H = panel_H_[p];
+  add_shortening(p * h, x, H);
+  return H;
+}
+
+double LinkModes::shortening_inertia(int j, int k, int r, int s) const {
+  return H_inertia_(pair_index_(j, k), pair_index_(r, s));
 }
 
 Eigen::VectorXd LinkModes::frequency_hz() const { return omega_ / (2.0 * pi); }

@@ -16,6 +16,13 @@ Workspace::Workspace(const Arm& arm)
   int max_modes = 0;
   for (int i = 0; i < arm.n_links(); ++i) max_modes = std::max(max_modes, arm.mode_count(i));
   modal_tmp.resize(max_modes);
+  shortening_gradient = Eigen::VectorXd::Zero(arm.dof());
+  const int pairs = max_modes * (max_modes + 1) / 2;
+  for (Eigen::VectorXd* v : {&stiff_a, &stiff_b, &stiff_c, &stiff_d}) v->setZero(max_modes);
+  stiff_pairs.setZero(pairs);
+  stiff_gram.setZero(max_modes, max_modes);
+  pass_out.setZero(arm.dof());
+  stiff_pass.resize(arm);
   mass.setZero();
   omega.setZero();
   translation.setZero();

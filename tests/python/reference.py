@@ -298,6 +298,9 @@ class ArmSpec:
     payload_inertia: float = 0.0
     gravity: tuple[float, float] = (0.0, 0.0)
     shapes: list[Callable | None] = field(default_factory=list)
+    # docs/theory.md §8: the axial coordinate of a point shortens to
+    # x − ½ δᵀH(x)δ, H_jk(x) = ∫_0^x φ_j' φ_k' ds (computed here by its own quadrature).
+    geometric_stiffening: bool = False
 
 
 class ArmReference:
@@ -313,6 +316,7 @@ class ArmReference:
         self.N = self.n + sum(spec.modes)
         xg, wg = np.polynomial.legendre.leggauss(points)
         self.x, self.wq, self.phi, self.phi2, self.tip_phi, self.tip_dphi, self.index = [], [], [], [], [], [], []
+        self.H = []  # per link: H at the quadrature nodes and, last, at the tip: (P + 1, m, m)
         start = self.n
         for i in range(self.n):
             l = spec.lengths[i]
@@ -328,12 +332,25 @@ class ArmReference:
                 self.phi2.append(np.asarray(shape(x, 2)).reshape(m, -1))
                 self.tip_phi.append(np.asarray(shape(np.array([l]), 0)).reshape(m))
                 self.tip_dphi.append(np.asarray(shape(np.array([l]), 1)).reshape(m))
+                self.H.append(self._shortening(shape, m, np.append(x, l), xg, wg))
             else:
                 self.phi.append(np.zeros((0, points)))
                 self.phi2.append(np.zeros((0, points)))
                 self.tip_phi.append(np.zeros(0))
                 self.tip_dphi.append(np.zeros(0))
+                self.H.append(np.zeros((points + 1, 0, 0)))
         self.g = np.asarray(spec.gravity, dtype=float)
+
+    @staticmethod
+    def _shortening(shape, m, nodes, xg, wg):
+        """H_jk(x) = ∫_0^x φ_j' φ_k' ds at every x in nodes, each by its own
+        Gauss–Legendre rule on [0, x] (len(xg) points)."""
+        out = np.zeros((len(nodes), m, m))
+        for k, x in enumerate(nodes):
+            s = 0.5 * x * (xg + 1.0)
+            d1 = np.asarray(shape(s, 1)).reshape(m, -1)
+            out[k] = 0.5 * x * np.einsum("jp,kp,p->jk", d1, d1, wg)
+        return out
 
     # -- kinematics (MODEL.md §3) ---------------------------------------------
     def kinematics(self, q):
@@ -360,11 +377,17 @@ class ArmReference:
             w_tip[..., i] = wl
             c, s = np.cos(a)[..., None], np.sin(a)[..., None]
             x = self.x[i]
+            l = self.spec.lengths[i]
+            lx = l
+            if self.spec.geometric_stiffening and self.spec.modes[i]:
+                # x − ½ δᵀH(x)δ at the nodes and at the tip (docs/theory.md §8)
+                sh = 0.5 * np.einsum("...j,pjk,...k->...p", d, self.H[i], d)
+                x = x - sh[..., :-1]
+                lx = l - sh[..., -1]
             p = np.stack([c * x - s * w, s * x + c * w], axis=-1) + r_i[..., None, :]
             points.append(p)
-            l = self.spec.lengths[i]
             c0, s0 = np.cos(a), np.sin(a)
-            r_i = r_i + np.stack([c0 * l - s0 * wl, s0 * l + c0 * wl], axis=-1)
+            r_i = r_i + np.stack([c0 * lx - s0 * wl, s0 * lx + c0 * wl], axis=-1)
             a = a + dwl
         r[..., self.n, :] = r_i
         return dict(alpha=alpha, r=r, points=points, payload_angle=a, w_tip=w_tip)
@@ -378,7 +401,13 @@ class ArmReference:
         m = self.spec.modes[link]
         w = q[self.index[link]] @ np.asarray(self.spec.shapes[link](x, 0)).reshape(m, -1) if m else 0.0 * x
         R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
-        return kin["r"][link] + (R @ np.stack([x, w])).T
+        ax = x
+        if self.spec.geometric_stiffening and m:
+            xg, wg = np.polynomial.legendre.leggauss(64)
+            d = q[self.index[link]]
+            H = self._shortening(self.spec.shapes[link], m, x, xg, wg)
+            ax = x - 0.5 * np.einsum("j,pjk,k->p", d, H, d)
+        return kin["r"][link] + (R @ np.stack([ax, w])).T
 
     # -- mass matrix and kinetic energy (MODEL.md §4) ----------------------------
     def _jacobians(self, q):

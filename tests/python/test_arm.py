@@ -23,8 +23,9 @@ CASES = {
 }
 
 
-def build(links, hubs, payload=(0.0, 0.0), gravity=(0.0, 0.0), damping=None, friction=None, points=64):
-    """The same arm as a flexarm.Arm and as an independent ArmReference."""
+def build(links, hubs, payload=(0.0, 0.0), gravity=(0.0, 0.0), damping=None, friction=None, points=64, stiffening=False):
+    """The same arm as a flexarm.Arm and as an independent ArmReference, with
+    geometric stiffening (docs/theory.md §8) on or off in both."""
     n = len(links)
     damping = damping or [0.0] * n
     friction = friction or [0.0] * n
@@ -33,6 +34,7 @@ def build(links, hubs, payload=(0.0, 0.0), gravity=(0.0, 0.0), damping=None, fri
         [flexarm.Hub(mh, jh, b) for (mh, jh), b in zip(hubs, friction)],
         flexarm.Payload(*payload),
         gravity,
+        geometric_stiffening=stiffening,
     )
     spec = ref.ArmSpec(
         lengths=[x[0] for x in links],
@@ -45,18 +47,19 @@ def build(links, hubs, payload=(0.0, 0.0), gravity=(0.0, 0.0), damping=None, fri
         payload_inertia=payload[1],
         gravity=gravity,
         shapes=[arm.modes(i).shape if links[i][3] else None for i in range(n)],
+        geometric_stiffening=stiffening,
     )
     return arm, ref.ArmReference(spec, points)
 
 
-def random_arm(name, seed, gravity=True):
+def random_arm(name, seed, gravity=True, stiffening=False):
     rng = np.random.default_rng(seed)
     links = CASES[name]
     n = len(links)
     hubs = [(rng.uniform(0.05, 1.0), rng.uniform(1e-3, 0.03)) for _ in range(n)]
     payload = (rng.uniform(0.05, 0.5), rng.uniform(1e-4, 5e-3))
     g = tuple(rng.normal(size=2) * 5.0) if gravity else (0.0, 0.0)
-    return build(links, hubs, payload, g)
+    return build(links, hubs, payload, g, stiffening=stiffening)
 
 
 def random_state(arm, reference, rng):
@@ -83,10 +86,13 @@ def rel_err(a, b):
 ALL = list(CASES)
 
 
-@pytest.fixture(params=ALL)
+@pytest.fixture(params=[(name, stiff) for name in ALL for stiff in (False, True)],
+                ids=[f"{name}-{'stiff' if stiff else 'linear'}" for name in ALL for stiff in (False, True)])
 def case(request):
-    arm, reference = random_arm(request.param, seed=ALL.index(request.param))
-    return request.param, arm, reference
+    """Each arm in the linear model and with geometric stiffening."""
+    name, stiff = request.param
+    arm, reference = random_arm(name, seed=ALL.index(name), stiffening=stiff)
+    return name, arm, reference
 
 
 # ---------------------------------------------------------------------------
@@ -141,7 +147,8 @@ def test_stiffness_and_damping_matrices(case):
     n = len(links)
     zeta = [0.01 * (i + 1) for i in range(n)]
     b = [0.1 * (i + 1) for i in range(n)]
-    arm, reference = build(links, [(0.3, 0.01)] * n, (0.2, 0.002), damping=zeta, friction=b)
+    arm, reference = build(links, [(0.3, 0.01)] * n, (0.2, 0.002), damping=zeta, friction=b,
+                           stiffening=case[1].geometric_stiffening)
     K = arm.stiffness_matrix()
     Kref = reference.stiffness_matrix()  # ∫EI φ'' φ'' by quadrature
     assert np.max(np.abs(K - Kref)) <= 1e-11 * np.max(np.abs(Kref)) + 1e-300
@@ -202,10 +209,12 @@ def test_default_tip_bodies_follow_model_md():
         assert modes.tip_inertia == pytest.approx(JL, rel=1e-14), i
 
 
-def test_hub_0_mass_does_not_move():
+@pytest.mark.parametrize("stiff", [False, True])
+def test_hub_0_mass_does_not_move(stiff):
     links = CASES["2link-1-3"]
-    a1, reference = build(links, [(0.0, 0.01), (0.3, 0.002)], (0.1, 0.001), (0.0, -9.81))
-    a2 = flexarm.Arm(a1.links, [flexarm.Hub(50.0, 0.01), flexarm.Hub(0.3, 0.002)], flexarm.Payload(0.1, 0.001), (0.0, -9.81))
+    a1, reference = build(links, [(0.0, 0.01), (0.3, 0.002)], (0.1, 0.001), (0.0, -9.81), stiffening=stiff)
+    a2 = flexarm.Arm(a1.links, [flexarm.Hub(50.0, 0.01), flexarm.Hub(0.3, 0.002)], flexarm.Payload(0.1, 0.001), (0.0, -9.81),
+                     geometric_stiffening=stiff)
     q, qd = random_state(a1, reference, np.random.default_rng(3))
     np.testing.assert_allclose(a2.mass_matrix(q), a1.mass_matrix(q), rtol=1e-14, atol=1e-15)
     np.testing.assert_allclose(a2.gravity_forces(q), a1.gravity_forces(q), rtol=1e-14, atol=1e-14)
@@ -261,7 +270,8 @@ def test_inverse_dynamics_is_the_equation_of_motion_with_reference_terms(case):
     links = CASES[name]
     n = len(links)
     arm, reference = build(
-        links, [(0.3, 0.01)] * n, (0.2, 0.002), (1.0, -9.81), damping=[0.02] * n, friction=[0.05 * (i + 1) for i in range(n)]
+        links, [(0.3, 0.01)] * n, (0.2, 0.002), (1.0, -9.81), damping=[0.02] * n, friction=[0.05 * (i + 1) for i in range(n)],
+        stiffening=case[1].geometric_stiffening,
     )
     rng = np.random.default_rng(18)
     q, qd = random_state(arm, reference, rng)
@@ -379,7 +389,8 @@ def test_kinematics_match_reference(case):
     for _ in range(3):
         q, _ = random_state(arm, reference, rng)
         kin = reference.kinematics(q)
-        size = sum(reference.spec.lengths)
+        # the arm's extent (a strongly bent, shortening link can reach back past its joint)
+        size = max(sum(reference.spec.lengths), np.abs(kin["r"]).max())
         np.testing.assert_allclose(arm.link_angles(q), kin["alpha"], rtol=0, atol=1e-14 * (1 + np.abs(q).sum()))
         np.testing.assert_allclose(arm.joint_positions(q), kin["r"], rtol=0, atol=1e-14 * size)
         np.testing.assert_allclose(arm.end_effector(q), kin["r"][n], rtol=0, atol=1e-14 * size)
@@ -394,7 +405,10 @@ def test_kinematics_match_reference(case):
             # the link's frame: p(0) = r_i, and the deflection seen in the frame
             a = kin["alpha"][i]
             local = np.array([[math.cos(a), math.sin(a)], [-math.sin(a), math.cos(a)]]) @ (arm.point_position(q, i, l) - kin["r"][i])
-            assert local[0] == pytest.approx(l, abs=1e-13 * size)
+            # the tip sits at l in the linear model, shortened by ½ δᵀH(l)δ with stiffening
+            d = q[reference.index[i]]
+            shortening = 0.5 * d @ arm.modes(i).tip_shortening @ d if arm.geometric_stiffening and len(d) else 0.0
+            assert local[0] == pytest.approx(l - shortening, abs=1e-13 * size)
             assert local[1] == pytest.approx(kin["w_tip"][i], abs=1e-13 * size)
             # point Jacobian against complex-step differentiation of the reference kinematics
             xj = 0.61 * l
@@ -414,6 +428,11 @@ def reference_point(reference, q, link, x):
     a = kin["alpha"][link]
     m = reference.spec.modes[link]
     w = q[reference.index[link]] @ np.asarray(reference.spec.shapes[link](np.array([x]), 0)).reshape(m) if m else 0.0
+    if reference.spec.geometric_stiffening and m:
+        xg, wg = np.polynomial.legendre.leggauss(64)
+        d = q[reference.index[link]]
+        H = reference._shortening(reference.spec.shapes[link], m, [x], xg, wg)[0]
+        x = x - 0.5 * d @ H @ d  # docs/theory.md §8
     return kin["r"][link] + np.array([np.cos(a) * x - np.sin(a) * w, np.sin(a) * x + np.cos(a) * w])
 
 
@@ -437,7 +456,7 @@ def test_point_and_center_of_mass_motion(case):
         x = 0.73 * l
         pos, vel, acc = arm.point_motion(q, qd, qdd, i, x)
         p0, v0, a0 = _path_derivatives(lambda s: reference.point_position(s, i, [x])[0], q, qd, qdd)
-        np.testing.assert_allclose(pos, p0, atol=1e-14 * l, rtol=0)
+        np.testing.assert_allclose(pos, p0, atol=1e-14 * max(l, np.abs(p0).max()), rtol=0)
         np.testing.assert_allclose(vel, v0, atol=1e-9 * np.abs(v0).max(), rtol=0)
         np.testing.assert_allclose(acc, a0, atol=1e-6 * np.abs(a0).max(), rtol=0)
 
@@ -447,7 +466,7 @@ def test_point_and_center_of_mass_motion(case):
 
         pos, vel, acc = arm.link_center_of_mass_motion(q, qd, qdd, i)
         c0, cv, ca = _path_derivatives(com, q, qd, qdd)
-        np.testing.assert_allclose(pos, c0, atol=1e-13 * l, rtol=0)
+        np.testing.assert_allclose(pos, c0, atol=1e-13 * max(l, np.abs(c0).max()), rtol=0)
         np.testing.assert_allclose(vel, cv, atol=1e-9 * np.abs(cv).max(), rtol=0)
         np.testing.assert_allclose(acc, ca, atol=1e-6 * np.abs(ca).max(), rtol=0)
 

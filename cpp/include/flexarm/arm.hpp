@@ -32,9 +32,11 @@ struct Payload {
 class Arm {
  public:
   // One hub per link (hubs[i] drives link i). Throws std::invalid_argument
-  // naming the offending field.
+  // naming the offending field. geometric_stiffening: links inextensible to
+  // second order (the axial shortening of docs/theory.md §8, the default);
+  // false gives the classical linear assumed-mode model of §3.
   Arm(std::vector<Link> links, std::vector<Hub> hubs, Payload payload = {},
-      Eigen::Vector2d gravity = Eigen::Vector2d::Zero());
+      Eigen::Vector2d gravity = Eigen::Vector2d::Zero(), bool geometric_stiffening = true);
 
   int n_links() const { return static_cast<int>(links_.size()); }
   // N = n + Σ m_i: q = (θ_0..θ_{n−1}, δ_0*, …, δ_{n−1}*) (MODEL.md §2, 0-based).
@@ -50,6 +52,8 @@ class Arm {
   const Payload& payload() const { return payload_; }
   const Eigen::Vector2d& gravity() const { return gravity_; }
   bool has_gravity() const { return gravity_.squaredNorm() > 0.0; }
+  // Whether the links shorten as they bend (docs/theory.md §8).
+  bool geometric_stiffening() const { return geometric_stiffening_; }
 
   // Solved modes of link i with the tip body it sees (MODEL.md §5 defaults,
   // or the link's tip_mass / tip_inertia overrides).
@@ -70,12 +74,15 @@ class Arm {
 
   // Same arm with another gravity vector.
   Arm with_gravity(const Eigen::Vector2d& gravity) const;
+  // Same arm with geometric stiffening on or off.
+  Arm with_geometric_stiffening(bool on) const;
 
  private:
   std::vector<Link> links_;
   std::vector<Hub> hubs_;
   Payload payload_;
   Eigen::Vector2d gravity_;
+  bool geometric_stiffening_ = true;
   std::vector<LinkModes> modes_;
   std::vector<int> mode_index_;
   int dof_ = 0;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <vector>
 
 #include "flexarm/link.hpp"
 
@@ -37,7 +38,10 @@ Eigen::VectorXd frequency_roots(int count, double mass_ratio = 0.0, double inert
 class LinkModes {
  public:
   LinkModes() = default;
-  LinkModes(const Link& link, double tip_mass, double tip_inertia);
+  // with_shortening: also compute the integrals of the axial shortening that
+  // geometric stiffening needs (docs/theory.md §8); an arm with stiffening on
+  // asks for them.
+  LinkModes(const Link& link, double tip_mass, double tip_inertia, bool with_shortening = false);
 
   int count() const { return static_cast<int>(lambda_.size()); }
   double length() const { return length_; }
@@ -66,6 +70,26 @@ class LinkModes {
   const Eigen::VectorXd& tip_value() const { return tip_value_; }                  // φ_j(l)
   const Eigen::VectorXd& tip_slope() const { return tip_slope_; }                  // φ_j'(l)
 
+  // Geometric stiffening (docs/theory.md §8). A point at x on the bent link
+  // shortens axially by s(x) = ½ δᵀ H(x) δ with H_jk(x) = ∫_0^x φ_j' φ_k' ds.
+  // The integrals below exist only when has_shortening() (else they are empty).
+  bool has_shortening() const { return has_shortening_; }
+  // H(x), m × m, for 0 <= x <= l (Gauss–Legendre on the panels of [0, x]); valid
+  // with or without has_shortening().
+  Eigen::MatrixXd shortening_matrix(double x) const;
+  const Eigen::MatrixXd& tip_shortening() const { return tip_H_; }             // H(l)
+  const Eigen::MatrixXd& shortening_mass() const { return H_mass_; }           // ∫ρ H dx
+  const Eigen::MatrixXd& shortening_first_moment() const { return H_first_; }  // ∫ρ x H dx
+  // ∫ρ φ_l H_jk dx as an m × m² matrix: entry (l, j·m + k).
+  const Eigen::MatrixXd& shortening_coupling() const { return H_coupling_; }
+  // ∫ρ H_jk H_rs dx over the packed index pairs p = (j ≤ k): P × P, P = m(m+1)/2,
+  // pair p is (pair_first()[p], pair_second()[p]).
+  const Eigen::MatrixXd& shortening_inertia() const { return H_inertia_; }
+  const Eigen::VectorXi& pair_first() const { return pair_j_; }
+  const Eigen::VectorXi& pair_second() const { return pair_k_; }
+  // The same integral unpacked: ∫ρ H_jk H_rs dx.
+  double shortening_inertia(int j, int k, int r, int s) const;
+
   // Backward error of the two tip conditions of mode j: the residuals of
   // EI phi2(l) = w^2 J_L phi1(l) and EI phi3(l) = -w^2 M_L phi(l), each divided by
   // the sum of the magnitudes of the basis terms that make it up.
@@ -80,6 +104,15 @@ class LinkModes {
   Eigen::Matrix4Xd coefficients_;
   Eigen::VectorXd mass_integral_, first_moment_, tip_value_, tip_slope_;
   Eigen::MatrixXd beam_mass_, beam_stiffness_;
+  // Shortening: H at the panel edges of the quadrature (panels_ + 1 of them).
+  bool has_shortening_ = false;
+  int panels_ = 0;
+  std::vector<Eigen::MatrixXd> panel_H_;
+  Eigen::MatrixXd tip_H_, H_mass_, H_first_, H_coupling_, H_inertia_;
+  Eigen::VectorXi pair_j_, pair_k_;
+  Eigen::MatrixXi pair_index_;
+  // Adds ∫_a^b φ'φ'ᵀ ds to H.
+  void add_shortening(double a, double b, Eigen::MatrixXd& H) const;
 };
 
 }  // namespace flexarm

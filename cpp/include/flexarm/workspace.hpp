@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "flexarm/arm.hpp"
+#include "flexarm/recursive_state.hpp"
 
 namespace flexarm {
 
@@ -24,6 +25,10 @@ class Workspace {
     Eigen::Matrix2d R = Eigen::Matrix2d::Identity();  // R(α_i)
     double cw = 0, cwd = 0, cwdd = 0;  // Σ c_j δ_j and rates (c_j = ∫ρφ_j)
     double wl = 0, wld = 0, wldd = 0;  // w(l), ẇ(l), ẅ(l)
+    // Geometric stiffening (docs/theory.md §8; zero in the linear model):
+    // shortening s(l) of the tip and ∫ρ s dx (the axial first-moment loss) with rates.
+    double sl = 0, sld = 0, sldd = 0;
+    double sx = 0, sxd = 0, sxdd = 0;
     Eigen::Vector2d force = Eigen::Vector2d::Zero();  // resultant force of links ≥ i (with hubs > i)
     double moment = 0;  // moment about joint i of everything beyond it (hub i included)
   };
@@ -46,6 +51,15 @@ class Workspace {
 
   Eigen::MatrixXd mass;
   Eigen::VectorXd bias, rhs, tmp, modal_tmp;
+
+  // Geometric stiffening scratch: H_i(l) δ_i at the modal indices of q, and
+  // buffers for the modal contractions (sized for the largest link).
+  Eigen::VectorXd shortening_gradient;
+  Eigen::VectorXd stiff_a, stiff_b, stiff_c, stiff_d, stiff_pairs;
+  Eigen::MatrixXd stiff_gram;
+  // The generic recursive pass (used by the stiffened model) and its output.
+  detail::PassResult<double> stiff_pass;
+  Eigen::VectorXd pass_out;
 };
 
 }  // namespace flexarm

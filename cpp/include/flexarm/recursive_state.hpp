@@ -1,0 +1,59 @@
+// State of the generic recursive pass of the equations of motion, for any
+// scalar type S (double, complex or dual numbers for exact derivatives):
+// the frame, motion and resultant forces of every link (docs/theory.md §4, §8).
+// Plain data; the pass itself is internal to the library.
+#pragma once
+
+#include <algorithm>
+#include <vector>
+
+#include "flexarm/arm.hpp"
+
+namespace flexarm::detail {
+
+template <class S>
+struct V2 {
+  S x, y;
+};
+template <class S>
+inline V2<S> operator+(const V2<S>& a, const V2<S>& b) {
+  return {a.x + b.x, a.y + b.y};
+}
+template <class S>
+inline V2<S> operator*(const S& k, const V2<S>& a) {
+  return {k * a.x, k * a.y};
+}
+template <class S>
+inline S cross(const V2<S>& a, const V2<S>& b) {
+  return a.x * b.y - a.y * b.x;
+}
+
+// Per-link results of the pass.
+template <class S>
+struct PassFrame {
+  S alpha, alpha_dot, alpha_ddot, c, s;  // frame angle, rates, cos, sin
+  V2<S> r, v, a;                          // joint position, velocity, acceleration (minus g)
+  V2<S> force;                            // resultant of links >= i and hubs > i (world)
+  S moment;                               // about joint i of everything beyond it (hub i included)
+  S cw, cwd, cwdd;                        // ∫ρw and rates
+  S wl, wld, wldd;                        // w(l) and rates
+  S sl, sld, sldd;                        // shortening of the tip s(l) and rates (0: linear)
+  S sx, sxd, sxdd;                        // ∫ρ s dx and rates (0: linear)
+};
+
+template <class S>
+struct PassResult {
+  std::vector<PassFrame<S>> links;
+  PassFrame<S> tip;  // r, v, a of the end effector; alpha.. of the payload
+  std::vector<S> buffer;
+  void resize(const Arm& arm) {
+    if (static_cast<int>(links.size()) == arm.n_links()) return;
+    links.assign(arm.n_links(), PassFrame<S>{});
+    int mmax = 0;
+    for (int i = 0; i < arm.n_links(); ++i) mmax = std::max(mmax, arm.mode_count(i));
+    const int pairs = mmax * (mmax + 1) / 2;
+    buffer.assign(static_cast<std::size_t>(12 * mmax + 4 * pairs + 2 * mmax * mmax + 1), S(0.0));
+  }
+};
+
+}  // namespace flexarm::detail

@@ -1,0 +1,317 @@
+// The recursive Newton–Euler pass of the equations of motion (docs/theory.md
+// §4, §8), written once for any scalar type S that has +, −, ×, / and
+// sin/cos found by argument-dependent lookup or in std (double,
+// std::complex<double>, dual numbers). It computes
+//     out = M(q) q̈ + h(q, q̇) (+ G(q) with gravity)
+// for the linear model and for the model with geometric stiffening (the axial
+// shortening x − ½ δᵀH(x)δ of every link, docs/theory.md §8). Kane's form:
+// Q_k = Σ ∫ρ (∂p/∂q_k)·p̈ dx + Σ m (∂r/∂q_k)·r̈ + Σ J (∂α/∂q_k) α̈, with
+// resultant forces of everything beyond a joint and their moments about it.
+//
+// Internal header: the production double path of the linear model lives in
+// dynamics.cpp (kept bit-identical to earlier releases); this template serves
+// the stiffened model and the exact derivatives.
+#pragma once
+
+#include <cmath>
+#include <complex>
+#include <vector>
+
+#include "flexarm/arm.hpp"
+#include "flexarm/recursive_state.hpp"
+
+namespace flexarm::detail {
+
+using std::cos;
+using std::sin;
+
+template <class S>
+inline V2<S> rotate(const S& c, const S& s, const V2<S>& u) {  // R(α) u
+  return {c * u.x - s * u.y, s * u.x + c * u.y};
+}
+template <class S>
+inline V2<S> rotate_back(const S& c, const S& s, const V2<S>& u) {  // R(α)ᵀ u
+  return {c * u.x + s * u.y, c * u.y - s * u.x};
+}
+// Σ_j x_j y_j.
+template <class S>
+inline S dot_s(const S* x, const S* y, int m) {
+  S v = S(0.0);
+  for (int j = 0; j < m; ++j) v += x[j] * y[j];
+  return v;
+}
+
+// Σ_j a_j x_j for double coefficients a.
+template <class S, class Coef>
+inline S dot(const Coef& a, const S* x, int m) {
+  S v = S(0.0);
+  for (int j = 0; j < m; ++j) v += a[j] * x[j];
+  return v;
+}
+// xᵀ A y for a double matrix A.
+template <class S, class Mat>
+inline S quad(const Mat& A, const S* x, const S* y, int m) {
+  S v = S(0.0);
+  for (int j = 0; j < m; ++j) {
+    S row = S(0.0);
+    for (int k = 0; k < m; ++k) row += A(j, k) * y[k];
+    v += x[j] * row;
+  }
+  return v;
+}
+// out = A x for a double matrix A.
+template <class S, class Mat>
+inline void matvec(const Mat& A, const S* x, S* out, int m) {
+  for (int j = 0; j < m; ++j) {
+    S v = S(0.0);
+    for (int k = 0; k < m; ++k) v += A(j, k) * x[k];
+    out[j] = v;
+  }
+}
+
+// The own-link terms that the shortening adds (docs/theory.md §8) to the
+// modal forces `own` and to ∫ρ|u|², ∫ρ u·u̇ and ∫ρ u×ü of link lm, with
+// δ, δ̇, δ̈ = d, dd, ddd, the frame joint acceleration Af and the frame rates
+// a1 = α̇, a2 = α̈. scratch: 8m + 4P + 2m² entries.
+template <class S>
+void add_stiffening(const LinkModes& lm, const S* d, const S* dd, const S* ddd, const V2<S>& Af, const S& a1,
+                    const S& a2, S* scratch, S* own, S& I_u, S& J_u, S& K_u) {
+  const int m = lm.count(), P = m * (m + 1) / 2;
+  const auto& C = lm.shortening_mass();
+  const auto& E = lm.shortening_first_moment();
+  const auto& T3 = lm.shortening_coupling();  // (l, j·m + k) = ∫ρ φ_l H_jk
+  const auto& W = lm.shortening_inertia();    // packed ∫ρ H_p H_p'
+  const auto& pj = lm.pair_first();
+  const auto& pk = lm.pair_second();
+  S* Cd = scratch;        // C δ
+  S* Ed = Cd + m;         // E δ
+  S* p = Ed + m;          // p_j = δᵀ P_j δ = 2 ∫ρ φ_j s
+  S* pd = p + m;          // ∫ρ φ_j ṡ
+  S* Bd = pd + m;         // (B δ)_j = ∫ρ (Hδ)_j w
+  S* Bdd = Bd + m;        // (Ḃ δ)_j = ∫ρ (Hδ)_j ẇ
+  S* Qd = Bdd + m;        // (Q δ)_j = 2 ∫ρ (Hδ)_j s
+  S* Td = Qd + m;         // (T δ)_j = ∫ρ (Hδ)_j s̈
+  S* wdd = Td + m;        // packed δ_r δ_s (off-diagonal pairs doubled)
+  S* wcc = wdd + P;       // packed δ̇_r δ̇_s + δ_r δ̈_s, symmetrised the same way
+  S* Qp = wcc + P;        // packed Q_jk = Σ W(jk, rs) δ_r δ_s
+  S* Tp = Qp + P;         // packed T_jk = Σ W(jk, rs) (δ̇_r δ̇_s + δ_r δ̈_s)
+  S* B = Tp + P;          // B_jk = Σ_l δ_l T3(l, jk)
+  S* Bdot = B + m * m;    // Ḃ_jk = Σ_l δ̇_l T3(l, jk)
+  matvec(C, d, Cd, m);
+  matvec(E, d, Ed, m);
+  for (int jk = 0; jk < m * m; ++jk) {
+    S v = S(0.0), vd = S(0.0);
+    for (int l = 0; l < m; ++l) {
+      v += T3(l, jk) * d[l];
+      vd += T3(l, jk) * dd[l];
+    }
+    B[jk] = v;
+    Bdot[jk] = vd;
+  }
+  for (int j = 0; j < m; ++j) {
+    S vp = S(0.0), vpd = S(0.0), vb = S(0.0), vbd = S(0.0);
+    for (int l = 0; l < m; ++l) {
+      S row = S(0.0), rowd = S(0.0);
+      for (int k = 0; k < m; ++k) {
+        row += T3(j, l * m + k) * d[k];
+        rowd += T3(j, l * m + k) * dd[k];
+      }
+      vp += d[l] * row;
+      vpd += d[l] * rowd;
+      vb += B[j * m + l] * d[l];
+      vbd += Bdot[j * m + l] * d[l];
+    }
+    p[j] = vp;
+    pd[j] = vpd;
+    Bd[j] = vb;
+    Bdd[j] = vbd;
+  }
+  for (int q = 0; q < P; ++q) {
+    const int r = pj[q], s = pk[q];
+    if (r == s) {
+      wdd[q] = d[r] * d[r];
+      wcc[q] = dd[r] * dd[r] + d[r] * ddd[r];
+    } else {
+      wdd[q] = 2.0 * (d[r] * d[s]);
+      wcc[q] = 2.0 * (dd[r] * dd[s]) + d[r] * ddd[s] + d[s] * ddd[r];
+    }
+  }
+  for (int q = 0; q < P; ++q) {
+    S vq = S(0.0), vt = S(0.0);
+    for (int q2 = 0; q2 < P; ++q2) {
+      vq += W(q, q2) * wdd[q2];
+      vt += W(q, q2) * wcc[q2];
+    }
+    Qp[q] = vq;
+    Tp[q] = vt;
+  }
+  for (int j = 0; j < m; ++j) Qd[j] = Td[j] = S(0.0);
+  S dQd = S(0.0), dQdd = S(0.0);  // δᵀQδ, δᵀQδ̇
+  for (int q = 0; q < P; ++q) {
+    const int r = pj[q], s = pk[q];
+    Qd[r] += Qp[q] * d[s];
+    Td[r] += Tp[q] * d[s];
+    if (r != s) {
+      Qd[s] += Qp[q] * d[r];
+      Td[s] += Tp[q] * d[r];
+      dQdd += Qp[q] * (d[r] * dd[s] + d[s] * dd[r]);
+    } else {
+      dQdd += Qp[q] * (d[r] * dd[r]);
+    }
+    dQd += Qp[q] * wdd[q];
+  }
+  const S a11 = a1 * a1;
+  for (int j = 0; j < m; ++j)
+    own[j] += -Af.x * Cd[j] - 0.5 * (a2 * p[j]) - 2.0 * (a1 * pd[j]) + a2 * Bd[j] + a11 * (Ed[j] - 0.5 * Qd[j]) +
+              2.0 * (a1 * Bdd[j]) + Td[j];
+  I_u = I_u - dot_s(d, Ed, m) + 0.25 * dQd;
+  J_u = J_u - dot_s(Ed, dd, m) + 0.5 * dQdd;
+  S dBd = S(0.0), dBdd = S(0.0);  // δ̇ᵀBδ̇, δᵀBδ̈
+  for (int j = 0; j < m; ++j)
+    for (int k = 0; k < m; ++k) {
+      dBd += dd[j] * B[j * m + k] * dd[k];
+      dBdd += d[j] * B[j * m + k] * ddd[k];
+    }
+  K_u = K_u - 0.5 * dot_s(p, ddd, m) + dBd + dBdd;
+}
+
+// The pass. q, qd, qdd: N entries each; out: N entries. with_gravity adds G
+// (a uniform field is the base accelerating by −g).
+template <class S>
+void recursive_pass(const Arm& arm, PassResult<S>& res, const S* q, const S* qd, const S* qdd, bool with_gravity,
+                    S* out) {
+  res.resize(arm);
+  const int n = arm.n_links();
+  const bool stiff = arm.geometric_stiffening();
+  S alpha = S(0.0), ad = S(0.0), add = S(0.0);
+  V2<S> r{S(0.0), S(0.0)}, v{S(0.0), S(0.0)};
+  V2<S> A{S(0.0), S(0.0)};
+  if (with_gravity) A = {S(-arm.gravity().x()), S(-arm.gravity().y())};
+  S* gbuf = res.buffer.data();  // H(l)δ of the current link (m entries), reused per link
+
+  // Forward pass: frames, joint velocities and accelerations (docs/theory.md §3, §8).
+  for (int i = 0; i < n; ++i) {
+    const LinkModes& lm = arm.modes(i);
+    const int m = lm.count(), k0 = arm.mode_index(i);
+    const S* d = q + k0;
+    const S* dd = qd + k0;
+    const S* ddd = qdd + k0;
+    PassFrame<S>& st = res.links[i];
+    alpha += q[i];
+    ad += qd[i];
+    add += qdd[i];
+    st.alpha = alpha;
+    st.alpha_dot = ad;
+    st.alpha_ddot = add;
+    st.c = cos(alpha);
+    st.s = sin(alpha);
+    st.r = r;
+    st.v = v;
+    st.a = A;
+    const auto& phi_l = lm.tip_value();
+    st.wl = dot(phi_l, d, m);
+    st.wld = dot(phi_l, dd, m);
+    st.wldd = dot(phi_l, ddd, m);
+    st.cw = dot(lm.mass_integral(), d, m);
+    st.cwd = dot(lm.mass_integral(), dd, m);
+    st.cwdd = dot(lm.mass_integral(), ddd, m);
+    st.sl = st.sld = st.sldd = st.sx = st.sxd = st.sxdd = S(0.0);
+    if (stiff && m > 0) {
+      const auto& Hl = lm.tip_shortening();
+      const auto& C = lm.shortening_mass();
+      matvec(Hl, d, gbuf, m);  // H(l)δ
+      st.sl = 0.5 * dot_s(gbuf, d, m);
+      st.sld = dot_s(gbuf, dd, m);
+      st.sldd = quad(Hl, dd, dd, m) + dot_s(gbuf, ddd, m);
+      st.sx = 0.5 * quad(C, d, d, m);
+      st.sxd = quad(C, d, dd, m);
+      st.sxdd = quad(C, dd, dd, m) + quad(C, d, ddd, m);
+    }
+    const double l = lm.length();
+    // u(l) = [l − s(l), w(l)] in the frame; p̈ = r̈ + R(α̈ S u − α̇² u + 2α̇ S u̇ + ü).
+    const S ux = l - st.sl, uy = st.wl, uxd = -st.sld, uyd = st.wld, uxdd = -st.sldd, uydd = st.wldd;
+    const V2<S> du{ux, uy};
+    const V2<S> dv{-ad * uy + uxd, ad * ux + uyd};
+    const V2<S> da{-add * uy - ad * ad * ux - 2.0 * ad * uyd + uxdd, add * ux - ad * ad * uy + 2.0 * ad * uxd + uydd};
+    r = r + rotate(st.c, st.s, du);
+    v = v + rotate(st.c, st.s, dv);
+    A = A + rotate(st.c, st.s, da);
+    const auto& slope = lm.tip_slope();
+    alpha += dot(slope, d, m);
+    ad += dot(slope, dd, m);
+    add += dot(slope, ddd, m);
+  }
+  res.tip.r = r;
+  res.tip.v = v;
+  res.tip.a = A;
+  res.tip.alpha = alpha;
+  res.tip.alpha_dot = ad;
+  res.tip.alpha_ddot = add;
+
+  // Backward pass.
+  const Payload& payload = arm.payload();
+  V2<S> F = S(payload.mass) * A;
+  S N = payload.inertia * add;  // about the current distal joint
+  S* b = res.buffer.data();
+  for (int i = n - 1; i >= 0; --i) {
+    const LinkModes& lm = arm.modes(i);
+    PassFrame<S>& st = res.links[i];
+    const int m = lm.count(), k0 = arm.mode_index(i);
+    const double rho = lm.mass_per_length(), l = lm.length();
+    const double mass = rho * l, S1 = 0.5 * rho * l * l, I0 = rho * l * l * l / 3.0;
+    const S a1 = st.alpha_dot, a2 = st.alpha_ddot;
+    const S* d = q + k0;
+    const S* dd = qd + k0;
+    const S* ddd = qdd + k0;
+    // Frame components of the joint acceleration and of the distal force.
+    const V2<S> Af = rotate_back(st.c, st.s, st.a);
+    const V2<S> Ff = rotate_back(st.c, st.s, F);
+
+    // Link i's own resultant (frame) and moment about r_i: ∫ρ u, ∫ρ u̇, ∫ρ ü.
+    const V2<S> U0{S1 - st.sx, st.cw}, U1{-st.sxd, st.cwd}, U2{-st.sxdd, st.cwdd};
+    S I_u = S(I0), J_u = S(0.0), K_u = S(0.0);  // ∫ρ|u|², ∫ρ u·u̇, ∫ρ u×ü
+    if (m > 0) {
+      const auto& Mphi = lm.beam_mass_matrix();
+      const auto& c = lm.mass_integral();
+      const auto& dmom = lm.first_moment_integral();
+      S* Md = b;             // Mφ δ
+      S* own = b + m;        // own-link generalised force of each mode
+      S* g = b + 2 * m;      // H(l)δ (stiff only)
+      matvec(Mphi, d, Md, m);
+      for (int j = 0; j < m; ++j) {
+        S v1 = S(0.0);
+        for (int k = 0; k < m; ++k) v1 += Mphi(j, k) * ddd[k];
+        own[j] = c[j] * Af.y + a2 * dmom[j] + v1 - a1 * a1 * Md[j];
+      }
+      I_u = I_u + dot_s(d, Md, m);
+      J_u = dot_s(dd, Md, m);
+      K_u = dot(dmom, ddd, m);
+      if (stiff) add_stiffening(lm, d, dd, ddd, Af, a1, a2, b + 3 * m, own, I_u, J_u, K_u);
+      // Distal part: δ_j moves joint i+1 by R[−(H(l)δ)_j, φ_j(l)] and turns it by φ_j'(l).
+      const auto& phi_l = lm.tip_value();
+      const auto& slope = lm.tip_slope();
+      if (stiff) matvec(lm.tip_shortening(), d, g, m);
+      for (int j = 0; j < m; ++j) {
+        S value = own[j] + phi_l[j] * Ff.y + slope[j] * N;
+        if (stiff) value -= g[j] * Ff.x;
+        out[k0 + j] = value;
+      }
+    }
+    const V2<S> Fl{mass * Af.x - a2 * U0.y - a1 * a1 * U0.x - 2.0 * a1 * U1.y + U2.x,
+                   mass * Af.y + a2 * U0.x - a1 * a1 * U0.y + 2.0 * a1 * U1.x + U2.y};
+    const S N_link = cross(U0, Af) + a2 * I_u + 2.0 * a1 * J_u + K_u;
+    // Move the distal moment from r_{i+1} to r_i (cross products are rotation
+    // invariant, so frame components serve), add link i.
+    const V2<S> ul{l - st.sl, st.wl};
+    N = N + cross(ul, Ff) + N_link;
+    F = F + rotate(st.c, st.s, Fl);
+    st.force = F;
+    const Hub& hub = arm.hub(i);
+    F = F + S(hub.mass) * st.a;
+    N = N + hub.inertia * a2;
+    st.moment = N;
+    out[i] = N;
+  }
+}
+
+}  // namespace flexarm::detail

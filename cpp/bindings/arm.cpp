@@ -222,22 +222,34 @@ assumed-mode model. Immutable after construction.)")
              return py::make_tuple(pm.position, pm.velocity, pm.acceleration);
            }, py::arg("q"), py::arg("qd"), py::arg("qdd"), py::arg("link"),
            "(position, velocity, acceleration) of the deformed link's centre of mass, each (2,).")
-      .def("natural_frequencies", [](const BoundArm& a, const py::object& q, const std::string& joints) {
-             return natural_frequencies(a.model, optional_q(a, q), parse_joints(joints));
-           }, py::arg("q") = py::none(), py::arg("joints") = "locked",
-           "Natural frequencies [Hz] at q (default straight arm), joints 'locked' or 'free' (zero roots dropped).")
+      .def("natural_frequencies", [](const BoundArm& a, const py::object& q, const std::string& joints, double spin) {
+             return natural_frequencies(a.model, optional_q(a, q), parse_joints(joints), spin);
+           }, py::arg("q") = py::none(), py::arg("joints") = "locked", py::arg("spin") = 0.0,
+           R"(Natural frequencies [Hz] at q (default the straight arm), joints 'locked' or 'free' (Σ modes values, ascending).
+
+spin [rad/s]: the whole arm turning rigidly about joint 0 at that rate with its joint angles held at
+q's; the modal coordinates are linearised in the turning frame about their steady deflection under the
+spin (spinning_equilibrium), gyroscopic terms included, without damping or gravity (docs/theory.md §13).
+With spin, 'free' drops the n roots of smallest magnitude; a negative value −s marks a divergent mode
+(the linear model spun past a bending frequency).)")
+      .def("spinning_equilibrium", [](const BoundArm& a, const py::object& q, double spin) {
+             return spinning_equilibrium(a.model, optional_q(a, q), spin);
+           }, py::arg("q") = py::none(), py::arg("spin") = 0.0,
+           "q with its modal coordinates at their steady deflection when the arm turns rigidly about joint 0 at spin [rad/s] (no gravity).")
       .def("natural_modes", [](const BoundArm& a, const py::object& q, const std::string& joints) {
              auto r = natural_modes(a.model, optional_q(a, q), parse_joints(joints));
              return py::make_tuple(r.first, r.second);
            }, py::arg("q") = py::none(), py::arg("joints") = "locked",
            "(frequencies [Hz], mode vectors in q as columns).")
-      .def("linearize", [](const BoundArm& a, const py::object& q, const py::object& tau) {
+      .def("linearize", [](const BoundArm& a, const py::object& q, const py::object& qd, const py::object& tau) {
              Eigen::VectorXd t = tau.is_none() ? Eigen::VectorXd::Zero(a.model.n_links())
                                                : as_vector(tau, "tau", a.model.n_links());
-             auto r = linearize(a.model, optional_q(a, q), t);
+             Eigen::VectorXd v = qd.is_none() ? Eigen::VectorXd::Zero(a.model.dof()) : as_vector(qd, "qd", a.model.dof());
+             auto r = linearize(a.model, optional_q(a, q), v, t);
              return py::make_tuple(r.first, r.second);
-           }, py::arg("q") = py::none(), py::arg("tau") = py::none(),
-           "(A (2N, 2N), B (2N, n)) of ẋ = A x + B u in x = (q, q̇) about (q, q̇ = 0) with torque tau.")
+           }, py::arg("q") = py::none(), py::arg("qd") = py::none(), py::arg("tau") = py::none(),
+           "(A (2N, 2N), B (2N, n)) of ẋ = A x + B u, x = (q − q0, q̇ − q̇0), u = τ − τ0, about any state (q0, q̇0)\n"
+           "(default the straight arm at rest) with torque tau (default 0); exact derivatives, docs/theory.md §13.")
       .def("with_gravity", [](const BoundArm& a, const py::object& g) {
              return BoundArm(a.model.with_gravity(as_vector(g, "gravity", 2)));
            }, py::arg("gravity"), "The same arm with another gravity vector [m/s²].")

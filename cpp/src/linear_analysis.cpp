@@ -1,8 +1,13 @@
 #include "flexarm/linear_analysis.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
+#include <complex>
+#include <stdexcept>
+#include <vector>
 
+#include "flexarm/derivatives.hpp"
 #include "flexarm/dynamics.hpp"
 #include "flexarm/validation.hpp"
 #include "flexarm/workspace.hpp"
@@ -39,55 +44,121 @@ Eigen::VectorXd natural_frequencies(const Arm& arm, const Eigen::Ref<const Eigen
   return natural_modes(arm, q, joints).first;
 }
 
-std::pair<Eigen::MatrixXd, Eigen::MatrixXd> linearize(const Arm& arm,
-                                                      const Eigen::Ref<const Eigen::VectorXd>& q0,
+std::pair<Eigen::MatrixXd, Eigen::MatrixXd> linearize(const Arm& arm, const Eigen::Ref<const Eigen::VectorXd>& q0,
+                                                      const Eigen::Ref<const Eigen::VectorXd>& qd0,
                                                       const Eigen::Ref<const Eigen::VectorXd>& tau0) {
   require_vector("q", q0, arm.dof());
+  require_vector("qd", qd0, arm.dof());
   require_vector("tau", tau0, arm.n_links());
   const int n = arm.n_links(), N = arm.dof();
   Workspace ws(arm);
-  Eigen::VectorXd zero = Eigen::VectorXd::Zero(N), qdd0(N);
-  unchecked::forward_dynamics(arm, ws, q0, zero, tau0, qdd0);
-  Eigen::MatrixXd M(N, N);
+  Eigen::VectorXd qdd0(N);
+  unchecked::forward_dynamics(arm, ws, q0, qd0, tau0, qdd0);
+  Eigen::MatrixXd M(N, N), dq(N, N), dqd(N, N);
   unchecked::mass_matrix(arm, ws, q0, M);
   Eigen::LLT<Eigen::MatrixXd> llt(M);
-
-  // ∂/∂q [M(q) q̈0 + G(q) + K q] with q̈0 held fixed (h and its q-derivative
-  // vanish at q̇ = 0). The q-dependence is through sines and cosines of the
-  // frame angles and is smooth: a fourth-order central difference with a
-  // step of 1e-3 of each coordinate's natural scale has truncation ~1e-13
-  // and round-off ~1e-13 relative.
-  Eigen::MatrixXd dF(N, N);
-  Eigen::VectorXd qp = q0, f1(N), f2(N), f3(N), f4(N);
-  for (int k = 0; k < N; ++k) {
-    double scale = 1.0;
-    if (k >= n) {
-      int link = 0;
-      while (link + 1 < n && arm.mode_index(link + 1) <= k) ++link;
-      const double l = arm.link(link).length, rho = arm.link(link).mass_per_length;
-      scale = l * std::sqrt(rho * l);  // δ giving a deflection of order l
-    }
-    const double h = 1e-3 * scale;
-    auto at = [&](double offset, Eigen::VectorXd& out) {
-      qp[k] = q0[k] + offset;
-      unchecked::inertial_forces(arm, ws, qp, zero, qdd0, true, out);
-    };
-    at(2 * h, f1);
-    at(h, f2);
-    at(-h, f3);
-    at(-2 * h, f4);
-    qp[k] = q0[k];
-    dF.col(k) = (-f1 + 8.0 * f2 - 8.0 * f3 + f4) / (12.0 * h);
-  }
-  dF += arm.stiffness_matrix();
+  inverse_dynamics_derivatives(arm, ws, q0, qd0, qdd0, dq, dqd);
   Eigen::MatrixXd A = Eigen::MatrixXd::Zero(2 * N, 2 * N), B = Eigen::MatrixXd::Zero(2 * N, n);
   A.topRightCorner(N, N).setIdentity();
-  A.bottomLeftCorner(N, N) = -llt.solve(dF);
-  A.bottomRightCorner(N, N) = -llt.solve(arm.damping_matrix());
+  A.bottomLeftCorner(N, N) = -llt.solve(dq);
+  A.bottomRightCorner(N, N) = -llt.solve(dqd);
   Eigen::MatrixXd Bq = Eigen::MatrixXd::Zero(N, n);
   Bq.topRows(n).setIdentity();
   B.bottomRows(N) = llt.solve(Bq);
   return {A, B};
+}
+
+std::pair<Eigen::MatrixXd, Eigen::MatrixXd> linearize(const Arm& arm,
+                                                      const Eigen::Ref<const Eigen::VectorXd>& q0,
+                                                      const Eigen::Ref<const Eigen::VectorXd>& tau0) {
+  require_vector("q", q0, arm.dof());
+  return linearize(arm, q0, Eigen::VectorXd::Zero(arm.dof()), tau0);
+}
+
+namespace {
+
+void require_spin(double spin) { require_finite("spin", spin); }
+
+// The spinning state's velocity: θ̇_0 = spin, everything else at rest.
+Eigen::VectorXd spin_velocity(const Arm& arm, double spin) {
+  Eigen::VectorXd qd = Eigen::VectorXd::Zero(arm.dof());
+  qd[0] = spin;
+  return qd;
+}
+
+}  // namespace
+
+Eigen::VectorXd spinning_equilibrium(const Arm& arm_in, const Eigen::Ref<const Eigen::VectorXd>& q, double spin) {
+  require_vector("q", q, arm_in.dof());
+  require_spin(spin);
+  const int n = arm_in.n_links(), N = arm_in.dof(), nm = N - n;
+  Eigen::VectorXd x = q;
+  if (nm == 0) return x;
+  const Arm arm = arm_in.has_gravity() ? arm_in.with_gravity(Eigen::Vector2d::Zero()) : arm_in;
+  Workspace ws(arm);
+  const Eigen::VectorXd qd = spin_velocity(arm, spin), zero = Eigen::VectorXd::Zero(N);
+  Eigen::VectorXd f(N);
+  Eigen::MatrixXd dq(N, N), dqd(N, N);
+  // Size of the terms balanced in the modal rows: the elastic force of a
+  // deflection of the order of each link's length.
+  double scale = 0.0;
+  for (int k = n; k < N; ++k) scale = std::max(scale, arm.stiffness_diagonal()[k]);
+  double residual = 0.0;
+  for (int it = 0; it < 50; ++it) {
+    inverse_dynamics(arm, ws, x, qd, zero, f);
+    residual = f.tail(nm).cwiseAbs().maxCoeff();
+    const double size = scale * (1.0 + x.tail(nm).cwiseAbs().maxCoeff()) + 1e-300;
+    if (residual <= 1e-13 * size) return x;
+    inverse_dynamics_derivatives(arm, ws, x, qd, zero, dq, dqd);
+    const Eigen::VectorXd step = dq.bottomRightCorner(nm, nm).fullPivLu().solve(-f.tail(nm));
+    if (!step.allFinite()) break;
+    x.tail(nm) += step;
+  }
+  throw std::domain_error("spinning_equilibrium: no steady deflection found at spin = " + detail::format_value(spin) +
+                          " rad/s (modal residual " + detail::format_value(residual) +
+                          "); the linear model has none past a bending frequency: use geometric_stiffening = true");
+}
+
+Eigen::VectorXd natural_frequencies(const Arm& arm_in, const Eigen::Ref<const Eigen::VectorXd>& q, Joints joints,
+                                    double spin) {
+  require_vector("q", q, arm_in.dof());
+  require_spin(spin);
+  if (spin == 0.0) return natural_frequencies(arm_in, q, joints);
+  const int n = arm_in.n_links(), N = arm_in.dof(), nm = N - n;
+  Eigen::VectorXd freq(nm);
+  if (nm == 0) return freq;
+  const Arm arm = arm_in.has_gravity() ? arm_in.with_gravity(Eigen::Vector2d::Zero()) : arm_in;
+  const Eigen::VectorXd qs = spinning_equilibrium(arm, q, spin);
+  const Eigen::VectorXd qd = spin_velocity(arm, spin), zero = Eigen::VectorXd::Zero(N);
+  Workspace ws(arm);
+  Eigen::MatrixXd M(N, N), dq(N, N), dqd(N, N);
+  unchecked::mass_matrix(arm, ws, qs, M);
+  inverse_dynamics_derivatives(arm, ws, qs, qd, zero, dq, dqd);
+  dqd -= arm.damping_matrix();  // gyroscopic terms only: no damping
+  const int first = joints == Joints::locked ? n : 0, size = N - first;
+  Eigen::LLT<Eigen::MatrixXd> llt(M.bottomRightCorner(size, size));
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(2 * size, 2 * size);
+  A.topRightCorner(size, size).setIdentity();
+  A.bottomLeftCorner(size, size) = -llt.solve(dq.bottomRightCorner(size, size));
+  A.bottomRightCorner(size, size) = -llt.solve(dqd.bottomRightCorner(size, size));
+  // Roots come in pairs ±λ (gyroscopic, undamped): μ = −λ² = ω² is real for
+  // each pair, positive for an oscillation and negative for a divergence.
+  const Eigen::VectorXcd lambda = Eigen::EigenSolver<Eigen::MatrixXd>(A, false).eigenvalues();
+  std::vector<std::pair<double, double>> roots;  // (|λ|, signed frequency [Hz])
+  constexpr double two_pi = 6.283185307179586;
+  for (Eigen::Index k = 0; k < lambda.size(); ++k) {
+    if (lambda[k].imag() < 0.0 || (lambda[k].imag() == 0.0 && lambda[k].real() < 0.0)) continue;  // one of each pair
+    const std::complex<double> mu = -lambda[k] * lambda[k];
+    const double w = std::sqrt(std::abs(mu.real()));
+    roots.emplace_back(std::abs(lambda[k]), (mu.real() >= 0.0 ? w : -w) / two_pi);
+  }
+  std::sort(roots.begin(), roots.end());
+  const std::size_t drop = joints == Joints::free ? static_cast<std::size_t>(n) : 0;
+  std::vector<double> out;
+  for (std::size_t k = drop; k < roots.size(); ++k) out.push_back(roots[k].second);
+  std::sort(out.begin(), out.end());
+  for (int k = 0; k < nm; ++k) freq[k] = k < static_cast<int>(out.size()) ? out[k] : 0.0;
+  return freq;
 }
 
 }  // namespace flexarm

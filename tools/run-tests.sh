@@ -2,13 +2,21 @@
 # Installs flexarm with its test dependencies, then runs every test:
 # the C++ unit tests (ctest), the C++ consumer example against an installed
 # flexarm, the benchmark smoke run, and the Python tests (pytest).
-# Needs: Python >= 3.11 with pip, a C++17 compiler, and GoogleTest and Google
-# Benchmark (Debian: apt-get install libgtest-dev libbenchmark-dev). Eigen for
-# the C++ builds comes with the test extras (cmeel-eigen), or from the system.
+# Needs Python >= 3.11 with pip ($PYTHON, default python3). Before any build,
+# tools/check-deps.sh checks for a C++17 compiler, GoogleTest, Google Benchmark
+# and CMake, and installs what is missing (Debian packages through apt-get as
+# root or with passwordless sudo, CMake with pip), or stops with the command to
+# run. Eigen for the C++ builds comes with the test extras (cmeel-eigen), or
+# from the system.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python3}
 JOBS=${JOBS:-2}
+
+echo "== checking what the tests need"
+# Sourced, so that a CMake it installs with pip stays on PATH here.
+# shellcheck source=tools/check-deps.sh
+. tools/check-deps.sh
 
 echo "== installing flexarm with test extras"
 "$PY" -m pip install -e '.[test]'

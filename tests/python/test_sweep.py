@@ -373,7 +373,7 @@ def test_payload_sweep_example(tmp_path):
 
 
 def test_parquet_checkpoint_without_pyarrow_falls_back_to_npz(tmp_path, monkeypatch):
-    sweep_module = sys.modules["flexarm.sweep"]  # (the name flexarm.sweep is the function)
+    sweep_module = sys.modules["flexarm.sweep.checkpoint"]  # (the name flexarm.sweep is the function)
 
     monkeypatch.setattr(sweep_module, "_parquet_available", lambda: False)
     with pytest.warns(RuntimeWarning, match="pyarrow"):

@@ -1,0 +1,119 @@
+"""The schema of model files: each key once, with its unit, default and check.
+
+:data:`SCHEMA` maps each table of a model file to its fields;
+:data:`TORQUE_TYPES` maps each torque input type to its class in
+:mod:`flexarm` and its parameters. :class:`ModelFileError` is the one error
+every check raises.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+class ModelFileError(ValueError):
+    """A model file (or dict) that does not follow the schema.
+
+    ``str(err)`` is one line: ``<source>: <key>: <problem>; expected <what>``.
+    ``err.source``, ``err.key`` and ``err.expected`` hold the parts.
+    """
+
+    def __init__(self, source: str, key: str, problem: str, expected: str = ""):
+        self.source = source
+        self.key = key
+        self.problem = problem
+        self.expected = expected
+        where = f"{source}: {key}: " if key else f"{source}: "
+        text = where + problem + (f"; expected {expected}" if expected else "")
+        super().__init__(text)
+
+
+@dataclass(frozen=True)
+class Field:
+    kind: str  # "positive", "non_negative", "count", "str", "vector2", "ratio", "table", "float_list"
+    unit: str = ""
+    default: Any = None
+    required: bool = False
+    doc: str = ""
+
+
+LINK_FIELDS: dict[str, Field] = {
+    "length": Field("positive", "m", required=True, doc="link length l"),
+    "mass_per_length": Field("positive", "kg/m", doc="ρ (or give `section`)"),
+    "flexural_rigidity": Field("positive", "N m²", doc="EI (or give `section`)"),
+    "modes": Field("count", "", doc="number of assumed modes, 0 = rigid (default: top-level `modes`, else 2)"),
+    "damping_ratio": Field("ratio", "", default=0.0, doc="modal damping ζ: one value or a list of `modes` values"),
+    "tip_mass": Field("non_negative", "kg", doc="override of the tip mass M_L the mode shapes see"),
+    "tip_inertia": Field("non_negative", "kg m²", doc="override of the tip inertia J_L the mode shapes see"),
+    "section": Field("table", "", doc="rectangular solid section {width, depth, youngs_modulus, density}"),
+}
+SECTION_FIELDS: dict[str, Field] = {
+    "width": Field("positive", "m", required=True),
+    "depth": Field("positive", "m", required=True, doc="dimension in the bending direction"),
+    "youngs_modulus": Field("positive", "Pa", required=True),
+    "density": Field("positive", "kg/m³", required=True),
+}
+HUB_FIELDS: dict[str, Field] = {
+    "mass": Field("non_negative", "kg", default=0.0),
+    "inertia": Field("non_negative", "kg m²", default=0.0),
+    "friction": Field("non_negative", "N m s/rad", default=0.0),
+}
+PAYLOAD_FIELDS: dict[str, Field] = {
+    "mass": Field("non_negative", "kg", default=0.0),
+    "inertia": Field("non_negative", "kg m²", default=0.0),
+}
+SIMULATION_FIELDS: dict[str, Field] = {
+    "t_end": Field("positive", "s", doc="end time"),
+    "dt": Field("positive", "s", doc="time step (fixed-step methods) or output interval"),
+    "method": Field("str", "", doc="integrator name, as flexarm.simulate's `method`"),
+    "q0": Field("float_list", "", doc="initial q, length arm.dof"),
+    "qd0": Field("float_list", "", doc="initial q̇, length arm.dof"),
+    "record_every": Field("int", "", doc="record every k-th step (>= 1)"),
+    "rtol": Field("positive", "", doc="relative tolerance of dopri5"),
+    "atol": Field("positive", "", doc="absolute tolerance of dopri5"),
+}
+TOP_FIELDS: dict[str, Field] = {
+    "name": Field("str"),
+    "description": Field("str"),
+    "gravity": Field("vector2", "m/s²", default=(0.0, 0.0)),
+    "modes": Field("count", "", doc="default mode count for links that do not set `modes`"),
+    "links": Field("table", required=True, doc="array of link tables [[links]]"),
+    "hubs": Field("table", doc="array of hub tables [[hubs]], one per link"),
+    "payload": Field("table"),
+    "torques": Field("table", doc="array of torque tables [[torques]], one per joint"),
+    "simulation": Field("table"),
+}
+SCHEMA = {
+    "top": TOP_FIELDS,
+    "links": LINK_FIELDS,
+    "links.section": SECTION_FIELDS,
+    "hubs": HUB_FIELDS,
+    "payload": PAYLOAD_FIELDS,
+    "simulation": SIMULATION_FIELDS,
+}
+DEFAULT_MODES = 2
+MAX_MODES = 60  # flexarm::max_modes_per_link
+
+# Torque inputs, one per joint (cpp/include/flexarm/torque_inputs.hpp): the
+# name in files and on the command line → (class in flexarm, its parameters
+# with their kinds; a parameter without a default is required).
+TORQUE_TYPES: dict[str, tuple[str, dict[str, Field]]] = {
+    "constant": ("Constant", {"value": Field("number", "N m", required=True)}),
+    "step": ("Step", {"amplitude": Field("number", "N m", required=True),
+                      "time": Field("number", "s", default=0.0)}),
+    "bang-bang": ("BangBang", {"amplitude": Field("number", "N m", required=True),
+                               "switch_time": Field("non_negative", "s", required=True),
+                               "end_time": Field("non_negative", "s", required=True),
+                               "start_time": Field("non_negative", "s", default=0.0)}),
+    "sine": ("Sine", {"amplitude": Field("number", "N m", required=True),
+                      "frequency_hz": Field("non_negative", "Hz", required=True),
+                      "phase": Field("number", "rad", default=0.0),
+                      "offset": Field("number", "N m", default=0.0)}),
+    "table": ("Table", {"times": Field("float_list", "s", required=True),
+                        "values": Field("float_list", "N m", required=True)}),
+    "joint-pd": ("JointPD", {"kp": Field("non_negative", "N m/rad", required=True),
+                             "kd": Field("non_negative", "N m s/rad", default=0.0),
+                             "target": Field("number", "rad", default=0.0),
+                             "feedforward": Field("table", "", doc="a torque profile table (not joint-pd)"),
+                             "joint": Field("int", "", doc="joint index read by the controller (default: its own)")}),
+}

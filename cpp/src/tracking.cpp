@@ -129,9 +129,13 @@ double tracking_step_limit(const Arm& arm, const JointTrajectory& trajectory) {
   return rk4_factor / w;
 }
 
-TrackingResult track(const Arm& arm, Workspace& ws, const JointTrajectory& trajectory,
-                     const TrackingOptions& options) {
-  const int n = arm.n_links(), N = arm.dof(), m = N - n;
+namespace {
+
+// The end time of the tracked motion: options.t_end (NaN: the trajectory's
+// end) checked against the trajectory, the workspace and the step settings.
+double checked_end_time(const Arm& arm, const Workspace& ws, const JointTrajectory& trajectory,
+                        const TrackingOptions& options) {
+  const int n = arm.n_links(), N = arm.dof();
   if (ws.dof() != N || static_cast<int>(ws.links.size()) != n)
     invalid("workspace", "a workspace for " + std::to_string(ws.dof()) + " coordinates",
             "Workspace(arm) of this arm (" + std::to_string(N) + " coordinates)");
@@ -141,30 +145,34 @@ TrackingResult track(const Arm& arm, Workspace& ws, const JointTrajectory& traje
   require_positive("dt", options.dt);
   require_count("record_every", options.record_every, 1, std::numeric_limits<int>::max());
   const double t0 = trajectory.start_time();
-  double t_end = std::isnan(options.t_end) ? trajectory.end_time() : options.t_end;
+  const double t_end = std::isnan(options.t_end) ? trajectory.end_time() : options.t_end;
   if (!std::isfinite(t_end) || !(t_end > t0) || t_end > trajectory.end_time() * (1.0 + 1e-12) + 1e-12)
     invalid("t_end", detail::format_value(t_end),
             "a time after the trajectory start " + detail::format_value(t0) + " s and not after its end " +
                 detail::format_value(trajectory.end_time()) + " s (or None for its end)");
-  t_end = std::min(t_end, trajectory.end_time());
+  return std::min(t_end, trajectory.end_time());
+}
 
-  TrackingResult res;
-  res.dt = options.dt;
-  res.record_every = options.record_every;
-  res.stable_step = tracking_step_limit(arm, trajectory);
-  if (options.check_stability && options.dt > res.stable_step)
+void check_stable_step(const TrackingOptions& options, double stable_step) {
+  if (options.check_stability && options.dt > stable_step)
     invalid("dt", detail::format_value(options.dt),
-            "a step of at most " + detail::format_value(res.stable_step) +
+            "a step of at most " + detail::format_value(stable_step) +
                 " s: RK4 is unstable above 2.78/omega_max for the highest mode with the joints locked (omega_max = " +
-                detail::format_value(rk4_factor / res.stable_step) +
-                " rad/s); use dt <= " + detail::format_value(res.stable_step) +
+                detail::format_value(rk4_factor / stable_step) +
+                " rad/s); use dt <= " + detail::format_value(stable_step) +
                 " (or check_stability=False at your own risk)");
+}
 
-  const long steps = step_count(t_end - t0, options.dt);
+// The steps whose end is recorded: every record_every-th, and the last.
+std::vector<long> recorded_steps(long steps, int record_every) {
   std::vector<long> record_steps;
-  for (long k = 0; k <= steps; k += options.record_every) record_steps.push_back(k);
+  for (long k = 0; k <= steps; k += record_every) record_steps.push_back(k);
   if (record_steps.back() != steps) record_steps.push_back(steps);
-  const Eigen::Index K = static_cast<Eigen::Index>(record_steps.size());
+  return record_steps;
+}
+
+// The arrays of K recorded rows for n links and N coordinates.
+void allocate_rows(TrackingResult& res, Eigen::Index K, int n, int N) {
   res.t.resize(K);
   res.q.resize(K, N);
   res.qd.resize(K, N);
@@ -179,106 +187,158 @@ TrackingResult track(const Arm& arm, Workspace& ws, const JointTrajectory& traje
   res.com_position.resize(K, 2 * n);
   res.com_velocity.resize(K, 2 * n);
   res.com_acceleration.resize(K, 2 * n);
+}
 
-  ModalRows rows(arm, ws, trajectory);
-  Eigen::VectorXd y = Eigen::VectorXd::Zero(2 * m);
+// Static start: δ = −K⁻¹ (M q̈ + h + G)_δ(δ) by fixed-point iteration; the
+// gravity and inertial loads change with δ only through the geometry, a
+// small fraction of K for any arm that is not about to buckle. Sets δ in y
+// (δ̇ stays 0); returns the iterations taken.
+int static_initial_modes(const Arm& arm, ModalRows& rows, const TrackingOptions& options, double t0,
+                         Eigen::VectorXd& y) {
+  const int m = rows.modes();
+  const auto k_modal = arm.stiffness_diagonal().tail(m);
+  int it = 0;
+  for (; it < options.static_max_iterations; ++it) {
+    rows.set_state(t0, y, false);
+    rows.modal_bias();
+    const Eigen::VectorXd next = -rows.force().tail(m).cwiseQuotient(k_modal);
+    const double change = (next - y.head(m)).norm(), size = next.norm();
+    y.head(m) = next;
+    if (change <= options.static_tolerance * size || size == 0.0) break;
+  }
+  if (it == options.static_max_iterations)
+    throw std::domain_error("the static equilibrium of the links at the start of the trajectory did not converge in " +
+                            std::to_string(options.static_max_iterations) +
+                            " iterations (the links may be too soft for the load): use initial_modes='zero'");
+  return it + 1;
+}
 
-  // Static start: δ = −K⁻¹ (M q̈ + h + G)_δ(δ) by fixed-point iteration; the
-  // gravity and inertial loads change with δ only through the geometry, a
-  // small fraction of K for any arm that is not about to buckle.
-  if (m > 0 && options.initial_modes == InitialModes::static_equilibrium) {
-    const auto k_modal = arm.stiffness_diagonal().tail(m);
-    int it = 0;
-    for (; it < options.static_max_iterations; ++it) {
-      rows.set_state(t0, y, false);
-      rows.modal_bias();
-      const Eigen::VectorXd next = -rows.force().tail(m).cwiseQuotient(k_modal);
-      const double change = (next - y.head(m)).norm(), size = next.norm();
-      y.head(m) = next;
-      if (change <= options.static_tolerance * size || size == 0.0) break;
+// Link i's reaction force, tip deflection and centre of mass (position,
+// velocity, acceleration) in row `row`, from the kinematic state of a full pass.
+void record_link(TrackingResult& res, Eigen::Index row, int i, const Workspace::LinkState& st, const LinkModes& lm,
+                 const Eigen::Vector2d& g) {
+  res.reaction_forces.block<1, 2>(row, 2 * i) = st.force.transpose();
+  res.tip_deflections(row, i) = st.wl;
+  // Centre of mass r + R[l/2, cᵀδ/m] and its rates (kinematics.cpp);
+  // st.acc is r̈_i − g in a pass with gravity.
+  const double mass = lm.mass_per_length() * lm.length();
+  const double cx = 0.5 * lm.length(), cy = st.cw / mass, cyd = st.cwd / mass, cydd = st.cwdd / mass;
+  const double a1 = st.alpha_dot, a2 = st.alpha_ddot;
+  res.com_position.block<1, 2>(row, 2 * i) = (st.r + st.R * Eigen::Vector2d(cx, cy)).transpose();
+  res.com_velocity.block<1, 2>(row, 2 * i) = (st.vel + st.R * Eigen::Vector2d(-a1 * cy, a1 * cx + cyd)).transpose();
+  res.com_acceleration.block<1, 2>(row, 2 * i) =
+      (st.acc + g + st.R * Eigen::Vector2d(-a2 * cy - a1 * a1 * cx - 2.0 * a1 * cyd, a2 * cx - a1 * a1 * cy + cydd))
+          .transpose();
+}
+
+// Row `row` of the result at time t with modal state y: the state, the joint
+// torques τ = (M q̈ + h + G)_θ + D_θ θ̇ and everything recorded per link and at the tip.
+void record_row(TrackingResult& res, ModalRows& rows, const Arm& arm, const Workspace& ws, Eigen::Index row,
+                double t, const Eigen::VectorXd& y) {
+  const int n = arm.n_links();
+  rows.set_state(t, y, false);
+  if (rows.modes() > 0) rows.modal_acceleration();
+  rows.full_pass();
+  const auto& q = rows.q();
+  const auto& qd = rows.qd();
+  res.t[row] = t;
+  res.q.row(row) = q.transpose();
+  res.qd.row(row) = qd.transpose();
+  res.qdd.row(row) = rows.qdd().transpose();
+  res.tau.row(row) = (rows.force().head(n) + arm.damping_diagonal().head(n).cwiseProduct(qd.head(n))).transpose();
+  const Eigen::Vector2d g = arm.gravity();
+  double a = 0.0;
+  Eigen::Vector2d rigid = Eigen::Vector2d::Zero();
+  for (int i = 0; i < n; ++i) {
+    record_link(res, row, i, ws.links[i], arm.modes(i), g);
+    a += q[i];
+    rigid += arm.modes(i).length() * Eigen::Vector2d(std::cos(a), std::sin(a));
+  }
+  res.end_effector.row(row) = ws.tip.transpose();
+  res.end_effector_velocity.row(row) = ws.tip_vel.transpose();
+  res.end_effector_acceleration.row(row) = (ws.tip_acc + g).transpose();
+  res.commanded_end_effector.row(row) = rigid.transpose();
+}
+
+// RK4 on the modal state y = (δ, δ̇) with the joints prescribed; holds its
+// stage buffers, so that a step never allocates.
+class ModalIntegrator {
+ public:
+  ModalIntegrator(ModalRows& rows, const JointTrajectory& trajectory)
+      : rows_(rows), breaks_(trajectory.breakpoints()), k1_(2 * rows.modes()), k2_(2 * rows.modes()),
+        k3_(2 * rows.modes()), k4_(2 * rows.modes()), ys_(2 * rows.modes()) {}
+
+  // One step of the output grid from ta to tb, split at the breakpoints
+  // strictly inside it; a breakpoint at its end takes the left limit there.
+  // Returns the RK4 steps taken.
+  long advance(Eigen::VectorXd& y, double ta, double tb, double dt) {
+    long taken = 0;
+    while (b_ < breaks_.size() && breaks_[b_] <= ta + 1e-12 * dt) ++b_;
+    double t = ta;
+    while (b_ < breaks_.size() && breaks_[b_] < tb - 1e-12 * dt) {
+      rk4(y, t, breaks_[b_] - t, true);
+      ++taken;
+      t = breaks_[b_++];
     }
-    if (it == options.static_max_iterations)
-      throw std::domain_error("the static equilibrium of the links at the start of the trajectory did not converge in " +
-                              std::to_string(options.static_max_iterations) +
-                              " iterations (the links may be too soft for the load): use initial_modes='zero'");
-    res.static_iterations = it + 1;
+    const bool end_on_break = b_ < breaks_.size() && std::abs(breaks_[b_] - tb) <= 1e-12 * dt;
+    rk4(y, t, tb - t, end_on_break);
+    return taken + 1;
   }
 
-  const Eigen::Vector2d g = arm.gravity();
-  auto record = [&](Eigen::Index row, double t) {
-    rows.set_state(t, y, false);
-    if (m > 0) rows.modal_acceleration();
-    rows.full_pass();
-    const auto& q = rows.q();
-    const auto& qd = rows.qd();
-    res.t[row] = t;
-    res.q.row(row) = q.transpose();
-    res.qd.row(row) = qd.transpose();
-    res.qdd.row(row) = rows.qdd().transpose();
-    res.tau.row(row) = (rows.force().head(n) + arm.damping_diagonal().head(n).cwiseProduct(qd.head(n))).transpose();
-    double a = 0.0;
-    Eigen::Vector2d rigid = Eigen::Vector2d::Zero();
-    for (int i = 0; i < n; ++i) {
-      const auto& st = ws.links[i];
-      const LinkModes& lm = arm.modes(i);
-      res.reaction_forces.block<1, 2>(row, 2 * i) = st.force.transpose();
-      res.tip_deflections(row, i) = st.wl;
-      // Centre of mass r + R[l/2, cᵀδ/m] and its rates (kinematics.cpp);
-      // st.acc is r̈_i − g in a pass with gravity.
-      const double mass = lm.mass_per_length() * lm.length();
-      const double cx = 0.5 * lm.length(), cy = st.cw / mass, cyd = st.cwd / mass, cydd = st.cwdd / mass;
-      const double a1 = st.alpha_dot, a2 = st.alpha_ddot;
-      res.com_position.block<1, 2>(row, 2 * i) = (st.r + st.R * Eigen::Vector2d(cx, cy)).transpose();
-      res.com_velocity.block<1, 2>(row, 2 * i) =
-          (st.vel + st.R * Eigen::Vector2d(-a1 * cy, a1 * cx + cyd)).transpose();
-      res.com_acceleration.block<1, 2>(row, 2 * i) =
-          (st.acc + g + st.R * Eigen::Vector2d(-a2 * cy - a1 * a1 * cx - 2.0 * a1 * cyd, a2 * cx - a1 * a1 * cy + cydd))
-              .transpose();
-      a += q[i];
-      rigid += lm.length() * Eigen::Vector2d(std::cos(a), std::sin(a));
-    }
-    res.end_effector.row(row) = ws.tip.transpose();
-    res.end_effector_velocity.row(row) = ws.tip_vel.transpose();
-    res.end_effector_acceleration.row(row) = (ws.tip_acc + g).transpose();
-    res.commanded_end_effector.row(row) = rigid.transpose();
-  };
+ private:
+  void rk4(Eigen::VectorXd& y, double t, double h, bool end_left) {
+    rows_.derivative(t, y, k1_, false);
+    ys_ = y + 0.5 * h * k1_;
+    rows_.derivative(t + 0.5 * h, ys_, k2_, false);
+    ys_ = y + 0.5 * h * k2_;
+    rows_.derivative(t + 0.5 * h, ys_, k3_, false);
+    ys_ = y + h * k3_;
+    rows_.derivative(t + h, ys_, k4_, end_left);
+    y += (h / 6.0) * (k1_ + 2.0 * k2_ + 2.0 * k3_ + k4_);
+  }
 
-  const std::vector<double> breaks = trajectory.breakpoints();
-  Eigen::VectorXd k1(2 * m), k2(2 * m), k3(2 * m), k4(2 * m), ys(2 * m);
-  auto rk4 = [&](double t, double h, bool end_left) {
-    rows.derivative(t, y, k1, false);
-    ys = y + 0.5 * h * k1;
-    rows.derivative(t + 0.5 * h, ys, k2, false);
-    ys = y + 0.5 * h * k2;
-    rows.derivative(t + 0.5 * h, ys, k3, false);
-    ys = y + h * k3;
-    rows.derivative(t + h, ys, k4, end_left);
-    y += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-    ++res.steps;
-  };
+  ModalRows& rows_;
+  const std::vector<double> breaks_;
+  std::size_t b_ = 0;
+  Eigen::VectorXd k1_, k2_, k3_, k4_, ys_;
+};
 
+}  // namespace
+
+TrackingResult track(const Arm& arm, Workspace& ws, const JointTrajectory& trajectory,
+                     const TrackingOptions& options) {
+  const double t0 = trajectory.start_time();
+  const double t_end = checked_end_time(arm, ws, trajectory, options);
+  TrackingResult res;
+  res.dt = options.dt;
+  res.record_every = options.record_every;
+  res.stable_step = tracking_step_limit(arm, trajectory);
+  check_stable_step(options, res.stable_step);
+
+  const long steps = step_count(t_end - t0, options.dt);
+  const std::vector<long> record_steps = recorded_steps(steps, options.record_every);
+  const Eigen::Index K = static_cast<Eigen::Index>(record_steps.size());
+  allocate_rows(res, K, arm.n_links(), arm.dof());
+
+  ModalRows rows(arm, ws, trajectory);
+  const int m = rows.modes();
+  Eigen::VectorXd y = Eigen::VectorXd::Zero(2 * m);
+  if (m > 0 && options.initial_modes == InitialModes::static_equilibrium)
+    res.static_iterations = static_initial_modes(arm, rows, options, t0, y);
+
+  ModalIntegrator integrator(rows, trajectory);
   Eigen::Index next_row = 0;
-  record(next_row++, t0);
-  std::size_t b = 0;
+  record_row(res, rows, arm, ws, next_row++, t0, y);
   for (long k = 1; k <= steps; ++k) {
     const double ta = t0 + static_cast<double>(k - 1) * options.dt;
     const double tb = (k == steps) ? t_end : t0 + static_cast<double>(k) * options.dt;
     if (m > 0) {
-      while (b < breaks.size() && breaks[b] <= ta + 1e-12 * options.dt) ++b;
-      double t = ta;
-      // Split at breakpoints strictly inside the step; a breakpoint at its
-      // end takes the left limit there.
-      while (b < breaks.size() && breaks[b] < tb - 1e-12 * options.dt) {
-        rk4(t, breaks[b] - t, true);
-        t = breaks[b++];
-      }
-      const bool end_on_break = b < breaks.size() && std::abs(breaks[b] - tb) <= 1e-12 * options.dt;
-      rk4(t, tb - t, end_on_break);
+      res.steps += integrator.advance(y, ta, tb, options.dt);
       if (!y.allFinite())
         throw std::domain_error("the modal state became non-finite at t = " + detail::format_value(tb) +
                                 " s: reduce dt (stable limit " + detail::format_value(res.stable_step) + " s)");
     }
-    if (next_row < K && record_steps[next_row] == k) record(next_row++, tb);
+    if (next_row < K && record_steps[next_row] == k) record_row(res, rows, arm, ws, next_row++, tb, y);
     if (options.poll && options.poll_interval > 0 && k % options.poll_interval == 0) options.poll();
   }
   return res;

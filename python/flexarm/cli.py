@@ -259,7 +259,7 @@ def write_figures(traj, arm, directory: Path, fmt: str = "png", quiet: bool = Tr
         ("energy", lambda p: plots.plot_energy(traj, arm, p)),
         ("psd", lambda p: plots.plot_psd(res["f"], res["psd"], {"joints locked": res["table"]["locked [Hz]"],
                                                                 "joints free": res["table"]["free [Hz]"]},
-                                         res["peaks"], p, unit=res["unit"], label=psd_signal)),
+                                         res["peaks"], p, unit=res["unit"], resolution=res["resolution"], label=psd_signal)),
         ("snapshots", lambda p: plots.plot_snapshots(traj, arm, p)),
         ("mode_shapes", lambda p: plots.plot_mode_shapes(arm, p)),
     ]

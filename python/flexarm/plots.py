@@ -204,13 +204,15 @@ def plot_response(traj, arm, path=None, title: str | None = None) -> Figure:
 
 
 def plot_psd(f, p, predicted: Mapping[str, Sequence[float]] | None = None, peaks=None, path=None,
-             unit: str = "", label: str = "signal", title: str | None = None, f_max: float | None = None) -> Figure:
+             unit: str = "", label: str = "signal", title: str | None = None, f_max: float | None = None,
+             resolution: float | None = None) -> Figure:
     """PSD on a log scale, predicted frequencies as vertical lines, peaks as markers.
 
     predicted: e.g. {"joints locked": f_locked, "joints free": f_free} [Hz];
     peaks: a table from :func:`flexarm.analysis.find_resonance_peaks` or an
     array of peak frequencies. f_max: upper frequency limit (default: a bit
     above the highest predicted frequency, within the Nyquist range).
+    resolution: the PSD's true resolution [Hz], shown in the axis label.
     """
     f = np.asarray(f, dtype=float)
     p = np.asarray(p, dtype=float)
@@ -232,7 +234,7 @@ def plot_psd(f, p, predicted: Mapping[str, Sequence[float]] | None = None, peaks
     visible = p[1:][(f[1:] <= hi) & (p[1:] > 0)]
     if visible.size:  # keep about 12 decades below the highest peak in view
         a.set_ylim(max(visible.min(), visible.max() * 1e-12) / 2, visible.max() * 3)
-    a.set_xlabel("frequency [Hz]")
+    a.set_xlabel("frequency [Hz]" if resolution is None else f"frequency [Hz] (resolution {resolution:.3g} Hz)")
     a.set_ylabel(f"PSD [{unit}²/Hz]" if unit else "PSD [1/Hz]")
     _legend(a)
     fig.suptitle(title or "Power spectral density")

@@ -83,6 +83,30 @@ def _torque_text(specs: Sequence[dict]) -> str:
     return "<ul>" + "".join(items) + "</ul>"
 
 
+def _simulation_text(traj, settings: dict[str, Any]) -> str:
+    """The run's settings, each once: method first (the trajectory's own when it has one)."""
+    method = getattr(traj, "method", None) or settings.get("method")
+    items = [f"method {method}"] if method else []
+    items += [f"{k} = {v}" for k, v in settings.items() if k not in ("q0", "qd0", "method")]
+    return ", ".join(items) or "defaults"
+
+
+def _spectrum_text(res: dict[str, Any]) -> str:
+    whole = res["nperseg"] >= res["samples"]
+    segs = ("one Hann-windowed segment of" if whole else "half-overlapping Hann-windowed segments of")
+    return (f"Welch PSD, {segs} {res['nperseg']} samples ({res['segment_duration']:.4g} s"
+            f"{', the whole record' if whole else ''}), linear trend removed; "
+            f"frequency resolution {res['resolution']:.4g} Hz (1 / segment duration).")
+
+
+def _peak_rule_text(res: dict[str, Any]) -> str:
+    return (f"A peak is a local maximum of log10 PSD at least {an.PEAK_RELATIVE_HEIGHT:g} × the largest PSD, "
+            f"at least {an.PEAK_FLOOR_DECADES:g} decades above the median PSD within "
+            f"±{an.PEAK_WINDOW_BINS} bins, and with a prominence of at least {an.PEAK_PROMINENCE_DECADES:g} "
+            f"decade within that window. Each peak is matched to the nearest natural frequency (joints free, "
+            f"else locked) within {res['tolerance']:.3g} Hz ({an.MATCH_TOLERANCE_BINS:g} resolution bins).")
+
+
 def build_report(model, traj, torque_specs: Sequence[dict], settings: dict[str, Any], signal: str = "tip[0]",
                  convergence: bool = True, figure_format: str = "png", quiet: bool = True) -> str:
     """HTML text of the report for a loaded model (:class:`flexarm.ModelFile`) and its trajectory."""
@@ -108,11 +132,8 @@ def build_report(model, traj, torque_specs: Sequence[dict], settings: dict[str, 
     bar.update()
 
     t_end = float(traj.t[-1]) if hasattr(traj, "t") else float(an.as_trajectory(traj).t[-1])
-    sim = ", ".join(f"{k} = {v}" for k, v in settings.items() if k not in ("q0", "qd0"))
-    method = getattr(traj, "method", settings.get("method", ""))
     parts.append(f"<h2>Response</h2><p>Torques:</p>{_torque_text(torque_specs)}"
-                 f"<p>Simulation: {html.escape(sim) or 'defaults'}; method {html.escape(str(method))}; "
-                 f"t = 0 … {t_end:g} s.</p>")
+                 f"<p>Simulation: {html.escape(_simulation_text(traj, settings))}; t = 0 … {t_end:g} s.</p>")
     parts.append(fig(plots.plot_response(traj, arm), "Hub angles, tip deflections, torques and end-effector path."))
     parts.append(fig(plots.plot_energy(traj, arm), "Kinetic, potential and total energy."))
     parts.append(fig(plots.plot_snapshots(traj, arm), "The deformed arm at evenly spaced times."))
@@ -120,14 +141,14 @@ def build_report(model, traj, torque_specs: Sequence[dict], settings: dict[str, 
 
     res = an.resonance_table(traj, arm, signal)
     parts.append(f"<h2>Spectrum of {html.escape(res['label'])}</h2>"
-                 "<p>Welch PSD; dashed and dotted lines: natural frequencies at the final configuration "
-                 "with the joints locked and free; triangles: resonance peaks found.</p>")
+                 f"<p>{html.escape(_spectrum_text(res))} Dashed and dotted lines: natural frequencies at the "
+                 "final configuration with the joints locked and free; triangles: resonance peaks found.</p>")
     parts.append(fig(plots.plot_psd(res["f"], res["psd"], {"joints locked": res["table"]["locked [Hz]"],
                                                             "joints free": res["table"]["free [Hz]"]},
-                                    res["peaks"], unit=res["unit"], label=signal),
+                                    res["peaks"], unit=res["unit"], resolution=res["resolution"], label=signal),
                      f"PSD of {signal} [{res['unit']}²/Hz]."))
     parts.append("<h3>Predicted frequencies and the nearest peaks</h3>" + _table(res["table"]))
-    parts.append("<h3>Peaks found</h3>" + _table(res["peaks"]))
+    parts.append("<h3>Peaks found</h3><p>" + html.escape(_peak_rule_text(res)) + "</p>" + _table(res["peaks"]))
     bar.update()
 
     parts.append("<h2>Summary statistics</h2>" + _table(an.summary_statistics(traj, arm)))

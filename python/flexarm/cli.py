@@ -3,7 +3,9 @@
 MODEL is a model file (.toml) or a preset name (``flexarm presets``). Tables
 go to standard output (``--format text|markdown|latex|csv``); progress bars,
 notes and errors to standard error. Exit status: 0 on success, 2 with a
-one-line message on bad input (a malformed model file, a bad option).
+one-line message on bad input (a missing or malformed model file, a bad
+option, an output path that cannot be written: output paths are checked
+before any work, see :class:`OutputPath`).
 """
 
 from __future__ import annotations
@@ -65,7 +67,8 @@ class _Cli(click.Group):
 
 
 def _input_errors(fn):
-    """Turn ModelFileError / ValueError (bad input, named by the core) into exit status 2."""
+    """Turn ModelFileError / ValueError (bad input, named by the core) and OSError (a path that
+    cannot be read or written) into exit status 2 with one line."""
     import functools
 
     @functools.wraps(fn)
@@ -74,8 +77,77 @@ def _input_errors(fn):
             return fn(*args, **kwargs)
         except (ModelFileError, ValueError) as err:
             raise InputError(" ".join(str(err).split())) from err
+        except OSError as err:
+            raise InputError(_os_error_text(err)) from err
 
     return wrapper
+
+
+def _os_error_text(err: OSError) -> str:
+    reason = err.strerror or type(err).__name__
+    where = err.filename if err.filename is not None else None
+    if where is None:
+        return f"cannot write the output: {' '.join(str(err).split()) or reason}"
+    return f"cannot write {where}: {reason}; expected a path in a writable directory"
+
+
+def _blocking_ancestor(path: Path) -> tuple[Path, str] | None:
+    """The first existing ancestor of path when it is not a writable directory: (it, why).
+
+    Writability is probed by creating (and at once removing) a temporary file there: permission
+    bits do not tell for root, read-only mounts or pseudo file systems.
+    """
+    import os
+    import tempfile
+
+    for parent in [path.parent, *path.parent.parents]:
+        if parent.exists():
+            if not parent.is_dir():
+                return parent, "is a file, not a directory"
+            try:
+                fd, probe = tempfile.mkstemp(prefix=".flexarm-probe-", dir=parent)
+            except OSError as err:
+                return parent, f"is a directory that cannot be written ({err.strerror or err})"
+            os.close(fd)
+            os.unlink(probe)
+            return None
+    return None
+
+
+class OutputPath(click.Path):
+    """A path to write: checked before any work (no directory where a file goes and the reverse,
+    no regular file among its parents, a writable directory, a known suffix).
+
+    kind "file" or "dir"; suffixes: the accepted file name endings (lower case), or a callable
+    returning them (read when an option is given, so the plotting module loads only then).
+    """
+
+    def __init__(self, kind: str = "file", suffixes=None):
+        super().__init__(dir_okay=kind == "dir", file_okay=kind == "file", path_type=Path)
+        self.kind = kind
+        self.suffixes = suffixes
+
+    def convert(self, value, param, ctx):
+        import os
+
+        path = super().convert(value, param, ctx)
+        suffixes = self.suffixes() if callable(self.suffixes) else self.suffixes
+        if suffixes and path.suffix.lower() not in suffixes:
+            names = list(suffixes)
+            ending = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " or " + names[-1]
+            self.fail(f"{path}: expected a file name ending in {ending}", param, ctx)
+        blocked = _blocking_ancestor(path)
+        if blocked is not None:
+            self.fail(f"{path}: {blocked[0]} {blocked[1]}", param, ctx)
+        if path.exists() and not os.access(path, os.W_OK):
+            self.fail(f"{path}: exists and cannot be written", param, ctx)
+        return path
+
+
+def _figure_suffixes():
+    from .plots import FIGURE_FORMATS
+
+    return tuple(FIGURE_FORMATS)
 
 
 def _quiet_option(fn):
@@ -312,7 +384,7 @@ def presets(fmt, quiet):
 @cli.command()
 @click.argument("model")
 @_format_option
-@click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path),
+@click.option("--plot", "plot_path", type=OutputPath("file", _figure_suffixes),
               help="Also save the mode shapes figure (.png, .svg or .pdf).")
 @_quiet_option
 @_input_errors
@@ -374,13 +446,13 @@ torque_help = ("Torque of one joint, once per joint in order: TYPE[:key=value,..
 @click.option("--method", type=click.Choice(["rk4", "semi_implicit_euler", "euler", "dopri5", "rk45"]),
               help="Integrator (default: the model's, else rk4).")
 @click.option("--record-every", type=int, help="Record every k-th step.")
-@click.option("--out", "out_path", type=click.Path(dir_okay=False, path_type=Path),
+@click.option("--out", "out_path", type=OutputPath("file", (".npz", ".csv")),
               help="Save the trajectory (.npz or .csv).")
-@click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path),
+@click.option("--plot", "plot_path", type=OutputPath("file", _figure_suffixes),
               help="Save the response figure (.png, .svg or .pdf).")
-@click.option("--figures", "figures_dir", type=click.Path(file_okay=False, path_type=Path),
+@click.option("--figures", "figures_dir", type=OutputPath("dir"),
               help="Write all standard figures (angles, deflections, path, torques, energy, PSD, snapshots).")
-@click.option("--animate", "anim_path", type=click.Path(dir_okay=False, path_type=Path),
+@click.option("--animate", "anim_path", type=OutputPath("file", (".gif", ".mp4")),
               help="Write an animation (.gif; .mp4 needs ffmpeg).")
 @_format_option
 @_quiet_option
@@ -427,7 +499,7 @@ def simulate(model, torque_options, t_end, dt, method, record_every, out_path, p
               help="Largest number of modes per link.")
 @click.option("--joints", type=click.Choice(["locked", "free"]), default="locked", show_default=True)
 @click.option("--count", type=click.IntRange(1, 40), help="Frequencies to tabulate (default 2 × links).")
-@click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path), help="Save the figure.")
+@click.option("--plot", "plot_path", type=OutputPath("file", _figure_suffixes), help="Save the figure.")
 @_format_option
 @_quiet_option
 @_input_errors
@@ -453,7 +525,7 @@ def convergence(model, max_modes, joints, count, plot_path, fmt, quiet):
               help="Payload masses [kg], comma-separated.")
 @click.option("--joints", type=click.Choice(["locked", "free"]), default="locked", show_default=True)
 @click.option("--count", type=click.IntRange(1, 40), help="Frequencies to tabulate (default 2 × links).")
-@click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path), help="Save the figure.")
+@click.option("--plot", "plot_path", type=OutputPath("file", _figure_suffixes), help="Save the figure.")
 @_format_option
 @_quiet_option
 @_input_errors
@@ -481,7 +553,7 @@ def payload_sweep(model, masses, joints, count, plot_path, fmt, quiet):
 @click.argument("model")
 @click.option("--outputs", type=click.Choice(["state", "joints", "tips"]), default="tips", show_default=True,
               help="Rows of C: the full state, the hub angles, or hub angles and tip deflections.")
-@click.option("--out", "out_path", type=click.Path(dir_okay=False, path_type=Path), required=True,
+@click.option("--out", "out_path", type=OutputPath("file", (".npz",)), required=True,
               help="Write A, B, C, D (.npz).")
 @_quiet_option
 @_input_errors
@@ -509,7 +581,7 @@ def linearize(model, outputs, out_path, quiet):
 @click.option("--planes", type=click.Choice(["horizontal", "vertical", "both"]), default="both", show_default=True)
 @click.option("--cases", help="Comma-separated cases such as rigid-rigid,flexible-rigid, or 'all' "
               "(default: flexarm.study's).")
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
+@click.option("--out", "out_dir", type=OutputPath("dir"),
               help="Directory for the study's tables, study.md and plots.")
 @click.option("--no-plots", is_flag=True, help="Tables only (with --out).")
 @_format_option
@@ -591,7 +663,7 @@ def _extra_keywords(args: list[str]) -> dict[str, Any]:
 
 @cli.command()
 @click.argument("model")
-@click.option("-o", "--output", "out_path", type=click.Path(dir_okay=False, path_type=Path), required=True,
+@click.option("-o", "--output", "out_path", type=OutputPath("file", (".html", ".htm")), required=True,
               help="The HTML file to write.")
 @click.option("--torque", "torque_options", multiple=True, metavar="SPEC", help=torque_help)
 @click.option("--t-end", type=float, help="End time [s].")

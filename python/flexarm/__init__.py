@@ -19,6 +19,7 @@ from ._core import DlsResult, JointTrajectory, dls_ik, rigid_end_effector, rigid
 from .trajectories import TaskPath, joint_trajectory_from_path, line, out_and_back, piecewise_linear
 from .tracking import TrackingResult, track, tracking_step_limit
 from .study import StudyResult, study
+from .labelled import sweep_to_xarray
 
 __version__ = "0.1.0"
 
@@ -64,5 +65,5 @@ __all__ = [
     "sweep",
     "DlsResult", "JointTrajectory", "dls_ik", "rigid_end_effector", "rigid_jacobian", "two_link_ik",
     "two_link_ik_motion", "TaskPath", "joint_trajectory_from_path", "line", "out_and_back", "piecewise_linear",
-    "TrackingResult", "track", "tracking_step_limit", "StudyResult", "study",
+    "TrackingResult", "track", "tracking_step_limit", "StudyResult", "study", "sweep_to_xarray",
 ]

@@ -224,6 +224,7 @@ def simulate_batch(
                                               "rejected_steps", "evaluations", "torques")}
         metadata["n_links"] = int(arm.n_links)
         metadata["dof"] = int(arm.dof)
+        metadata["mode_counts"] = [int(arm.mode_count(i)) for i in range(arm.n_links)]
         results.append(Trajectory(run["t"], run["q"], run["qd"], run["tau"], run["energy"], run["end_effector"],
                                   run["tip_deflections"], metadata, arm=arm))
     if errors == "raise":

@@ -76,6 +76,7 @@ def simulate(
                                           "rejected_steps", "evaluations", "torques")}
     metadata["n_links"] = int(arm.n_links)
     metadata["dof"] = int(arm.dof)
+    metadata["mode_counts"] = [int(arm.mode_count(i)) for i in range(arm.n_links)]
     return Trajectory(run["t"], run["q"], run["qd"], run["tau"], run["energy"], run["end_effector"],
                       run["tip_deflections"], metadata, arm=arm)
 
@@ -88,7 +89,11 @@ class Trajectory:
     and potential U [J]; ``end_effector`` (K, 2) [m]; ``tip_deflections`` (K, n)
     [m], w_i(l_i) of each link. ``metadata``: method, dt, t_end, record_every,
     rtol, atol, steps, rejected_steps, evaluations, torques (descriptions),
-    n_links, dof and, once saved or loaded, the arm's model dictionary.
+    n_links, dof, mode_counts (modes of each link) and, once saved or loaded,
+    the arm's model dictionary.
+
+    :meth:`to_xarray` and :meth:`to_pandas` give labelled copies (dimensions
+    time, joint, link, mode; see :mod:`flexarm.labelled`).
     """
 
     _ARRAYS = ("t", "q", "qd", "tau", "energy", "end_effector", "tip_deflections")
@@ -157,6 +162,28 @@ class Trajectory:
         span = f"{self.t[0]:g}..{self.t[-1]:g} s" if len(self) else "empty"
         return (f"Trajectory({len(self)} samples, {span}, n_links={self.n_links}, dof={self.dof}, "
                 f"method={self.method!r}, dt={self.dt!r})")
+
+    # -- labelled exports ------------------------------------------------------
+    def to_xarray(self, mode_counts=None):
+        """An :class:`xarray.Dataset`: θ (time, joint), δ (time, link, mode), units and run metadata
+        as attributes (layout in :mod:`flexarm.labelled`; needs ``pip install 'flexarm[xarray]'``)."""
+        from .labelled import trajectory_to_xarray
+
+        return trajectory_to_xarray(self, mode_counts)
+
+    @classmethod
+    def from_xarray(cls, ds) -> "Trajectory":
+        """The trajectory of a Dataset made by :meth:`to_xarray`."""
+        from .labelled import trajectory_from_xarray
+
+        return trajectory_from_xarray(ds)
+
+    def to_pandas(self, mode_counts=None):
+        """A wide :class:`pandas.DataFrame` indexed by time: columns theta[i], delta[i,j], tau[i], …;
+        units and run metadata in ``.attrs`` (see :mod:`flexarm.labelled`)."""
+        from .labelled import trajectory_to_pandas
+
+        return trajectory_to_pandas(self, mode_counts)
 
     # -- files -----------------------------------------------------------------
     def _full_metadata(self) -> dict[str, Any]:

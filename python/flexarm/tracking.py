@@ -31,7 +31,10 @@ class TrackingResult:
     - ``end_effector``, ``end_effector_velocity``, ``end_effector_acceleration`` (K, 2): the deformed arm's tip;
     - ``commanded_end_effector`` (K, 2): the rigid arm at θ(t) (the commanded path);
     - ``com_position``, ``com_velocity``, ``com_acceleration`` (K, n, 2): link centres of mass;
-    - ``dt`` (RK4 step), ``record_every``, ``steps``, ``stable_step`` (2.78/ω_max [s]).
+    - ``dt`` (RK4 step), ``record_every``, ``steps``, ``stable_step`` (2.78/ω_max [s]);
+    - ``metadata``: ``mode_counts`` (modes of each link) and ``path`` (the TaskPath, if one was given).
+
+    :meth:`to_xarray` / :meth:`to_pandas` give labelled copies (see :mod:`flexarm.labelled`).
     """
 
     t: np.ndarray
@@ -116,6 +119,22 @@ class TrackingResult:
 
         return pd.DataFrame(self.columns())
 
+    def to_xarray(self, mode_counts=None):
+        """An :class:`xarray.Dataset` with dimensions time, joint, link, mode, axis; units and the
+        run's settings as attributes (layout in :mod:`flexarm.labelled`; needs
+        ``pip install 'flexarm[xarray]'``). mode_counts: modes of each link, when the result
+        does not know them (one read from an old .npz)."""
+        from .labelled import tracking_to_xarray
+
+        return tracking_to_xarray(self, mode_counts)
+
+    def to_pandas(self, mode_counts=None):
+        """A wide :class:`pandas.DataFrame` indexed by time (columns theta[i], delta[i,j], tau[i], …;
+        units in ``.attrs["units"]``; see :mod:`flexarm.labelled`)."""
+        from .labelled import tracking_to_pandas
+
+        return tracking_to_pandas(self, mode_counts)
+
     def to_csv(self, path: str | PathLike[str]) -> None:
         """Write one row per sample (header: the names of :meth:`columns`)."""
         cols = self.columns()
@@ -131,13 +150,18 @@ class TrackingResult:
         """Write every array and the scalars to a NumPy .npz file (see :meth:`from_npz`)."""
         arrays = {k: getattr(self, k) for k in _ARRAYS}
         scalars = {k: np.asarray(getattr(self, k)) for k in _SCALARS}
-        np.savez(path, **arrays, **scalars)
+        extra = {}
+        if self.metadata.get("mode_counts") is not None:
+            extra["mode_counts"] = np.asarray(self.metadata["mode_counts"], dtype=np.int64)
+        np.savez(path, **arrays, **scalars, **extra)
 
     @classmethod
     def from_npz(cls, path: str | PathLike[str]) -> "TrackingResult":
         with np.load(path) as d:
             kw = {k: np.array(d[k]) for k in _ARRAYS}
             kw.update({k: d[k].item() for k in _SCALARS})
+            if "mode_counts" in d.files:
+                kw["metadata"] = {"mode_counts": [int(m) for m in d["mode_counts"]]}
         return cls(**kw)
 
 
@@ -181,7 +205,7 @@ def track(arm, joint_trajectory, dt: float, *, record_every: int = 1, t_end: flo
         raise ValueError(f"dt = {dt!r} is invalid: expected a positive finite step [s]")
     if initial_modes not in ("static", "zero"):
         raise ValueError(f"initial_modes = {initial_modes!r} is invalid: expected 'static' or 'zero'")
-    metadata: dict[str, Any] = {}
+    metadata: dict[str, Any] = {"mode_counts": [int(arm.mode_count(i)) for i in range(arm.n_links)]}
     if isinstance(joint_trajectory, TaskPath):
         metadata["path"] = joint_trajectory
         joint_trajectory = joint_trajectory_from_path(joint_trajectory, arm, dt_value, elbow)

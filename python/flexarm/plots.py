@@ -29,6 +29,8 @@ __all__ = [
     "plot_mode_shapes",
     "plot_snapshots",
     "animate",
+    "arm_animation",
+    "animation_html",
     "plot_rigid_vs_flexible",
     "plot_mode_convergence",
     "plot_payload_sweep",
@@ -316,33 +318,28 @@ def plot_snapshots(traj, arm, path=None, times=None, count: int = 8, title: str 
     return _done(fig, path)
 
 
-def animate(traj, arm, path, fps: int = 25, duration: float | None = None, exaggerate: float = 1.0,
-            dpi: int = 100) -> Figure:
-    """Animation of the deformed arm to a GIF (Pillow) or MP4 (ffmpeg) file.
+def arm_animation(traj, arm, fps: int = 25, duration: float | None = None, exaggerate: float = 1.0,
+                  max_frames: int = 400, size=(5.0, 5.0)):
+    """A :class:`matplotlib.animation.FuncAnimation` of the deformed arm (not saved).
 
-    One frame every 1/fps seconds of simulated time (at most 400 frames, or
-    `duration` seconds of wall time if given). Raises RuntimeError naming the
-    missing writer when ffmpeg is not installed for .mp4. Returns the Figure.
+    One frame every 1/fps seconds of simulated time (at most max_frames, or
+    `duration` seconds of wall time if given); modal coordinates scaled by
+    `exaggerate`. The end-effector trail and the time are drawn along. Save
+    it with :func:`animate`, or show it in a notebook with
+    :func:`animation_html`.
     """
     from matplotlib import animation
 
-    path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix == ".gif":
-        writer_name = "pillow"
-    elif suffix == ".mp4":
-        writer_name = "ffmpeg"
-    else:
-        raise ValueError(f"path = {str(path)!r}: expected a .gif or .mp4 file name")
-    if not animation.writers.is_available(writer_name):
-        raise RuntimeError(f"animate: the {writer_name} writer is not available for {suffix}; "
-                           + ("install ffmpeg or write a .gif" if writer_name == "ffmpeg" else "install Pillow"))
+    if not (int(fps) == fps and fps >= 1):
+        raise ValueError(f"fps = {fps!r} is invalid: expected a whole number of frames per second >= 1")
+    if not (int(max_frames) == max_frames and max_frames >= 2):
+        raise ValueError(f"max_frames = {max_frames!r} is invalid: expected a whole number >= 2")
     tr = _an.as_trajectory(traj)
-    frames = int(max(2, min(400, (duration * fps) if duration else (tr.t[-1] - tr.t[0]) * fps)))
+    frames = int(max(2, min(max_frames, (duration * fps) if duration else (tr.t[-1] - tr.t[0]) * fps)))
     idx = _sample_indices(tr.t, np.linspace(tr.t[0], tr.t[-1], frames), frames)
     n = arm.n_links
     reach = sum(l.length for l in arm.links) * 1.1
-    fig, ax = _figure(size=(5, 5))
+    fig, ax = _figure(size=size)
     a = ax[0, 0]
     a.set_xlim(-reach, reach)
     a.set_ylim(-reach, reach)
@@ -365,10 +362,52 @@ def animate(traj, arm, path, fps: int = 25, duration: float | None = None, exagg
         label.set_text(f"t = {tr.t[idx[k]]:.3f} s")
         return drawn + [trail_line, label]
 
-    anim = animation.FuncAnimation(fig, frame, frames=len(idx), blit=False)
+    anim = animation.FuncAnimation(fig, frame, frames=len(idx), interval=1000.0 / fps, blit=False)
+    anim.figure = fig  # the Figure it draws on (FuncAnimation keeps it private)
+    return anim
+
+
+def animation_html(traj, arm, fps: int = 10, duration: float | None = None, exaggerate: float = 1.0,
+                   max_frames: int = 120, dpi: int = 60, size=(4.0, 4.0)) -> str:
+    """The arm's animation as self-contained HTML and JavaScript (frames embedded as PNG).
+
+    It plays in a browser or a notebook (``IPython.display.HTML(...)``) with
+    no server and no ffmpeg (matplotlib's ``to_jshtml``). The defaults keep
+    it small: at most 120 frames at 60 dpi.
+    """
+    import matplotlib
+
+    anim = arm_animation(traj, arm, fps=fps, duration=duration, exaggerate=exaggerate,
+                         max_frames=max_frames, size=size)
+    with matplotlib.rc_context({"savefig.dpi": dpi}):
+        return anim.to_jshtml(fps=fps, default_mode="loop")
+
+
+def animate(traj, arm, path, fps: int = 25, duration: float | None = None, exaggerate: float = 1.0,
+            dpi: int = 100) -> Figure:
+    """Animation of the deformed arm (:func:`arm_animation`) to a GIF (Pillow) or MP4 (ffmpeg) file.
+
+    One frame every 1/fps seconds of simulated time (at most 400 frames, or
+    `duration` seconds of wall time if given). Raises RuntimeError naming the
+    missing writer when ffmpeg is not installed for .mp4. Returns the Figure.
+    """
+    from matplotlib import animation
+
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix == ".gif":
+        writer_name = "pillow"
+    elif suffix == ".mp4":
+        writer_name = "ffmpeg"
+    else:
+        raise ValueError(f"path = {str(path)!r}: expected a .gif or .mp4 file name")
+    if not animation.writers.is_available(writer_name):
+        raise RuntimeError(f"animate: the {writer_name} writer is not available for {suffix}; "
+                           + ("install ffmpeg or write a .gif" if writer_name == "ffmpeg" else "install Pillow"))
+    anim = arm_animation(traj, arm, fps=fps, duration=duration, exaggerate=exaggerate)
     path.parent.mkdir(parents=True, exist_ok=True)
     anim.save(str(path), writer=animation.writers[writer_name](fps=fps), dpi=dpi)
-    return fig
+    return anim.figure
 
 
 # ---------------------------------------------------------------------------

@@ -219,15 +219,29 @@ void record_link(TrackingResult& res, Eigen::Index row, int i, const Workspace::
                  const Eigen::Vector2d& g) {
   res.reaction_forces.block<1, 2>(row, 2 * i) = st.force.transpose();
   res.tip_deflections(row, i) = st.wl;
-  // Centre of mass r + R[l/2, cᵀδ/m] and its rates (kinematics.cpp);
+  // Centre of mass r + R[l/2 − ∫ρs/m, cᵀδ/m] and its rates (kinematics.cpp;
+  // ∫ρs, the shortening's first moment, is zero in the linear model);
   // st.acc is r̈_i − g in a pass with gravity.
   const double mass = lm.mass_per_length() * lm.length();
-  const double cx = 0.5 * lm.length(), cy = st.cw / mass, cyd = st.cwd / mass, cydd = st.cwdd / mass;
+  const double cy = st.cw / mass, cyd = st.cwd / mass, cydd = st.cwdd / mass;
   const double a1 = st.alpha_dot, a2 = st.alpha_ddot;
+  if (st.sx == 0.0 && st.sxd == 0.0 && st.sxdd == 0.0) {
+    const double cx = 0.5 * lm.length();
+    res.com_position.block<1, 2>(row, 2 * i) = (st.r + st.R * Eigen::Vector2d(cx, cy)).transpose();
+    res.com_velocity.block<1, 2>(row, 2 * i) = (st.vel + st.R * Eigen::Vector2d(-a1 * cy, a1 * cx + cyd)).transpose();
+    res.com_acceleration.block<1, 2>(row, 2 * i) =
+        (st.acc + g + st.R * Eigen::Vector2d(-a2 * cy - a1 * a1 * cx - 2.0 * a1 * cyd, a2 * cx - a1 * a1 * cy + cydd))
+            .transpose();
+    return;
+  }
+  const double cx = 0.5 * lm.length() - st.sx / mass, cxd = -st.sxd / mass, cxdd = -st.sxdd / mass;
   res.com_position.block<1, 2>(row, 2 * i) = (st.r + st.R * Eigen::Vector2d(cx, cy)).transpose();
-  res.com_velocity.block<1, 2>(row, 2 * i) = (st.vel + st.R * Eigen::Vector2d(-a1 * cy, a1 * cx + cyd)).transpose();
+  res.com_velocity.block<1, 2>(row, 2 * i) =
+      (st.vel + st.R * Eigen::Vector2d(-a1 * cy + cxd, a1 * cx + cyd)).transpose();
   res.com_acceleration.block<1, 2>(row, 2 * i) =
-      (st.acc + g + st.R * Eigen::Vector2d(-a2 * cy - a1 * a1 * cx - 2.0 * a1 * cyd, a2 * cx - a1 * a1 * cy + cydd))
+      (st.acc + g +
+       st.R * Eigen::Vector2d(-a2 * cy - a1 * a1 * cx - 2.0 * a1 * cyd + cxdd,
+                              a2 * cx - a1 * a1 * cy + 2.0 * a1 * cxd + cydd))
           .transpose();
 }
 

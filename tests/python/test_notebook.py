@@ -64,8 +64,10 @@ def test_tutorial_notebook_executes(tmp_path):
     printed = "".join(o.get("text", "") for o in nb.cells[-1].outputs).split("\n")
     assert Path(printed[0]).resolve() == Path(sys.executable).resolve()
     assert Path(printed[1]).resolve() == Path(flexarm.__file__).resolve()
-    # the peaks table of the tip deflection: the two real resonances of the spectrum
+    # the peaks table of the tip deflection: real resonances only, each matched
+    # to a natural frequency, the fundamental first
     peaks_cell = next(c for c in nb.cells if c.cell_type == "code" and c.source.strip() == 'res["peaks"]')
     table = peaks_cell.outputs[0]["data"]["text/html"]
     body = table[table.index("<tbody>"):table.index("</tbody>")]
-    assert body.count("<tr>") == 2 and "free 1" in body and "free 4" in body
+    rows = body.count("<tr>")
+    assert 1 <= rows <= 4 and body.count("free ") == rows and "free 1" in body

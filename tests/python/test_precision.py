@@ -3,8 +3,10 @@
 For the last link, everything beyond its modes is the payload, which is also
 the tip body of its mode shapes (MODEL.md §5 default). The normalisation
 ∫ρφφᵀ + m_p φ(l)φ(l)ᵀ + J_p φ'(l)φ'(l)ᵀ = I then makes that link's modal block
-of M(q) exactly the identity in every configuration — an exact truth that
-exposes cancellation (tip slopes of high modes reach ~1e3–1e4 per metre here).
+of M(q) exactly the identity in every configuration of the linear model — an
+exact truth that exposes cancellation (tip slopes of high modes reach ~1e3–1e4
+per metre here). With geometric stiffening (docs/theory.md §8) the block gains
+∫ρ (Hδ)(Hδ)ᵀ dx, so there it is the identity only where the links are straight.
 """
 
 from __future__ import annotations
@@ -15,13 +17,13 @@ import pytest
 import flexarm
 
 
-def demanding_arm(modes: int = 4) -> flexarm.Arm:
+def demanding_arm(modes: int = 4, stiffening: bool = False) -> flexarm.Arm:
     links = [
         flexarm.Link(1.0, 1.0, 1.0, modes=0),
         flexarm.Link(1.0, 1.0, 1.0, modes=0),
         flexarm.Link(0.0562, 0.01, 1.0, modes=modes),
     ]
-    return flexarm.Arm(links, [flexarm.Hub()] * 3, flexarm.Payload(2.0, 0.0))
+    return flexarm.Arm(links, [flexarm.Hub()] * 3, flexarm.Payload(2.0, 0.0), geometric_stiffening=stiffening)
 
 
 @pytest.mark.parametrize("modes", [2, 4, 6])
@@ -37,8 +39,20 @@ def test_last_link_modal_block_is_the_identity_everywhere(modes):
         np.testing.assert_allclose(M[k:, k:], np.eye(modes), rtol=0, atol=1e-12)
 
 
-def test_forward_and_inverse_dynamics_agree_to_round_off():
-    arm = demanding_arm(4)
+@pytest.mark.parametrize("modes", [2, 4, 6])
+def test_stiffened_modal_block_is_the_identity_where_the_links_are_straight(modes):
+    arm = demanding_arm(modes, stiffening=True)
+    rng = np.random.default_rng(modes)
+    k = arm.mode_index(2)
+    for _ in range(20):
+        q = np.zeros(arm.dof)
+        q[:3] = rng.uniform(-np.pi, np.pi, 3)
+        np.testing.assert_allclose(arm.mass_matrix(q)[k:, k:], np.eye(modes), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("stiffening", [False, True])
+def test_forward_and_inverse_dynamics_agree_to_round_off(stiffening):
+    arm = demanding_arm(4, stiffening)
     rng = np.random.default_rng(7)
     for _ in range(20):
         q = rng.normal(size=arm.dof) * 0.2

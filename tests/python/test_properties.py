@@ -56,7 +56,8 @@ def arms(draw, max_links: int = 5, max_modes: int = 6, gravity: bool | None = No
     payload = flexarm.Payload(draw(st.sampled_from([0.0, 0.1, 2.0])), draw(st.sampled_from([0.0, 1e-3])))
     use_gravity = draw(st.booleans()) if gravity is None else gravity
     g = (0.0, -9.81) if use_gravity else (0.0, 0.0)
-    arm = flexarm.Arm(links, hubs, payload, gravity=g)
+    # both models: the linear one and geometric stiffening (docs/theory.md §8)
+    arm = flexarm.Arm(links, hubs, payload, gravity=g, geometric_stiffening=draw(st.booleans()))
     # Keep each link's tip body within the range the mode solver is specified
     # for (μ, η ≤ 1e3): beyond it the arm is physically degenerate (a gram-scale
     # link carrying hundreds of kilograms gives cond(M) ~ 1e16).
@@ -64,7 +65,8 @@ def arms(draw, max_links: int = 5, max_modes: int = 6, gravity: bool | None = No
         tip_mass, tip_inertia = arm.default_tip_body(i)
         assume(tip_mass <= 1e3 * link.mass and tip_inertia <= 1e3 * link.mass * link.length**2)
     note(f"links={[(l.length, l.mass_per_length, l.flexural_rigidity, l.modes, l.damping_ratio) for l in links]} "
-         f"hubs={[(h.mass, h.inertia, h.friction) for h in hubs]} payload={payload} gravity={g}")
+         f"hubs={[(h.mass, h.inertia, h.friction) for h in hubs]} payload={payload} gravity={g} "
+         f"geometric_stiffening={arm.geometric_stiffening}")
     return arm
 
 
@@ -75,13 +77,17 @@ def arm_and_state(draw, **kw):
     N, n = arm.dof, arm.n_links
     q = np.zeros(N)
     q[:n] = rng.uniform(-np.pi, np.pi, n)
-    # Modal amplitudes giving tip deflections up to ~10 % of each link.
+    # Modal amplitudes giving tip deflections up to ~10 % of each link and tip
+    # slopes up to ~0.1 rad (a mode pinned by a heavy tip body has a tiny tip
+    # value; its amplitude is then bounded by its slope).
     for i in range(n):
         m = arm.mode_count(i)
         if m:
             modes = arm.modes(i)
             k = arm.mode_index(i)
-            q[k : k + m] = rng.normal(size=m) * 0.1 * arm.links[i].length / np.maximum(np.abs(modes.tip_value), 1e-9) / m
+            bound = np.minimum(arm.links[i].length / np.maximum(np.abs(modes.tip_value), 1e-9),
+                               1.0 / np.maximum(np.abs(modes.tip_slope), 1e-9))
+            q[k : k + m] = rng.normal(size=m) * 0.1 * bound / m
     qd = rng.normal(size=N) * 0.5
     tau = rng.normal(size=n)
     return arm, q, qd, tau

@@ -90,10 +90,30 @@ def test_match_peaks_within_tolerance_prefers_the_first_set():
 
 
 @pytest.fixture(scope="module")
-def deluca():
-    model = flexarm.load_model("deluca-siciliano-1991")
+def deluca(tmp_path_factory):
+    # The linear model, explicitly: these are the resonances the classical
+    # assumed-mode model shows (with geometric stiffening the residual motion
+    # of the turning arm shifts the fourth free mode to 28.97 Hz and weakens it
+    # in tip[0] below the peak rule; test_deluca_stiffened_peaks checks that run).
+    text = flexarm.preset_path("deluca-siciliano-1991").read_text()
+    path = tmp_path_factory.mktemp("deluca") / "linear.toml"
+    path.write_text("geometric_stiffening = false\n" + text)
+    model = flexarm.load_model(path)
+    assert not model.arm.geometric_stiffening
     run = flexarm.simulate(model.arm, model.make_torques(), **model.simulation)  # 6 s, dt = 1 ms
     return model, run
+
+
+def test_deluca_stiffened_peaks_are_matched_resonances():
+    model = flexarm.load_model("deluca-siciliano-1991")
+    assert model.arm.geometric_stiffening
+    run = flexarm.simulate(model.arm, model.make_torques(), **model.simulation)
+    res = an.resonance_table(run, model.arm, "tip[1]")
+    peaks = res["peaks"]
+    # every peak is a resonance of the arm; the fundamental leads
+    assert list(peaks["predicted mode"])[:2] == ["free 1", "free 2"]
+    assert all(m.startswith("free ") for m in peaks["predicted mode"])
+    assert peaks["frequency [Hz]"].iloc[0] == pytest.approx(1.42, abs=0.05)
 
 
 def test_deluca_tip0_peaks_are_the_real_resonances(deluca):

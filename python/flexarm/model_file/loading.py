@@ -40,7 +40,7 @@ def _build_link(ld: Mapping, key: str, source: str):
 
 def _arm_keywords(d: Mapping) -> dict:
     """The keyword arguments of Arm(...) from the arm-wide keys of a normalised document."""
-    return {"gravity": tuple(d["gravity"])}
+    return {"gravity": tuple(d["gravity"]), "geometric_stiffening": bool(d.get("geometric_stiffening", True))}
 
 
 def _build_arm(d: dict, source: str):

@@ -76,6 +76,8 @@ TOP_FIELDS: dict[str, Field] = {
     "name": Field("str"),
     "description": Field("str"),
     "gravity": Field("vector2", "m/s²", default=(0.0, 0.0)),
+    "geometric_stiffening": Field("bool", "", default=True,
+                                  doc="links shorten as they bend (docs/theory.md §8); false: the linear model"),
     "modes": Field("count", "", doc="default mode count for links that do not set `modes`"),
     "links": Field("table", required=True, doc="array of link tables [[links]]"),
     "hubs": Field("table", doc="array of hub tables [[hubs]], one per link"),

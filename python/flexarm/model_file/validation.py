@@ -66,6 +66,7 @@ class _Checker:
             "ratio": "a number >= 0 or an array of numbers >= 0",
             "float_list": "an array of numbers",
             "table": "a table",
+            "bool": "true or false",
         }[f.kind]
 
     # -- one check per kind of field: (key, value, expected) → the value ----
@@ -94,6 +95,11 @@ class _Checker:
         if not isinstance(v, int) or isinstance(v, bool) or not 0 <= v <= MAX_MODES:
             self.fail(key, f"got {_type_name(v)}", expected)
         return int(v)
+
+    def _bool(self, key: str, v: Any, expected: str) -> bool:
+        if not isinstance(v, bool):
+            self.fail(key, f"got {_type_name(v)}", expected)
+        return v
 
     def _str(self, key: str, v: Any, expected: str) -> str:
         if not isinstance(v, str):
@@ -130,7 +136,7 @@ class _Checker:
         if kind in ("positive", "non_negative"):
             return self._bounded(key, v, expected, kind)
         check = {"number": self._number, "int": self._int, "count": self._count, "str": self._str,
-                 "vector2": self._vector2, "ratio": self._ratio, "float_list": self._float_list}.get(kind)
+                 "vector2": self._vector2, "ratio": self._ratio, "float_list": self._float_list, "bool": self._bool}.get(kind)
         if check is None:
             raise AssertionError(kind)
         return check(key, v, expected)

@@ -138,5 +138,7 @@ def sweep(
         results.write(force=True)
         if bar is not None:
             bar.close()
-    return _result_table(cases, variants, param_columns, metric_items, results.rows, done, trajectories,
-                         traj_dir, mode)
+    table = _result_table(cases, variants, param_columns, metric_items, results.rows, done, trajectories,
+                          traj_dir, mode)
+    table.attrs["swept_keys"] = list(param_columns)  # for flexarm.sweep_to_xarray
+    return table

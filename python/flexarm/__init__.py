@@ -16,7 +16,7 @@ from .simulation import Trajectory, simulate
 from .batch import SimulationError, simulate_batch
 from .sweep import sweep
 from ._core import DlsResult, JointTrajectory, dls_ik, rigid_end_effector, rigid_jacobian, two_link_ik, two_link_ik_motion
-from .trajectories import TaskPath, joint_trajectory_from_path, line, out_and_back, piecewise_linear
+from .trajectories import TaskPath, joint_trajectory_from_path, line, out_and_back, piecewise_linear, spin_up
 from .tracking import TrackingResult, track, tracking_step_limit
 from .study import StudyResult, study
 from .labelled import sweep_to_xarray
@@ -64,6 +64,6 @@ __all__ = [
     "SimulationError",
     "sweep",
     "DlsResult", "JointTrajectory", "dls_ik", "rigid_end_effector", "rigid_jacobian", "two_link_ik",
-    "two_link_ik_motion", "TaskPath", "joint_trajectory_from_path", "line", "out_and_back", "piecewise_linear",
+    "two_link_ik_motion", "TaskPath", "joint_trajectory_from_path", "line", "out_and_back", "piecewise_linear", "spin_up",
     "TrackingResult", "track", "tracking_step_limit", "StudyResult", "study", "sweep_to_xarray",
 ]

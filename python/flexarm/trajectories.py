@@ -275,8 +275,45 @@ def joint_via_points(points, times=None, durations=None, profile: str = "quintic
     return JointTrajectory.via_points(np.asarray(times, dtype=float), pts, profile)
 
 
+def spin_up(final_rate: float, spin_up_time: float, t_end: float, joints: int = 1, knots_per_second: float = 20.0,
+            other_angles=None) -> JointTrajectory:
+    """The classic spin-up of joint 0 (Kane, Ryan & Banerjee 1987; docs/theory.md §8):
+
+        Ω(t) = (Ωs/Ts) (t − (Ts/2π) sin(2πt/Ts))  for t < Ts,   Ωs afterwards,
+
+    final_rate Ωs [rad/s], spin_up_time Ts [s] (> 0), up to t_end [s] (>= Ts).
+    The angle, rate and acceleration are exact at the knots (quintic Hermite in
+    between; knots_per_second sets their spacing). joints: n of the arm; the
+    other joints are held at other_angles (n − 1 values, default 0).
+    """
+    ws, ts = float(final_rate), _positive("spin_up_time", spin_up_time)
+    if not np.isfinite(ws):
+        raise ValueError(f"final_rate = {final_rate!r} is invalid: expected a finite rate [rad/s]")
+    t_end = _positive("t_end", t_end)
+    if t_end < ts:
+        raise ValueError(f"t_end = {t_end!r} is invalid: expected at least spin_up_time = {ts!r} s")
+    if isinstance(joints, bool) or not isinstance(joints, (int, np.integer)) or joints < 1:
+        raise ValueError(f"joints = {joints!r} is invalid: expected the arm's number of joints (>= 1)")
+    rest = np.zeros(joints - 1) if other_angles is None else np.asarray(other_angles, dtype=float).reshape(-1)
+    if rest.shape != (joints - 1,):
+        raise ValueError(f"other_angles has shape {rest.shape}, expected ({joints - 1},) angles [rad]")
+    knots = max(2, int(np.ceil(_positive("knots_per_second", knots_per_second) * t_end)) + 1)
+    t = np.union1d(np.linspace(0.0, t_end, knots), [ts])
+    c = 2.0 * np.pi / ts
+    during = t < ts
+    theta_end = ws * ts / 2.0  # (Ωs/Ts)(Ts²/2 + (Ts/2π)²(cos 2π − 1))
+    th = np.where(during, (ws / ts) * (t**2 / 2.0 + (np.cos(c * t) - 1.0) / c**2), theta_end + ws * (t - ts))
+    om = np.where(during, (ws / ts) * (t - np.sin(c * t) / c), ws)
+    al = np.where(during, (ws / ts) * (1.0 - np.cos(c * t)), 0.0)
+    pos, vel, acc = (np.zeros((len(t), joints)) for _ in range(3))
+    pos[:, 0], vel[:, 0], acc[:, 0] = th, om, al
+    pos[:, 1:] = rest
+    return JointTrajectory(t, pos, vel, acc, "quintic")
+
+
 __all__ = [
     "JointTrajectory",
+    "spin_up",
     "TaskPath",
     "TIME_SCALINGS",
     "dls_ik",

@@ -2,7 +2,8 @@
 // parameters (l = 0.5 m, ρ = 0.2 kg/m, EI = 1 N m²), hubs of 1 kg and
 // 0.1 kg m² (the first one's mass on the base), payload 0.1 kg with
 // 5e-4 kg m², m modes per link; and the three sizes that show how the cost
-// grows with the number of coordinates N.
+// grows with the number of coordinates N, each in the linear model (third
+// argument 0) and with geometric stiffening (1, docs/theory.md §8).
 #pragma once
 
 #include <benchmark/benchmark.h>
@@ -13,7 +14,7 @@
 
 namespace flexarm_bench {
 
-inline flexarm::Arm make_arm(int n, int m) {
+inline flexarm::Arm make_arm(int n, int m, bool stiffening = false) {
   std::vector<flexarm::Link> links;
   std::vector<flexarm::Hub> hubs;
   for (int i = 0; i < n; ++i) {
@@ -25,14 +26,17 @@ inline flexarm::Arm make_arm(int n, int m) {
     links.push_back(l);
     hubs.push_back({i == 0 ? 0.0 : 1.0, 0.1, 0.0});
   }
-  return flexarm::Arm(links, hubs, {0.1, 0.0005});
+  return flexarm::Arm(links, hubs, {0.1, 0.0005}, Eigen::Vector2d::Zero(), stiffening);
 }
 
-// (links, modes): 2/2 (N = 6), 2/5 (N = 12), 5/3 (N = 20).
-inline void arm_args(benchmark::internal::Benchmark* b) { b->Args({2, 2})->Args({2, 5})->Args({5, 3}); }
+// (links, modes, stiffening): 2/2 (N = 6), 2/5 (N = 12), 5/3 (N = 20), linear then stiffened.
+inline void arm_args(benchmark::internal::Benchmark* b) {
+  for (int stiff : {0, 1}) b->Args({2, 2, stiff})->Args({2, 5, stiff})->Args({5, 3, stiff});
+  b->ArgNames({"links", "modes", "stiff"});
+}
 
 inline flexarm::Arm arm_of(const benchmark::State& st) {
-  return make_arm(static_cast<int>(st.range(0)), static_cast<int>(st.range(1)));
+  return make_arm(static_cast<int>(st.range(0)), static_cast<int>(st.range(1)), st.range(2) != 0);
 }
 
 }  // namespace flexarm_bench

@@ -26,6 +26,17 @@ inline Eigen::Matrix2d rotation(double a) {
   return R;
 }
 
+// xᵀ A x without a temporary.
+inline double quad_form(const Eigen::MatrixXd& A, const VectorRef& x) {
+  double v = 0.0;
+  for (Eigen::Index j = 0; j < x.size(); ++j) {
+    double row = 0.0;
+    for (Eigen::Index k = 0; k < x.size(); ++k) row += A(j, k) * x[k];
+    v += x[j] * row;
+  }
+  return v;
+}
+
 }  // namespace
 
 namespace unchecked {
@@ -56,7 +67,7 @@ void position_kinematics(const Arm& arm, Workspace& ws, const VectorRef& q) {
       auto g = ws.shortening_gradient.segment(k0, m);
       g.noalias() = lm.tip_shortening() * delta;
       st.sl = 0.5 * g.dot(delta);
-      st.sx = 0.5 * delta.dot(lm.shortening_mass() * delta);
+      st.sx = 0.5 * quad_form(lm.shortening_mass(), delta);
       const Eigen::Vector2d r_next = r + st.R * Eigen::Vector2d(lm.length() - st.sl, st.wl);
       const Eigen::Vector2d tangent = st.R.col(0);
       for (int j = 0; j < m; ++j) {
@@ -142,6 +153,8 @@ std::pair<double, double> stiff_mass_terms(const LinkModes& lm, const VectorRef&
   auto Cd = ws.stiff_a.head(m);
   auto arm_b = ws.stiff_b.head(m);
   auto gram = ws.stiff_gram.topLeftCorner(m, m);
+  const Eigen::MatrixXd& W = lm.shortening_inertia();
+  const Eigen::MatrixXi& pairs = lm.pair_index();
   Cd.noalias() = lm.shortening_mass() * delta;
   for (int j = 0; j < m; ++j) {
     double bd = 0.0, pj = 0.0;
@@ -156,11 +169,13 @@ std::pair<double, double> stiff_mass_terms(const LinkModes& lm, const VectorRef&
     for (int j = i; j < m; ++j) {
       double v = 0.0;
       for (int r = 0; r < m; ++r)
-        for (int t = 0; t < m; ++t) v += lm.shortening_inertia(i, r, j, t) * delta[r] * delta[t];
+        for (int t = 0; t < m; ++t) v += W(pairs(i, r), pairs(j, t)) * delta[r] * delta[t];
       gram(i, j) = gram(j, i) = v;
     }
-  const double eE = delta.dot(lm.shortening_first_moment() * delta);
-  const double qQ = delta.dot(gram * delta);
+  const double eE = quad_form(lm.shortening_first_moment(), delta);
+  double qQ = 0.0;
+  for (int i = 0; i < m; ++i)
+    for (int j = 0; j < m; ++j) qQ += delta[i] * gram(i, j) * delta[j];
   return {eE, qQ};
 }
 
@@ -264,12 +279,14 @@ namespace {
 // The recursive pass; frames_ready: ws.links[i].R already holds R(α_i) for
 // this q (set by position_kinematics), so the trigonometry is not repeated.
 void stiffened_inertial_forces(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd,
-                               const VectorRef& qdd, bool with_gravity, Eigen::Ref<Eigen::VectorXd> out);
+                               const VectorRef& qdd, bool with_gravity, bool frames_ready,
+                               Eigen::Ref<Eigen::VectorXd> out);
 
 void inertial_forces_impl(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd,
                           const VectorRef& qdd, bool with_gravity, bool frames_ready,
                           Eigen::Ref<Eigen::VectorXd> out) {
-  if (arm.geometric_stiffening()) return stiffened_inertial_forces(arm, ws, q, qd, qdd, with_gravity, out);
+  if (arm.geometric_stiffening())
+    return stiffened_inertial_forces(arm, ws, q, qd, qdd, with_gravity, frames_ready, out);
   const int n = arm.n_links();
   // Forward pass: frames, joint velocities and accelerations (MODEL.md §3).
   double alpha = 0.0, ad = 0.0, add = 0.0;
@@ -371,12 +388,18 @@ void inertial_forces_impl(const Arm& arm, Workspace& ws, const VectorRef& q, con
 // The stiffened model through the generic pass (recursive_pass.hpp); the
 // frames and forces are copied into ws.links for the callers that read them.
 void stiffened_inertial_forces(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd,
-                               const VectorRef& qdd, bool with_gravity, Eigen::Ref<Eigen::VectorXd> out) {
+                               const VectorRef& qdd, bool with_gravity, bool frames_ready,
+                               Eigen::Ref<Eigen::VectorXd> out) {
   // VectorRef has unit inner stride, so the inputs are contiguous. The output
   // goes through ws.pass_out, since callers may pass workspace vectors as
   // inputs and outputs of one call.
   auto& res = ws.stiff_pass;
-  detail::recursive_pass(arm, res, q.data(), qd.data(), qdd.data(), with_gravity, ws.pass_out.data());
+  if (frames_ready)  // the frames of position_kinematics at this q: no trigonometry again
+    for (int i = 0; i < arm.n_links(); ++i) {
+      res.links[i].c = ws.links[i].R(0, 0);
+      res.links[i].s = ws.links[i].R(1, 0);
+    }
+  detail::recursive_pass(arm, res, q.data(), qd.data(), qdd.data(), with_gravity, ws.pass_out.data(), frames_ready);
   out = ws.pass_out;
   for (int i = 0; i < arm.n_links(); ++i) {
     const auto& f = res.links[i];

@@ -144,18 +144,22 @@ Eigen::VectorXd natural_frequencies(const Arm& arm_in, const Eigen::Ref<const Ei
   // Roots come in pairs ±λ (gyroscopic, undamped): μ = −λ² = ω² is real for
   // each pair, positive for an oscillation and negative for a divergence.
   const Eigen::VectorXcd lambda = Eigen::EigenSolver<Eigen::MatrixXd>(A, false).eigenvalues();
-  std::vector<std::pair<double, double>> roots;  // (|λ|, signed frequency [Hz])
+  // Free joints: the 2n roots of smallest magnitude are the joints' (the
+  // cyclic θ_0 gives a double zero root; the other joints turn into slow
+  // centrifugal pendulums).
+  std::vector<std::complex<double>> sorted(lambda.data(), lambda.data() + lambda.size());
+  std::sort(sorted.begin(), sorted.end(),
+            [](const std::complex<double>& a, const std::complex<double>& b) { return std::abs(a) < std::abs(b); });
+  const std::size_t drop = joints == Joints::free ? static_cast<std::size_t>(2 * n) : 0;
   constexpr double two_pi = 6.283185307179586;
-  for (Eigen::Index k = 0; k < lambda.size(); ++k) {
-    if (lambda[k].imag() < 0.0 || (lambda[k].imag() == 0.0 && lambda[k].real() < 0.0)) continue;  // one of each pair
-    const std::complex<double> mu = -lambda[k] * lambda[k];
-    const double w = std::sqrt(std::abs(mu.real()));
-    roots.emplace_back(std::abs(lambda[k]), (mu.real() >= 0.0 ? w : -w) / two_pi);
-  }
-  std::sort(roots.begin(), roots.end());
-  const std::size_t drop = joints == Joints::free ? static_cast<std::size_t>(n) : 0;
   std::vector<double> out;
-  for (std::size_t k = drop; k < roots.size(); ++k) out.push_back(roots[k].second);
+  for (std::size_t k = drop; k < sorted.size(); ++k) {
+    const std::complex<double> l = sorted[k];
+    if (l.imag() < 0.0 || (l.imag() == 0.0 && l.real() < 0.0)) continue;  // one root of each pair ±λ
+    const std::complex<double> mu = -l * l;
+    const double w = std::sqrt(std::abs(mu.real()));
+    out.push_back((mu.real() >= 0.0 ? w : -w) / two_pi);
+  }
   std::sort(out.begin(), out.end());
   for (int k = 0; k < nm; ++k) freq[k] = k < static_cast<int>(out.size()) ? out[k] : 0.0;
   return freq;

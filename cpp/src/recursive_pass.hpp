@@ -176,10 +176,11 @@ void add_stiffening(const LinkModes& lm, const S* d, const S* dd, const S* ddd, 
 }
 
 // The pass. q, qd, qdd: N entries each; out: N entries. with_gravity adds G
-// (a uniform field is the base accelerating by −g).
+// (a uniform field is the base accelerating by −g). frames_ready: res.links[i].c
+// and .s already hold cos α_i, sin α_i for this q.
 template <class S>
 void recursive_pass(const Arm& arm, PassResult<S>& res, const S* q, const S* qd, const S* qdd, bool with_gravity,
-                    S* out) {
+                    S* out, bool frames_ready = false) {
   res.resize(arm);
   const int n = arm.n_links();
   const bool stiff = arm.geometric_stiffening();
@@ -203,8 +204,10 @@ void recursive_pass(const Arm& arm, PassResult<S>& res, const S* q, const S* qd,
     st.alpha = alpha;
     st.alpha_dot = ad;
     st.alpha_ddot = add;
-    st.c = cos(alpha);
-    st.s = sin(alpha);
+    if (!frames_ready) {
+      st.c = cos(alpha);
+      st.s = sin(alpha);
+    }
     st.r = r;
     st.v = v;
     st.a = A;

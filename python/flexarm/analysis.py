@@ -393,10 +393,13 @@ def match_peaks(peaks: pd.DataFrame, predicted: Mapping[str, Sequence[float]], t
     return out
 
 
-def natural_frequency_table(arm, q=None) -> pd.DataFrame:
-    """Arm natural frequencies [Hz] at q (default straight), joints locked and free."""
-    locked = np.asarray(arm.natural_frequencies(q, "locked"), dtype=float)
-    free = np.asarray(arm.natural_frequencies(q, "free"), dtype=float)
+def natural_frequency_table(arm, q=None, spin: float = 0.0) -> pd.DataFrame:
+    """Arm natural frequencies [Hz] at q (default straight), joints locked and free.
+
+    spin [rad/s]: the arm turning rigidly about joint 0 (docs/theory.md §13;
+    a negative value marks a divergent mode)."""
+    locked = np.asarray(arm.natural_frequencies(q, "locked", spin), dtype=float)
+    free = np.asarray(arm.natural_frequencies(q, "free", spin), dtype=float)
     k = max(locked.size, free.size)
     pad = lambda a: np.concatenate([a, np.full(k - a.size, np.nan)])  # noqa: E731
     return pd.DataFrame({"mode": np.arange(1, k + 1), "locked [Hz]": pad(locked), "free [Hz]": pad(free)})

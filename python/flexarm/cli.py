@@ -176,6 +176,11 @@ def _load(model: str):
     return load_model(model)
 
 
+def _model_kind(arm) -> str:
+    """How the summaries name the model (docs/theory.md §8)."""
+    return "geometric stiffening" if arm.geometric_stiffening else "linear model (no geometric stiffening)"
+
+
 def _echo_table(table, fmt: str, title: str | None = None, quiet: bool = False) -> None:
     from .analysis import format_table
 
@@ -407,11 +412,14 @@ def modes(model, fmt, plot_path, quiet):
 @click.option("--joints", type=click.Choice(["locked", "free", "both"]), default="both", show_default=True,
               help="Joints locked (M_δδ, K_δδ) or free (full M, K).")
 @click.option("--q", "q_values", help="Configuration q as comma-separated numbers (default: straight arm).")
+@click.option("--spin", type=float, default=0.0, show_default=True,
+              help="The arm turning rigidly about joint 1 at this rate [rad/s] (joint angles held at --q); "
+                   "a negative frequency marks a divergent mode.")
 @_format_option
 @_quiet_option
 @_input_errors
-def frequencies(model, joints, q_values, fmt, quiet):
-    """Natural frequencies [Hz] of the assembled arm at a configuration."""
+def frequencies(model, joints, q_values, spin, fmt, quiet):
+    """Natural frequencies [Hz] of the assembled arm at a configuration, optionally spinning."""
     import pandas as pd
 
     from .analysis import natural_frequency_table
@@ -426,10 +434,15 @@ def frequencies(model, joints, q_values, fmt, quiet):
             raise InputError(f"--q {q_values!r}: expected {m.arm.dof} comma-separated numbers") from None
         if q.size != m.arm.dof:
             raise InputError(f"--q has {q.size} values: expected arm.dof = {m.arm.dof} (joint angles, then modes)")
-    table = natural_frequency_table(m.arm, q)
+    if not np.isfinite(spin):
+        raise InputError(f"--spin {spin!r}: expected a finite rate [rad/s]")
+    table = natural_frequency_table(m.arm, q, spin)  # ValueError when no steady deflection exists
     if joints != "both":
         table = pd.DataFrame({"mode": table["mode"], f"{joints} [Hz]": table[f"{joints} [Hz]"]})
     where = "straight arm" if q is None else "q = (" + ", ".join(f"{x:g}" for x in q) + ")"
+    if spin:
+        where += f", spinning at {spin:g} rad/s"
+    where += ", " + _model_kind(m.arm)
     _echo_table(table, fmt, f"# {m.name}: natural frequencies, {where}", quiet)
 
 
@@ -467,7 +480,7 @@ def simulate(model, torque_options, t_end, dt, method, record_every, out_path, p
     m = _load(model)
     specs, torques = _torques_for(m, torque_options, quiet)
     traj, settings = run_simulation(m, torques, t_end, dt, method, record_every, quiet)
-    _echo_table(summary_statistics(traj, m.arm), fmt, f"# {m.name}: simulation summary", quiet)
+    _echo_table(summary_statistics(traj, m.arm), fmt, f"# {m.name}: simulation summary ({_model_kind(m.arm)})", quiet)
     if out_path is not None:
         data = m.to_dict()
         data["torques"] = specs
@@ -619,7 +632,7 @@ def study(ctx, model, payloads, planes, cases, out_dir, no_plots, fmt, quiet):
             result = run_study(list(arm.links), **kwargs)
         except TypeError as err:  # an unknown extra --key
             raise InputError(f"flexarm.study: {err}") from err
-    _echo_table(result.summary, fmt, f"# {m.name}: rigid vs flexible (summary)", quiet)
+    _echo_table(result.summary, fmt, f"# {m.name}: rigid vs flexible (summary; flexible: {_model_kind(m.arm)})", quiet)
     if out_dir is not None:
         _note(quiet, f"wrote {len(result.files)} files to {out_dir}")
 

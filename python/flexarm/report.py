@@ -72,7 +72,10 @@ def _parameters(model) -> str:
     g = arm.gravity
     return (f"<h3>Links</h3>{_table(links)}<h3>Hubs</h3>{_table(hubs)}"
             f"<p>Payload: {p.mass:g} kg, {p.inertia:g} kg m². Gravity: ({g[0]:g}, {g[1]:g}) m/s². "
-            f"Degrees of freedom N = {arm.dof}.</p>")
+            f"Degrees of freedom N = {arm.dof}. Model: "
+            + ("geometric stiffening (inextensible links, docs/theory.md §8)" if arm.geometric_stiffening
+               else "linear assumed modes (geometric_stiffening = false)")
+            + ".</p>")
 
 
 def _torque_text(specs: Sequence[dict]) -> str:

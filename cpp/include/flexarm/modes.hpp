@@ -87,6 +87,8 @@ class LinkModes {
   const Eigen::MatrixXd& shortening_inertia() const { return H_inertia_; }
   const Eigen::VectorXi& pair_first() const { return pair_j_; }
   const Eigen::VectorXi& pair_second() const { return pair_k_; }
+  // Packed index of the pair (j, k), either order: m × m.
+  const Eigen::MatrixXi& pair_index() const { return pair_index_; }
   // The same integral unpacked: ∫ρ H_jk H_rs dx.
   double shortening_inertia(int j, int k, int r, int s) const;
 

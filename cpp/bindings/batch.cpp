@@ -17,6 +17,7 @@
 #include "bindings.hpp"
 #include "flexarm/batch.hpp"
 #include "flexarm/simulate.hpp"
+#include "flexarm/state_feedback.hpp"
 #include "flexarm/torque_inputs.hpp"
 
 namespace py = pybind11;
@@ -31,7 +32,7 @@ TorqueInput to_input(const py::handle& e, const std::string& name) {
     return e.cast<TorqueInput>();
   } catch (const py::cast_error&) {
     throw py::value_error(name + " = " + std::string(py::repr(e)) +
-                          " is invalid: expected a number or one of Constant, Step, BangBang, Sine, Table, JointPD");
+                          " is invalid: expected a number or one of Constant, Step, BangBang, Sine, Table, Shaped, JointPD");
   }
 }
 
@@ -59,15 +60,21 @@ py::list run_batch(const py::sequence& arms, const py::sequence& torques, double
       throw py::value_error("arms[" + std::to_string(k) + "] = " + std::string(py::repr(arms[k])) +
                             " is invalid: expected a flexarm.Arm");
     }
-    py::sequence seq;
-    try {
-      seq = torques[k].cast<py::sequence>();
-    } catch (const py::cast_error&) {
-      throw py::value_error(case_name + " must be a list of per-joint torque inputs");
+    std::unique_ptr<JointTorques> sources;
+    if (py::isinstance<StateFeedback>(torques[k])) {
+      sources = std::make_unique<JointTorques>(std::make_shared<const StateFeedback>(torques[k].cast<StateFeedback>()));
+    } else {
+      py::sequence seq;
+      try {
+        seq = torques[k].cast<py::sequence>();
+      } catch (const py::cast_error&) {
+        throw py::value_error(case_name + " must be a list of per-joint torque inputs or a StateFeedback");
+      }
+      std::vector<TorqueInput> inputs;
+      for (std::size_t i = 0; i < py::len(seq); ++i)
+        inputs.push_back(to_input(seq[i], case_name + "[" + std::to_string(i) + "]"));
+      sources = std::make_unique<JointTorques>(std::move(inputs));
     }
-    std::vector<TorqueInput> inputs;
-    for (std::size_t i = 0; i < py::len(seq); ++i)
-      inputs.push_back(to_input(seq[i], case_name + "[" + std::to_string(i) + "]"));
 
     SimulationOptions o;
     o.t_end = t_end;
@@ -91,9 +98,9 @@ py::list run_batch(const py::sequence& arms, const py::sequence& torques, double
     };
     o.q0 = vector_of(q0[k], "q0[" + std::to_string(k) + "]");
     o.qd0 = vector_of(qd0[k], "qd0[" + std::to_string(k) + "]");
-    cases.push_back(BatchCase{&arm->model, JointTorques(std::move(inputs)), std::move(o)});
+    cases.push_back(BatchCase{&arm->model, std::move(*sources), std::move(o)});
     // Described as simulate() does: after JointPD joints are resolved.
-    for (const auto& input : cases.back().torques.inputs()) described[k].push_back(describe(input));
+    described[k] = cases.back().torques.describe();
   }
 
   BatchOptions options;

@@ -4,10 +4,20 @@
 
 #include <pybind11/pybind11.h>
 
+#include <string>
+
+#include "flexarm/torque_inputs.hpp"
+
 namespace flexarm::python {
 void bind_modes(pybind11::module_& m);
 void bind_arm(pybind11::module_& m);
 void bind_trajectory(pybind11::module_& m);
 void bind_simulate(pybind11::module_& m);
 void bind_batch(pybind11::module_& m);
+void bind_control(pybind11::module_& m);
+
+// A number (→ Constant) or a profile object as a TorqueProfile; ValueError
+// naming `name` otherwise (defined in simulate.cpp).
+TorqueProfile to_profile(const pybind11::handle& h, const std::string& name);
+bool is_number(const pybind11::handle& h);
 }  // namespace flexarm::python

@@ -14,37 +14,42 @@
 #include "arm_binding.hpp"
 #include "trajectory_dict.hpp"
 #include "bindings.hpp"
+#include "flexarm/joint_trajectory.hpp"
 #include "flexarm/simulate.hpp"
+#include "flexarm/state_feedback.hpp"
 #include "flexarm/torque_inputs.hpp"
 
 namespace py = pybind11;
 
 namespace flexarm::python {
-namespace {
 
-using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
-
-
-bool is_torque_input(const py::handle& h) {
-  return py::isinstance<Constant>(h) || py::isinstance<Step>(h) || py::isinstance<BangBang>(h) ||
-         py::isinstance<Sine>(h) || py::isinstance<Table>(h) || py::isinstance<JointPD>(h);
-}
 bool is_number(const py::handle& h) {
-  return py::isinstance<py::float_>(h) || py::isinstance<py::int_>(h) ||
-         (py::isinstance<py::array>(h) && py::reinterpret_borrow<py::array>(h).ndim() == 0);
+  return (py::isinstance<py::float_>(h) || py::isinstance<py::int_>(h) ||
+          (py::isinstance<py::array>(h) && py::reinterpret_borrow<py::array>(h).ndim() == 0)) &&
+         !py::isinstance<py::bool_>(h);
 }
 
 TorqueProfile to_profile(const py::handle& h, const std::string& name) {
   if (is_number(h)) return Constant{h.cast<double>()};
   if (py::isinstance<JointPD>(h))
-    throw py::value_error(name + " is a JointPD: a feed-forward must be a time profile (Constant, Step, "
-                                 "BangBang, Sine, Table) or a number");
+    throw py::value_error(name + " is a JointPD: expected a time profile (Constant, Step, "
+                                 "BangBang, Sine, Table, Shaped) or a number");
   try {
     return h.cast<TorqueProfile>();
   } catch (const py::cast_error&) {
     throw py::value_error(name + " = " + std::string(py::repr(h)) +
-                          " is invalid: expected a number or one of Constant, Step, BangBang, Sine, Table");
+                          " is invalid: expected a number or one of Constant, Step, BangBang, Sine, Table, Shaped");
   }
+}
+
+namespace {
+
+using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+bool is_torque_input(const py::handle& h) {
+  return py::isinstance<Constant>(h) || py::isinstance<Step>(h) || py::isinstance<BangBang>(h) ||
+         py::isinstance<Sine>(h) || py::isinstance<Table>(h) || py::isinstance<Shaped>(h) ||
+         py::isinstance<JointPD>(h);
 }
 
 // A column of torques sampled at the output times, as a Table.
@@ -82,7 +87,7 @@ std::vector<TorqueInput> to_inputs(const py::handle& torques, int n, const std::
       py::isinstance<py::str>(torques))
     throw py::value_error("torques = " + std::string(py::repr(torques)) +
                           " is invalid: expected a list with one entry per joint (" + std::to_string(n) +
-                          "), a (K, n_links) array, or a callable f(t, q, qd) -> tau");
+                          "), a (K, n_links) array, a StateFeedback, or a callable f(t, q, qd) -> tau");
   const auto seq = py::reinterpret_borrow<py::sequence>(torques);
   if (static_cast<int>(seq.size()) != n)
     throw py::value_error("torques has " + std::to_string(seq.size()) + " entries: expected one per joint (" +
@@ -106,7 +111,7 @@ std::vector<TorqueInput> to_inputs(const py::handle& torques, int n, const std::
       if (!column)
         throw py::value_error(name + " = " + std::string(py::repr(e)) +
                               " is invalid: expected a number, a profile (Constant, Step, BangBang, Sine, "
-                              "Table, JointPD) or an array of torques at the output times");
+                              "Table, Shaped, JointPD) or an array of torques at the output times");
       inputs.emplace_back(sampled_column(column, times, name));
     }
   }
@@ -157,17 +162,22 @@ py::dict run(const BoundArm& arm, const py::object& torques, double t_end, doubl
   };
   o.poll_interval = 2048;
 
-  const bool callable = !is_torque_input(torques) && !py::isinstance<py::sequence>(torques) &&
+  const bool feedback = py::isinstance<StateFeedback>(torques);
+  const bool callable = !feedback && !is_torque_input(torques) && !py::isinstance<py::sequence>(torques) &&
                         !py::isinstance<py::array>(torques) && PyCallable_Check(torques.ptr());
   std::unique_ptr<JointTorques> sources;
   std::vector<std::string> described;
   if (callable) {
     sources = std::make_unique<JointTorques>(n, wrap_callable(torques.cast<py::function>(), n));
     described.push_back("callable " + std::string(py::repr(torques)));
+  } else if (feedback) {
+    output_times(t_end, dt, record_every);  // checks t_end, dt, record_every
+    sources = std::make_unique<JointTorques>(std::make_shared<const StateFeedback>(torques.cast<StateFeedback>()));
+    described = sources->describe();
   } else {
     const std::vector<double> times = output_times(t_end, dt, record_every);  // checks t_end, dt, record_every
     sources = std::make_unique<JointTorques>(to_inputs(torques, n, times));
-    for (const auto& input : sources->inputs()) described.push_back(describe(input));
+    described = sources->describe();
   }
 
   Trajectory tr;
@@ -207,6 +217,20 @@ void add_call(py::class_<T>& c) {
         return std::move(out);
       },
       py::arg("t"), "Torque [N m] at time(s) t [s]: a float, or an array shaped like t.");
+  c.def(
+      "rate",
+      [](const T& p, const py::object& t) -> py::object {
+        if (is_number(t)) return py::float_(profile_rate(p, t.cast<double>()));
+        Array ta = Array::ensure(t);
+        if (!ta) throw py::value_error("t must be a number or an array of times");
+        py::array_t<double> out(std::vector<py::ssize_t>(ta.shape(), ta.shape() + ta.ndim()));
+        auto* o = out.mutable_data();
+        for (py::ssize_t k = 0; k < ta.size(); ++k) o[k] = profile_rate(p, ta.data()[k]);
+        return std::move(out);
+      },
+      py::arg("t"),
+      "Time derivative at t (right derivative; jumps of Step/BangBang are not differentiated): the "
+      "reference rate a JointPD uses when this profile is its target.");
 }
 
 template <class T>
@@ -287,24 +311,68 @@ values [N m]); held at the first value before times[0] and at the last after tim
       .def_property_readonly("values", [](const Table& t) { return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(t.values.data(), t.values.size())); });
   add_call(table);
 
+  auto shaped = profile_class<Shaped>(
+      m, "Shaped",
+      R"(A profile convolved with an input shaper (build it with InputShaper.shape(profile)):
+value(t) = Σ_i amplitudes[i] · base(t − times[i]). Usable as a torque or as a JointPD target.)",
+      [](const Shaped& p) { return py::make_tuple(py::cast(p.base->profile), p.times, p.amplitudes); },
+      [](const py::tuple& s) {
+        Shaped p{std::make_shared<const ShapedBase>(ShapedBase{s[0].cast<TorqueProfile>()}),
+                 s[1].cast<std::vector<double>>(), s[2].cast<std::vector<double>>()};
+        return checked(std::move(p), "Shaped");
+      });
+  shaped.def_property_readonly("base", [](const Shaped& p) { return py::cast(p.base->profile); },
+                               "The unshaped profile.")
+      .def_property_readonly("times", [](const Shaped& p) {
+        return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(p.times.data(), p.times.size()));
+      }, "Impulse times [s].")
+      .def_property_readonly("amplitudes", [](const Shaped& p) {
+        return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(p.amplitudes.data(), p.amplitudes.size()));
+      }, "Impulse amplitudes (sum 1).");
+  add_call(shaped);
+
   auto pd = profile_class<JointPD>(
       m, "JointPD",
       R"(JointPD(kp, kd, target=0.0, feedforward=None, joint=None): a joint PD controller,
-τ = kp (target − θ_j) − kd θ̇_j + feedforward(t) [N m], with kp [N m/rad] >= 0,
-kd [N m s/rad] >= 0, target [rad]; feedforward a time profile or a number. θ_j is
-the joint the controller drives (its position in the torques list) unless `joint` is given.
+τ = kp (θ_ref(t) − θ_j) + kd (θ̇_ref(t) − θ̇_j) + feedforward(t) [N m], with kp [N m/rad] >= 0,
+kd [N m s/rad] >= 0. target: a constant angle [rad] (θ̇_ref = 0: τ = kp (target − θ_j) − kd θ̇_j),
+a time profile θ_ref(t) (Step, Table, Shaped, Sine ...; θ̇_ref is its rate(), 0 across jumps), or a
+JointTrajectory of all joints (θ_ref, θ̇_ref of column j, held at rest before its start and after its
+end). feedforward: a time profile or a number. θ_j is the joint the controller drives (its position
+in the torques list) unless `joint` is given.
 High gains stiffen the system: keep kd·dt/J and dt·sqrt(kp/J) small for fixed steps.)",
       [](const JointPD& p) {
         py::object ff = p.feedforward ? py::cast(*p.feedforward) : py::none();
-        return py::make_tuple(p.kp, p.kd, p.target, ff, p.joint);
+        py::object target = p.trajectory ? py::cast(*p.trajectory)
+                            : p.reference ? py::cast(*p.reference)
+                                          : py::cast(p.target);
+        return py::make_tuple(p.kp, p.kd, target, ff, p.joint);
       },
       [](const py::tuple& s) {
-        JointPD p{s[0].cast<double>(), s[1].cast<double>(), s[2].cast<double>(), std::nullopt, s[4].cast<int>()};
+        JointPD p{s[0].cast<double>(), s[1].cast<double>(), 0.0, std::nullopt, s[4].cast<int>()};
         if (!s[3].is_none()) p.feedforward = s[3].cast<TorqueProfile>();
+        if (py::isinstance<JointTrajectory>(s[2]))
+          p.trajectory = std::make_shared<const JointTrajectory>(s[2].cast<JointTrajectory>());
+        else if (is_number(s[2]))
+          p.target = s[2].cast<double>();
+        else
+          p.reference = s[2].cast<TorqueProfile>();
         return p;
       });
-  pd.def(py::init([](double kp, double kd, double target, const py::object& ff, const py::object& joint) {
-           JointPD p{kp, kd, target, std::nullopt, -1};
+  pd.def(py::init([](double kp, double kd, const py::object& target, const py::object& ff, const py::object& joint) {
+           JointPD p{kp, kd, 0.0, std::nullopt, -1};
+           if (py::isinstance<JointTrajectory>(target))
+             p.trajectory = std::make_shared<const JointTrajectory>(target.cast<JointTrajectory>());
+           else if (is_number(target))
+             p.target = target.cast<double>();
+           else if (py::isinstance<JointPD>(target) || !(py::isinstance<Constant>(target) ||
+                    py::isinstance<Step>(target) || py::isinstance<BangBang>(target) || py::isinstance<Sine>(target) ||
+                    py::isinstance<Table>(target) || py::isinstance<Shaped>(target)))
+             throw py::value_error("JointPD.target = " + std::string(py::repr(target)) +
+                                   " is invalid: expected an angle [rad], a time profile (Constant, Step, BangBang, "
+                                   "Sine, Table, Shaped) or a JointTrajectory");
+           else
+             p.reference = to_profile(target, "JointPD.target");
            if (!ff.is_none()) p.feedforward = to_profile(ff, "JointPD.feedforward");
            if (!joint.is_none()) {
              p.joint = joint.cast<int>();
@@ -313,11 +381,15 @@ High gains stiffen the system: keep kd·dt/J and dt·sqrt(kp/J) small for fixed 
            }
            return checked(std::move(p), "JointPD");
          }),
-         py::arg("kp"), py::arg("kd"), py::arg("target") = 0.0, py::arg("feedforward") = py::none(),
+         py::arg("kp"), py::arg("kd"), py::arg("target") = py::float_(0.0), py::arg("feedforward") = py::none(),
          py::arg("joint") = py::none())
       .def_readonly("kp", &JointPD::kp)
       .def_readonly("kd", &JointPD::kd)
-      .def_readonly("target", &JointPD::target)
+      .def_property_readonly("target", [](const JointPD& p) -> py::object {
+        if (p.trajectory) return py::cast(*p.trajectory);
+        if (p.reference) return py::cast(*p.reference);
+        return py::cast(p.target);
+      }, "The reference: an angle [rad], a profile or a JointTrajectory.")
       .def_property_readonly("feedforward", [](const JointPD& p) -> py::object {
         return p.feedforward ? py::cast(*p.feedforward) : py::none();
       })
@@ -330,7 +402,11 @@ High gains stiffen the system: keep kd·dt/J and dt·sqrt(kp/J) small for fixed 
         const int j = p.joint >= 0 ? p.joint : 0;
         if (q.ndim() != 1 || qd.ndim() != 1 || q.size() <= j || qd.size() <= j)
           throw py::value_error("q and qd must be 1-D arrays with more than " + std::to_string(j) + " entries");
-        return torque_value(TorqueInput(p), t, Eigen::Map<const Eigen::VectorXd>(q.data(), q.size()),
+        JointPD resolved = p;
+        resolved.joint = j;
+        if (resolved.trajectory && resolved.trajectory->joints() <= j)
+          throw py::value_error("the target JointTrajectory has no column for joint " + std::to_string(j));
+        return torque_value(TorqueInput(resolved), t, Eigen::Map<const Eigen::VectorXd>(q.data(), q.size()),
                             Eigen::Map<const Eigen::VectorXd>(qd.data(), qd.size()));
       },
       py::arg("t"), py::arg("q"), py::arg("qd"),

@@ -95,39 +95,61 @@ void JointTrajectory::evaluate(double t, Eigen::Ref<Eigen::VectorXd> theta, Eige
   if (theta.size() != n || theta_dot.size() != n || theta_ddot.size() != n)
     invalid("theta", "outputs of length " + std::to_string(theta.size()), "length " + std::to_string(n) + " (joints)");
   t = std::clamp(t, t0, t1);
+  const Eigen::Index k = piece(t, left_limit);
+  for (Eigen::Index j = 0; j < n; ++j) evaluate_piece(k, t, j, theta[j], theta_dot[j], theta_ddot[j]);
+}
+
+void JointTrajectory::evaluate_joint(double t, int joint, double& theta, double& theta_dot,
+                                     double& theta_ddot) const {
+  const Eigen::Index K = times_.size();
+  if (t <= times_[0] || t >= times_[K - 1]) {
+    theta = positions_(t <= times_[0] ? 0 : K - 1, joint);
+    theta_dot = 0.0;
+    theta_ddot = 0.0;
+    // Inside the first instant of the motion the piece itself applies.
+    if (t == times_[0]) evaluate_piece(0, t, joint, theta, theta_dot, theta_ddot);
+    return;
+  }
+  evaluate_piece(piece(t, false), t, joint, theta, theta_dot, theta_ddot);
+}
+
+Eigen::Index JointTrajectory::piece(double t, bool left_limit) const {
   // Piece [times_[k], times_[k+1]] holding t; at a knot, the one starting
   // there unless left_limit (or t is the last knot).
+  const Eigen::Index K = times_.size();
   const double* begin = times_.data();
   const double* end = begin + K;
   Eigen::Index k = left_limit ? (std::lower_bound(begin, end, t) - begin) - 1 : (std::upper_bound(begin, end, t) - begin) - 1;
-  k = std::clamp<Eigen::Index>(k, 0, K - 2);
+  return std::clamp<Eigen::Index>(k, 0, K - 2);
+}
+
+void JointTrajectory::evaluate_piece(Eigen::Index k, double t, Eigen::Index j, double& theta, double& theta_dot,
+                                     double& theta_ddot) const {
   const double h = times_[k + 1] - times_[k];
   const double s = (t - times_[k]) / h;
   const double s2 = s * s, s3 = s2 * s;
-  for (Eigen::Index j = 0; j < positions_.cols(); ++j) {
-    const double p0 = positions_(k, j), p1 = positions_(k + 1, j);
-    const double v0 = h * velocities_(k, j), v1 = h * velocities_(k + 1, j);
-    const double dp = p1 - p0;
-    double p, dps, ddps;  // value and derivatives in s
-    if (interpolation_ == Interpolation::cubic) {
-      const double c2 = 3.0 * dp - 2.0 * v0 - v1, c3 = -2.0 * dp + v0 + v1;
-      p = p0 + v0 * s + c2 * s2 + c3 * s3;
-      dps = v0 + 2.0 * c2 * s + 3.0 * c3 * s2;
-      ddps = 2.0 * c2 + 6.0 * c3 * s;
-    } else {
-      const double a0 = h * h * accelerations_(k, j), a1 = h * h * accelerations_(k + 1, j);
-      const double c2 = 0.5 * a0;
-      const double c3 = 10.0 * dp - 6.0 * v0 - 4.0 * v1 - 1.5 * a0 + 0.5 * a1;
-      const double c4 = -15.0 * dp + 8.0 * v0 + 7.0 * v1 + 1.5 * a0 - a1;
-      const double c5 = 6.0 * dp - 3.0 * v0 - 3.0 * v1 - 0.5 * a0 + 0.5 * a1;
-      p = p0 + s * (v0 + s * (c2 + s * (c3 + s * (c4 + s * c5))));
-      dps = v0 + s * (2.0 * c2 + s * (3.0 * c3 + s * (4.0 * c4 + s * 5.0 * c5)));
-      ddps = 2.0 * c2 + s * (6.0 * c3 + s * (12.0 * c4 + s * 20.0 * c5));
-    }
-    theta[j] = p;
-    theta_dot[j] = dps / h;
-    theta_ddot[j] = ddps / (h * h);
+  const double p0 = positions_(k, j), p1 = positions_(k + 1, j);
+  const double v0 = h * velocities_(k, j), v1 = h * velocities_(k + 1, j);
+  const double dp = p1 - p0;
+  double p, dps, ddps;  // value and derivatives in s
+  if (interpolation_ == Interpolation::cubic) {
+    const double c2 = 3.0 * dp - 2.0 * v0 - v1, c3 = -2.0 * dp + v0 + v1;
+    p = p0 + v0 * s + c2 * s2 + c3 * s3;
+    dps = v0 + 2.0 * c2 * s + 3.0 * c3 * s2;
+    ddps = 2.0 * c2 + 6.0 * c3 * s;
+  } else {
+    const double a0 = h * h * accelerations_(k, j), a1 = h * h * accelerations_(k + 1, j);
+    const double c2 = 0.5 * a0;
+    const double c3 = 10.0 * dp - 6.0 * v0 - 4.0 * v1 - 1.5 * a0 + 0.5 * a1;
+    const double c4 = -15.0 * dp + 8.0 * v0 + 7.0 * v1 + 1.5 * a0 - a1;
+    const double c5 = 6.0 * dp - 3.0 * v0 - 3.0 * v1 - 0.5 * a0 + 0.5 * a1;
+    p = p0 + s * (v0 + s * (c2 + s * (c3 + s * (c4 + s * c5))));
+    dps = v0 + s * (2.0 * c2 + s * (3.0 * c3 + s * (4.0 * c4 + s * 5.0 * c5)));
+    ddps = 2.0 * c2 + s * (6.0 * c3 + s * (12.0 * c4 + s * 20.0 * c5));
   }
+  theta = p;
+  theta_dot = dps / h;
+  theta_ddot = ddps / (h * h);
 }
 
 }  // namespace flexarm

@@ -173,7 +173,7 @@ void validate(const Arm& arm, const JointTorques& torques, const SimulationOptio
   if (o.q0.size() != 0) require_vector("q0", o.q0, arm.dof());
   if (o.qd0.size() != 0) require_vector("qd0", o.qd0, arm.dof());
   if (o.poll_interval < 1) invalid("poll_interval", std::to_string(o.poll_interval), "a whole number >= 1");
-  torques.validate(arm.n_links(), "torques");
+  torques.validate(arm.n_links(), "torques", arm.dof());
 
   const double step = std::min(o.dt, o.t_end);
   const double limit = stable_step_limit(o.method, arm.max_angular_frequency());

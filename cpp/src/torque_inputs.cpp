@@ -5,6 +5,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "flexarm/joint_trajectory.hpp"
+#include "flexarm/state_feedback.hpp"
 #include "flexarm/validation.hpp"
 
 namespace flexarm {
@@ -41,7 +43,42 @@ struct ProfileValue {
     return s.offset + s.amplitude * std::sin(2.0 * M_PI * s.frequency_hz * t + s.phase);
   }
   double operator()(const Table& table) const { return table_value(table, t); }
+  double operator()(const Shaped& sh) const {
+    double v = 0.0;
+    for (std::size_t i = 0; i < sh.times.size(); ++i)
+      v += sh.amplitudes[i] * std::visit(ProfileValue{t - sh.times[i]}, sh.base->profile);
+    return v;
+  }
 };
+
+// Slope of a table at t: the segment [times[k], times[k+1]) holding t.
+double table_rate(const Table& table, double t) {
+  const auto& ts = table.times;
+  const auto& vs = table.values;
+  if (ts.size() < 2 || t < ts.front() || t >= ts.back()) return 0.0;
+  const auto k = static_cast<std::size_t>(std::upper_bound(ts.begin(), ts.end(), t) - ts.begin());
+  return (vs[k] - vs[k - 1]) / (ts[k] - ts[k - 1]);
+}
+
+struct ProfileRate {
+  double t;
+  double operator()(const Constant&) const { return 0.0; }
+  double operator()(const Step&) const { return 0.0; }
+  double operator()(const BangBang&) const { return 0.0; }
+  double operator()(const Sine& s) const {
+    const double w = 2.0 * M_PI * s.frequency_hz;
+    return s.amplitude * w * std::cos(w * t + s.phase);
+  }
+  double operator()(const Table& table) const { return table_rate(table, t); }
+  double operator()(const Shaped& sh) const {
+    double v = 0.0;
+    for (std::size_t i = 0; i < sh.times.size(); ++i)
+      v += sh.amplitudes[i] * std::visit(ProfileRate{t - sh.times[i]}, sh.base->profile);
+    return v;
+  }
+};
+
+}  // namespace
 
 std::vector<double> profile_breakpoints(const TorqueProfile& p) {
   return std::visit(overloaded{[](const Constant&) { return std::vector<double>{}; },
@@ -50,7 +87,24 @@ std::vector<double> profile_breakpoints(const TorqueProfile& p) {
                                  return std::vector<double>{b.start_time, b.switch_time, b.end_time};
                                },
                                [](const Sine&) { return std::vector<double>{}; },
-                               [](const Table& t) { return t.times; }},
+                               [](const Table& t) { return t.times; },
+                               [](const Shaped& sh) {
+                                 const std::vector<double> base = profile_breakpoints(sh.base->profile);
+                                 std::vector<double> out;
+                                 out.reserve(base.size() * sh.times.size());
+                                 // The smallest time x with fl(x − t_i) >= b: the base
+                                 // has switched at x and not one ulp before (what the
+                                 // integrators take as the left limit).
+                                 for (double ti : sh.times)
+                                   for (double b : base) {
+                                     double x = b + ti;
+                                     while (x - ti < b) x = std::nextafter(x, HUGE_VAL);
+                                     while (std::nextafter(x, -HUGE_VAL) - ti >= b) x = std::nextafter(x, -HUGE_VAL);
+                                     out.push_back(x);
+                                   }
+                                 std::sort(out.begin(), out.end());
+                                 return out;
+                               }},
                     p);
 }
 
@@ -94,9 +148,23 @@ void validate_profile(const TorqueProfile& p, const std::string& name) {
                                           "] = " + detail::format_value(t.times[k - 1]) +
                                           "); sort the table and remove repeated times");
                           }
+                        },
+                        [&](const Shaped& sh) {
+                          if (!sh.base) invalid(name + ".base", "nothing", "a profile to shape");
+                          if (sh.times.empty()) invalid(name + ".times", "an empty list", "at least one impulse");
+                          if (sh.amplitudes.size() != sh.times.size())
+                            invalid(name + ".amplitudes", std::to_string(sh.amplitudes.size()) + " values",
+                                    "one amplitude per impulse time (" + std::to_string(sh.times.size()) + ")");
+                          for (std::size_t k = 0; k < sh.times.size(); ++k) {
+                            require_finite(name + ".times[" + std::to_string(k) + "]", sh.times[k]);
+                            require_finite(name + ".amplitudes[" + std::to_string(k) + "]", sh.amplitudes[k]);
+                          }
+                          validate_profile(sh.base->profile, name + ".base");
                         }},
              p);
 }
+
+namespace {
 
 std::string g(double v) {
   std::ostringstream s;
@@ -104,6 +172,8 @@ std::string g(double v) {
   s << v;
   return s.str();
 }
+
+}  // namespace
 
 std::string describe_profile(const TorqueProfile& p) {
   return std::visit(
@@ -117,9 +187,16 @@ std::string describe_profile(const TorqueProfile& p) {
                    return "Sine(amplitude=" + g(s.amplitude) + ", frequency_hz=" + g(s.frequency_hz) +
                           ", phase=" + g(s.phase) + ", offset=" + g(s.offset) + ")";
                  },
-                 [](const Table& t) { return "Table(" + std::to_string(t.times.size()) + " points)"; }},
+                 [](const Table& t) { return "Table(" + std::to_string(t.times.size()) + " points)"; },
+                 [](const Shaped& sh) {
+                   const double span = sh.times.empty() ? 0.0 : sh.times.back() - sh.times.front();
+                   return "Shaped(" + (sh.base ? describe_profile(sh.base->profile) : std::string("?")) + ", " +
+                          std::to_string(sh.times.size()) + " impulses over " + g(span) + " s)";
+                 }},
       p);
 }
+
+namespace {
 
 // A TorqueInput that is not a JointPD, as a TorqueProfile.
 TorqueProfile as_profile(const TorqueInput& input) {
@@ -131,10 +208,22 @@ TorqueProfile as_profile(const TorqueInput& input) {
 }  // namespace
 
 double profile_value(const TorqueProfile& profile, double t) { return std::visit(ProfileValue{t}, profile); }
+double profile_rate(const TorqueProfile& profile, double t) { return std::visit(ProfileRate{t}, profile); }
 
 double torque_value(const TorqueInput& input, double t, const VectorRef& q, const VectorRef& qd) {
   return std::visit(overloaded{[&](const JointPD& pd) {
-                                 double tau = pd.kp * (pd.target - q[pd.joint]) - pd.kd * qd[pd.joint];
+                                 const int j = pd.joint;
+                                 double tau;
+                                 if (pd.trajectory) {
+                                   double th, thd, thdd;
+                                   pd.trajectory->evaluate_joint(t, j, th, thd, thdd);
+                                   tau = pd.kp * (th - q[j]) + pd.kd * (thd - qd[j]);
+                                 } else if (pd.reference) {
+                                   tau = pd.kp * (profile_value(*pd.reference, t) - q[j]) +
+                                         pd.kd * (profile_rate(*pd.reference, t) - qd[j]);
+                                 } else {
+                                   tau = pd.kp * (pd.target - q[j]) - pd.kd * qd[j];
+                                 }
                                  if (pd.feedforward) tau += profile_value(*pd.feedforward, t);
                                  return tau;
                                },
@@ -143,8 +232,18 @@ double torque_value(const TorqueInput& input, double t, const VectorRef& q, cons
 }
 
 std::vector<double> breakpoints(const TorqueInput& input) {
-  if (const auto* pd = std::get_if<JointPD>(&input))
-    return pd->feedforward ? profile_breakpoints(*pd->feedforward) : std::vector<double>{};
+  if (const auto* pd = std::get_if<JointPD>(&input)) {
+    std::vector<double> b = pd->feedforward ? profile_breakpoints(*pd->feedforward) : std::vector<double>{};
+    if (pd->trajectory) {
+      b.push_back(pd->trajectory->start_time());
+      for (double k : pd->trajectory->breakpoints()) b.push_back(k);
+      b.push_back(pd->trajectory->end_time());
+    } else if (pd->reference) {
+      for (double k : profile_breakpoints(*pd->reference)) b.push_back(k);
+    }
+    std::sort(b.begin(), b.end());
+    return b;
+  }
   return profile_breakpoints(as_profile(input));
 }
 
@@ -158,6 +257,17 @@ void validate(const TorqueInput& input, const std::string& name, int n_joints) {
               n_joints >= 0 ? "a joint index from 0 to " + std::to_string(n_joints - 1) + " (or None)"
                             : std::string("a joint index >= 0 (or None)"));
     if (pd->feedforward) validate_profile(*pd->feedforward, name + ".feedforward");
+    if (pd->reference) validate_profile(*pd->reference, name + ".target");
+    if (pd->trajectory) {
+      const int m = pd->trajectory->joints();
+      if (n_joints >= 0 && m != n_joints)
+        invalid(name + ".target", "a JointTrajectory of " + std::to_string(m) + " joints",
+                "a trajectory of all the arm's joints (" + std::to_string(n_joints) + "); the controller follows "
+                "column `joint` of it");
+      if (pd->joint >= m)
+        invalid(name + ".target", "a JointTrajectory of " + std::to_string(m) + " joints",
+                "a trajectory with a column for joint " + std::to_string(pd->joint));
+    }
     return;
   }
   validate_profile(as_profile(input), name);
@@ -165,7 +275,14 @@ void validate(const TorqueInput& input, const std::string& name, int n_joints) {
 
 std::string describe(const TorqueInput& input) {
   if (const auto* pd = std::get_if<JointPD>(&input)) {
-    std::string s = "JointPD(kp=" + g(pd->kp) + ", kd=" + g(pd->kd) + ", target=" + g(pd->target);
+    std::string s = "JointPD(kp=" + g(pd->kp) + ", kd=" + g(pd->kd) + ", target=";
+    if (pd->trajectory)
+      s += "JointTrajectory(joints=" + std::to_string(pd->trajectory->joints()) + ", " +
+           g(pd->trajectory->start_time()) + ".." + g(pd->trajectory->end_time()) + " s)";
+    else if (pd->reference)
+      s += describe_profile(*pd->reference);
+    else
+      s += g(pd->target);
     if (pd->feedforward) s += ", feedforward=" + describe_profile(*pd->feedforward);
     if (pd->joint >= 0) s += ", joint=" + std::to_string(pd->joint);
     return s + ")";
@@ -184,6 +301,11 @@ JointTorques::JointTorques(int n_joints, Function function)
   if (!function_) invalid("torques", "an empty function", "a callable f(t, q, qd) -> tau");
 }
 
+JointTorques::JointTorques(std::shared_ptr<const StateFeedback> feedback) : feedback_(std::move(feedback)) {
+  if (!feedback_) invalid("torques", "an empty state feedback", "a StateFeedback");
+  n_joints_ = feedback_->joints();
+}
+
 JointTorques JointTorques::sampled(const std::vector<double>& times,
                                    const Eigen::Ref<const Eigen::MatrixXd>& values) {
   if (static_cast<Eigen::Index>(times.size()) != values.rows())
@@ -200,7 +322,11 @@ JointTorques JointTorques::sampled(const std::vector<double>& times,
   return JointTorques(std::move(inputs));
 }
 
-void JointTorques::validate(int n_joints, const std::string& name) const {
+void JointTorques::validate(int n_joints, const std::string& name, int dof) const {
+  if (feedback_) {
+    feedback_->validate(n_joints, dof, name);
+    return;
+  }
   if (n_joints_ != n_joints)
     invalid(name, std::to_string(n_joints_) + " torque entries",
             "one entry per joint (" + std::to_string(n_joints) + ")");
@@ -214,6 +340,10 @@ void JointTorques::evaluate(double t, const VectorRef& q, const VectorRef& qd,
     function_(t, q, qd, tau);
     return;
   }
+  if (feedback_) {
+    feedback_->evaluate(t, q, qd, tau);
+    return;
+  }
   for (int i = 0; i < n_joints_; ++i) tau[i] = torque_value(inputs_[i], t, q, qd);
 }
 
@@ -222,8 +352,18 @@ std::vector<double> JointTorques::breakpoints(double t_begin, double t_end) cons
   for (const auto& input : inputs_)
     for (double b : flexarm::breakpoints(input))
       if (b > t_begin && b < t_end) out.push_back(b);
+  if (feedback_)
+    for (double b : feedback_->breakpoints())
+      if (b > t_begin && b < t_end) out.push_back(b);
   std::sort(out.begin(), out.end());
   out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
+std::vector<std::string> JointTorques::describe() const {
+  std::vector<std::string> out;
+  if (feedback_) out.push_back(feedback_->describe());
+  for (const auto& input : inputs_) out.push_back(flexarm::describe(input));
   return out;
 }
 

@@ -71,11 +71,18 @@ class JointTrajectory {
   // than 1e-12 of the duration.
   void evaluate(double t, Eigen::Ref<Eigen::VectorXd> theta, Eigen::Ref<Eigen::VectorXd> theta_dot,
                 Eigen::Ref<Eigen::VectorXd> theta_ddot, bool left_limit = false) const;
+  // θ, θ̇, θ̈ of one joint (0 <= joint < joints(), unchecked) at any t, held
+  // outside the knots: the first (last) position with θ̇ = θ̈ = 0 before the
+  // start (after the end). Used as a reference signal; no allocation.
+  void evaluate_joint(double t, int joint, double& theta, double& theta_dot, double& theta_ddot) const;
 
  private:
   Eigen::VectorXd times_;
   Matrix positions_, velocities_, accelerations_;
   Interpolation interpolation_;
+  // Index of the piece [times_[k], times_[k+1]] holding t (clamped).
+  Eigen::Index piece(double t, bool left_limit) const;
+  void evaluate_piece(Eigen::Index k, double t, Eigen::Index joint, double& p, double& v, double& a) const;
 };
 
 }  // namespace flexarm

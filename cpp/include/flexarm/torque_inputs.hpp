@@ -1,7 +1,9 @@
 // Joint torque inputs τ(t, q, q̇) for simulation (MODEL.md §4: the motor
 // torques of B τ). One source per joint: a time profile (Constant, Step,
-// BangBang, Sine, Table) or a joint PD controller with an optional
-// feed-forward profile. Profiles are right-continuous: at a switching time the
+// BangBang, Sine, Table, or Shaped: a profile convolved with an input
+// shaper, docs/theory.md §9) or a joint PD controller tracking a constant,
+// a profile or a joint trajectory, with an optional feed-forward profile.
+// Or one whole-arm source: a state feedback (state_feedback.hpp). Profiles are right-continuous: at a switching time the
 // new value applies. Each source lists its breakpoints (times where its value
 // or its slope jumps) so that the integrators can stop exactly on them.
 //
@@ -11,6 +13,7 @@
 
 #include <Eigen/Core>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <variant>
@@ -56,22 +59,56 @@ struct Table {
   std::vector<double> values;  // [N m]
 };
 
-using TorqueProfile = std::variant<Constant, Step, BangBang, Sine, Table>;
+struct ShapedBase;
+class InputShaper;
+class JointTrajectory;
+class StateFeedback;
 
-// τ = kp (target − θ_joint) − kd θ̇_joint + feedforward(t). joint = -1 means
-// "the joint this source drives" (its position in the list of sources).
+// A profile convolved with an impulse sequence (an input shaper, docs/theory.md
+// §9): value(t) = Σ_i amplitudes[i] base(t − times[i]). The base is shared
+// (immutable), so copies are cheap and safe across threads. Build it with
+// shape() (input_shaper.hpp).
+struct Shaped {
+  std::shared_ptr<const ShapedBase> base;
+  std::vector<double> times;       // [s], the shaper's impulse times
+  std::vector<double> amplitudes;  // summing to 1
+};
+
+using TorqueProfile = std::variant<Constant, Step, BangBang, Sine, Table, Shaped>;
+
+struct ShapedBase {
+  TorqueProfile profile;
+};
+
+// τ = kp (θ_ref(t) − θ_joint) + kd (θ̇_ref(t) − θ̇_joint) + feedforward(t).
+// The reference is, by priority: `trajectory` (θ and θ̇ of column `joint`,
+// held at rest before its start and after its end), `reference` (a profile
+// θ_ref(t) with rate profile_rate()), else the constant `target` (θ̇_ref = 0:
+// τ = kp (target − θ) − kd θ̇). joint = -1 means "the joint this source
+// drives" (its position in the list of sources).
 struct JointPD {
   double kp = 0.0;      // [N m/rad], >= 0
   double kd = 0.0;      // [N m s/rad], >= 0
   double target = 0.0;  // [rad]
   std::optional<TorqueProfile> feedforward;
   int joint = -1;
+  std::optional<TorqueProfile> reference;             // θ_ref(t) [rad]
+  std::shared_ptr<const JointTrajectory> trajectory;  // θ_ref(t), θ̇_ref(t) of all joints
 };
 
-using TorqueInput = std::variant<Constant, Step, BangBang, Sine, Table, JointPD>;
+using TorqueInput = std::variant<Constant, Step, BangBang, Sine, Table, Shaped, JointPD>;
 
 // Value of a profile at time t.
 double profile_value(const TorqueProfile& profile, double t);
+// Time derivative of a profile at t (right derivative at a breakpoint):
+// 0 for Constant, Step and BangBang (the jumps are not differentiated), the
+// segment slope for Table (0 outside its times), exact for Sine and Shaped.
+double profile_rate(const TorqueProfile& profile, double t);
+// Breakpoints of a profile (see breakpoints() below).
+std::vector<double> profile_breakpoints(const TorqueProfile& profile);
+// Checks a profile's parameters (std::invalid_argument naming `name`.field).
+void validate_profile(const TorqueProfile& profile, const std::string& name);
+std::string describe_profile(const TorqueProfile& profile);
 // Value of a source at (t, q, q̇); q and q̇ are only read by JointPD, whose
 // joint must have been resolved (>= 0) and be < q.size().
 double torque_value(const TorqueInput& input, double t, const VectorRef& q, const VectorRef& qd);
@@ -85,10 +122,10 @@ void validate(const TorqueInput& input, const std::string& name, int n_joints = 
 // A short description, e.g. "BangBang(amplitude=1, switch_time=0.5, ...)".
 std::string describe(const TorqueInput& input);
 
-// The torques of all n joints of an arm: either one TorqueInput per joint
-// (evaluated in C++), or a function f(t, q, q̇, τ) that fills τ (used for a
-// Python callable; it may throw, and the exception propagates out of the
-// simulation).
+// The torques of all n joints of an arm: one TorqueInput per joint
+// (evaluated in C++), a StateFeedback acting on the whole state (C++), or a
+// function f(t, q, q̇, τ) that fills τ (used for a Python callable; it may
+// throw, and the exception propagates out of the simulation).
 class JointTorques {
  public:
   using Function = std::function<void(double t, const VectorRef& q, const VectorRef& qd,
@@ -97,17 +134,24 @@ class JointTorques {
   // One source per joint; a JointPD with joint = -1 is bound to its position.
   explicit JointTorques(std::vector<TorqueInput> inputs);
   JointTorques(int n_joints, Function function);
+  // A whole-arm state feedback (state_feedback.hpp); shared, immutable.
+  explicit JointTorques(std::shared_ptr<const StateFeedback> feedback);
   // Torques sampled at `times` (strictly increasing, K entries): values is
   // K × n, linear in between, held outside (one Table per joint).
   static JointTorques sampled(const std::vector<double>& times, const Eigen::Ref<const Eigen::MatrixXd>& values);
 
   int size() const { return n_joints_; }
   bool is_function() const { return static_cast<bool>(function_); }
+  bool is_state_feedback() const { return static_cast<bool>(feedback_); }
   const std::vector<TorqueInput>& inputs() const { return inputs_; }
+  const StateFeedback* state_feedback() const { return feedback_.get(); }
 
-  // Checks the parameters of every source for an arm with n_joints joints;
+  // Checks the parameters of every source for an arm with n_joints joints
+  // and dof coordinates (-1: not checked; a StateFeedback needs it);
   // `name` prefixes messages ("torques" gives "torques[1].switch_time ...").
-  void validate(int n_joints, const std::string& name = "torques") const;
+  void validate(int n_joints, const std::string& name = "torques", int dof = -1) const;
+  // One line per source (per joint, or one for a state feedback).
+  std::vector<std::string> describe() const;
   // τ at (t, q, q̇): n entries. No allocation for the C++ sources.
   void evaluate(double t, const VectorRef& q, const VectorRef& qd, Eigen::Ref<Eigen::VectorXd> tau) const;
   // Sorted, unique breakpoints of all sources strictly inside (t_begin, t_end).
@@ -117,6 +161,7 @@ class JointTorques {
   int n_joints_ = 0;
   std::vector<TorqueInput> inputs_;
   Function function_;
+  std::shared_ptr<const StateFeedback> feedback_;
 };
 
 }  // namespace flexarm

@@ -12,6 +12,7 @@ from .arm import Arm
 from .model_file import ModelFile, ModelFileError, load_model
 from .presets import list_presets, preset_path
 from ._core import BangBang, Constant, JointPD, Sine, Step, Table, output_times, stable_step
+from ._core import InputShaper, Shaped, StateFeedback
 from .simulation import Trajectory, simulate
 from .batch import SimulationError, simulate_batch
 from .sweep import sweep
@@ -19,6 +20,8 @@ from ._core import DlsResult, JointTrajectory, dls_ik, rigid_end_effector, rigid
 from .trajectories import TaskPath, joint_trajectory_from_path, line, out_and_back, piecewise_linear
 from .tracking import TrackingResult, track, tracking_step_limit
 from .study import StudyResult, study
+from .control import design_shaper, joint_pd_gain, lqr, vibration_modes
+from .analysis import sensor_matrix
 
 __version__ = "0.1.0"
 
@@ -65,4 +68,6 @@ __all__ = [
     "DlsResult", "JointTrajectory", "dls_ik", "rigid_end_effector", "rigid_jacobian", "two_link_ik",
     "two_link_ik_motion", "TaskPath", "joint_trajectory_from_path", "line", "out_and_back", "piecewise_linear",
     "TrackingResult", "track", "tracking_step_limit", "StudyResult", "study",
+    "InputShaper", "Shaped", "StateFeedback", "design_shaper", "joint_pd_gain", "lqr", "vibration_modes",
+    "sensor_matrix",
 ]

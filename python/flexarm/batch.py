@@ -25,7 +25,8 @@ from .simulation import Trajectory
 
 __all__ = ["simulate_batch", "SimulationError"]
 
-_PROFILES = (_core.Constant, _core.Step, _core.BangBang, _core.Sine, _core.Table, _core.JointPD)
+_PROFILES = (_core.Constant, _core.Step, _core.BangBang, _core.Sine, _core.Table, _core.Shaped, _core.JointPD,
+             _core.StateFeedback)
 
 
 class SimulationError(ValueError):
@@ -51,7 +52,8 @@ def _is_number(x: Any) -> bool:
 def _is_case_list(torques: Any) -> bool:
     """True when torques holds one torque set per case (see simulate_batch)."""
     return (isinstance(torques, (list, tuple)) and len(torques) > 0 and
-            all(isinstance(e, (list, tuple)) or (isinstance(e, np.ndarray) and e.ndim == 2) for e in torques))
+            all(isinstance(e, (list, tuple, _core.StateFeedback)) or (isinstance(e, np.ndarray) and e.ndim == 2)
+                for e in torques))
 
 
 def _check_not_callable(x: Any, name: str) -> None:
@@ -63,7 +65,9 @@ def _check_not_callable(x: Any, name: str) -> None:
 
 
 def _torque_set(torques: Any, n: int, times: np.ndarray, name: str) -> list:
-    """One case's torques as a list of n profile objects (arrays become Tables)."""
+    """One case's torques as a list of n profile objects (arrays become Tables), or a StateFeedback."""
+    if isinstance(torques, _core.StateFeedback):
+        return torques
     _check_not_callable(torques, name)
     K = len(times)
     if isinstance(torques, np.ndarray) and torques.ndim == 2:
@@ -73,8 +77,8 @@ def _torque_set(torques: Any, n: int, times: np.ndarray, name: str) -> list:
         values = np.asarray(torques, dtype=float)
         return [_core.Table(times, values[:, j]) for j in range(n)]
     if not isinstance(torques, (list, tuple)):
-        raise ValueError(f"{name} = {torques!r} is invalid: expected a list with one entry per joint ({n}) "
-                         "or a (K, n_links) array")
+        raise ValueError(f"{name} = {torques!r} is invalid: expected a list with one entry per joint ({n}), "
+                         "a (K, n_links) array or a StateFeedback")
     if len(torques) != n:
         raise ValueError(f"{name} has {len(torques)} entries: expected one per joint ({n})")
     out = []
@@ -93,7 +97,7 @@ def _torque_set(torques: Any, n: int, times: np.ndarray, name: str) -> list:
             column = None
         if column is None or column.ndim != 1:
             raise ValueError(f"{entry} = {e!r} is invalid: expected a number, a profile (Constant, Step, BangBang, "
-                             "Sine, Table, JointPD) or an array of torques at the output times")
+                             "Sine, Table, Shaped, JointPD) or an array of torques at the output times")
         if column.shape[0] != K:
             raise ValueError(f"{entry} has {column.shape[0]} samples: an array of torques must have one sample per "
                              f"output time ({K} here, see flexarm.output_times(t_end, dt, record_every))")
@@ -135,7 +139,7 @@ def simulate_batch(
 
     arms: one :class:`flexarm.Arm` for every case, or a list with one per case.
     torques: one torque set for every case (a list with one entry per joint, or a
-        (K, n_links) array, as for ``simulate``), or a list with one set per case.
+        (K, n_links) array, or a :class:`StateFeedback`, as for ``simulate``), or a list with one set per case.
         A list whose entries are all lists, tuples or 2-D arrays is read as one set
         per case; a sampled per-joint torque must therefore be a 1-D NumPy array.
         Python callables are refused (ValueError).

@@ -32,6 +32,7 @@ __all__ = [
     "plot_rigid_vs_flexible",
     "plot_mode_convergence",
     "plot_payload_sweep",
+    "plot_sensitivity",
 ]
 
 FIGURE_FORMATS = (".png", ".svg", ".pdf")
@@ -425,3 +426,42 @@ def plot_mode_convergence(table, path=None, title: str | None = None) -> Figure:
 def plot_payload_sweep(table, path=None, title: str | None = None) -> Figure:
     """Arm frequencies against payload mass (table of :func:`flexarm.analysis.payload_sweep`)."""
     return _table_plot(table, "payload [kg]", "payload mass [kg]", title or "Effect of the payload", path)
+
+
+def plot_sensitivity(shapers, frequencies_hz=None, damping_ratio: float = 0.0, design_hz: float | None = None,
+                     tolerance: float | None = None, path=None, title: str | None = None) -> Figure:
+    """Sensitivity curves V(f) (residual vibration ratio against frequency, docs/theory.md §9)
+    of one or several input shapers, in percent.
+
+    shapers: an :class:`flexarm.InputShaper`, a list of them, or a dict label → shaper.
+    frequencies_hz: the frequencies [Hz] (default 0.05–3× design_hz, or 0.05–3 Hz);
+    damping_ratio: of the mode; design_hz: marked by a vertical line; tolerance:
+    a horizontal line (e.g. EI's V).
+    """
+    if isinstance(shapers, Mapping):
+        items = list(shapers.items())
+    elif isinstance(shapers, (list, tuple)):
+        items = [(s.description, s) for s in shapers]
+    else:
+        items = [(shapers.description, shapers)]
+    if frequencies_hz is None:
+        top = 3.0 * design_hz if design_hz else 3.0
+        frequencies_hz = np.linspace(top / 60.0, top, 600)
+    f = np.asarray(frequencies_hz, dtype=float)
+    fig, ax = _figure(size=(7, 4))
+    a = ax[0, 0]
+    for label, s in items:
+        a.plot(f, 100.0 * np.asarray(s.sensitivity(f, damping_ratio)), label=label)
+    if design_hz:
+        a.axvline(design_hz, color="k", lw=0.8, ls="--", label="design frequency")
+    if tolerance:
+        a.axhline(100.0 * tolerance, color="C3", lw=0.8, ls=":", label=f"{100 * tolerance:g} %")
+    a.set_xlabel("frequency [Hz]")
+    a.set_ylabel("residual vibration [%]")
+    a.set_ylim(bottom=0)
+    a.legend()
+    if title:
+        a.set_title(title)
+    if path is not None:
+        save_figure(fig, path)
+    return fig

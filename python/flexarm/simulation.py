@@ -47,11 +47,13 @@ def simulate(
 
     arm: a :class:`flexarm.Arm`.
     torques: one entry per joint, each a profile (:class:`Constant`, :class:`Step`,
-        :class:`BangBang`, :class:`Sine`, :class:`Table`), a :class:`JointPD`
-        controller, a number (constant torque [N m]) or an array of K torques
+        :class:`BangBang`, :class:`Sine`, :class:`Table`, :class:`Shaped`), a
+        :class:`JointPD` controller (constant, profile or JointTrajectory target),
+        a number (constant torque [N m]) or an array of K torques
         sampled at the output times (:func:`flexarm.output_times`; linear in
         between). Also accepted: a (K, n_links) array of torques at the output
-        times, or a Python callable ``f(t, q, qd) -> tau`` (n_links values) —
+        times, a :class:`StateFeedback` (whole-arm law τ = τ_ff − K (x − x_ref),
+        in C++), or a Python callable ``f(t, q, qd) -> tau`` (n_links values) —
         the slow path, called from the integration loop.
     t_end: duration [s] (> 0). dt: the fixed step [s] (> 0) of ``"rk4"`` and
         ``"semi_implicit_euler"``; for ``"dopri5"`` (adaptive Dormand–Prince 5(4)

@@ -55,7 +55,11 @@ class InputShaper {
   // Residual vibration ratio V(f) of a mode of frequency f [Hz] and damping
   // ratio ζ driven by the shaped impulse (or step), relative to the
   // unshaped one (ω = 2πf, ω_d = ω√(1−ζ²), t_N the last impulse time):
-  //   V = exp(−ζωt_N) √((Σ A_i e^{ζωt_i} cos ω_d t_i)² + (Σ A_i e^{ζωt_i} sin ω_d t_i)²).
+  //   V = exp(−ζωt_N) √((Σ A_i e^{ζωt_i} cos ω_d t_i)² + (Σ A_i e^{ζωt_i} sin ω_d t_i)²),
+  // the standard percentage-vibration formula (Singer & Seering 1990): the
+  // shaped vibration amplitude at t_N over the unshaped one at t = 0. Compared
+  // at the same time after t_N, the ratio of amplitudes is V e^{ζωt_N}; for
+  // ζ = 0 the two agree.
   // frequencies > 0, 0 <= damping_ratio < 1.
   Eigen::VectorXd sensitivity(const Eigen::Ref<const Eigen::VectorXd>& frequencies_hz,
                               double damping_ratio = 0.0) const;

@@ -1,0 +1,217 @@
+"""Vibration control from the model (docs/theory.md §9, §15): which modes to
+shape, input-shaper design, LQR gains.
+
+The shapers, the shaped profiles, the reference-tracking :class:`JointPD` and
+the :class:`StateFeedback` law all run in C++ (``flexarm._core``); this module
+only reads the linearised model (``arm.linearize``) and designs.
+
+Which modes matter (:func:`vibration_modes`, used by :func:`design_shaper`):
+the oscillatory eigenvalues λ = −ζω ± iω√(1−ζ²) of the linearisation about q
+(x = (q, q̇), ``arm.linearize(q=q, tau=tau)``) —
+
+* with ``controllers`` (a list of :class:`JointPD`, one per joint, or a
+  :class:`StateFeedback`): of the closed loop A − B K, where a JointPD on
+  joint j contributes K[j, j] = kp and K[j, N + j] = kd (its target and
+  feed-forward do not change the linear dynamics about q);
+* without: of the free arm A (for an undamped arm without gravity these are
+  ``arm.natural_frequencies(q, joints="free")``; the joints' rigid-body
+  zero eigenvalues are dropped; link damping and hub friction give ζ).
+
+:func:`design_shaper` shapes, by default, every *lightly damped* one of them
+(ζ < ``max_damping``, default 0.2; optionally only those below
+``max_frequency_hz``): one shaper per mode, convolved. ``modes=`` chooses
+explicitly. Design at the configuration where the vibration matters (the end
+of a rest-to-rest move): the frequencies depend on q.
+"""
+
+from __future__ import annotations
+
+import numbers
+from typing import Any, Sequence
+
+import numpy as np
+import pandas as pd
+
+from . import _core
+
+__all__ = ["vibration_modes", "design_shaper", "lqr", "joint_pd_gain"]
+
+
+def _q(arm, q) -> np.ndarray:
+    if q is None:
+        return np.zeros(arm.dof)
+    v = np.asarray(q, dtype=float)
+    if v.ndim != 1 or v.shape[0] not in (arm.n_links, arm.dof) or not np.all(np.isfinite(v)):
+        raise ValueError(f"q = {q!r} is invalid: expected {arm.n_links} joint angles or {arm.dof} finite "
+                         "coordinates")
+    if v.shape[0] == arm.n_links:  # joint angles only: undeflected links
+        full = np.zeros(arm.dof)
+        full[:arm.n_links] = v
+        v = full
+    return v
+
+
+def _linearize(arm, q, tau):
+    A, B = arm.linearize(q=_q(arm, q), tau=tau)
+    return np.asarray(A, dtype=float), np.asarray(B, dtype=float)
+
+
+def joint_pd_gain(arm, controllers) -> np.ndarray:
+    """The gain K (n, 2N) of u = −K x equivalent, about a configuration, to
+    ``controllers``: a list with one entry per joint (a :class:`JointPD`
+    contributes kp at (j, j) and kd at (j, N + j) for its joint j; any other
+    entry, e.g. a profile, contributes nothing), or a :class:`StateFeedback`
+    (its K)."""
+    n, N = arm.n_links, arm.dof
+    if isinstance(controllers, _core.StateFeedback):
+        K = np.asarray(controllers.K, dtype=float)
+        if K.shape != (n, 2 * N):
+            raise ValueError(f"controllers.K has shape {K.shape}: expected (n_links, 2 dof) = ({n}, {2 * N})")
+        return K
+    if not isinstance(controllers, (list, tuple)) or len(controllers) != n:
+        raise ValueError(f"controllers = {controllers!r} is invalid: expected a list with one entry per joint ({n}) "
+                         "(JointPD for the controlled joints) or a StateFeedback")
+    K = np.zeros((n, 2 * N))
+    for i, c in enumerate(controllers):
+        if isinstance(c, _core.JointPD):
+            j = i if c.joint is None else int(c.joint)
+            if not 0 <= j < n:
+                raise ValueError(f"controllers[{i}].joint = {j} is invalid: expected 0 to {n - 1}")
+            K[i, j] += c.kp
+            K[i, N + j] += c.kd
+    return K
+
+
+def vibration_modes(arm, controllers=None, q=None, tau=None) -> pd.DataFrame:
+    """The oscillatory modes of the linearisation about q (see the module
+    docstring): a table sorted by frequency with columns ``frequency_hz``
+    (undamped natural frequency ω/2π [Hz]), ``damping_ratio`` ζ,
+    ``damped_frequency_hz`` and ``eigenvalue`` (the one with positive
+    imaginary part). ``controllers``: None (free arm), a list of JointPD (one
+    entry per joint) or a StateFeedback. q: joint angles (n) or full
+    coordinates (N); default the straight arm. tau: torque of the linearisation
+    (default zero)."""
+    A, B = _linearize(arm, q, tau)
+    if controllers is not None:
+        A = A - B @ joint_pd_gain(arm, controllers)
+    lam = np.linalg.eigvals(A)
+    scale = max(1.0, float(np.max(np.abs(lam)))) if lam.size else 1.0
+    lam = lam[lam.imag > 1e-9 * scale]
+    w = np.abs(lam)
+    order = np.argsort(w, kind="stable")
+    lam, w = lam[order], w[order]
+    zeta = np.clip(-lam.real / w, -1.0, 1.0) if w.size else w
+    return pd.DataFrame({"frequency_hz": w / (2 * np.pi), "damping_ratio": zeta,
+                         "damped_frequency_hz": lam.imag / (2 * np.pi), "eigenvalue": lam})
+
+
+def design_shaper(arm, kind: str = "zvd", controllers=None, q=None, modes=None, max_damping: float = 0.2,
+                  tolerance: float = 0.05, max_frequency_hz: float | None = None, tau=None) -> _core.InputShaper:
+    """An input shaper for the modes of the arm that matter (docs/theory.md §9, §15).
+
+    kind: "zv", "zvd", "zvdd" or "ei" (tolerance: EI's tolerable vibration).
+    controllers: None (shape for the free arm's modes), a list of :class:`JointPD`
+        (one entry per joint: the closed loop's modes) or a :class:`StateFeedback`.
+    q: configuration of the linearisation (joint angles or full coordinates; default
+        the straight arm). Use the end of the move.
+    modes: None — every lightly damped mode (damping ratio < max_damping, and
+        frequency <= max_frequency_hz when given) of :func:`vibration_modes`;
+        or a list whose entries are ints (row indices into that table, sorted by
+        frequency), floats (a frequency [Hz], undamped) or (frequency_hz,
+        damping_ratio) pairs.
+    Returns one shaper per chosen mode, convolved (:meth:`InputShaper.convolve`).
+    Raises ValueError when no mode is chosen.
+    """
+    if not isinstance(kind, str):
+        raise ValueError(f"kind = {kind!r} is invalid: expected one of 'zv', 'zvd', 'zvdd', 'ei'")
+    if not (isinstance(max_damping, numbers.Real) and 0.0 < max_damping <= 1.0):
+        raise ValueError(f"max_damping = {max_damping!r} is invalid: expected a damping ratio in (0, 1]")
+    if max_frequency_hz is not None and not (isinstance(max_frequency_hz, numbers.Real) and max_frequency_hz > 0):
+        raise ValueError(f"max_frequency_hz = {max_frequency_hz!r} is invalid: expected a frequency > 0 [Hz] or None")
+    chosen: list[tuple[float, float]] = []
+    table = None
+    if modes is None:
+        table = vibration_modes(arm, controllers, q, tau)
+        for f, z in zip(table["frequency_hz"], table["damping_ratio"]):
+            if z < max_damping and (max_frequency_hz is None or f <= max_frequency_hz):
+                chosen.append((float(f), max(0.0, float(z))))
+        if not chosen:
+            raise ValueError(f"no lightly damped mode (damping ratio < max_damping = {max_damping:g}"
+                             + (f", frequency <= {max_frequency_hz:g} Hz" if max_frequency_hz else "")
+                             + ") at this configuration: pass modes=[...] explicitly or raise max_damping")
+    else:
+        if isinstance(modes, (numbers.Real, tuple)) and not isinstance(modes, bool):
+            modes = [modes]
+        if not isinstance(modes, (list, np.ndarray)) or len(modes) == 0:
+            raise ValueError(f"modes = {modes!r} is invalid: expected a non-empty list of mode indices, "
+                             "frequencies [Hz] or (frequency_hz, damping_ratio) pairs")
+        for k, m in enumerate(modes):
+            if isinstance(m, (numbers.Integral, np.integer)) and not isinstance(m, bool):
+                if table is None:
+                    table = vibration_modes(arm, controllers, q, tau)
+                if not 0 <= int(m) < len(table):
+                    raise ValueError(f"modes[{k}] = {m} is invalid: expected an index from 0 to {len(table) - 1} "
+                                     "into flexarm.vibration_modes(arm, controllers, q)")
+                chosen.append((float(table["frequency_hz"].iloc[int(m)]),
+                               max(0.0, float(table["damping_ratio"].iloc[int(m)]))))
+            elif isinstance(m, numbers.Real) and not isinstance(m, bool):
+                chosen.append((float(m), 0.0))
+            elif isinstance(m, (tuple, list)) and len(m) == 2:
+                chosen.append((float(m[0]), float(m[1])))
+            else:
+                raise ValueError(f"modes[{k}] = {m!r} is invalid: expected a mode index (int), a frequency [Hz] "
+                                 "(float) or a (frequency_hz, damping_ratio) pair")
+    shaper = None
+    for f, z in chosen:
+        s = _core.InputShaper(kind, f, z, tolerance)
+        shaper = s if shaper is None else shaper.convolve(s)
+    return shaper
+
+
+def _square(name: str, M, size: int) -> np.ndarray:
+    a = np.asarray(M, dtype=float)
+    if a.ndim == 0:
+        a = np.full(size, float(a))
+    if a.ndim == 1:
+        if a.shape[0] != size:
+            raise ValueError(f"{name} has {a.shape[0]} diagonal entries: expected {size}")
+        a = np.diag(a)
+    if a.shape != (size, size):
+        raise ValueError(f"{name} has shape {a.shape}: expected ({size}, {size}) (or its {size} diagonal entries)")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} has non-finite entries")
+    if not np.allclose(a, a.T, rtol=1e-10, atol=1e-12 * max(1.0, np.abs(a).max())):
+        raise ValueError(f"{name} is not symmetric: expected a symmetric weight matrix")
+    return 0.5 * (a + a.T)
+
+
+def lqr(arm, Q, R, q=None, tau=None) -> np.ndarray:
+    """LQR gain K (n_links, 2 dof) for x = (q − q0, q̇) of the linearisation about q
+    (``arm.linearize``): minimises ∫ xᵀQx + uᵀRu dt with u = −K x, from the
+    continuous algebraic Riccati equation (scipy.linalg.solve_continuous_are).
+
+    Q: (2N, 2N) symmetric positive semi-definite, or its 2N diagonal entries.
+    R: (n, n) symmetric positive definite, its n diagonal entries, or a number.
+    q: joint angles (n) or coordinates (N) of the linearisation (default the
+    straight arm); tau: its torque (default zero). Use with
+    ``StateFeedback(K, reference=x_target)``.
+    """
+    from scipy import linalg
+
+    N, n = arm.dof, arm.n_links
+    Qm = _square("Q", Q, 2 * N)
+    Rm = _square("R", R, n)
+    if np.linalg.eigvalsh(Qm).min() < -1e-10 * max(1.0, np.abs(Qm).max()):
+        raise ValueError("Q is not positive semi-definite: expected state weights >= 0")
+    if np.linalg.eigvalsh(Rm).min() <= 0.0:
+        raise ValueError("R is not positive definite: expected torque weights > 0")
+    A, B = _linearize(arm, q, tau)
+    try:
+        P = linalg.solve_continuous_are(A, B, Qm, Rm)
+    except (np.linalg.LinAlgError, ValueError) as err:
+        raise ValueError(f"lqr: the Riccati equation has no stabilising solution ({err}); weight every mode in Q "
+                         "(e.g. a positive diagonal) so that the system is detectable") from None
+    K = np.linalg.solve(Rm, B.T @ P)
+    if not np.all(np.isfinite(K)):
+        raise ValueError("lqr: the Riccati solution is not finite; check the weights Q and R")
+    return K

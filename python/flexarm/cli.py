@@ -620,6 +620,64 @@ def report(model, out_path, torque_options, t_end, dt, method, signal, convergen
     _note(quiet, f"wrote {out_path}")
 
 
+def _numbers(option: str, text: str | None, count: int, what: str):
+    """Comma-separated numbers: `count` of them, or one for every joint."""
+    if text is None:
+        return None
+    try:
+        values = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise InputError(f"{option} {text!r}: expected {count} comma-separated numbers ({what})") from None
+    if len(values) == 1 and option != "--move":
+        values = values * count
+    if len(values) != count or not all(np.isfinite(values)):
+        raise InputError(f"{option} has {len(values)} values: expected {count} finite numbers ({what})")
+    return np.array(values)
+
+
+@cli.command()
+@click.argument("model")
+@click.option("--move", "move_text", required=True, metavar="θ1,θ2,...",
+              help="Target joint angles [rad] of the rest-to-rest move from the straight arm.")
+@click.option("--shaper", "kind", type=click.Choice(["zv", "zvd", "zvdd", "ei"]), default="zvd", show_default=True,
+              help="Input shaper designed on the closed loop's lightly damped modes at the target.")
+@click.option("--kp", "kp_text", metavar="KP[,KP...]",
+              help="Joint PD stiffness [N m/rad], one value or one per joint (default: bandwidth a quarter of "
+                   "the first free-arm frequency).")
+@click.option("--kd", "kd_text", metavar="KD[,KD...]", help="Joint PD damping [N m s/rad], one or one per joint.")
+@click.option("--lqr", "with_lqr", is_flag=True, help="Also run an LQR state feedback on the linearisation.")
+@click.option("--duration", type=float, default=20.0, show_default=True, help="Simulated time [s].")
+@click.option("--settle-band", type=float, default=0.02, show_default=True,
+              help="Move time: every joint within this fraction of the largest |move| of its target.")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
+              help="Directory for the figure shape.png and the table shape.csv.")
+@_format_option
+@_quiet_option
+@_input_errors
+def shape(model, move_text, kind, kp_text, kd_text, with_lqr, duration, settle_band, out_dir, fmt, quiet):
+    """Unshaped step vs shaped (and LQR) rest-to-rest moves under joint PD: move time, peak torque,
+    peak and residual tip deflection."""
+    from .control import compare_moves, plot_moves
+
+    quiet = _is_quiet(quiet)
+    m = _load(model)
+    n = m.arm.n_links
+    move = _numbers("--move", move_text, n, "target joint angles [rad]")
+    kp = _numbers("--kp", kp_text, n, "N m/rad")
+    kd = _numbers("--kd", kd_text, n, "N m s/rad")
+    if kp is not None and np.any(kp < 0) or kd is not None and np.any(kd < 0):
+        raise InputError("--kp/--kd: expected gains >= 0")
+    with _Progress(quiet, "simulating"):
+        table, trajectories, shaper = compare_moves(m.arm, move, kind, kp, kd, with_lqr, duration, settle_band)
+    _note(quiet, f"shaper: {shaper!r}")
+    _echo_table(table, fmt, f"# {m.name}: rest-to-rest move to ({', '.join(f'{x:g}' for x in move)}) rad", quiet)
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        plot_moves(trajectories, move, out_dir / "shape.png")
+        table.to_csv(out_dir / "shape.csv", index=False)
+        _note(quiet, f"wrote {out_dir / 'shape.png'} and {out_dir / 'shape.csv'}")
+
+
 def main(argv: list[str] | None = None) -> None:
     """Console script entry point ``flexarm``."""
     cli.main(args=argv, prog_name="flexarm")

@@ -34,7 +34,7 @@ import pandas as pd
 
 from . import _core
 
-__all__ = ["vibration_modes", "design_shaper", "lqr", "joint_pd_gain"]
+__all__ = ["vibration_modes", "design_shaper", "lqr", "joint_pd_gain", "default_pd_gains", "compare_moves", "plot_moves"]
 
 
 def _q(arm, q) -> np.ndarray:
@@ -215,3 +215,118 @@ def lqr(arm, Q, R, q=None, tau=None) -> np.ndarray:
     if not np.all(np.isfinite(K)):
         raise ValueError("lqr: the Riccati solution is not finite; check the weights Q and R")
     return K
+
+
+def default_pd_gains(arm, q=None, fraction: float = 0.25, damping_ratio: float = 0.7):
+    """Joint PD gains with a bandwidth well below the first flexible mode: for joint i,
+    kp_i = M_ii (2π f_c)², kd_i = 2 ζ M_ii (2π f_c), f_c = fraction × the lowest
+    free-arm natural frequency at q, M_ii the diagonal of the mass matrix at q
+    (each joint as if alone). Returns (kp, kd), each (n,)."""
+    qv = _q(arm, q)
+    f1 = float(np.min(arm.natural_frequencies(qv, joints="free")))
+    w = 2 * np.pi * fraction * f1
+    m = np.diag(np.asarray(arm.mass_matrix(qv)))[:arm.n_links]
+    return m * w**2, 2 * damping_ratio * m * w
+
+
+def compare_moves(arm, move, kind: str = "zvd", kp=None, kd=None, with_lqr: bool = False,
+                  duration: float = 20.0, settle_band: float = 0.02, residual_window: float | None = None,
+                  lqr_weights=(10.0, 1000.0, 0.0), dt: float | None = None):
+    """Rest-to-rest move from the straight arm to joint angles ``move`` (n), three ways:
+
+    * "step": a joint PD per joint (kp, kd; default :func:`default_pd_gains`) with a
+      step reference;
+    * "<kind>": the same PD with the step reference shaped by
+      ``design_shaper(arm, kind, controllers, q=move)``;
+    * "lqr" (with_lqr): ``StateFeedback(lqr(arm, Q, I, q=move), reference=(move, 0))``,
+      Q = diag(lqr_weights[0] on the joint angles, [1] on the modal coordinates,
+      [2] on all rates).
+
+    Each runs for ``duration`` [s] with RK4 at half the arm's stable step (smaller if
+    the closed loop needs it). Returns (table, trajectories, shaper): the table has per
+    case the move time [s] (after which every joint stays within settle_band × |Δθ_max|
+    of its target), the peak |torque| per joint [N m], the peak and the residual
+    (over the last residual_window s, default a quarter of the duration) |tip
+    deflection| per link [mm].
+    """
+    from .simulation import simulate
+
+    n, N = arm.n_links, arm.dof
+    target = np.asarray(move, dtype=float)
+    if target.shape != (n,) or not np.all(np.isfinite(target)):
+        raise ValueError(f"move = {move!r} is invalid: expected {n} finite joint angles [rad]")
+    if not np.any(target != 0.0):
+        raise ValueError("move is all zeros: expected a move away from the straight arm")
+    if not (np.isfinite(duration) and duration > 0):
+        raise ValueError(f"duration = {duration!r} is invalid: expected a positive time [s]")
+    if not (0 < settle_band < 1):
+        raise ValueError(f"settle_band = {settle_band!r} is invalid: expected a fraction in (0, 1)")
+    gains = default_pd_gains(arm, target)
+    kp = gains[0] if kp is None else np.broadcast_to(np.asarray(kp, dtype=float), (n,))
+    kd = gains[1] if kd is None else np.broadcast_to(np.asarray(kd, dtype=float), (n,))
+    window = duration / 4 if residual_window is None else float(residual_window)
+    if not 0 < window <= duration:
+        raise ValueError(f"residual_window = {residual_window!r} is invalid: expected 0 < window <= duration")
+    controllers = [_core.JointPD(float(kp[i]), float(kd[i])) for i in range(n)]
+    shaper = design_shaper(arm, kind, controllers, q=target)
+    A, B = _linearize(arm, target, None)
+
+    def step_for(K):
+        lam = np.abs(np.linalg.eigvals(A - B @ K)).max()
+        limit = 0.5 * _core.stable_step(arm)
+        return min(limit, 1.5 / lam) if dt is None else float(dt)
+
+    K_pd = joint_pd_gain(arm, controllers)
+    cases = {"step": [_core.JointPD(float(kp[i]), float(kd[i]), target=_core.Step(float(target[i])))
+                      for i in range(n)],
+             kind: [_core.JointPD(float(kp[i]), float(kd[i]), target=shaper.shape(_core.Step(float(target[i]))))
+                    for i in range(n)]}
+    steps = {"step": step_for(K_pd), kind: step_for(K_pd)}
+    if with_lqr:
+        qh, qf, qr = lqr_weights
+        Q = np.diag([qh] * n + [qf] * (N - n) + [qr] * N)
+        K = lqr(arm, Q, np.eye(n), q=target)
+        x_ref = np.zeros(2 * N)
+        x_ref[:n] = target
+        cases["lqr"] = _core.StateFeedback(K, reference=x_ref)
+        steps["lqr"] = step_for(K)
+    trajectories, rows = {}, []
+    for name, torques in cases.items():
+        tr = simulate(arm, torques, duration, steps[name])
+        trajectories[name] = tr
+        err = np.abs(tr.hub_angles - target[None, :])
+        outside = np.nonzero(np.any(err > settle_band * np.abs(target).max(), axis=1))[0]
+        move_time = 0.0 if outside.size == 0 else float(tr.t[min(outside[-1] + 1, len(tr.t) - 1)])
+        if outside.size and outside[-1] == len(tr.t) - 1:
+            move_time = float("nan")  # not settled within the duration
+        late = tr.t >= duration - window
+        row = {"case": name, "move time [s]": move_time}
+        for i in range(n):
+            row[f"peak |tau[{i}]| [N m]"] = float(np.abs(tr.tau[:, i]).max())
+        for i in range(n):
+            row[f"peak |tip[{i}]| [mm]"] = 1e3 * float(np.abs(tr.tip_deflections[:, i]).max())
+        for i in range(n):
+            row[f"residual |tip[{i}]| [mm]"] = 1e3 * float(np.abs(tr.tip_deflections[late, i]).max())
+        rows.append(row)
+    return pd.DataFrame(rows), trajectories, shaper
+
+
+def plot_moves(trajectories: dict, move=None, path=None):
+    """Hub angles and tip deflections of the cases of :func:`compare_moves`."""
+    from .plots import _figure, save_figure
+
+    fig, ax = _figure(2, 1, size=(7.5, 6.0), sharex=True)
+    for k, (name, tr) in enumerate(trajectories.items()):
+        for i in range(tr.n_links):
+            ls = ["-", "--", ":", "-."][i % 4]
+            ax[0, 0].plot(tr.t, np.degrees(tr.hub_angles[:, i]), color=f"C{k}", ls=ls,
+                          label=f"{name} θ{i + 1}")
+            ax[1, 0].plot(tr.t, 1e3 * tr.tip_deflections[:, i], color=f"C{k}", ls=ls, label=f"{name} tip {i + 1}")
+    ax[0, 0].set_ylabel("hub angle [deg]")
+    ax[1, 0].set_ylabel("tip deflection [mm]")
+    ax[1, 0].set_xlabel("time [s]")
+    ax[0, 0].legend(ncol=3, fontsize=8)
+    ax[1, 0].legend(ncol=3, fontsize=8)
+    if path is not None:
+        save_figure(fig, path)
+    return fig

@@ -360,3 +360,35 @@ def test_sensor_matrices_against_the_nonlinear_kinematics(deluca):
         fa.sensor_matrix(deluca, "strain", link=0, x=0.1)
     with pytest.raises(ValueError, match="sensor"):
         fa.sensor_matrix(deluca, "torque")
+
+
+# ---------------------------------------------------------------------------
+# flexarm shape
+# ---------------------------------------------------------------------------
+
+
+def test_cli_shape_table_figure_and_errors(tmp_path):
+    from click.testing import CliRunner
+
+    from flexarm.cli import cli
+
+    args = ["shape", "deluca-siciliano-1991", "--move", "0.5,-0.3", "--kp", "2,0.5", "--kd", "0.8,0.1",
+            "--duration", "12", "--lqr", "--format", "csv", "--out", str(tmp_path), "-q"]
+    result = CliRunner().invoke(cli, args, catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    import io
+
+    import pandas as pd
+
+    table = pd.read_csv(io.StringIO(result.output))
+    assert list(table["case"]) == ["step", "zvd", "lqr"]
+    res = table.set_index("case")
+    for i in range(2):
+        col = f"residual |tip[{i}]| [mm]"
+        assert res.loc["zvd", col] * 50 < res.loc["step", col]
+    assert (tmp_path / "shape.png").stat().st_size > 0
+    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "shape.csv"), table)
+    bad = CliRunner().invoke(cli, ["shape", "deluca-siciliano-1991", "--move", "0.5"])
+    assert bad.exit_code == 2 and "--move" in bad.output
+    bad = CliRunner().invoke(cli, ["shape", "deluca-siciliano-1991", "--move", "0.5,0.1", "--kp", "-1"])
+    assert bad.exit_code == 2

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
+#include <type_traits>
 
 #include "flexarm/joint_trajectory.hpp"
 #include "flexarm/state_feedback.hpp"
@@ -44,10 +45,14 @@ struct ProfileValue {
   }
   double operator()(const Table& table) const { return table_value(table, t); }
   double operator()(const Shaped& sh) const {
-    double v = 0.0;
-    for (std::size_t i = 0; i < sh.times.size(); ++i)
-      v += sh.amplitudes[i] * std::visit(ProfileValue{t - sh.times[i]}, sh.base->profile);
-    return v;
+    // One dispatch on the base's type, then the impulses.
+    return std::visit(
+        [&](const auto& base) {
+          double v = 0.0;
+          for (std::size_t i = 0; i < sh.times.size(); ++i) v += sh.amplitudes[i] * ProfileValue{t - sh.times[i]}(base);
+          return v;
+        },
+        sh.base->profile);
   }
 };
 
@@ -71,10 +76,18 @@ struct ProfileRate {
   }
   double operator()(const Table& table) const { return table_rate(table, t); }
   double operator()(const Shaped& sh) const {
-    double v = 0.0;
-    for (std::size_t i = 0; i < sh.times.size(); ++i)
-      v += sh.amplitudes[i] * std::visit(ProfileRate{t - sh.times[i]}, sh.base->profile);
-    return v;
+    return std::visit(
+        [&](const auto& base) {
+          using B = std::decay_t<decltype(base)>;
+          if constexpr (std::is_same_v<B, Constant> || std::is_same_v<B, Step> || std::is_same_v<B, BangBang>) {
+            return 0.0;  // piecewise constant: so is every shifted copy
+          } else {
+            double v = 0.0;
+            for (std::size_t i = 0; i < sh.times.size(); ++i) v += sh.amplitudes[i] * ProfileRate{t - sh.times[i]}(base);
+            return v;
+          }
+        },
+        sh.base->profile);
   }
 };
 

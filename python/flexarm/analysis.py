@@ -439,7 +439,7 @@ def state_space(arm, q=None, tau=None, outputs: str = "state") -> dict[str, np.n
     tip values φ_ij(l_i) of the solved modes).
     Returns {"A", "B", "C", "D", "state_names", "output_names"}.
     """
-    A, B = arm.linearize(q, tau)
+    A, B = arm.linearize(q=q, tau=tau)
     A, B = np.asarray(A, dtype=float), np.asarray(B, dtype=float)
     N, n = arm.dof, arm.n_links
     names = [f"q[{k}]" for k in range(N)] + [f"qd[{k}]" for k in range(N)]

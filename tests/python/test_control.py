@@ -392,3 +392,15 @@ def test_cli_shape_table_figure_and_errors(tmp_path):
     assert bad.exit_code == 2 and "--move" in bad.output
     bad = CliRunner().invoke(cli, ["shape", "deluca-siciliano-1991", "--move", "0.5,0.1", "--kp", "-1"])
     assert bad.exit_code == 2
+
+
+def test_plot_sensitivity_draws_the_curves(tmp_path):
+    from flexarm.plots import plot_sensitivity
+
+    zv, ei = fa.InputShaper("zv", 1.0), fa.InputShaper("ei", 1.0)
+    f = np.linspace(0.5, 1.5, 101)
+    fig = plot_sensitivity({"ZV": zv, "EI": ei}, f, design_hz=1.0, tolerance=0.05, path=tmp_path / "s.png")
+    lines = fig.axes[0].get_lines()
+    np.testing.assert_allclose(lines[0].get_ydata(), 100 * zv.sensitivity(f))
+    np.testing.assert_allclose(lines[1].get_ydata(), 100 * ei.sensitivity(f))
+    assert (tmp_path / "s.png").stat().st_size > 0

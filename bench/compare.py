@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """flexarm against what a user would write without it: the same assumed-mode
-model (MODEL.md) in plain NumPy/SciPy, integrated by scipy.integrate.solve_ivp.
+model (docs/theory.md) in plain NumPy/SciPy, integrated by scipy.integrate.solve_ivp.
 
-The baseline (class NumpyArm below) is written from MODEL.md alone, the way a
+The baseline (class NumpyArm below) is written from docs/theory.md alone, the way a
 careful user would: mode shapes from scipy.optimize.brentq on the frequency
 equation (§5) with the 2×2 tip system's null space for (A, B); the mass
 matrix by Gauss–Legendre quadrature of the kinematic Jacobians (§3, §4); the
@@ -68,12 +68,12 @@ def flexarm_torques():
 
 
 # ---------------------------------------------------------------------------
-# The baseline: plain NumPy/SciPy from MODEL.md
+# The baseline: plain NumPy/SciPy from docs/theory.md
 # ---------------------------------------------------------------------------
 
 
 class BeamModes:
-    """Modes of a clamped beam with tip mass ML and tip inertia JL (MODEL.md §5)."""
+    """Modes of a clamped beam with tip mass ML and tip inertia JL (docs/theory.md §5)."""
 
     def __init__(self, l, rho, EI, count, ML, JL, quad_points=24):
         self.l, self.rho, self.EI, self.ML, self.JL = l, rho, EI, ML, JL
@@ -137,7 +137,7 @@ class NumpyArm:
         self.n, self.m = n, MODES
         self.N = n + n * MODES
         mp, Jp = PAYLOAD
-        # Tip bodies (MODEL.md §5 defaults): link 0 sees hub 1, link 1 and the payload.
+        # Tip bodies (docs/theory.md §5 defaults): link 0 sees hub 1, link 1 and the payload.
         ML0 = HUBS[1][0] + RHO * LENGTH + mp
         JL0 = HUBS[1][1] + RHO * LENGTH ** 3 / 3.0 + mp * LENGTH ** 2 + Jp
         self.modes = [BeamModes(LENGTH, RHO, EI, MODES, ML0, JL0), BeamModes(LENGTH, RHO, EI, MODES, mp, Jp)]

@@ -81,7 +81,7 @@ void bind_arm(py::module_& m) {
       .def(py::pickle([](const Payload& p) { return py::make_tuple(p.mass, p.inertia); },
                       [](const py::tuple& t) { return Payload{t[0].cast<double>(), t[1].cast<double>()}; }));
 
-  py::class_<BoundArm>(m, "Arm", py::dynamic_attr(), R"(Planar n-link arm with flexible links (MODEL.md).
+  py::class_<BoundArm>(m, "Arm", py::dynamic_attr(), R"(Planar n-link arm with flexible links (docs/theory.md).
 
 Arm(links, hubs, payload=Payload(), gravity=(0.0, 0.0), geometric_stiffening=True): one Hub per link.
 Generalised coordinates q = (θ_0..θ_{n-1}, δ of link 0, ..., δ of link n-1),
@@ -125,7 +125,7 @@ assumed-mode model. Immutable after construction.)")
       .def("default_tip_body", [](const BoundArm& a, int i) {
              if (i < 0 || i >= a.model.n_links()) throw py::index_error("link " + std::to_string(i) + " out of range");
              return py::make_tuple(a.model.default_tip_mass(i), a.model.default_tip_inertia(i));
-           }, py::arg("link"), "(M_L, J_L) of MODEL.md §5 for a link, before any override.")
+           }, py::arg("link"), "(M_L, J_L) of docs/theory.md §5 for a link, before any override.")
       .def("mass_matrix", [](BoundArm& a, const py::object& q) {
              Eigen::MatrixXd M(a.model.dof(), a.model.dof());
              mass_matrix(a.model, a.ws, as_vector(q, "q", a.model.dof()), M);
@@ -135,7 +135,7 @@ assumed-mode model. Immutable after construction.)")
              Eigen::VectorXd h(a.model.dof());
              coriolis_centrifugal(a.model, a.ws, as_vector(q, "q", a.model.dof()), as_vector(qd, "qd", a.model.dof()), h);
              return h;
-           }, py::arg("q"), py::arg("qd"), "h(q, q̇) of MODEL.md §4, shape (N,).")
+           }, py::arg("q"), py::arg("qd"), "h(q, q̇) of docs/theory.md §4, shape (N,).")
       .def("gravity_forces", [](BoundArm& a, const py::object& q) {
              Eigen::VectorXd G(a.model.dof());
              gravity_forces(a.model, a.ws, as_vector(q, "q", a.model.dof()), G);

@@ -35,7 +35,7 @@ root count (Wittrick–Williams), so none is skipped or repeated, and refined by
 Brent's method to full double precision. ω_j = λ_j² √(EI/(ρ l⁴)).)");
   m.def("frequency_equation", &frequency_equation, py::arg("lam"), py::arg("mass_ratio") = 0.0,
         py::arg("inertia_ratio") = 0.0,
-        "The dimensionless frequency equation of MODEL.md §5 divided by cosh(λ).");
+        "The dimensionless frequency equation of docs/theory.md §5 divided by cosh(λ).");
   m.def("count_roots_below", &count_roots_below, py::arg("lam"), py::arg("mass_ratio") = 0.0,
         py::arg("inertia_ratio") = 0.0,
         "Number of roots of the frequency equation strictly below λ (Wittrick–Williams count).");
@@ -46,7 +46,7 @@ Brent's method to full double precision. ω_j = λ_j² √(EI/(ρ l⁴)).)");
 length [m], mass_per_length ρ [kg/m], flexural_rigidity EI [N m²], modes (0 = rigid),
 damping_ratio: one modal damping ratio ζ for every mode or a list of `modes` values,
 tip_mass [kg] / tip_inertia [kg m²]: override the tip body the mode shapes see
-(default: everything beyond the next joint in the straight arm, MODEL.md §5).)")
+(default: everything beyond the next joint in the straight arm, docs/theory.md §5).)")
       .def(py::init([](double length, double mass_per_length, double flexural_rigidity, int modes,
                        py::object damping_ratio, std::optional<double> tip_mass,
                        std::optional<double> tip_inertia) {
@@ -93,7 +93,7 @@ tip_mass [kg] / tip_inertia [kg m²]: override the tip body the mode shapes see
                std::to_string(l.flexural_rigidity) + ", modes=" + std::to_string(l.modes) + ")";
       });
 
-  py::class_<LinkModes>(m, "LinkModes", R"(Solved modes of one link with its tip body (MODEL.md §5).
+  py::class_<LinkModes>(m, "LinkModes", R"(Solved modes of one link with its tip body (docs/theory.md §5).
 
 Shapes are normalised to unit modal mass including the tip body, φ_j(l) > 0.)")
       .def(py::init<const Link&, double, double, bool>(), py::arg("link"), py::arg("tip_mass") = 0.0,

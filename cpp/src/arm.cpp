@@ -72,7 +72,7 @@ Arm::Arm(std::vector<Link> links, std::vector<Hub> hubs, Payload payload, Eigen:
   }
 }
 
-// MODEL.md §5: everything beyond joint i+1 in the straight arm, as a point
+// docs/theory.md §5: everything beyond joint i+1 in the straight arm, as a point
 // mass with rotary inertia about joint i+1.
 double Arm::default_tip_mass(int i) const {
   const int n = n_links();

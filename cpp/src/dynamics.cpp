@@ -1,4 +1,4 @@
-// Equations of motion of MODEL.md §4; the method is described in dynamics.hpp.
+// Equations of motion of docs/theory.md §4; the method is described in dynamics.hpp.
 //
 // Notation per link i: frame angle α_i, rotation R_i = R(α_i), joint r_i,
 // normal n_i = R_i e_y; modal integrals c_j = ∫ρφ_j, d_j = ∫ρxφ_j,
@@ -288,7 +288,7 @@ void inertial_forces_impl(const Arm& arm, Workspace& ws, const VectorRef& q, con
   if (arm.geometric_stiffening())
     return stiffened_inertial_forces(arm, ws, q, qd, qdd, with_gravity, frames_ready, out);
   const int n = arm.n_links();
-  // Forward pass: frames, joint velocities and accelerations (MODEL.md §3).
+  // Forward pass: frames, joint velocities and accelerations (docs/theory.md §3).
   double alpha = 0.0, ad = 0.0, add = 0.0;
   Eigen::Vector2d r = Eigen::Vector2d::Zero(), v = Eigen::Vector2d::Zero();
   // A uniform gravity field is the same as accelerating the base by −g.

@@ -1,4 +1,4 @@
-// Mode solver of MODEL.md §5. See modes.hpp for the method.
+// Mode solver of docs/theory.md §5. See modes.hpp for the method.
 #include "flexarm/modes.hpp"
 
 #include <Eigen/SVD>
@@ -305,7 +305,7 @@ LinkModes::LinkModes(const Link& link, double tip_mass, double tip_inertia, bool
       wq[p * GaussRule::n + i] = 0.5 * h * g.w[i];
     }
 
-  // Normalise: unit modal mass with the tip body, φ(l) > 0 (MODEL.md §5).
+  // Normalise: unit modal mass with the tip body, φ(l) > 0 (docs/theory.md §5).
   for (int j = 0; j < m; ++j) {
     double mass = 0.0;
     for (int k = 0; k < q; ++k) {

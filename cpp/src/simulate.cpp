@@ -13,7 +13,7 @@ namespace flexarm {
 
 namespace {
 
-// M q̈ = B τ(t, q, q̇) − h − K q − D q̇ − G (MODEL.md §4), inputs checked once.
+// M q̈ = B τ(t, q, q̇) − h − K q − D q̇ − G (docs/theory.md §4), inputs checked once.
 class ArmSystem final : public SecondOrderSystem {
  public:
   ArmSystem(const Arm& arm, Workspace& ws, const JointTorques& torques)

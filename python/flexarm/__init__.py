@@ -28,7 +28,7 @@ __version__ = "0.1.0"
 
 
 def link_modes(link: Link, tip_mass: float = 0.0, tip_inertia: float = 0.0) -> LinkModes:
-    """Solve the modes of one link with a tip body (MODEL.md §5).
+    """Solve the modes of one link with a tip body (docs/theory.md §5).
 
     link: a :class:`Link` (its ``modes`` sets how many); tip_mass M_L [kg] and
     tip_inertia J_L [kg m²] at x = l. Returns a :class:`LinkModes` with

@@ -120,7 +120,7 @@ def _recorded(tr: TrajectoryData, name: str, shape: tuple[int, int]) -> np.ndarr
 
 
 def tip_deflections(arm, traj) -> np.ndarray:
-    """w_i(l_i) of every link along a trajectory [m], shape (K, n) (MODEL.md §6)."""
+    """w_i(l_i) of every link along a trajectory [m], shape (K, n) (docs/theory.md §6)."""
     tr = as_trajectory(traj)
     rec = _recorded(tr, "tip_deflections", (tr.t.size, arm.n_links))
     if rec is not None:
@@ -565,7 +565,7 @@ def state_space(arm, q=None, tau=None, outputs: str = "state") -> dict[str, np.n
 
     x = (q − q0, q̇) (2N), u = τ − τ0 (n) (``arm.linearize``). outputs:
     "state" (C = I), "joints" (hub angles θ) or "tips" (hub angles, then the
-    tip deflections w_i(l_i) = Σ_j φ_ij(l_i) δ_ij of MODEL.md §6, with the
+    tip deflections w_i(l_i) = Σ_j φ_ij(l_i) δ_ij of docs/theory.md §6, with the
     tip values φ_ij(l_i) of the solved modes).
     Returns {"A", "B", "C", "D", "state_names", "output_names"}.
     """

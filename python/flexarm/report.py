@@ -125,7 +125,7 @@ def build_report(model, traj, torque_specs: Sequence[dict], settings: dict[str, 
                  f"<p class='meta'>Source: {html.escape(str(model.source))}</p>{_parameters(model)}")
 
     parts.append("<h2>Link modes</h2><p>Each link clamped at its joint, with the tip body it sees "
-                 "(MODEL.md §5).</p>" + _table(an.mode_table(arm)))
+                 "(docs/theory.md §5).</p>" + _table(an.mode_table(arm)))
     parts.append(fig(plots.plot_mode_shapes(arm), "Mode shapes of each link, unit modal mass."))
     bar.update()
 

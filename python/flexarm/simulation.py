@@ -43,7 +43,7 @@ def simulate(
     atol: float = 1e-10,
     check_stability: bool = True,
 ) -> "Trajectory":
-    """Simulate the arm from t = 0 to t_end under joint torques (MODEL.md §4).
+    """Simulate the arm from t = 0 to t_end under joint torques (docs/theory.md §4).
 
     arm: a :class:`flexarm.Arm`.
     torques: one entry per joint, each a profile (:class:`Constant`, :class:`Step`,

@@ -1,7 +1,7 @@
 """Flexible inverse dynamics along a commanded motion: :func:`track`.
 
 The computation is in C++ (``tracking.hpp``): with the joint motion θ(t)
-prescribed, the modal rows of MODEL.md §4 are integrated by RK4 for the link
+prescribed, the modal rows of docs/theory.md §4 are integrated by RK4 for the link
 vibrations, and the joint rows give the torques. This module wraps the result
 in :class:`TrackingResult` and writes it to files.
 """

@@ -1,4 +1,4 @@
-// Arm dynamics (MODEL.md §4) checked against independent truth that needs no
+// Arm dynamics (docs/theory.md §4) checked against independent truth that needs no
 // Python: the textbook rigid 2R arm, the mass matrix against columns of the
 // inverse dynamics, h against the Christoffel form of finite differences of M,
 // and the power balance d(T+U)/dt = q̇ᵀ(Bτ − Dq̇) with q̈ from forward dynamics.
@@ -129,7 +129,7 @@ TEST(DynamicsRigid, TwoLinkArmIsTheTextbookArm) {
     EXPECT_LT(max_abs(M - M_ref), 1e-14 * max_abs(M_ref));
     EXPECT_LT((hv - h_ref).cwiseAbs().maxCoeff(), 1e-13 * (1 + h_ref.cwiseAbs().maxCoeff()));
     EXPECT_LT((G - G_ref).cwiseAbs().maxCoeff(), 1e-13 * G_ref.cwiseAbs().maxCoeff());
-    // MODEL.md §7: τ2 = m2(l2²/3 + l1 l2 c2/2) q̈1 + m2 l2² q̈2/3 + m2 l1 l2 s2 q̇1²/2 + G2
+    // docs/theory.md §7: τ2 = m2(l2²/3 + l1 l2 c2/2) q̈1 + m2 l2² q̈2/3 + m2 l1 l2 s2 q̇1²/2 + G2
     Eigen::Vector2d qdd(0.4, -0.9);
     VectorXd tau = flexarm::inverse_dynamics(arm, q, qd, qdd);
     const double tau2 = m2 * (l2 * l2 / 3 + l1 * l2 * c2 / 2) * qdd[0] + m2 * l2 * l2 * qdd[1] / 3 +
@@ -174,7 +174,7 @@ TEST(Dynamics, MassMatrixIsSymmetricPositiveDefinite) {
 }
 
 TEST(Dynamics, CoriolisIsTheChristoffelFormOfFiniteDifferencesOfM) {
-  // h_k = Σ_ab (∂M_ka/∂q_b − ½ ∂M_ab/∂q_k) q̇_a q̇_b (MODEL.md §4), with ∂M/∂q_b
+  // h_k = Σ_ab (∂M_ka/∂q_b − ½ ∂M_ab/∂q_k) q̇_a q̇_b (docs/theory.md §4), with ∂M/∂q_b
   // by 4th-order central differences (≈1e-12) of flexarm's mass matrix.
   flexarm::Arm arm = flexible_arm(false, false);
   std::mt19937 gen(4);

@@ -1,4 +1,4 @@
-// Mode solver (MODEL.md §5) against published values and the boundary
+// Mode solver (docs/theory.md §5) against published values and the boundary
 // conditions themselves.
 #include <gtest/gtest.h>
 

@@ -1,5 +1,5 @@
 // Torque inputs, integrators and simulate() against closed forms, measured
-// convergence orders and the conservation laws of MODEL.md §6–§7.
+// convergence orders and the conservation laws of docs/theory.md §6–§7.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -74,7 +74,7 @@ Eigen::VectorXd final_state(const Trajectory& tr) {
 }
 
 // Angular momentum about the base from the motion of the material points
-// (MODEL.md §4 kinetic energy terms): Σ∫ρ p×ṗ dx + hubs (m r×ṙ + J α̇) +
+// (docs/theory.md §4 kinetic energy terms): Σ∫ρ p×ṗ dx + hubs (m r×ṙ + J α̇) +
 // payload, by composite Simpson over each link. Independent of M(q).
 double angular_momentum(const Arm& arm, const Eigen::VectorXd& q, const Eigen::VectorXd& qd) {
   const int n = arm.n_links();
@@ -372,7 +372,7 @@ TEST(SimulateFlexible, EnergyIsConservedToFourthOrderWithoutInputs) {
 }
 
 TEST(SimulateFlexible, PowerBalanceWithTorquesAndDamping) {
-  // d(T+U)/dt = θ̇ᵀτ − q̇ᵀDq̇ (MODEL.md §6): the change of T + U against
+  // d(T+U)/dt = θ̇ᵀτ − q̇ᵀDq̇ (docs/theory.md §6): the change of T + U against
   // the Simpson quadrature of the power along the recorded trajectory.
   const Arm arm = two_link_arm(0.05, 0.02);
   const JointTorques torques({JointPD{2.0, 0.1, 0.5, Sine{0.2, 1.5}}, Sine{0.1, 4.0, 0.3, 0.02}});
@@ -407,7 +407,7 @@ TEST(SimulateFlexible, SymmetricBangBangReturnsTheAngularMomentumToZero) {
     const Eigen::VectorXd q = tr.q.row(k).transpose(), qd = tr.qd.row(k).transpose();
     const double L = angular_momentum(arm, q, qd);
     const double t = tr.t[k];
-    // dL/dt = τ_0: the only external torque about the base (MODEL.md §4, no gravity or joint friction).
+    // dL/dt = τ_0: the only external torque about the base (docs/theory.md §4, no gravity or joint friction).
     const double expected = 0.5 * (std::min(t, 0.25) - std::clamp(t - 0.25, 0.0, 0.25));
     EXPECT_NEAR(L, expected, 1e-9) << t;
     EXPECT_NEAR((mass_matrix(arm, q) * qd)[0], L, 1e-9);

@@ -1,4 +1,4 @@
-"""Independent NumPy/SciPy references for the flexarm tests (MODEL.md).
+"""Independent NumPy/SciPy references for the flexarm tests (docs/theory.md).
 
 Nothing here calls flexarm's physics. The only thing the arm reference takes
 from flexarm is the mode shapes φ_j(x) and their derivatives (through a
@@ -7,7 +7,7 @@ themselves are verified separately in test_modes.py (boundary conditions,
 orthonormality, frequencies against the finite-element solve below).
 
 Contents
-  1. clamped_free_roots, frequency_equation_scaled: the frequency equation of MODEL.md §5.
+  1. clamped_free_roots, frequency_equation_scaled: the frequency equation of docs/theory.md §5.
   2. fe_beam_frequencies: Hermite-cubic finite elements of a clamped beam with a tip body.
   3. fe_arm_frequencies: finite elements of the straight arm, joints locked or free.
   4. ArmReference: kinematics (§3), mass matrix, h, G and energies (§4) by
@@ -28,12 +28,12 @@ import scipy.sparse
 import scipy.sparse.linalg
 
 # ---------------------------------------------------------------------------
-# 1. Frequency equation (MODEL.md §5)
+# 1. Frequency equation (docs/theory.md §5)
 # ---------------------------------------------------------------------------
 
 
 def frequency_equation_scaled(lam, mu: float = 0.0, eta: float = 0.0):
-    """MODEL.md §5 frequency equation in λ = βl, divided by cosh λ and by
+    """docs/theory.md §5 frequency equation in λ = βl, divided by cosh λ and by
     (1 + μλ + ηλ³ + μηλ⁴) so that it stays O(1) for every λ, μ, η.
 
     Written from the unscaled formula with cos λ cosh λ / cosh λ = cos λ and
@@ -183,7 +183,7 @@ def fe_beam_frequencies_extrapolated(length, rho, EI, tip_mass=0.0, tip_inertia=
 
 
 # ---------------------------------------------------------------------------
-# 3. Finite-element model of the straight arm (MODEL.md §5 end)
+# 3. Finite-element model of the straight arm (docs/theory.md §5 end)
 # ---------------------------------------------------------------------------
 
 
@@ -304,7 +304,7 @@ class ArmSpec:
 
 
 class ArmReference:
-    """Reference evaluation of MODEL.md §3–§4 for an ArmSpec.
+    """Reference evaluation of docs/theory.md §3–§4 for an ArmSpec.
 
     q may be complex (complex-step differentiation goes through the kinematics).
     Quadrature: Gauss–Legendre with `points` nodes per link.
@@ -352,7 +352,7 @@ class ArmReference:
             out[k] = 0.5 * x * np.einsum("jp,kp,p->jk", d1, d1, wg)
         return out
 
-    # -- kinematics (MODEL.md §3) ---------------------------------------------
+    # -- kinematics (docs/theory.md §3) ---------------------------------------------
     def kinematics(self, q):
         """q: (..., N), real or complex. Returns dict with
         alpha (..., n), r (..., n+1, 2) [joints then tip], points list of (..., P, 2),
@@ -393,7 +393,7 @@ class ArmReference:
         return dict(alpha=alpha, r=r, points=points, payload_angle=a, w_tip=w_tip)
 
     def point_position(self, q, link: int, x):
-        """p_link(x) for real q and array x (MODEL.md §3)."""
+        """p_link(x) for real q and array x (docs/theory.md §3)."""
         q = np.asarray(q, dtype=float)
         x = np.atleast_1d(np.asarray(x, dtype=float))
         kin = self.kinematics(q)
@@ -409,7 +409,7 @@ class ArmReference:
             ax = x - 0.5 * np.einsum("j,pjk,k->p", d, H, d)
         return kin["r"][link] + (R @ np.stack([ax, w])).T
 
-    # -- mass matrix and kinetic energy (MODEL.md §4) ----------------------------
+    # -- mass matrix and kinetic energy (docs/theory.md §4) ----------------------------
     def _jacobians(self, q):
         """∂(everything)/∂q by complex step: a batch of N perturbed copies of q."""
         q = np.asarray(q, dtype=float)
@@ -437,7 +437,7 @@ class ArmReference:
         return M
 
     def kinetic_energy(self, q, qd):
-        """T of MODEL.md §4 from the velocities of every point (directional
+        """T of docs/theory.md §4 from the velocities of every point (directional
         complex step ṗ = ∂p/∂q q̇), not from the mass matrix."""
         s = self.spec
         h = COMPLEX_STEP
@@ -456,7 +456,7 @@ class ArmReference:
 
     # -- potential energy and gravity ---------------------------------------------
     def gravity_energy(self, q):
-        """U_g = −gᵀ[Σ∫ρ p dx + Σ_{i≥2} m_h,i r_i + m_p p_n(l_n)] (MODEL.md §4), batched."""
+        """U_g = −gᵀ[Σ∫ρ p dx + Σ_{i≥2} m_h,i r_i + m_p p_n(l_n)] (docs/theory.md §4), batched."""
         s = self.spec
         kin = self.kinematics(q)
         moment = 0.0
@@ -522,7 +522,7 @@ class ArmReference:
         return 0.5 * (dMka_b + np.transpose(dMka_b, (0, 2, 1)) - dM)
 
     def coriolis_centrifugal(self, q, qd, rel: float = 1e-3):
-        """h_k = Σ (∂M_ka/∂q_b − ½ ∂M_ab/∂q_k) q̇_a q̇_b (MODEL.md §4)."""
+        """h_k = Σ (∂M_ka/∂q_b − ½ ∂M_ab/∂q_k) q̇_a q̇_b (docs/theory.md §4)."""
         qd = np.asarray(qd, dtype=float)
         dM = self.mass_matrix_derivatives(q, rel)
         term1 = np.einsum("bka,a,b->k", dM, qd, qd)

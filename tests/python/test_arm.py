@@ -1,4 +1,4 @@
-"""The arm model (MODEL.md §2–§5) against independent references (reference.py):
+"""The arm model (docs/theory.md §2–§5) against independent references (reference.py):
 the kinetic and potential energy of §4 by quadrature and complex-step
 differentiation of the kinematics of §3, the textbook rigid 2R arm, and a
 finite-element model of the straight arm. flexarm supplies only the mode
@@ -96,7 +96,7 @@ def case(request):
 
 
 # ---------------------------------------------------------------------------
-# Mass matrix, h, G, energies against the quadrature reference (MODEL.md §4)
+# Mass matrix, h, G, energies against the quadrature reference (docs/theory.md §4)
 # ---------------------------------------------------------------------------
 
 
@@ -182,8 +182,8 @@ def test_energy_matches_reference(case):
         assert abs(U - U_ref) <= 1e-10 * scale
 
 
-def test_default_tip_bodies_follow_model_md():
-    # MODEL.md §5: everything beyond joint i+1 in the straight arm.
+def test_default_tip_bodies_follow_theory():
+    # docs/theory.md §5: everything beyond joint i+1 in the straight arm.
     links = CASES["3link-2-1-2"]
     hubs = [(0.7, 0.011), (0.4, 0.006), (0.3, 0.004)]
     mp, jp = 0.25, 0.003
@@ -319,7 +319,7 @@ def test_mass_matrix_columns_are_inverse_dynamics_differences(case):
 
 
 # ---------------------------------------------------------------------------
-# Rigid limit: the textbook 2R arm (MODEL.md §7)
+# Rigid limit: the textbook 2R arm (docs/theory.md §7)
 # ---------------------------------------------------------------------------
 
 RIGID = dict(m1=1.7, l1=0.8, m2=0.9, l2=0.6)
@@ -356,8 +356,8 @@ def test_rigid_two_link_arm_is_the_textbook_arm(extras):
         np.testing.assert_allclose(arm.inverse_dynamics(q, qd, qdd), M @ qdd + h + G, rtol=1e-12, atol=1e-12)
 
 
-def test_rigid_two_link_tau2_of_model_md():
-    # MODEL.md §7: τ_2 = m2(l2²/3 + l1 l2 cos θ2/2) θ̈1 + m2 l2² θ̈2/3 + m2 l1 l2 sin θ2 θ̇1²/2 (no gravity)
+def test_rigid_two_link_tau2_of_theory():
+    # docs/theory.md §7: τ_2 = m2(l2²/3 + l1 l2 cos θ2/2) θ̈1 + m2 l2² θ̈2/3 + m2 l1 l2 sin θ2 θ̇1²/2 (no gravity)
     m1, l1, m2, l2 = RIGID["m1"], RIGID["l1"], RIGID["m2"], RIGID["l2"]
     arm = flexarm.Arm([flexarm.Link(l1, m1 / l1, 1.0, modes=0), flexarm.Link(l2, m2 / l2, 1.0, modes=0)], [flexarm.Hub(), flexarm.Hub()])
     q, qd, qdd = np.array([0.3, 1.1]), np.array([0.7, 0.0]), np.array([0.4, -0.9])
@@ -378,7 +378,7 @@ def test_textbook_formulas_agree_with_the_quadrature_reference():
 
 
 # ---------------------------------------------------------------------------
-# Kinematics (MODEL.md §3)
+# Kinematics (docs/theory.md §3)
 # ---------------------------------------------------------------------------
 
 
@@ -472,7 +472,7 @@ def test_point_and_center_of_mass_motion(case):
 
 
 # ---------------------------------------------------------------------------
-# Natural frequencies: convergence to the finite-element arm (MODEL.md §5 end)
+# Natural frequencies: convergence to the finite-element arm (docs/theory.md §5 end)
 # ---------------------------------------------------------------------------
 
 FE_ARMS = {
@@ -523,7 +523,7 @@ def test_single_link_locked_frequencies_are_the_clamped_beam_frequencies():
 
 
 # ---------------------------------------------------------------------------
-# Linearisation (MODEL.md §5 end)
+# Linearisation (docs/theory.md §5 end)
 # ---------------------------------------------------------------------------
 
 

@@ -1,4 +1,4 @@
-"""Mode solver (MODEL.md §5) against independent truth: published roots, the
+"""Mode solver (docs/theory.md §5) against independent truth: published roots, the
 boundary-value problem itself (evaluated here from the shapes), a Hermite
 finite-element eigen-solve (reference.py) and a dense sign-change scan of the
 frequency equation written out in reference.py."""
@@ -64,7 +64,7 @@ def test_large_tip_mass_is_the_spring_mass_limit():
         assert lam**4 * (mu + 33.0 / 140.0) / 3.0 == pytest.approx(1.0, abs=2.0 / mu**2 + 1e-12)
 
 
-def test_frequency_equation_matches_the_formula_of_model_md():
+def test_frequency_equation_matches_the_formula_of_theory():
     rng = np.random.default_rng(7)
     for mu, eta in [(0.0, 0.0), (1.0, 0.0), (0.0, 0.3), (2.5, 0.7), (1e3, 1e3)]:
         for lam in rng.uniform(0.01, 60.0, size=40):

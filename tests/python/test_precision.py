@@ -1,7 +1,7 @@
 """Round-off on demanding arms: far from the base, high modes, heavy payload.
 
 For the last link, everything beyond its modes is the payload, which is also
-the tip body of its mode shapes (MODEL.md §5 default). The normalisation
+the tip body of its mode shapes (docs/theory.md §5 default). The normalisation
 ∫ρφφᵀ + m_p φ(l)φ(l)ᵀ + J_p φ'(l)φ'(l)ᵀ = I then makes that link's modal block
 of M(q) exactly the identity in every configuration of the linear model — an
 exact truth that exposes cancellation (tip slopes of high modes reach ~1e3–1e4

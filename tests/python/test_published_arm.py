@@ -6,7 +6,7 @@ both links ρ = 0.2 kg/m, l = 0.5 m, EI = 1 N m², J_h1 = J_h2 = 0.1 kg m²,
 m_h2 = 1 kg, payload 0.1 kg with J_p = 0.0005 kg m², two clamped–mass modes per
 link. The paper reports the link frequencies f11 = 0.48, f12 = 1.80,
 f21 = 2.18, f22 = 15.91 Hz (two decimals). Link 1's tip body is hub 2, link 2
-and the payload, as in MODEL.md §5.
+and the payload, as in docs/theory.md §5.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """flexarm.simulate and Trajectory against closed forms, measured convergence
 orders, the power balance, conservation of angular momentum and the arm's
-natural frequencies (MODEL.md §6–§7)."""
+natural frequencies (docs/theory.md §6–§7)."""
 
 from __future__ import annotations
 

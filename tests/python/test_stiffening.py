@@ -41,7 +41,7 @@ def test_rotating_link_matches_published_frequencies(gamma):
     # Rayleigh–Ritz: more modes, lower and closer (from above, up to the table's 5 digits)
     assert w8 <= w4 and w8 >= exact * (1 - 1e-4)
     if gamma == 10:
-        assert abs(w4 / exact - 1) < 3.5e-3  # MODEL.md quotes 3e-3 (measured 2.96e-3)
+        assert abs(w4 / exact - 1) < 3.5e-3  # docs/theory.md §8.5 quotes 3e-3 (measured 2.96e-3)
 
 
 def test_spin_zero_gives_the_frequencies_at_rest_and_the_linear_ones():

@@ -1,4 +1,4 @@
-// The arm model (MODEL.md §1–§2, §5): links, hubs, payload and gravity, with
+// The arm model (docs/theory.md §1–§2, §5): links, hubs, payload and gravity, with
 // the solved modes and modal integrals of every link. Immutable once built;
 // evaluations take a separate Workspace (workspace.hpp) for scratch space.
 #pragma once
@@ -39,7 +39,7 @@ class Arm {
       Eigen::Vector2d gravity = Eigen::Vector2d::Zero(), bool geometric_stiffening = true);
 
   int n_links() const { return static_cast<int>(links_.size()); }
-  // N = n + Σ m_i: q = (θ_0..θ_{n−1}, δ_0*, …, δ_{n−1}*) (MODEL.md §2, 0-based).
+  // N = n + Σ m_i: q = (θ_0..θ_{n−1}, δ_0*, …, δ_{n−1}*) (docs/theory.md §2, 0-based).
   int dof() const { return dof_; }
   int mode_count(int link) const { return links_[link].modes; }
   // Index in q of the first modal coordinate of `link`.
@@ -55,13 +55,13 @@ class Arm {
   // Whether the links shorten as they bend (docs/theory.md §8).
   bool geometric_stiffening() const { return geometric_stiffening_; }
 
-  // Solved modes of link i with the tip body it sees (MODEL.md §5 defaults,
+  // Solved modes of link i with the tip body it sees (docs/theory.md §5 defaults,
   // or the link's tip_mass / tip_inertia overrides).
   const LinkModes& modes(int i) const { return modes_.at(i); }
   double default_tip_mass(int i) const;
   double default_tip_inertia(int i) const;
 
-  // Diagonals of K and D (MODEL.md §4): K = diag(0_n, ω_ij²),
+  // Diagonals of K and D (docs/theory.md §4): K = diag(0_n, ω_ij²),
   // D = diag(b_i, 2 ζ_ij ω_ij).
   const Eigen::VectorXd& stiffness_diagonal() const { return stiffness_; }
   const Eigen::VectorXd& damping_diagonal() const { return damping_; }

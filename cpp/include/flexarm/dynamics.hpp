@@ -1,4 +1,4 @@
-// Equations of motion of MODEL.md §4:
+// Equations of motion of docs/theory.md §4:
 //   M(q) q̈ + h(q, q̇) + K q + D q̇ + G(q) = B τ,  B = [I_n; 0].
 // M comes from composite inertias of the chain beyond each coordinate
 // (O(N²)); h, G and the inverse dynamics from a recursive Newton–Euler pass
@@ -35,7 +35,7 @@ void forward_dynamics(const Arm& arm, Workspace& ws, const VectorRef& q, const V
 
 struct Energy {
   double kinetic = 0.0;    // T = ½ q̇ᵀ M q̇
-  double potential = 0.0;  // U = ½ qᵀ K q + gravity part (MODEL.md §4)
+  double potential = 0.0;  // U = ½ qᵀ K q + gravity part (docs/theory.md §4)
   double total() const { return kinetic + potential; }
 };
 Energy energy(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd);

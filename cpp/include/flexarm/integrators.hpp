@@ -1,5 +1,5 @@
 // Time integrators for second-order systems q̈ = f(t, q, q̇), such as the
-// equations of motion of MODEL.md §4. The state is x = (q, q̇) (2N entries,
+// equations of motion of docs/theory.md §4. The state is x = (q, q̇) (2N entries,
 // positions first). Every stepper preallocates its stages: a step never
 // allocates.
 //

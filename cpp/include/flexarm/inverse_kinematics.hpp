@@ -1,4 +1,4 @@
-// Inverse kinematics of the rigid arm (MODEL.md §3 with every δ = 0): the
+// Inverse kinematics of the rigid arm (docs/theory.md §3 with every δ = 0): the
 // joint angles that put the end effector at a target. Commanded paths are
 // defined on the rigid arm; the flexible arm then deviates from them
 // (tracking.hpp).
@@ -8,7 +8,7 @@
 // - n links: damped least squares (Levenberg–Marquardt) iterations
 //   Δθ = Jᵀ(J Jᵀ + λ² I)⁻¹ e from a starting guess.
 //
-// Angles follow MODEL.md §3: θ_0 from the x-axis, θ_{i+1} relative to link i.
+// Angles follow docs/theory.md §3: θ_0 from the x-axis, θ_{i+1} relative to link i.
 #pragma once
 
 #include <Eigen/Core>

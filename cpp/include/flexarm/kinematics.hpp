@@ -1,4 +1,4 @@
-// Kinematics of the deformed arm (MODEL.md §3): α_1 = θ_1,
+// Kinematics of the deformed arm (docs/theory.md §3): α_1 = θ_1,
 // α_{i+1} = α_i + w_i'(l_i) + θ_{i+1}, p_i(x) = r_i + R(α_i)[x, w_i(x)].
 // Links are numbered from 0.
 #pragma once

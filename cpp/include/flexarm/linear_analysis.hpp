@@ -1,4 +1,4 @@
-// Natural frequencies of the assembled arm and linearisation (MODEL.md §5 end).
+// Natural frequencies of the assembled arm and linearisation (docs/theory.md §5 end).
 #pragma once
 
 #include <Eigen/Core>

@@ -1,4 +1,4 @@
-// Parameters of one flexible link (MODEL.md §1): an Euler–Bernoulli beam of
+// Parameters of one flexible link (docs/theory.md §1): an Euler–Bernoulli beam of
 // length l, mass per unit length rho and flexural rigidity EI, described by a
 // number of assumed modes (0 makes the link rigid). This is a plain parameter
 // record: the solved modes live in LinkModes, the assembled arm in Arm.
@@ -18,7 +18,7 @@ struct Link {
   // Modal damping ratios zeta_ij [-]: empty (no damping), one value for every
   // mode, or exactly `modes` values.
   std::vector<double> damping_ratio;
-  // Tip body seen by this link's mode shapes (MODEL.md §5). When unset, the
+  // Tip body seen by this link's mode shapes (docs/theory.md §5). When unset, the
   // arm computes the default (everything beyond the next joint, straight arm).
   std::optional<double> tip_mass;     // M_L [kg]
   std::optional<double> tip_inertia;  // J_L [kg m^2]

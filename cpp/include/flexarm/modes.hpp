@@ -1,5 +1,5 @@
 // Natural frequencies and mode shapes of one link: a beam clamped at x = 0
-// carrying a tip mass M_L and tip rotary inertia J_L at x = l (MODEL.md §5).
+// carrying a tip mass M_L and tip rotary inertia J_L at x = l (docs/theory.md §5).
 #pragma once
 
 #include <Eigen/Core>
@@ -9,7 +9,7 @@
 
 namespace flexarm {
 
-// Dimensionless frequency equation of MODEL.md §5 divided by cosh(lambda), so
+// Dimensionless frequency equation of docs/theory.md §5 divided by cosh(lambda), so
 // that it stays finite for every lambda:
 //   f(λ) = [1 + cos λ cosh λ − μλ(sin λ cosh λ − cos λ sinh λ)
 //           − ηλ³(sin λ cosh λ + cos λ sinh λ) + μηλ⁴(1 − cos λ cosh λ)] / cosh λ
@@ -33,7 +33,7 @@ Eigen::VectorXd frequency_roots(int count, double mass_ratio = 0.0, double inert
 //   φ_j(x) = a cos βx + b sin βx + c e^{−βx} + d e^{−β(l−x)}
 // (equal to A(cos − cosh) + B(sin − sinh), without its cancellation), with
 // (a, b, c, d) the null vector of the 4×4 boundary system and the
-// normalisation of MODEL.md §5:
+// normalisation of docs/theory.md §5:
 //   ∫ rho φ_j φ_k dx + M_L φ_j(l) φ_k(l) + J_L φ_j'(l) φ_k'(l) = δ_jk, φ_j(l) > 0.
 class LinkModes {
  public:

@@ -1,4 +1,4 @@
-// Simulation of the arm under joint torques (MODEL.md §4, §6): integrates
+// Simulation of the arm under joint torques (docs/theory.md §4, §6): integrates
 // M q̈ + h + K q + D q̇ + G = B τ(t, q, q̇) from t = 0 to t_end entirely in C++
 // and records the trajectory.
 //

@@ -1,4 +1,4 @@
-// Joint torque inputs τ(t, q, q̇) for simulation (MODEL.md §4: the motor
+// Joint torque inputs τ(t, q, q̇) for simulation (docs/theory.md §4: the motor
 // torques of B τ). One source per joint: a time profile (Constant, Step,
 // BangBang, Sine, Table, or Shaped: a profile convolved with an input
 // shaper, docs/theory.md §9) or a joint PD controller tracking a constant,

@@ -1,5 +1,5 @@
 // Flexible inverse dynamics: the joint torques that make the arm follow a
-// prescribed joint motion θ(t) (MODEL.md §4 split into its joint and modal rows).
+// prescribed joint motion θ(t) (docs/theory.md §4 split into its joint and modal rows).
 //
 // With θ, θ̇, θ̈ prescribed, the lower (modal) rows of
 //   M(q) q̈ + h(q, q̇) + K q + D q̇ + G(q) = B τ,   B = [I_n; 0]

@@ -16,7 +16,7 @@ class Workspace {
   explicit Workspace(const Arm& arm);
   int dof() const { return static_cast<int>(mass.rows()); }
 
-  // Per link i (0-based), filled by the kinematic pass (MODEL.md §3).
+  // Per link i (0-based), filled by the kinematic pass (docs/theory.md §3).
   struct LinkState {
     double alpha = 0, alpha_dot = 0, alpha_ddot = 0;  // absolute angle of frame i and rates
     Eigen::Vector2d r = Eigen::Vector2d::Zero();      // joint position r_i

@@ -1,6 +1,6 @@
 """Model files: an arm described in TOML, as a dict, or by a preset name.
 
-A model file holds the parameters of MODEL.md §1 (links, hubs, payload,
+A model file holds the parameters of docs/theory.md §1 (links, hubs, payload,
 gravity, modes, damping, tip-body overrides) and, optionally, the torque input
 and simulation settings of a run. The schema is defined once, in
 :data:`SCHEMA` (:mod:`.schema`); the reader (:mod:`.reader`) validates against

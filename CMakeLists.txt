@@ -89,13 +89,17 @@ if(DEFINED SKBUILD OR FLEXARM_BUILD_PYTHON)
   pybind11_add_module(_core ${FLEXARM_BINDINGS})
   target_link_libraries(_core PRIVATE flexarm::flexarm)
   install(TARGETS _core LIBRARY DESTINATION flexarm COMPONENT python)
+  # The theory document travels with the package (reports link their sections to it).
+  install(FILES docs/theory.md DESTINATION flexarm COMPONENT python)
   if(NOT DEFINED SKBUILD)
     # Development layout: <build>/python/flexarm holds a copy of the package
     # and the extension, so PYTHONPATH=<build>/python imports it.
     set_target_properties(_core PROPERTIES LIBRARY_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/python/flexarm")
     add_custom_target(flexarm_python_sources ALL
       COMMAND ${CMAKE_COMMAND} -E copy_directory
-              "${CMAKE_CURRENT_SOURCE_DIR}/python/flexarm" "${CMAKE_BINARY_DIR}/python/flexarm")
+              "${CMAKE_CURRENT_SOURCE_DIR}/python/flexarm" "${CMAKE_BINARY_DIR}/python/flexarm"
+      COMMAND ${CMAKE_COMMAND} -E copy
+              "${CMAKE_CURRENT_SOURCE_DIR}/docs/theory.md" "${CMAKE_BINARY_DIR}/python/flexarm/theory.md")
     add_dependencies(_core flexarm_python_sources)
   endif()
 endif()

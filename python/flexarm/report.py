@@ -14,6 +14,7 @@ import base64
 import html
 import io
 from datetime import datetime, timezone
+from pathlib import Path
 from typing import Any, Sequence
 
 import pandas as pd
@@ -110,6 +111,24 @@ def _peak_rule_text(res: dict[str, Any]) -> str:
             f"else locked) within {res['tolerance']:.3g} Hz ({an.MATCH_TOLERANCE_BINS:g} resolution bins).")
 
 
+def theory_path() -> Path | None:
+    """The theory document installed with the package (or the repository's, in a source tree)."""
+    here = Path(__file__).resolve().parent
+    for candidate in (here / "theory.md", here.parents[1] / "docs" / "theory.md"):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def _theory(section: str) -> str:
+    """A link to docs/theory.md §section (the installed copy when there is one)."""
+    label = f"docs/theory.md §{section}"
+    path = theory_path()
+    if path is None:
+        return html.escape(label)
+    return f"<a class='theory' href='{html.escape(path.as_uri())}'>{html.escape(label)}</a>"
+
+
 def build_report(model, traj, torque_specs: Sequence[dict], settings: dict[str, Any], signal: str = "tip[0]",
                  convergence: bool = True, figure_format: str = "png", quiet: bool = True) -> str:
     """HTML text of the report for a loaded model (:class:`flexarm.ModelFile`) and its trajectory."""
@@ -121,22 +140,24 @@ def build_report(model, traj, torque_specs: Sequence[dict], settings: dict[str, 
     parts: list[str] = []
     fig = lambda f, cap: figure_html(f, cap, figure_format)  # noqa: E731
 
-    parts.append(f"<h2>Model</h2><p>{html.escape(model.description or '')}</p>"
+    parts.append(f"<h2>Model</h2><p>{html.escape(model.description or '')} Theory: {_theory('1')}–{_theory('4')}"
+                 f"{', ' + _theory('8') if arm.geometric_stiffening else ''}.</p>"
                  f"<p class='meta'>Source: {html.escape(str(model.source))}</p>{_parameters(model)}")
 
     parts.append("<h2>Link modes</h2><p>Each link clamped at its joint, with the tip body it sees "
-                 "(docs/theory.md §5).</p>" + _table(an.mode_table(arm)))
+                 f"({_theory('5')}).</p>" + _table(an.mode_table(arm)))
     parts.append(fig(plots.plot_mode_shapes(arm), "Mode shapes of each link, unit modal mass."))
     bar.update()
 
     parts.append("<h2>Natural frequencies of the arm</h2><p>Straight arm (q = 0): joints locked "
-                 "(M<sub>δδ</sub>, K<sub>δδ</sub>) and free (full M and K).</p>"
+                 f"(M<sub>δδ</sub>, K<sub>δδ</sub>) and free (full M and K), {_theory('13')}.</p>"
                  + _table(an.natural_frequency_table(arm)))
     bar.update()
 
     t_end = float(traj.t[-1]) if hasattr(traj, "t") else float(an.as_trajectory(traj).t[-1])
     parts.append(f"<h2>Response</h2><p>Torques:</p>{_torque_text(torque_specs)}"
-                 f"<p>Simulation: {html.escape(_simulation_text(traj, settings))}; t = 0 … {t_end:g} s.</p>")
+                 f"<p>Simulation: {html.escape(_simulation_text(traj, settings))}; t = 0 … {t_end:g} s "
+                 f"({_theory('11')}).</p>")
     parts.append(fig(plots.plot_response(traj, arm), "Hub angles, tip deflections, torques and end-effector path."))
     parts.append(fig(plots.plot_energy(traj, arm), "Kinetic, potential and total energy."))
     parts.append(fig(plots.plot_snapshots(traj, arm), "The deformed arm at evenly spaced times."))
@@ -154,7 +175,8 @@ def build_report(model, traj, torque_specs: Sequence[dict], settings: dict[str, 
     parts.append("<h3>Peaks found</h3><p>" + html.escape(_peak_rule_text(res)) + "</p>" + _table(res["peaks"]))
     bar.update()
 
-    parts.append("<h2>Summary statistics</h2>" + _table(an.summary_statistics(traj, arm)))
+    parts.append(f"<h2>Summary statistics</h2><p>Quantities of {_theory('6')}.</p>"
+                 + _table(an.summary_statistics(traj, arm)))
     bar.update()
 
     if convergence:

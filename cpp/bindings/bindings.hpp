@@ -10,4 +10,5 @@ void bind_arm(pybind11::module_& m);
 void bind_trajectory(pybind11::module_& m);
 void bind_simulate(pybind11::module_& m);
 void bind_batch(pybind11::module_& m);
+void bind_derivatives(pybind11::module_& m);
 }  // namespace flexarm::python

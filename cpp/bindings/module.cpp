@@ -7,4 +7,5 @@ PYBIND11_MODULE(_core, m) {
   flexarm::python::bind_trajectory(m);
   flexarm::python::bind_simulate(m);
   flexarm::python::bind_batch(m);
+  flexarm::python::bind_derivatives(m);
 }

@@ -309,7 +309,7 @@ void inverse_dynamics_derivatives(const Arm& arm, DerivativeWorkspace& dws, cons
 void inverse_dynamics_derivatives(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd,
                                   const VectorRef& qdd, Eigen::Ref<Eigen::MatrixXd> df_dq,
                                   Eigen::Ref<Eigen::MatrixXd> df_dqd) {
-  if (ws.dof() != arm.dof()) invalid("workspace", "a workspace of another arm", "Workspace(arm) of this arm");
+  if (!ws.fits(arm)) invalid("workspace", "a workspace of another arm", "Workspace(arm) of this arm");
   DerivativeWorkspace dws(arm);
   inverse_dynamics_derivatives(arm, dws, q, qd, qdd, df_dq, df_dqd);
 }

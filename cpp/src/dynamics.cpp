@@ -147,8 +147,9 @@ struct Inertia {
 // ws: stiff_a = ∫ρ (Hδ) dx = Cδ, stiff_b_j = ∫ρ [(Hδ)_j w − φ_j s] dx (the
 // moment arm of mode j's axial motion), stiff_gram = ∫ρ (Hδ)(Hδ)ᵀ dx.
 // Returns (δᵀEδ, δᵀQδ) = (2∫ρ x s dx, 4∫ρ s² dx).
-std::pair<double, double> stiff_mass_terms(const LinkModes& lm, const VectorRef& delta, Workspace& ws) {
-  const int m = lm.count();
+template <int Fixed>
+std::pair<double, double> stiff_mass_terms_n(const LinkModes& lm, const VectorRef& delta, Workspace& ws) {
+  const int m = Fixed > 0 ? Fixed : lm.count();
   const auto& T3 = lm.shortening_coupling();
   auto Cd = ws.stiff_a.head(m);
   auto arm_b = ws.stiff_b.head(m);
@@ -177,6 +178,17 @@ std::pair<double, double> stiff_mass_terms(const LinkModes& lm, const VectorRef&
   for (int i = 0; i < m; ++i)
     for (int j = 0; j < m; ++j) qQ += delta[i] * gram(i, j) * delta[j];
   return {eE, qQ};
+}
+
+// The usual 1–4 modes with compile-time loop bounds.
+std::pair<double, double> stiff_mass_terms(const LinkModes& lm, const VectorRef& delta, Workspace& ws) {
+  switch (lm.count()) {
+    case 1: return stiff_mass_terms_n<1>(lm, delta, ws);
+    case 2: return stiff_mass_terms_n<2>(lm, delta, ws);
+    case 3: return stiff_mass_terms_n<3>(lm, delta, ws);
+    case 4: return stiff_mass_terms_n<4>(lm, delta, ws);
+    default: return stiff_mass_terms_n<0>(lm, delta, ws);
+  }
 }
 
 }  // namespace
@@ -401,6 +413,8 @@ void stiffened_inertial_forces(const Arm& arm, Workspace& ws, const VectorRef& q
     }
   detail::recursive_pass(arm, res, q.data(), qd.data(), qdd.data(), with_gravity, ws.pass_out.data(), frames_ready);
   out = ws.pass_out;
+  // forward_dynamics (the only caller with frames_ready) reads nothing else.
+  if (frames_ready) return;
   for (int i = 0; i < arm.n_links(); ++i) {
     const auto& f = res.links[i];
     auto& st = ws.links[i];
@@ -475,9 +489,9 @@ Energy energy(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef
 
 namespace {
 void check_state(const Arm& arm, const Workspace& ws, const VectorRef& q) {
-  if (ws.dof() != arm.dof() || static_cast<int>(ws.links.size()) != arm.n_links())
-    invalid("workspace", "a workspace for " + std::to_string(ws.dof()) + " coordinates",
-            "Workspace(arm) of this arm (" + std::to_string(arm.dof()) + " coordinates)");
+  if (!ws.fits(arm))
+    invalid("workspace", "a workspace for another arm (" + std::to_string(ws.dof()) + " coordinates)",
+            "Workspace(arm) of this arm (" + std::to_string(arm.dof()) + " coordinates, the same modes per link)");
   require_vector("q", q, arm.dof());
 }
 }  // namespace

@@ -73,10 +73,12 @@ inline void matvec(const Mat& A, const S* x, S* out, int m) {
 // modal forces `own` and to ∫ρ|u|², ∫ρ u·u̇ and ∫ρ u×ü of link lm, with
 // δ, δ̇, δ̈ = d, dd, ddd, the frame joint acceleration Af and the frame rates
 // a1 = α̇, a2 = α̈. scratch: 8m + 4P + 2m² entries.
-template <class S>
-void add_stiffening(const LinkModes& lm, const S* d, const S* dd, const S* ddd, const V2<S>& Af, const S& a1,
-                    const S& a2, S* scratch, S* own, S& I_u, S& J_u, S& K_u) {
-  const int m = lm.count(), P = m * (m + 1) / 2;
+// Fixed: the mode count as a compile-time constant (0: read it from lm), so
+// that the small loops of the usual 1–4 modes are unrolled.
+template <int Fixed, class S>
+void add_stiffening_n(const LinkModes& lm, const S* d, const S* dd, const S* ddd, const V2<S>& Af, const S& a1,
+                      const S& a2, S* scratch, S* own, S& I_u, S& J_u, S& K_u) {
+  const int m = Fixed > 0 ? Fixed : lm.count(), P = m * (m + 1) / 2;
   const auto& C = lm.shortening_mass();
   const auto& E = lm.shortening_first_moment();
   const auto& T3 = lm.shortening_coupling();  // (l, j·m + k) = ∫ρ φ_l H_jk
@@ -173,6 +175,18 @@ void add_stiffening(const LinkModes& lm, const S* d, const S* dd, const S* ddd, 
       dBdd += d[j] * B[j * m + k] * ddd[k];
     }
   K_u = K_u - 0.5 * dot_s(p, ddd, m) + dBd + dBdd;
+}
+
+template <class S>
+void add_stiffening(const LinkModes& lm, const S* d, const S* dd, const S* ddd, const V2<S>& Af, const S& a1,
+                    const S& a2, S* scratch, S* own, S& I_u, S& J_u, S& K_u) {
+  switch (lm.count()) {
+    case 1: return add_stiffening_n<1>(lm, d, dd, ddd, Af, a1, a2, scratch, own, I_u, J_u, K_u);
+    case 2: return add_stiffening_n<2>(lm, d, dd, ddd, Af, a1, a2, scratch, own, I_u, J_u, K_u);
+    case 3: return add_stiffening_n<3>(lm, d, dd, ddd, Af, a1, a2, scratch, own, I_u, J_u, K_u);
+    case 4: return add_stiffening_n<4>(lm, d, dd, ddd, Af, a1, a2, scratch, own, I_u, J_u, K_u);
+    default: return add_stiffening_n<0>(lm, d, dd, ddd, Af, a1, a2, scratch, own, I_u, J_u, K_u);
+  }
 }
 
 // The pass. q, qd, qdd: N entries each; out: N entries. with_gravity adds G

@@ -196,7 +196,7 @@ void validate(const Arm& arm, const JointTorques& torques, const SimulationOptio
 
 Trajectory simulate(const Arm& arm, Workspace& ws, const JointTorques& torques, const SimulationOptions& o) {
   validate(arm, torques, o);
-  if (ws.dof() != arm.dof() || static_cast<int>(ws.links.size()) != arm.n_links())
+  if (!ws.fits(arm))
     invalid("workspace", "a workspace for " + std::to_string(ws.dof()) + " coordinates",
             "Workspace(arm) of this arm (" + std::to_string(arm.dof()) + " coordinates)");
   const int N = arm.dof(), n = arm.n_links();

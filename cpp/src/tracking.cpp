@@ -136,7 +136,7 @@ namespace {
 double checked_end_time(const Arm& arm, const Workspace& ws, const JointTrajectory& trajectory,
                         const TrackingOptions& options) {
   const int n = arm.n_links(), N = arm.dof();
-  if (ws.dof() != N || static_cast<int>(ws.links.size()) != n)
+  if (!ws.fits(arm))
     invalid("workspace", "a workspace for " + std::to_string(ws.dof()) + " coordinates",
             "Workspace(arm) of this arm (" + std::to_string(N) + " coordinates)");
   if (trajectory.joints() != n)

@@ -13,6 +13,7 @@ Workspace::Workspace(const Arm& arm)
       bias(arm.dof()),
       rhs(arm.dof()),
       tmp(arm.dof()) {
+  for (int i = 0; i < arm.n_links(); ++i) mode_counts.push_back(arm.mode_count(i));
   int max_modes = 0;
   for (int i = 0; i < arm.n_links(); ++i) max_modes = std::max(max_modes, arm.mode_count(i));
   modal_tmp.resize(max_modes);
@@ -29,6 +30,13 @@ Workspace::Workspace(const Arm& arm)
   center.setZero();
   velocity_at.setZero();
   velocity_at_joint.setZero();
+}
+
+bool Workspace::fits(const Arm& arm) const {
+  if (dof() != arm.dof() || static_cast<int>(mode_counts.size()) != arm.n_links()) return false;
+  for (int i = 0; i < arm.n_links(); ++i)
+    if (mode_counts[i] != arm.mode_count(i)) return false;
+  return true;
 }
 
 }  // namespace flexarm

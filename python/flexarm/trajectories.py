@@ -281,7 +281,7 @@ def spin_up(final_rate: float, spin_up_time: float, t_end: float, joints: int = 
 
         Ω(t) = (Ωs/Ts) (t − (Ts/2π) sin(2πt/Ts))  for t < Ts,   Ωs afterwards,
 
-    final_rate Ωs [rad/s], spin_up_time Ts [s] (> 0), up to t_end [s] (>= Ts).
+    final_rate Ωs [rad/s], spin_up_time Ts [s] (> 0), from 0 to t_end [s] (> 0).
     The angle, rate and acceleration are exact at the knots (quintic Hermite in
     between; knots_per_second sets their spacing). joints: n of the arm; the
     other joints are held at other_angles (n − 1 values, default 0).
@@ -290,15 +290,15 @@ def spin_up(final_rate: float, spin_up_time: float, t_end: float, joints: int = 
     if not np.isfinite(ws):
         raise ValueError(f"final_rate = {final_rate!r} is invalid: expected a finite rate [rad/s]")
     t_end = _positive("t_end", t_end)
-    if t_end < ts:
-        raise ValueError(f"t_end = {t_end!r} is invalid: expected at least spin_up_time = {ts!r} s")
     if isinstance(joints, bool) or not isinstance(joints, (int, np.integer)) or joints < 1:
         raise ValueError(f"joints = {joints!r} is invalid: expected the arm's number of joints (>= 1)")
     rest = np.zeros(joints - 1) if other_angles is None else np.asarray(other_angles, dtype=float).reshape(-1)
     if rest.shape != (joints - 1,):
         raise ValueError(f"other_angles has shape {rest.shape}, expected ({joints - 1},) angles [rad]")
     knots = max(2, int(np.ceil(_positive("knots_per_second", knots_per_second) * t_end)) + 1)
-    t = np.union1d(np.linspace(0.0, t_end, knots), [ts])
+    t = np.linspace(0.0, t_end, knots)
+    if ts < t_end:
+        t = np.union1d(t, [ts])
     c = 2.0 * np.pi / ts
     during = t < ts
     theta_end = ws * ts / 2.0  # (Ωs/Ts)(Ts²/2 + (Ts/2π)²(cos 2π − 1))

@@ -214,8 +214,10 @@ def test_spin_up_profile_is_the_published_one():
     Ts, Ws = 15.0, 6.0
     expected = np.where(t < Ts, (Ws / Ts) * (t - (Ts / (2 * math.pi)) * np.sin(2 * math.pi * t / Ts)), Ws)
     np.testing.assert_allclose(om, expected, rtol=1e-6, atol=1e-9)
-    with pytest.raises(ValueError, match="t_end"):
-        flexarm.spin_up(6.0, 15.0, 10.0)
+    with pytest.raises(ValueError, match="spin_up_time"):
+        flexarm.spin_up(6.0, 0.0, 10.0)
+    with pytest.raises(ValueError, match="other_angles"):
+        flexarm.spin_up(6.0, 15.0, 10.0, joints=2, other_angles=[0.1, 0.2])
 
 
 # ---------------------------------------------------------------------------

@@ -46,13 +46,15 @@ struct PassResult {
   std::vector<PassFrame<S>> links;
   PassFrame<S> tip;  // r, v, a of the end effector; alpha.. of the payload
   std::vector<S> buffer;
+  // Sizes the buffers for `arm` (a no-op when they already fit: no allocation
+  // in the hot path); the check covers every link's mode count, not only N.
   void resize(const Arm& arm) {
-    if (static_cast<int>(links.size()) == arm.n_links()) return;
-    links.assign(arm.n_links(), PassFrame<S>{});
     int mmax = 0;
     for (int i = 0; i < arm.n_links(); ++i) mmax = std::max(mmax, arm.mode_count(i));
     const int pairs = mmax * (mmax + 1) / 2;
-    buffer.assign(static_cast<std::size_t>(12 * mmax + 4 * pairs + 2 * mmax * mmax + 1), S(0.0));
+    const std::size_t need = static_cast<std::size_t>(12 * mmax + 4 * pairs + 2 * mmax * mmax + 1);
+    if (static_cast<int>(links.size()) != arm.n_links()) links.assign(arm.n_links(), PassFrame<S>{});
+    if (buffer.size() < need) buffer.assign(need, S(0.0));
   }
 };
 

@@ -15,6 +15,9 @@ class Workspace {
  public:
   explicit Workspace(const Arm& arm);
   int dof() const { return static_cast<int>(mass.rows()); }
+  // Whether this workspace was made for an arm of the same shape (links and
+  // the mode count of each): the buffers are sized by it.
+  bool fits(const Arm& arm) const;
 
   // Per link i (0-based), filled by the kinematic pass (docs/theory.md §3).
   struct LinkState {
@@ -33,6 +36,7 @@ class Workspace {
     double moment = 0;  // moment about joint i of everything beyond it (hub i included)
   };
   std::vector<LinkState> links;
+  std::vector<int> mode_counts;  // of the arm it was made for
   Eigen::Vector2d tip = Eigen::Vector2d::Zero();      // end effector r_n
   Eigen::Vector2d tip_vel = Eigen::Vector2d::Zero();  // its velocity
   Eigen::Vector2d tip_acc = Eigen::Vector2d::Zero();  // its acceleration (minus g)

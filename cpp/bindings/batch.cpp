@@ -40,7 +40,7 @@ struct Interrupted {};
 
 py::list run_batch(const py::sequence& arms, const py::sequence& torques, double t_end, double dt,
                    const py::sequence& q0, const py::sequence& qd0, const std::string& method, int record_every,
-                   double rtol, double atol, bool check_stability, int threads) {
+                   double rtol, double atol, bool check_stability, int threads, double rho_inf) {
   const std::size_t count = py::len(arms);
   if (py::len(torques) != count || py::len(q0) != count || py::len(qd0) != count)
     throw py::value_error("arms, torques, q0 and qd0 must have one entry per case (" + std::to_string(count) + ")");
@@ -76,6 +76,7 @@ py::list run_batch(const py::sequence& arms, const py::sequence& torques, double
     o.record_every = record_every;
     o.rtol = rtol;
     o.atol = atol;
+    o.rho_inf = rho_inf;
     o.check_stability = check_stability;
     // Sizes are checked per case by simulate()'s validation (so that a
     // mismatch fails that case only); here only the conversion.
@@ -133,7 +134,7 @@ void bind_batch(py::module_& m) {
   m.def("simulate_batch", &run_batch, py::arg("arms"), py::arg("torques"), py::arg("t_end"), py::arg("dt"),
         py::arg("q0"), py::arg("qd0"), py::arg("method") = "rk4", py::arg("record_every") = 1,
         py::arg("rtol") = 1e-8, py::arg("atol") = 1e-10, py::arg("check_stability") = true,
-        py::arg("threads") = 0,
+        py::arg("threads") = 0, py::arg("rho_inf") = 0.8,
         "Low-level batch: one entry per case in arms, torques (lists of torque inputs), q0, qd0 "
         "(None or arrays); returns per case the dict of _core.simulate or the error message "
         "(use flexarm.simulate_batch).");

@@ -137,7 +137,7 @@ JointTorques::Function wrap_callable(py::function f, int n) {
 
 py::dict run(const BoundArm& arm, const py::object& torques, double t_end, double dt, const py::object& q0,
              const py::object& qd0, const std::string& method, int record_every, double rtol, double atol,
-             bool check_stability) {
+             bool check_stability, double rho_inf) {
   const Arm& model = arm.model;
   const int n = model.n_links();
   SimulationOptions o;
@@ -148,6 +148,7 @@ py::dict run(const BoundArm& arm, const py::object& torques, double t_end, doubl
   o.rtol = rtol;
   o.atol = atol;
   o.check_stability = check_stability;
+  o.rho_inf = rho_inf;
   if (!q0.is_none()) o.q0 = as_vector(q0, "q0", model.dof());
   if (!qd0.is_none()) o.qd0 = as_vector(qd0, "qd0", model.dof());
   // Ctrl-C: take the GIL (held already on the callable path) and ask Python.
@@ -344,17 +345,49 @@ High gains stiffen the system: keep kd·dt/J and dt·sqrt(kp/J) small for fixed 
         R"(The times [s] at which simulate() records the state: every record_every-th step of the
 grid k·dt (k = 0 … round(t_end/dt)) and t_end itself. Torque arrays are sampled at these times.)");
 
-  m.def("stable_step", [](const BoundArm& arm, const std::string& method) {
-          return stable_step_limit(method_from_name(method), arm.model.max_angular_frequency());
+  m.def("stable_step", [](const BoundArm& arm, const std::string& method, const py::object& torques) {
+          const Method mm = method_from_name(method);
+          const int n = arm.model.n_links();
+          if (torques.is_none()) return stable_step(arm.model, JointTorques(std::vector<TorqueInput>(n, Constant{})), mm);
+          // Only the JointPD gains matter; profiles, arrays and callables add no stiffness it can see.
+          std::vector<TorqueInput> inputs(n, Constant{});
+          if (py::isinstance<py::sequence>(torques) && !py::isinstance<py::str>(torques) &&
+              !py::isinstance<py::array>(torques)) {
+            const auto seq = py::reinterpret_borrow<py::sequence>(torques);
+            if (static_cast<int>(seq.size()) != n)
+              throw py::value_error("torques has " + std::to_string(seq.size()) + " entries: expected one per joint (" +
+                                    std::to_string(n) + ")");
+            for (int i = 0; i < n; ++i)
+              if (py::isinstance<JointPD>(seq[i])) inputs[i] = seq[i].cast<JointPD>();
+          }
+          JointTorques sources(std::move(inputs));
+          sources.validate(n);
+          return stable_step(arm.model, sources, mm);
         },
-        py::arg("arm"), py::arg("method") = "rk4",
-        "Largest stable fixed step [s] for the arm's highest mode: 2.78/ω_max (rk4), 2/ω_max "
-        "(semi_implicit_euler), inf (dopri5).");
+        py::arg("arm"), py::arg("method") = "rk4", py::arg("torques") = py::none(),
+        R"(Largest fixed step [s] that simulate() accepts for `method` (check_stability): 2.78/ω_max
+(rk4), 2/ω_max (semi_implicit_euler), inf (dopri5, generalized_alpha). ω_max is the arm's highest
+natural frequency; with `torques` (one entry per joint) the JointPD gains kp, kd are included:
+the largest |λ| of λ² M + λ (D + K_d) + (K + K_p) = 0 in the straight configuration (gravity
+stiffness and the configuration dependence left out; a callable's gains are not seen).)");
+
+  m.def("generalized_alpha_parameters", [](double rho_inf) {
+          const GeneralizedAlphaParameters p(rho_inf);
+          py::dict d;
+          d["alpha_m"] = p.alpha_m;
+          d["alpha_f"] = p.alpha_f;
+          d["gamma"] = p.gamma;
+          d["beta"] = p.beta;
+          return d;
+        },
+        py::arg("rho_inf") = 0.8,
+        "The Chung–Hulbert parameters alpha_m, alpha_f, gamma, beta of generalized_alpha for a spectral "
+        "radius rho_inf in [0, 1] (ValueError otherwise).");
 
   m.def("simulate", &run, py::arg("arm"), py::arg("torques"), py::arg("t_end"), py::arg("dt"),
         py::arg("q0") = py::none(), py::arg("qd0") = py::none(), py::arg("method") = "rk4",
         py::arg("record_every") = 1, py::arg("rtol") = 1e-8, py::arg("atol") = 1e-10,
-        py::arg("check_stability") = true,
+        py::arg("check_stability") = true, py::arg("rho_inf") = 0.8,
         "Low-level simulate: returns a dict of arrays and run information (use flexarm.simulate).");
 }
 

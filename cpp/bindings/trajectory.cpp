@@ -222,9 +222,12 @@ frequency over the straight arm and configurations sampled along joint_trajector
 angles theta0 (n,); None: straight arm only). inf when every link is rigid.)");
 
   m.def("track", [](BoundArm& a, const JointTrajectory& trajectory, double dt, int record_every, const py::object& t_end,
-                    const std::string& initial_modes, bool check_stability) {
+                    const std::string& initial_modes, bool check_stability, const std::string& method,
+                    double rho_inf) {
         TrackingOptions o;
         o.dt = dt;
+        o.method = method_from_name(method);
+        o.rho_inf = rho_inf;
         o.record_every = record_every;
         if (!t_end.is_none()) o.t_end = t_end.cast<double>();
         o.initial_modes = initial_modes_from_name(initial_modes);
@@ -262,9 +265,12 @@ angles theta0 (n,); None: straight arm only). inf when every link is rigid.)");
         d["steps"] = r.steps;
         d["stable_step"] = r.stable_step;
         d["static_iterations"] = r.static_iterations;
+        d["method"] = method_name(o.method);
+        d["rho_inf"] = o.method == Method::generalized_alpha ? o.rho_inf : 0.0;
         return d;
       }, py::arg("arm"), py::arg("joint_trajectory"), py::arg("dt"), py::arg("record_every") = 1,
       py::arg("t_end") = py::none(), py::arg("initial_modes") = "static", py::arg("check_stability") = true,
+      py::arg("method") = "rk4", py::arg("rho_inf") = 0.8,
       "Flexible inverse dynamics (tracking.hpp) as a dict of arrays; use flexarm.track for a TrackingResult.");
 }
 

@@ -45,6 +45,9 @@ inline pybind11::dict trajectory_dict(Trajectory&& tr, double t_end, const pybin
   d["steps"] = tr.steps;
   d["rejected_steps"] = tr.rejected_steps;
   d["evaluations"] = tr.evaluations;
+  d["rho_inf"] = tr.rho_inf;
+  d["newton_iterations"] = tr.newton_iterations;
+  d["factorizations"] = tr.factorizations;
   d["torques"] = torques;
   return d;
 }

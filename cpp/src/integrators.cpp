@@ -13,7 +13,10 @@ Method method_from_name(const std::string& name) {
   if (name == "semi_implicit_euler" || name == "euler" || name == "symplectic_euler")
     return Method::semi_implicit_euler;
   if (name == "dopri5" || name == "rk45") return Method::dopri5;
-  invalid("method", "'" + name + "'", "one of 'rk4' (default), 'semi_implicit_euler' (or 'euler'), 'dopri5'");
+  if (name == "generalized_alpha" || name == "genalpha" || name == "generalized-alpha")
+    return Method::generalized_alpha;
+  invalid("method", "'" + name + "'",
+          "one of 'rk4' (default), 'semi_implicit_euler' (or 'euler'), 'dopri5', 'generalized_alpha'");
 }
 
 std::string method_name(Method method) {
@@ -21,6 +24,7 @@ std::string method_name(Method method) {
     case Method::rk4: return "rk4";
     case Method::semi_implicit_euler: return "semi_implicit_euler";
     case Method::dopri5: return "dopri5";
+    case Method::generalized_alpha: return "generalized_alpha";
   }
   return "unknown";
 }
@@ -31,7 +35,8 @@ double stable_step_limit(Method method, double omega_max) {
   switch (method) {
     case Method::rk4: return rk4_stability_factor / omega_max;
     case Method::semi_implicit_euler: return semi_implicit_euler_stability_factor / omega_max;
-    case Method::dopri5: return inf;
+    case Method::dopri5:
+    case Method::generalized_alpha: return inf;
   }
   return inf;
 }

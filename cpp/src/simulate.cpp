@@ -1,5 +1,7 @@
 #include "flexarm/simulate.hpp"
 
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -139,7 +141,120 @@ void run_adaptive(ArmSystem& system, Recorder& record, const SimulationOptions& 
   traj.rejected_steps = dp.rejected_steps();
 }
 
+// The fixed-step loop of run_fixed for the implicit method, which carries its
+// own state (q, q̇, q̈, a) and restarts at every breakpoint with the right limit.
+void run_generalized_alpha(ArmResidual& system, Recorder& record, const SimulationOptions& o,
+                           const std::vector<double>& breaks, Eigen::VectorXd& x, double omega_max,
+                           Trajectory& traj) {
+  const int N = system.dof();
+  GeneralizedAlphaSettings settings;
+  settings.rho_inf = o.rho_inf;
+  settings.tolerance = o.newton_tolerance;
+  settings.jacobian_update = o.jacobian_update;
+  GeneralizedAlpha ga(N, settings);
+  ga.initialize(system, 0.0, x.head(N), x.tail(N));
+  const long n_steps = step_count(o.t_end, o.dt);
+  const double eps = time_tolerance(o.t_end, o.dt);
+  auto grid = [&](long k) { return k == n_steps ? o.t_end : static_cast<double>(k) * o.dt; };
+  std::size_t p = 0;
+  Eigen::Index row = 1;
+  for (long k = 0; k < n_steps; ++k) {
+    const double ta = grid(k), tb = grid(k + 1);
+    double s = ta;
+    while (p < breaks.size() && breaks[p] <= s + eps) ++p;
+    while (p < breaks.size() && breaks[p] < tb - eps) {
+      ga.step(system, s, breaks[p] - s, true);
+      s = breaks[p++];
+      ga.initialize(system, s, ga.q(), ga.qd());
+    }
+    const bool end_on_break = p < breaks.size() && std::abs(breaks[p] - tb) <= eps;
+    ga.step(system, s, tb - s, end_on_break);
+    if (end_on_break) ga.initialize(system, tb, ga.q(), ga.qd());
+    x.head(N) = ga.q();
+    x.tail(N) = ga.qd();
+    if (!x.allFinite()) diverged(tb, o, omega_max, "");
+    if ((k + 1) % o.record_every == 0 || k + 1 == n_steps) record(row++, tb, x);
+    if (o.poll && (k + 1) % o.poll_interval == 0) o.poll();
+  }
+  traj.steps = n_steps;
+  traj.rho_inf = o.rho_inf;
+  traj.newton_iterations = ga.iterations();
+  traj.factorizations = ga.factorizations();
+}
+
 }  // namespace
+
+ArmResidual::ArmResidual(const Arm& arm, Workspace& ws, const JointTorques& torques)
+    : arm_(arm), ws_(ws), torques_(torques), tau_(arm.n_links()), force_(arm.dof()),
+      dtau_dq_(arm.n_links(), arm.dof()), dtau_dqd_(arm.n_links(), arm.dof()), tangent_q_(arm.dof(), arm.dof()),
+      tangent_qd_(arm.dof(), arm.dof()) {}
+
+double ArmResidual::residual(double t, const VectorRef& q, const VectorRef& qd, const VectorRef& qdd,
+                             Eigen::Ref<Eigen::VectorXd> r, bool left_limit) {
+  ++evaluations;
+  const int n = arm_.n_links();
+  torques_.evaluate(left_limit ? std::nextafter(t, -std::numeric_limits<double>::infinity()) : t, q, qd, tau_);
+  unchecked::inertial_forces(arm_, ws_, q, qd, qdd, true, force_);  // M q̈ + h + G
+  const auto& k = arm_.stiffness_diagonal();
+  const auto& d = arm_.damping_diagonal();
+  double size = std::max(force_.lpNorm<Eigen::Infinity>(), tau_.lpNorm<Eigen::Infinity>());
+  for (Eigen::Index i = 0; i < r.size(); ++i) {
+    const double kq = k[i] * q[i], dv = d[i] * qd[i];
+    size = std::max(size, std::max(std::abs(kq), std::abs(dv)));
+    r[i] = force_[i] + kq + dv;
+  }
+  r.head(n) -= tau_;
+  return size;
+}
+
+void ArmResidual::mass_matrix(double /*t*/, const VectorRef& q, Eigen::Ref<Eigen::MatrixXd> M) {
+  unchecked::mass_matrix(arm_, ws_, q, M);
+}
+
+void ArmResidual::iteration_matrix(double t, const VectorRef& q, const VectorRef& qd, const VectorRef& qdd,
+                                   double beta_p, double gamma_p, Eigen::Ref<Eigen::MatrixXd> S) {
+  const int n = arm_.n_links();
+  unchecked::mass_matrix(arm_, ws_, q, S);
+  S *= beta_p;
+  S.diagonal() += gamma_p * arm_.damping_diagonal() + arm_.stiffness_diagonal();
+  // −B ∂τ/∂q and −B ∂τ/∂q̇ (a Python callable reports none: zero).
+  torques_.gradient(t, q, qd, dtau_dq_, dtau_dqd_);
+  S.topRows(n) -= dtau_dq_ + gamma_p * dtau_dqd_;
+  if (inertial_tangent) {
+    tangent_q_.setZero();
+    tangent_qd_.setZero();
+    inertial_tangent(q, qd, qdd, tangent_q_, tangent_qd_);
+    S += tangent_q_ + gamma_p * tangent_qd_;
+  }
+}
+
+double max_angular_frequency(const Arm& arm, const JointTorques& torques) {
+  const int N = arm.dof();
+  Eigen::VectorXd kp = Eigen::VectorXd::Zero(N), kd = Eigen::VectorXd::Zero(N);
+  bool gains = false;
+  for (const auto& input : torques.inputs())
+    if (const auto* pd = std::get_if<JointPD>(&input); pd && pd->joint >= 0 && pd->joint < arm.n_links()) {
+      kp[pd->joint] += pd->kp;
+      kd[pd->joint] += pd->kd;
+      gains = gains || pd->kp > 0.0 || pd->kd > 0.0;
+    }
+  const double arm_omega = arm.max_angular_frequency();
+  if (!gains) return arm_omega;
+  // λ² M + λ D' + K' = 0 as the first-order eigenproblem of [0 I; −M⁻¹K' −M⁻¹D'].
+  const Eigen::MatrixXd M = mass_matrix(arm, Eigen::VectorXd::Zero(N));
+  const Eigen::LLT<Eigen::MatrixXd> llt(M);
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(2 * N, 2 * N);
+  A.topRightCorner(N, N).setIdentity();
+  A.bottomLeftCorner(N, N) = -llt.solve(Eigen::MatrixXd((arm.stiffness_diagonal() + kp).asDiagonal()));
+  A.bottomRightCorner(N, N) = -llt.solve(Eigen::MatrixXd((arm.damping_diagonal() + kd).asDiagonal()));
+  const Eigen::EigenSolver<Eigen::MatrixXd> eig(A, false);
+  return std::max(arm_omega, eig.eigenvalues().cwiseAbs().maxCoeff());
+}
+
+double stable_step(const Arm& arm, const JointTorques& torques, Method method) {
+  if (method == Method::dopri5 || method == Method::generalized_alpha) return std::numeric_limits<double>::infinity();
+  return stable_step_limit(method, max_angular_frequency(arm, torques));
+}
 
 long step_count(double t_end, double dt) {
   const double ratio = t_end / dt;
@@ -170,20 +285,29 @@ void validate(const Arm& arm, const JointTorques& torques, const SimulationOptio
     require_non_negative("atol", o.atol);
     if (!(o.rtol > 0.0 || o.atol > 0.0)) invalid("rtol", "0 with atol = 0", "rtol > 0 or atol > 0");
   }
+  GeneralizedAlphaParameters{o.rho_inf};  // checks rho_inf
+  if (!(o.newton_tolerance > 0.0 && o.newton_tolerance < 1.0))
+    invalid("newton_tolerance", detail::format_value(o.newton_tolerance), "a relative tolerance in (0, 1), e.g. 1e-9");
   if (o.q0.size() != 0) require_vector("q0", o.q0, arm.dof());
   if (o.qd0.size() != 0) require_vector("qd0", o.qd0, arm.dof());
   if (o.poll_interval < 1) invalid("poll_interval", std::to_string(o.poll_interval), "a whole number >= 1");
   torques.validate(arm.n_links(), "torques");
 
   const double step = std::min(o.dt, o.t_end);
-  const double limit = stable_step_limit(o.method, arm.max_angular_frequency());
-  if (o.check_stability && step > limit) {
-    const double factor = o.method == Method::rk4 ? rk4_stability_factor : semi_implicit_euler_stability_factor;
-    invalid("dt", detail::format_value(o.dt),
-            "dt <= " + detail::format_value(limit) + " s, the largest stable step of " + method_name(o.method) +
-                " for the arm's highest mode (" + detail::format_value(factor) + "/ω_max, ω_max = " +
-                detail::format_value(arm.max_angular_frequency()) +
-                " rad/s); use a smaller dt, method='dopri5', or check_stability=False to integrate anyway");
+  const bool explicit_fixed = o.method == Method::rk4 || o.method == Method::semi_implicit_euler;
+  if (o.check_stability && explicit_fixed) {
+    const double omega = max_angular_frequency(arm, torques);
+    const double limit = stable_step_limit(o.method, omega);
+    if (step > limit) {
+      const double factor = o.method == Method::rk4 ? rk4_stability_factor : semi_implicit_euler_stability_factor;
+      const bool pd = omega > arm.max_angular_frequency();
+      invalid("dt", detail::format_value(o.dt),
+              "dt <= " + detail::format_value(limit) + " s, the largest stable step of " + method_name(o.method) +
+                  " for the arm's highest mode" + (pd ? " with the JointPD gains" : "") + " (" +
+                  detail::format_value(factor) + "/ω_max, ω_max = " + detail::format_value(omega) +
+                  " rad/s); use a smaller dt, method='generalized_alpha' (implicit, no stability limit), "
+                  "method='dopri5', or check_stability=False to integrate anyway");
+    }
   }
   const long n_steps = step_count(o.t_end, o.dt);
   const double rows = static_cast<double>(n_steps / o.record_every + 2);
@@ -225,7 +349,9 @@ Trajectory simulate(const Arm& arm, Workspace& ws, const JointTorques& torques, 
   ArmSystem system(arm, ws, torques);
   Recorder record(arm, ws, torques, traj);
   record(0, 0.0, x);
-  const double omega_max = arm.max_angular_frequency();
+  const double omega_max = o.method == Method::generalized_alpha || o.method == Method::dopri5
+                               ? arm.max_angular_frequency()
+                               : max_angular_frequency(arm, torques);
   switch (o.method) {
     case Method::rk4: {
       Rk4 stepper(N);
@@ -238,6 +364,14 @@ Trajectory simulate(const Arm& arm, Workspace& ws, const JointTorques& torques, 
       break;
     }
     case Method::dopri5: run_adaptive(system, record, o, breaks, times, x, omega_max, traj); break;
+    case Method::generalized_alpha: {
+      ArmResidual residual(arm, ws, torques);
+      // When the exact derivatives of the dynamics are available, set
+      // residual.inertial_tangent here (full Newton instead of modified).
+      run_generalized_alpha(residual, record, o, breaks, x, omega_max, traj);
+      system.evaluations = residual.evaluations;
+      break;
+    }
   }
   traj.evaluations = system.evaluations;
   return traj;

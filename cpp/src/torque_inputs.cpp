@@ -142,6 +142,22 @@ double torque_value(const TorqueInput& input, double t, const VectorRef& q, cons
                     input);
 }
 
+void torque_gradient(const TorqueInput& input, int row, double /*t*/, const VectorRef& /*q*/,
+                     const VectorRef& /*qd*/, Eigen::Ref<Eigen::MatrixXd> dtau_dq,
+                     Eigen::Ref<Eigen::MatrixXd> dtau_dqd) {
+  dtau_dq.row(row).setZero();
+  dtau_dqd.row(row).setZero();
+  // One case per kind of source, no generic fallback: a new kind of source
+  // does not compile until it states its derivatives.
+  std::visit(overloaded{[&](const JointPD& pd) {
+                          dtau_dq(row, pd.joint) = -pd.kp;
+                          dtau_dqd(row, pd.joint) = -pd.kd;
+                        },
+                        [](const Constant&) {}, [](const Step&) {}, [](const BangBang&) {}, [](const Sine&) {},
+                        [](const Table&) {}},
+             input);
+}
+
 std::vector<double> breakpoints(const TorqueInput& input) {
   if (const auto* pd = std::get_if<JointPD>(&input))
     return pd->feedforward ? profile_breakpoints(*pd->feedforward) : std::vector<double>{};
@@ -215,6 +231,17 @@ void JointTorques::evaluate(double t, const VectorRef& q, const VectorRef& qd,
     return;
   }
   for (int i = 0; i < n_joints_; ++i) tau[i] = torque_value(inputs_[i], t, q, qd);
+}
+
+bool JointTorques::gradient(double t, const VectorRef& q, const VectorRef& qd, Eigen::Ref<Eigen::MatrixXd> dtau_dq,
+                            Eigen::Ref<Eigen::MatrixXd> dtau_dqd) const {
+  if (function_) {
+    dtau_dq.setZero();
+    dtau_dqd.setZero();
+    return false;
+  }
+  for (int i = 0; i < n_joints_; ++i) torque_gradient(inputs_[i], i, t, q, qd, dtau_dq, dtau_dqd);
+  return true;
 }
 
 std::vector<double> JointTorques::breakpoints(double t_begin, double t_end) const {

@@ -4,10 +4,12 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <stdexcept>
 #include <vector>
 
 #include "flexarm/dynamics.hpp"
+#include "flexarm/generalized_alpha.hpp"
 #include "flexarm/linear_analysis.hpp"
 #include "flexarm/validation.hpp"
 
@@ -87,6 +89,55 @@ class ModalRows {
   Eigen::LLT<Eigen::MatrixXd> llt_;
 };
 
+// The modal rows as a residual for generalized-α: unknowns δ (m entries),
+// the joint motion read from the trajectory at each time.
+class ModalResidual final : public ResidualSystem {
+ public:
+  ModalResidual(const Arm& arm, Workspace& ws, const JointTrajectory& traj)
+      : arm_(arm), ws_(ws), traj_(traj), n_(arm.n_links()), m_(arm.dof() - arm.n_links()), q_(arm.dof()),
+        qd_(arm.dof()), qdd_(arm.dof()), force_(arm.dof()) {}
+  int dof() const override { return m_; }
+  double residual(double t, const VectorRef& d, const VectorRef& dd, const VectorRef& ddd,
+                  Eigen::Ref<Eigen::VectorXd> r, bool left_limit) override {
+    set(t, d, dd, left_limit);
+    qdd_.tail(m_) = ddd;
+    unchecked::inertial_forces(arm_, ws_, q_, qd_, qdd_, true, force_);
+    const auto k = arm_.stiffness_diagonal().tail(m_);
+    const auto c = arm_.damping_diagonal().tail(m_);
+    double size = force_.tail(m_).lpNorm<Eigen::Infinity>();
+    for (int i = 0; i < m_; ++i) {
+      const double kq = k[i] * d[i], dv = c[i] * dd[i];
+      size = std::max(size, std::max(std::abs(kq), std::abs(dv)));
+      r[i] = force_[n_ + i] + kq + dv;
+    }
+    return size;
+  }
+  void mass_matrix(double t, const VectorRef& d, Eigen::Ref<Eigen::MatrixXd> M) override {
+    set(t, d, d, false);
+    unchecked::mass_matrix(arm_, ws_, q_, ws_.mass);
+    M = ws_.mass.bottomRightCorner(m_, m_);
+  }
+  void iteration_matrix(double t, const VectorRef& d, const VectorRef& dd, const VectorRef& /*ddd*/, double beta_p,
+                        double gamma_p, Eigen::Ref<Eigen::MatrixXd> S) override {
+    mass_matrix(t, d, S);
+    S *= beta_p;
+    S.diagonal() += gamma_p * arm_.damping_diagonal().tail(m_) + arm_.stiffness_diagonal().tail(m_);
+    (void)dd;
+  }
+
+ private:
+  void set(double t, const VectorRef& d, const VectorRef& dd, bool left_limit) {
+    traj_.evaluate(t, q_.head(n_), qd_.head(n_), qdd_.head(n_), left_limit);
+    q_.tail(m_) = d;
+    qd_.tail(m_) = dd;
+  }
+  const Arm& arm_;
+  Workspace& ws_;
+  const JointTrajectory& traj_;
+  int n_, m_;
+  Eigen::VectorXd q_, qd_, qdd_, force_;
+};
+
 double locked_omega_max(const Arm& arm, const Eigen::VectorXd& q) {
   const Eigen::VectorXd f = natural_frequencies(arm, q, Joints::locked);
   return f.size() ? 2.0 * M_PI * f.maxCoeff() : 0.0;
@@ -139,6 +190,10 @@ TrackingResult track(const Arm& arm, Workspace& ws, const JointTrajectory& traje
     invalid("joint_trajectory", "a trajectory of " + std::to_string(trajectory.joints()) + " joints",
             "one joint angle per link of the arm (" + std::to_string(n) + ")");
   require_positive("dt", options.dt);
+  if (options.method != Method::rk4 && options.method != Method::generalized_alpha)
+    invalid("method", "'" + method_name(options.method) + "'", "'rk4' or 'generalized_alpha' for tracking");
+  const bool implicit = options.method == Method::generalized_alpha;
+  GeneralizedAlphaParameters{options.rho_inf};  // checks rho_inf
   require_count("record_every", options.record_every, 1, std::numeric_limits<int>::max());
   const double t0 = trajectory.start_time();
   double t_end = std::isnan(options.t_end) ? trajectory.end_time() : options.t_end;
@@ -152,13 +207,14 @@ TrackingResult track(const Arm& arm, Workspace& ws, const JointTrajectory& traje
   res.dt = options.dt;
   res.record_every = options.record_every;
   res.stable_step = tracking_step_limit(arm, trajectory);
-  if (options.check_stability && options.dt > res.stable_step)
+  if (options.check_stability && !implicit && options.dt > res.stable_step)
     invalid("dt", detail::format_value(options.dt),
             "a step of at most " + detail::format_value(res.stable_step) +
                 " s: RK4 is unstable above 2.78/omega_max for the highest mode with the joints locked (omega_max = " +
                 detail::format_value(rk4_factor / res.stable_step) +
                 " rad/s); use dt <= " + detail::format_value(res.stable_step) +
-                " (or check_stability=False at your own risk)");
+                ", method='generalized_alpha' (implicit, no stability limit), or check_stability=False at your "
+                "own risk");
 
   const long steps = step_count(t_end - t0, options.dt);
   std::vector<long> record_steps;
@@ -257,6 +313,28 @@ TrackingResult track(const Arm& arm, Workspace& ws, const JointTrajectory& traje
     ++res.steps;
   };
 
+  // generalized-α on the modal rows (m > 0), state kept by the stepper.
+  std::unique_ptr<ModalResidual> modal;
+  std::unique_ptr<GeneralizedAlpha> ga;
+  if (implicit && m > 0) {
+    modal = std::make_unique<ModalResidual>(arm, ws, trajectory);
+    GeneralizedAlphaSettings settings;
+    settings.rho_inf = options.rho_inf;
+    ga = std::make_unique<GeneralizedAlpha>(m, settings);
+    ga->initialize(*modal, t0, y.head(m), y.tail(m));
+  }
+  auto implicit_step = [&](double t, double h, bool end_left) {
+    ga->step(*modal, t, h, end_left);
+    if (end_left) ga->initialize(*modal, t + h, ga->q(), ga->qd());  // restart with the right limit
+    y.head(m) = ga->q();
+    y.tail(m) = ga->qd();
+    ++res.steps;
+  };
+  auto advance = [&](double t, double h, bool end_left) {
+    if (implicit) implicit_step(t, h, end_left);
+    else rk4(t, h, end_left);
+  };
+
   Eigen::Index next_row = 0;
   record(next_row++, t0);
   std::size_t b = 0;
@@ -269,11 +347,11 @@ TrackingResult track(const Arm& arm, Workspace& ws, const JointTrajectory& traje
       // Split at breakpoints strictly inside the step; a breakpoint at its
       // end takes the left limit there.
       while (b < breaks.size() && breaks[b] < tb - 1e-12 * options.dt) {
-        rk4(t, breaks[b] - t, true);
+        advance(t, breaks[b] - t, true);
         t = breaks[b++];
       }
       const bool end_on_break = b < breaks.size() && std::abs(breaks[b] - tb) <= 1e-12 * options.dt;
-      rk4(t, tb - t, end_on_break);
+      advance(t, tb - t, end_on_break);
       if (!y.allFinite())
         throw std::domain_error("the modal state became non-finite at t = " + detail::format_value(tb) +
                                 " s: reduce dt (stable limit " + detail::format_value(res.stable_step) + " s)");

@@ -11,7 +11,7 @@ from ._core import Hub, Link, LinkModes, Payload, count_roots_below, frequency_e
 from .arm import Arm
 from .model_file import ModelFile, ModelFileError, load_model
 from .presets import list_presets, preset_path
-from ._core import BangBang, Constant, JointPD, Sine, Step, Table, output_times, stable_step
+from ._core import BangBang, Constant, JointPD, Sine, Step, Table, generalized_alpha_parameters, output_times, stable_step
 from .simulation import Trajectory, simulate
 from .batch import SimulationError, simulate_batch
 from .sweep import sweep
@@ -57,6 +57,7 @@ __all__ = [
     "Sine",
     "Table",
     "JointPD",
+    "generalized_alpha_parameters",
     "output_times",
     "stable_step",
     "simulate_batch",

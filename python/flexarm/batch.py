@@ -130,6 +130,7 @@ def simulate_batch(
     threads: int | None = None,
     errors: str = "raise",
     check_stability: bool = True,
+    rho_inf: float = 0.8,
 ) -> list:
     """Run many independent simulations in parallel (same arguments as :func:`flexarm.simulate`).
 
@@ -139,7 +140,7 @@ def simulate_batch(
         A list whose entries are all lists, tuples or 2-D arrays is read as one set
         per case; a sampled per-joint torque must therefore be a 1-D NumPy array.
         Python callables are refused (ValueError).
-    t_end, dt, method, record_every, rtol, atol, check_stability: as for ``simulate``,
+    t_end, dt, method, record_every, rtol, atol, check_stability, rho_inf: as for ``simulate``,
         the same for every case.
     q0, qd0: None (zero), one vector for every case, or a list (or 2-D array) with
         one vector (or None) per case.
@@ -169,14 +170,17 @@ def simulate_batch(
     except TypeError:
         raise ValueError(f"record_every = {record_every!r} is invalid: expected a whole number >= 1") from None
     if not isinstance(method, str):
-        raise ValueError(f"method = {method!r} is invalid: expected 'rk4', 'semi_implicit_euler' or 'dopri5'")
+        raise ValueError(f"method = {method!r} is invalid: expected 'rk4', 'semi_implicit_euler', 'dopri5' or "
+                         "'generalized_alpha'")
     values = {}
-    for name, v in (("t_end", t_end), ("dt", dt), ("rtol", rtol), ("atol", atol)):
+    for name, v in (("t_end", t_end), ("dt", dt), ("rtol", rtol), ("atol", atol), ("rho_inf", rho_inf)):
         try:
             values[name] = float(v)
         except (TypeError, ValueError):
             raise ValueError(f"{name} = {v!r} is invalid: expected a number") from None
     t_end, dt, rtol, atol = values["t_end"], values["dt"], values["rtol"], values["atol"]
+    rho_inf = values["rho_inf"]
+    _core.generalized_alpha_parameters(rho_inf)  # checks rho_inf once for all cases
     times = np.asarray(_core.output_times(t_end, dt, record_every))  # checks t_end, dt, record_every
 
     if isinstance(arms, _core.Arm):
@@ -213,7 +217,7 @@ def simulate_batch(
     qd0s = _initial_states(qd0, count, "qd0")
 
     runs = _core.simulate_batch(arm_list, converted, t_end, dt, q0s, qd0s, method, record_every, rtol, atol,
-                                bool(check_stability), threads)
+                                bool(check_stability), threads, rho_inf)
     results: list = []
     for k, run in enumerate(runs):
         if isinstance(run, str):
@@ -222,6 +226,8 @@ def simulate_batch(
         arm = arm_list[k]
         metadata = {key: run[key] for key in ("method", "dt", "t_end", "record_every", "rtol", "atol", "steps",
                                               "rejected_steps", "evaluations", "torques")}
+        if run["method"] == "generalized_alpha":
+            metadata.update({key: run[key] for key in ("rho_inf", "newton_iterations", "factorizations")})
         metadata["n_links"] = int(arm.n_links)
         metadata["dof"] = int(arm.dof)
         results.append(Trajectory(run["t"], run["q"], run["qd"], run["tau"], run["energy"], run["end_effector"],

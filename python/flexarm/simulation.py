@@ -42,6 +42,7 @@ def simulate(
     rtol: float = 1e-8,
     atol: float = 1e-10,
     check_stability: bool = True,
+    rho_inf: float = 0.8,
 ) -> "Trajectory":
     """Simulate the arm from t = 0 to t_end under joint torques (MODEL.md §4).
 
@@ -53,13 +54,25 @@ def simulate(
         between). Also accepted: a (K, n_links) array of torques at the output
         times, or a Python callable ``f(t, q, qd) -> tau`` (n_links values) —
         the slow path, called from the integration loop.
-    t_end: duration [s] (> 0). dt: the fixed step [s] (> 0) of ``"rk4"`` and
-        ``"semi_implicit_euler"``; for ``"dopri5"`` (adaptive Dormand–Prince 5(4)
-        with tolerances rtol, atol) only the spacing of the output times.
+    t_end: duration [s] (> 0). dt: the fixed step [s] (> 0) of ``"rk4"``,
+        ``"semi_implicit_euler"`` and ``"generalized_alpha"``; for ``"dopri5"``
+        (adaptive Dormand–Prince 5(4) with tolerances rtol, atol) only the
+        spacing of the output times.
+    method: ``"rk4"`` (default), ``"semi_implicit_euler"`` (``"euler"``),
+        ``"dopri5"`` (``"rk45"``) or ``"generalized_alpha"`` (``"genalpha"``,
+        ``"generalized-alpha"``): the implicit Chung–Hulbert method, order 2,
+        without a stability limit, so dt is set by the accuracy wanted rather
+        than by the highest mode. Its Newton matrix includes M, K, D and the
+        JointPD gains; a Python callable contributes no derivatives (it still
+        works, converging more slowly if it is stiff).
+    rho_inf: generalized_alpha's spectral radius at infinite frequency, in
+        [0, 1] (default 0.8): 1 adds no numerical damping (energy conserved to
+        second order), lower values damp the unresolved high modes faster.
     q0, qd0: initial q and q̇ (arm.dof entries each; default zero).
     record_every: record every record_every-th step (t_end is always recorded).
-    check_stability: refuse a fixed dt above the stability limit of the
-        arm's highest mode (:func:`flexarm.stable_step`); False integrates anyway.
+    check_stability: refuse a fixed dt of rk4 or semi_implicit_euler above the
+        stability limit of the arm's highest mode with the JointPD gains
+        (:func:`flexarm.stable_step`); False integrates anyway.
 
     Returns a :class:`Trajectory` with K samples. Raises ValueError naming the
     argument for bad input, and when the state diverges (with the time).
@@ -69,11 +82,18 @@ def simulate(
     except TypeError:
         raise ValueError(f"record_every = {record_every!r} is invalid: expected a whole number >= 1") from None
     if not isinstance(method, str):
-        raise ValueError(f"method = {method!r} is invalid: expected 'rk4', 'semi_implicit_euler' or 'dopri5'")
+        raise ValueError(f"method = {method!r} is invalid: expected 'rk4', 'semi_implicit_euler', 'dopri5' or "
+                         "'generalized_alpha'")
+    try:
+        rho_inf = float(rho_inf)
+    except (TypeError, ValueError):
+        raise ValueError(f"rho_inf = {rho_inf!r} is invalid: expected a spectral radius in [0, 1]") from None
     run = _core.simulate(arm, torques, float(t_end), float(dt), q0, qd0, method, record_every,
-                         float(rtol), float(atol), bool(check_stability))
+                         float(rtol), float(atol), bool(check_stability), rho_inf)
     metadata = {key: run[key] for key in ("method", "dt", "t_end", "record_every", "rtol", "atol", "steps",
                                           "rejected_steps", "evaluations", "torques")}
+    if run["method"] == "generalized_alpha":
+        metadata.update({key: run[key] for key in ("rho_inf", "newton_iterations", "factorizations")})
     metadata["n_links"] = int(arm.n_links)
     metadata["dof"] = int(arm.dof)
     return Trajectory(run["t"], run["q"], run["qd"], run["tau"], run["energy"], run["end_effector"],
@@ -88,7 +108,8 @@ class Trajectory:
     and potential U [J]; ``end_effector`` (K, 2) [m]; ``tip_deflections`` (K, n)
     [m], w_i(l_i) of each link. ``metadata``: method, dt, t_end, record_every,
     rtol, atol, steps, rejected_steps, evaluations, torques (descriptions),
-    n_links, dof and, once saved or loaded, the arm's model dictionary.
+    n_links, dof, for generalized_alpha rho_inf, newton_iterations and
+    factorizations, and, once saved or loaded, the arm's model dictionary.
     """
 
     _ARRAYS = ("t", "q", "qd", "tau", "energy", "end_effector", "tip_deflections")

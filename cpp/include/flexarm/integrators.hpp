@@ -17,6 +17,10 @@
 //   the last step, so breakpoints of the inputs and output times are hit
 //   exactly without interpolation.
 //
+// - GeneralizedAlpha (generalized_alpha.hpp): implicit, order 2, fixed step,
+//   unconditionally stable for linear problems (no stability limit), high
+//   frequencies damped to rho_inf per step.
+//
 // A step that ends on a breakpoint of the inputs (a time where τ(t) jumps)
 // evaluates its last stages just before the breakpoint (the left limit), so
 // that each step only sees one smooth piece of the input and keeps its order.
@@ -31,19 +35,21 @@ namespace flexarm {
 
 using VectorRef = Eigen::Ref<const Eigen::VectorXd>;
 
-enum class Method { rk4, semi_implicit_euler, dopri5 };
+enum class Method { rk4, semi_implicit_euler, dopri5, generalized_alpha };
 
 // "rk4", "euler" / "semi_implicit_euler" / "symplectic_euler", "dopri5" /
-// "rk45"; throws std::invalid_argument naming `method` otherwise.
+// "rk45", "generalized_alpha" / "genalpha" / "generalized-alpha"; throws
+// std::invalid_argument naming `method` otherwise.
 Method method_from_name(const std::string& name);
-// Canonical name: "rk4", "semi_implicit_euler", "dopri5".
+// Canonical name: "rk4", "semi_implicit_euler", "dopri5", "generalized_alpha".
 std::string method_name(Method method);
 
 // ω h limits of the fixed-step methods for an undamped mode of angular frequency ω.
 constexpr double rk4_stability_factor = 2.78;
 constexpr double semi_implicit_euler_stability_factor = 2.0;
 // Largest stable fixed step [s] for a highest angular frequency omega_max
-// [rad/s]: factor / ω_max; +inf for dopri5 (adaptive) or omega_max = 0.
+// [rad/s]: factor / ω_max; +inf for dopri5 (adaptive), generalized_alpha
+// (implicit, unconditionally stable) or omega_max = 0.
 double stable_step_limit(Method method, double omega_max);
 
 // q̈ = f(t, q, q̇).

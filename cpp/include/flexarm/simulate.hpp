@@ -9,7 +9,18 @@
 // The adaptive method uses the same output times, dt only setting their
 // spacing: it lands exactly on each, and on every breakpoint of the torques.
 // Fixed-step methods split a step at a breakpoint inside it, so a piecewise
-// profile does not cost them their order.
+// profile does not cost them their order; generalized_alpha then restarts
+// from the equations with the inputs' right limit (q̈ and its auxiliary
+// acceleration a set to the new consistent acceleration).
+//
+// generalized_alpha (docs/theory.md §10) solves the residual
+//   r = M(q) q̈ + h + K q + D q̇ + G − B τ(t, q, q̇) = 0
+// by Newton iterations on S = β' M + γ' C_t + K_t with C_t = D − B ∂τ/∂q̇ and
+// K_t = K − B ∂τ/∂q: the arm's stiffness and damping and the derivatives
+// the torque sources report (JointPD: kp, kd). The derivatives of the
+// inertial forces, ∂(h + G)/∂q and ∂h/∂q̇, are left out (modified Newton)
+// unless ArmResidual::inertial_tangent is set; a Python callable contributes
+// no derivatives.
 #pragma once
 
 #include <Eigen/Core>
@@ -18,6 +29,7 @@
 #include <vector>
 
 #include "flexarm/arm.hpp"
+#include "flexarm/generalized_alpha.hpp"
 #include "flexarm/integrators.hpp"
 #include "flexarm/torque_inputs.hpp"
 #include "flexarm/workspace.hpp"
@@ -33,8 +45,16 @@ struct SimulationOptions {
   int record_every = 1;  // record every record_every-th step (>= 1)
   double rtol = 1e-8;    // dopri5 tolerances
   double atol = 1e-10;
-  // Refuse a fixed step above the stability limit of the highest mode
-  // (stable_step_limit(method, arm.max_angular_frequency())).
+  // generalized_alpha: spectral radius at infinite frequency, in [0, 1]
+  // (1: no numerical damping; lower values damp the modes above about
+  // 1/(2 dt) Hz faster); the Newton tolerance on the residual relative to
+  // the size of its terms, and when the iteration matrix is rebuilt.
+  double rho_inf = 0.8;
+  double newton_tolerance = 1e-9;
+  JacobianUpdate jacobian_update = JacobianUpdate::when_slow;
+  // Refuse a fixed step of an explicit method above its stability limit
+  // (stable_step(arm, torques, method): the arm's highest mode with the
+  // JointPD gains); never refuses generalized_alpha.
   bool check_stability = true;
   Eigen::VectorXd q0;   // initial q (N entries); empty means zero
   Eigen::VectorXd qd0;  // initial q̇ (N entries); empty means zero
@@ -58,8 +78,54 @@ struct Trajectory {
   double rtol = 0.0, atol = 0.0;
   long steps = 0;           // accepted steps (fixed: grid steps, splits not counted)
   long rejected_steps = 0;  // dopri5 only
-  long evaluations = 0;     // right-hand-side evaluations (forward dynamics calls)
+  long evaluations = 0;     // right-hand-side evaluations (forward dynamics calls; residuals for generalized_alpha)
+  double rho_inf = 0.0;     // generalized_alpha only
+  long newton_iterations = 0;  // generalized_alpha: linear solves
+  long factorizations = 0;     // generalized_alpha: iteration matrices built and factorised
 };
+
+// The arm's equations as a residual for the implicit integrator (MODEL.md §4):
+// r = M q̈ + h + K q + D q̇ + G − B τ(t, q, q̇), with the iteration matrix
+// described at the top of this file. Holds every buffer it needs.
+class ArmResidual final : public ResidualSystem {
+ public:
+  // Exact tangent of the inertial forces F = M(q) q̈ + h(q, q̇) + G(q) at
+  // (q, q̇, q̈): adds ∂F/∂q to dq and ∂F/∂q̇ to dqd (N × N each). Empty (the
+  // default) leaves them out of the iteration matrix (modified Newton).
+  using InertialTangent =
+      std::function<void(const VectorRef& q, const VectorRef& qd, const VectorRef& qdd,
+                         Eigen::Ref<Eigen::MatrixXd> dq, Eigen::Ref<Eigen::MatrixXd> dqd)>;
+
+  ArmResidual(const Arm& arm, Workspace& ws, const JointTorques& torques);
+  int dof() const override { return arm_.dof(); }
+  double residual(double t, const VectorRef& q, const VectorRef& qd, const VectorRef& qdd,
+                  Eigen::Ref<Eigen::VectorXd> r, bool left_limit) override;
+  void mass_matrix(double t, const VectorRef& q, Eigen::Ref<Eigen::MatrixXd> M) override;
+  void iteration_matrix(double t, const VectorRef& q, const VectorRef& qd, const VectorRef& qdd, double beta_p,
+                        double gamma_p, Eigen::Ref<Eigen::MatrixXd> S) override;
+
+  InertialTangent inertial_tangent;
+  long evaluations = 0;  // residual evaluations
+
+ private:
+  const Arm& arm_;
+  Workspace& ws_;
+  const JointTorques& torques_;
+  Eigen::VectorXd tau_, force_;
+  Eigen::MatrixXd dtau_dq_, dtau_dqd_, tangent_q_, tangent_qd_;
+};
+
+// Highest angular frequency [rad/s] that bounds the step of the explicit
+// methods: arm.max_angular_frequency() when no JointPD has gains; otherwise
+// the largest |λ| of λ² M + λ (D + K_d) + (K + K_p) = 0 at q = 0, with the
+// JointPD gains kp, kd on the diagonal entries of their joints (equal to the
+// highest undamped frequency of (K + K_p, M) for light damping, and to the
+// rate kd/J of an overdamped joint). Approximations: the straight
+// configuration only, gravity stiffness left out, a Python callable not seen.
+double max_angular_frequency(const Arm& arm, const JointTorques& torques);
+// stable_step_limit(method, max_angular_frequency(arm, torques)): the largest
+// fixed step check_stability accepts (inf for dopri5 and generalized_alpha).
+double stable_step(const Arm& arm, const JointTorques& torques, Method method);
 
 // Output times for (t_end, dt, record_every), as described above.
 std::vector<double> output_times(double t_end, double dt, int record_every);

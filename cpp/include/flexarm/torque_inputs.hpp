@@ -75,6 +75,13 @@ double profile_value(const TorqueProfile& profile, double t);
 // Value of a source at (t, q, q̇); q and q̇ are only read by JointPD, whose
 // joint must have been resolved (>= 0) and be < q.size().
 double torque_value(const TorqueInput& input, double t, const VectorRef& q, const VectorRef& qd);
+// Derivatives of the source driving joint `row` with respect to the state,
+// for the iteration matrix of the implicit integrator: sets row `row` of
+// dtau_dq and dtau_dqd (n × N each) to ∂τ_row/∂q and ∂τ_row/∂q̇ at (t, q, q̇)
+// (JointPD: −kp and −kd at its joint; time profiles: 0). Every kind of
+// source reports its own derivatives here (a new kind must add its case).
+void torque_gradient(const TorqueInput& input, int row, double t, const VectorRef& q, const VectorRef& qd,
+                     Eigen::Ref<Eigen::MatrixXd> dtau_dq, Eigen::Ref<Eigen::MatrixXd> dtau_dqd);
 // Times at which the value or the slope of the source jumps (sorted, may
 // repeat across sources; Sine and Constant have none).
 std::vector<double> breakpoints(const TorqueInput& input);
@@ -110,6 +117,11 @@ class JointTorques {
   void validate(int n_joints, const std::string& name = "torques") const;
   // τ at (t, q, q̇): n entries. No allocation for the C++ sources.
   void evaluate(double t, const VectorRef& q, const VectorRef& qd, Eigen::Ref<Eigen::VectorXd> tau) const;
+  // ∂τ/∂q and ∂τ/∂q̇ (n × N each) at (t, q, q̇), no allocation. Returns false
+  // for a function (a Python callable), whose derivatives are unknown: both
+  // are then set to zero.
+  bool gradient(double t, const VectorRef& q, const VectorRef& qd, Eigen::Ref<Eigen::MatrixXd> dtau_dq,
+                Eigen::Ref<Eigen::MatrixXd> dtau_dqd) const;
   // Sorted, unique breakpoints of all sources strictly inside (t_begin, t_end).
   std::vector<double> breakpoints(double t_begin, double t_end) const;
 

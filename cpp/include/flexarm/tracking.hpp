@@ -18,6 +18,12 @@
 // limit taken at the end of the first part. Outputs every record_every-th
 // grid time and at t_end.
 //
+// method = generalized_alpha integrates the same modal rows implicitly
+// (docs/theory.md §10; residual M_δδ δ̈ + (M q̈ + h + G)_δ|_{δ̈=0} + K_δδ δ +
+// D_δδ δ̇, iteration matrix β' M_δδ + γ' D_δδ + K_δδ) with spectral radius
+// rho_inf, restarting at the trajectory's breakpoints; it has no stability
+// limit (check_stability never refuses it).
+//
 // Stability: RK4 on an undamped mode of angular frequency ω is stable while
 // ω dt < 2√2 ≈ 2.83. With the joints prescribed, the modes that the modal rows
 // integrate are those of the arm with its joints locked (M_δδ, K_δδ), whose
@@ -32,6 +38,7 @@
 #include <string>
 
 #include "flexarm/arm.hpp"
+#include "flexarm/integrators.hpp"
 #include "flexarm/joint_trajectory.hpp"
 #include "flexarm/workspace.hpp"
 
@@ -46,7 +53,9 @@ enum class InitialModes { static_equilibrium, zero };
 InitialModes initial_modes_from_name(const std::string& name);
 
 struct TrackingOptions {
-  double dt = 1e-4;                                        // RK4 step [s], > 0
+  double dt = 1e-4;                                        // fixed step [s], > 0
+  Method method = Method::rk4;                             // rk4 or generalized_alpha
+  double rho_inf = 0.8;                                    // generalized_alpha: spectral radius in [0, 1]
   int record_every = 1;                                    // >= 1
   double t_end = std::numeric_limits<double>::quiet_NaN();  // NaN: the trajectory's end time
   InitialModes initial_modes = InitialModes::static_equilibrium;
@@ -73,7 +82,7 @@ struct TrackingResult {
   RowMatrix com_position, com_velocity, com_acceleration;  // (K, 2n): link centres of mass
   double dt = 0.0;
   int record_every = 1;
-  long steps = 0;                    // RK4 steps taken (split steps count twice)
+  long steps = 0;                    // steps taken (split steps count twice)
   double stable_step = 0.0;          // 2.78/ω_max [s] (inf for rigid links)
   int static_iterations = 0;         // iterations of the static start
 };

@@ -1,0 +1,140 @@
+// Generalized-α (docs/theory.md §10); see generalized_alpha.hpp.
+#include "flexarm/generalized_alpha.hpp"
+
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include "flexarm/validation.hpp"
+
+namespace flexarm {
+
+GeneralizedAlphaParameters::GeneralizedAlphaParameters(double rho_inf) {
+  if (!(rho_inf >= 0.0 && rho_inf <= 1.0))
+    invalid("rho_inf", detail::format_value(rho_inf),
+            "a spectral radius in [0, 1] (1: no numerical damping, 0: the most; default 0.8)");
+  alpha_m = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0);
+  alpha_f = rho_inf / (rho_inf + 1.0);
+  gamma = 0.5 + alpha_f - alpha_m;
+  beta = 0.25 * (gamma + 0.5) * (gamma + 0.5);
+}
+
+namespace {
+GeneralizedAlphaSettings checked(GeneralizedAlphaSettings s) {
+  if (!(s.tolerance > 0.0 && s.tolerance < 1.0))
+    invalid("newton_tolerance", detail::format_value(s.tolerance), "a relative tolerance in (0, 1), e.g. 1e-9");
+  if (!(s.increment_tolerance >= 0.0 && s.increment_tolerance < 1.0))
+    invalid("increment_tolerance", detail::format_value(s.increment_tolerance), "a relative tolerance in [0, 1)");
+  if (s.max_iterations < 1)
+    invalid("max_iterations", std::to_string(s.max_iterations), "a whole number >= 1");
+  if (!(s.slow_rate > 0.0 && s.slow_rate < 1.0))
+    invalid("slow_rate", detail::format_value(s.slow_rate), "a contraction rate in (0, 1)");
+  return s;
+}
+}  // namespace
+
+GeneralizedAlpha::GeneralizedAlpha(int dof, GeneralizedAlphaSettings settings)
+    : n_(dof), s_(checked(settings)), p_(settings.rho_inf), q_(Eigen::VectorXd::Zero(dof)),
+      qd_(Eigen::VectorXd::Zero(dof)), qdd_(Eigen::VectorXd::Zero(dof)), a_(Eigen::VectorXd::Zero(dof)),
+      q0_(dof), qd0_(dof), qdd0_(dof), a0_(dof), r_(dof), dq_(dof), S_(dof, dof), lu_(dof) {}
+
+void GeneralizedAlpha::initialize(ResidualSystem& system, double t, const VectorRef& q, const VectorRef& qd) {
+  q_ = q;
+  qd_ = qd;
+  qdd_.setZero();
+  system.residual(t, q_, qd_, qdd_, r_, false);
+  ++residuals_;
+  system.mass_matrix(t, q_, S_);
+  lu_.compute(S_);
+  h_factored_ = 0.0;  // lu_ now holds M, not S
+  qdd_.noalias() = lu_.solve(r_);
+  qdd_ = -qdd_;
+  a_ = qdd_;
+}
+
+void GeneralizedAlpha::predict(double h) {
+  const double am = p_.alpha_m, g = p_.gamma, b = p_.beta;
+  // Constant-acceleration predictor q̈_{k+1} = q̈_k, and a_{k+1} from the recurrence.
+  qdd_ = qdd0_;
+  a_ = (qdd0_ - am * a0_) / (1.0 - am);
+  qd_ = qd0_ + (h * (1.0 - g)) * a0_ + (h * g) * a_;
+  q_ = q0_ + h * qd0_ + (h * h * (0.5 - b)) * a0_ + (h * h * b) * a_;
+}
+
+void GeneralizedAlpha::factorize(ResidualSystem& system, double t, double h) {
+  const double beta_p = (1.0 - p_.alpha_m) / (p_.beta * h * h * (1.0 - p_.alpha_f));
+  const double gamma_p = p_.gamma / (p_.beta * h);
+  system.iteration_matrix(t, q_, qd_, qdd_, beta_p, gamma_p, S_);
+  lu_.compute(S_);
+  ++factorizations_;
+  h_factored_ = h;
+}
+
+bool GeneralizedAlpha::iterate(ResidualSystem& system, double t_eval, double h, bool left_limit,
+                               double& last_residual) {
+  const double beta_p = (1.0 - p_.alpha_m) / (p_.beta * h * h * (1.0 - p_.alpha_f));
+  const double gamma_p = p_.gamma / (p_.beta * h);
+  const double a_p = (1.0 - p_.alpha_f) / (1.0 - p_.alpha_m) * beta_p;  // Δa per Δq
+  double previous = 0.0;
+  for (int k = 0; k < s_.max_iterations; ++k) {
+    const double size = system.residual(t_eval, q_, qd_, qdd_, r_, left_limit);
+    ++residuals_;
+    const double res = r_.lpNorm<Eigen::Infinity>();
+    last_residual = res;
+    if (!std::isfinite(res)) return false;
+    if (res <= s_.tolerance * size) return true;
+    dq_.noalias() = lu_.solve(r_);
+    ++iterations_;
+    q_ -= dq_;
+    qd_ -= gamma_p * dq_;
+    qdd_ -= beta_p * dq_;
+    a_ -= a_p * dq_;
+    const double step = dq_.lpNorm<Eigen::Infinity>();
+    if (!std::isfinite(step)) return false;
+    if (k > 0) {
+      const double rate = step / previous;
+      if (rate >= 1.0) return false;  // not contracting
+      if (rate > s_.slow_rate) h_factored_ = -1.0;  // rebuild S before the next step
+      const double scale = q_.lpNorm<Eigen::Infinity>() + h * qd_.lpNorm<Eigen::Infinity>() +
+                           h * h * qdd_.lpNorm<Eigen::Infinity>();
+      // Error left after this update, for a linear contraction of that rate.
+      if (rate / (1.0 - rate) * step <= s_.increment_tolerance * scale) return true;
+    }
+    previous = step;
+  }
+  return false;
+}
+
+void GeneralizedAlpha::step(ResidualSystem& system, double t, double h, bool end_on_breakpoint) {
+  q0_ = q_;
+  qd0_ = qd_;
+  qdd0_ = qdd_;
+  a0_ = a_;
+  const double t1 = t + h;
+  predict(h);
+  bool fresh = false;
+  if (s_.jacobian_update == JacobianUpdate::every_step || h_factored_ != h) {
+    factorize(system, t1, h);
+    fresh = true;
+  }
+  double residual = 0.0;
+  bool ok = iterate(system, t1, h, end_on_breakpoint, residual);
+  if (!ok && !fresh) {  // retry once from the predictor with a new matrix
+    predict(h);
+    factorize(system, t1, h);
+    ok = iterate(system, t1, h, end_on_breakpoint, residual);
+  }
+  if (!ok) {
+    std::ostringstream m;
+    m.precision(6);
+    m << "generalized_alpha: the Newton iterations did not converge in the step from t = " << t << " s to t = " << t1
+      << " s (dt = " << h << " s): residual |r| = " << residual << " after " << s_.max_iterations
+      << " iterations at most (tolerance " << s_.tolerance
+      << " relative to the size of the terms of the equations). Try a smaller dt or a lower rho_inf; check that "
+         "the torques (e.g. the gains of a controller) are not stiffer than the step can follow";
+    throw std::domain_error(m.str());
+  }
+  ++steps_;
+}
+
+}  // namespace flexarm

@@ -173,8 +173,9 @@ def _torques_for(model, torque_options: tuple[str, ...], quiet: bool):
     return specs, make_torques(specs, "<default>")
 
 
-def run_simulation(model, torques, t_end=None, dt=None, method=None, record_every=None, quiet=True):
-    """flexarm.simulate with the model's [simulation] settings overridden by the given ones."""
+def run_simulation(model, torques, t_end=None, dt=None, method=None, record_every=None, quiet=True, rho_inf=None):
+    """flexarm.simulate with the model's [simulation] settings overridden by the given ones
+    (rho_inf, generalized_alpha's spectral radius, is passed on but not part of the settings)."""
     import flexarm
 
     if not hasattr(flexarm, "simulate"):
@@ -194,6 +195,8 @@ def run_simulation(model, torques, t_end=None, dt=None, method=None, record_ever
         _note(quiet, f"note: no --dt and no [simulation] dt in the model: dt = {settings['dt']:.3g} s")
     params = inspect.signature(flexarm.simulate).parameters
     kwargs = {k: v for k, v in settings.items() if k in params}
+    if rho_inf is not None:
+        kwargs["rho_inf"] = float(rho_inf)
     for k in ("q0", "qd0"):
         if k in kwargs:
             kwargs[k] = np.asarray(kwargs[k], dtype=float)
@@ -371,8 +374,11 @@ torque_help = ("Torque of one joint, once per joint in order: TYPE[:key=value,..
 @click.option("--torque", "torque_options", multiple=True, metavar="SPEC", help=torque_help)
 @click.option("--t-end", type=float, help="End time [s] (default: the model's [simulation] t_end).")
 @click.option("--dt", type=float, help="Time step [s] (output spacing for dopri5).")
-@click.option("--method", type=click.Choice(["rk4", "semi_implicit_euler", "euler", "dopri5", "rk45"]),
+@click.option("--method", type=click.Choice(["rk4", "semi_implicit_euler", "euler", "dopri5", "rk45", "generalized_alpha", "genalpha",
+                                                "generalized-alpha"]),
               help="Integrator (default: the model's, else rk4).")
+@click.option("--rho-inf", type=float, default=None,
+              help="generalized_alpha's spectral radius at infinite frequency, in [0, 1] (default 0.8).")
 @click.option("--record-every", type=int, help="Record every k-th step.")
 @click.option("--out", "out_path", type=click.Path(dir_okay=False, path_type=Path),
               help="Save the trajectory (.npz or .csv).")
@@ -385,8 +391,8 @@ torque_help = ("Torque of one joint, once per joint in order: TYPE[:key=value,..
 @_format_option
 @_quiet_option
 @_input_errors
-def simulate(model, torque_options, t_end, dt, method, record_every, out_path, plot_path, figures_dir, anim_path,
-             fmt, quiet):
+def simulate(model, torque_options, t_end, dt, method, rho_inf, record_every, out_path, plot_path, figures_dir,
+             anim_path, fmt, quiet):
     """Simulate the arm under joint torques and print summary statistics."""
     from .analysis import summary_statistics
     from .model_file import dumps_toml
@@ -394,7 +400,7 @@ def simulate(model, torque_options, t_end, dt, method, record_every, out_path, p
     quiet = _is_quiet(quiet)
     m = _load(model)
     specs, torques = _torques_for(m, torque_options, quiet)
-    traj, settings = run_simulation(m, torques, t_end, dt, method, record_every, quiet)
+    traj, settings = run_simulation(m, torques, t_end, dt, method, record_every, quiet, rho_inf=rho_inf)
     _echo_table(summary_statistics(traj, m.arm), fmt, f"# {m.name}: simulation summary", quiet)
     if out_path is not None:
         data = m.to_dict()
@@ -596,14 +602,17 @@ def _extra_keywords(args: list[str]) -> dict[str, Any]:
 @click.option("--torque", "torque_options", multiple=True, metavar="SPEC", help=torque_help)
 @click.option("--t-end", type=float, help="End time [s].")
 @click.option("--dt", type=float, help="Time step [s].")
-@click.option("--method", type=click.Choice(["rk4", "semi_implicit_euler", "euler", "dopri5", "rk45"]))
+@click.option("--method", type=click.Choice(["rk4", "semi_implicit_euler", "euler", "dopri5", "rk45", "generalized_alpha", "genalpha",
+                                                "generalized-alpha"]))
+@click.option("--rho-inf", type=float, default=None,
+              help="generalized_alpha's spectral radius at infinite frequency, in [0, 1] (default 0.8).")
 @click.option("--signal", default="tip[0]", show_default=True, help="Signal whose PSD is shown.")
 @click.option("--convergence/--no-convergence", default=True, show_default=True,
               help="Include the mode-count convergence table (1…8 modes per link).")
 @click.option("--svg", is_flag=True, help="Embed SVG figures instead of PNG.")
 @_quiet_option
 @_input_errors
-def report(model, out_path, torque_options, t_end, dt, method, signal, convergence, svg, quiet):
+def report(model, out_path, torque_options, t_end, dt, method, rho_inf, signal, convergence, svg, quiet):
     """A self-contained HTML report: modes, frequencies, bang-bang response, PSD."""
     from .report import build_report
 
@@ -612,7 +621,7 @@ def report(model, out_path, torque_options, t_end, dt, method, signal, convergen
         raise InputError(f"-o {out_path}: expected a file name ending in .html")
     m = _load(model)
     specs, torques = _torques_for(m, torque_options, quiet)
-    traj, settings = run_simulation(m, torques, t_end, dt, method, None, quiet)
+    traj, settings = run_simulation(m, torques, t_end, dt, method, None, quiet, rho_inf=rho_inf)
     html = build_report(m, traj, specs, settings, signal=signal, convergence=convergence,
                         figure_format="svg" if svg else "png", quiet=quiet)
     out_path.parent.mkdir(parents=True, exist_ok=True)

@@ -513,7 +513,8 @@ def _simulate_group(arms, torques_list, settings: Mapping, threads) -> list:
     simulate_batch = getattr(flexarm, "simulate_batch", None)
     common = dict(t_end=settings["t_end"], dt=settings["dt"], q0=settings.get("q0"), qd0=settings.get("qd0"),
                   method=settings.get("method", "rk4"), record_every=settings.get("record_every", 1),
-                  rtol=settings.get("rtol", 1e-8), atol=settings.get("atol", 1e-10))
+                  rtol=settings.get("rtol", 1e-8), atol=settings.get("atol", 1e-10),
+                  rho_inf=settings.get("rho_inf", 0.8))
     if simulate_batch is not None:
         try:
             results = simulate_batch(arms, torques_list, threads=threads, errors="return", **common)
@@ -538,8 +539,11 @@ def _track_one(arm, spec: Mapping, settings: Mapping):
     from .tracking import track
 
     jt = _build_trajectory(spec)
+    method = settings.get("method", "rk4")
+    implicit = method in ("generalized_alpha", "genalpha", "generalized-alpha")
     result = track(arm, jt, settings["dt"], record_every=int(settings.get("record_every", 1)),
-                   t_end=settings.get("t_end"), initial_modes=spec.get("initial_modes", "static"))
+                   t_end=settings.get("t_end"), initial_modes=spec.get("initial_modes", "static"),
+                   method="generalized_alpha" if implicit else "rk4", rho_inf=settings.get("rho_inf", 0.8))
     return result, jt.end_time
 
 
@@ -564,6 +568,8 @@ def _run_chunk(task: Mapping) -> list[dict]:
         try:
             built_model = model_from_dict(model, source=f"variant {case_id}")
             arm, run_settings = built_model.arm, dict(built_model.simulation)
+            if settings.get("rho_inf") is not None:  # generalized_alpha's rho_inf (not a model-file field)
+                run_settings["rho_inf"] = settings["rho_inf"]
             for column, spec in metrics:
                 if isinstance(spec, str):
                     base, index = _parse_metric(spec)
@@ -778,6 +784,7 @@ def sweep(
     record_every: int | None = None,
     rtol: float | None = None,
     atol: float | None = None,
+    rho_inf: float | None = None,
     input_end: float | None = None,
     settling_tolerance: float | None = None,
     settling_fraction: float = 0.02,
@@ -805,7 +812,9 @@ def sweep(
         ``{"type": "bang-bang", "amplitude": ...}``, arrays at the output
         times); not a Python callable.
     t_end, dt [s]: duration and step of each run (as :func:`flexarm.simulate`);
-        q0, qd0, method, record_every, rtol, atol likewise.
+        q0, qd0, method, record_every, rtol, atol, rho_inf likewise (method
+        ``"generalized_alpha"`` also applies to tracking sweeps; any other
+        method tracks with RK4).
     metrics: names of built-in metrics (:data:`METRICS`, optionally ``[i]``)
         and callables ``f(run) -> float``, or a dict ``{column: name or
         callable}``. Default: peak_tip_deflection, residual_vibration,
@@ -887,7 +896,7 @@ def sweep(
     param_columns = list(dict.fromkeys(k for v in variants for k in v))
     metric_names = sorted(name for name, _ in metric_items)
     settings = {"input_end": input_end, "settling_tolerance": settling_tolerance,
-                "settling_fraction": float(settling_fraction)}
+                "settling_fraction": float(settling_fraction), "rho_inf": None if rho_inf is None else float(rho_inf)}
     if input_end is not None or settling_tolerance is not None or settling_fraction != 0.02:
         # the settings change what the metric columns mean: part of the row's identity in a checkpoint
         metric_names = metric_names + [json.dumps(settings, sort_keys=True)]

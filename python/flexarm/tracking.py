@@ -156,7 +156,8 @@ def tracking_step_limit(arm, joint_trajectory=None) -> float:
 
 
 def track(arm, joint_trajectory, dt: float, *, record_every: int = 1, t_end: float | None = None,
-          initial_modes: str = "static", check_stability: bool = True, elbow: str = "down") -> TrackingResult:
+          initial_modes: str = "static", check_stability: bool = True, elbow: str = "down",
+          method: str = "rk4", rho_inf: float = 0.8) -> TrackingResult:
     """Joint torques that make `arm` follow a commanded motion (flexible inverse dynamics).
 
     joint_trajectory: a :class:`JointTrajectory` (θ(t) prescribed), or a
@@ -168,6 +169,10 @@ def track(arm, joint_trajectory, dt: float, *, record_every: int = 1, t_end: flo
     (and the last). t_end: stop before the trajectory's end [s].
     initial_modes: "static" (the links start in their static deflection
     under gravity and the initial joint motion) or "zero".
+    method: "rk4" (default; dt at most :func:`tracking_step_limit`) or
+    "generalized_alpha" ("genalpha"): the implicit Chung–Hulbert method on the
+    modal rows, second order, no stability limit (dt set by accuracy), with
+    spectral radius rho_inf in [0, 1] (default 0.8).
 
     Rigid links (0 modes) give exactly the rigid-arm inverse dynamics.
     """
@@ -189,7 +194,10 @@ def track(arm, joint_trajectory, dt: float, *, record_every: int = 1, t_end: flo
         raise ValueError(f"joint_trajectory = {joint_trajectory!r} is invalid: expected a JointTrajectory or a TaskPath")
     if joint_trajectory.joints != arm.n_links:
         raise ValueError(f"joint_trajectory has {joint_trajectory.joints} joints, expected {arm.n_links} (one per link of the arm)")
-    d = _core.track(arm, joint_trajectory, dt_value, int(record_every), t_end, initial_modes, bool(check_stability))
+    if not isinstance(method, str):
+        raise ValueError(f"method = {method!r} is invalid: expected 'rk4' or 'generalized_alpha'")
+    d = _core.track(arm, joint_trajectory, dt_value, int(record_every), t_end, initial_modes, bool(check_stability),
+                    method, float(rho_inf))
     n = arm.n_links
     K = d["t"].shape[0]
     return TrackingResult(
@@ -202,7 +210,7 @@ def track(arm, joint_trajectory, dt: float, *, record_every: int = 1, t_end: flo
         com_position=d["com_position"].reshape(K, n, 2), com_velocity=d["com_velocity"].reshape(K, n, 2),
         com_acceleration=d["com_acceleration"].reshape(K, n, 2),
         dt=d["dt"], record_every=d["record_every"], steps=d["steps"], stable_step=d["stable_step"],
-        static_iterations=d["static_iterations"], metadata=metadata,
+        static_iterations=d["static_iterations"], metadata={**metadata, "method": d["method"], "rho_inf": d["rho_inf"]},
     )
 
 

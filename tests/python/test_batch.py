@@ -98,19 +98,22 @@ def test_failed_cases_raise_or_return():
     a = arm()
     good = [BangBang(1.0, 0.05, 0.1), 0.0]
     cases = [good, [0.1, 0.0], [JointPD(1e9, 0.0, 0.1), 0.0], good]
-    # case 2: a stiff JointPD diverges at this step
-    got = flexarm.simulate_batch(a, cases, 0.1, 1e-4, threads=2, errors="return")
+    # case 2: a stiff JointPD diverges at this step (the stability check, which
+    # sees the gains, would refuse it: tested below)
+    got = flexarm.simulate_batch(a, cases, 0.1, 1e-4, threads=2, errors="return", check_stability=False)
     assert isinstance(got[0], flexarm.Trajectory) and isinstance(got[1], flexarm.Trajectory)
     assert isinstance(got[3], flexarm.Trajectory)
     err = got[2]
     assert isinstance(err, SimulationError) and isinstance(err, ValueError)
     assert err.case == 2
     with pytest.raises(ValueError) as alone:
-        flexarm.simulate(a, cases[2], 0.1, 1e-4)
+        flexarm.simulate(a, cases[2], 0.1, 1e-4, check_stability=False)
     assert err.message == str(alone.value)
     assert str(err).startswith("case 2: ")
     assert pickle.loads(pickle.dumps(err)).case == 2
     with pytest.raises(SimulationError, match="case 2: .*non-finite"):
+        flexarm.simulate_batch(a, cases, 0.1, 1e-4, threads=2, check_stability=False)
+    with pytest.raises(SimulationError, match="case 2: dt .*JointPD gains"):
         flexarm.simulate_batch(a, cases, 0.1, 1e-4, threads=2)
 
 

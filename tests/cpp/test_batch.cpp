@@ -179,7 +179,9 @@ TEST(BatchSimulate, FailedCasesKeepTheirMessageAndOthersRun) {
   cases.push_back({&arm, torques, options(0.1, 1e-4)});
   cases.push_back({&arm, torques, options(0.1, 1.0)});  // above the stability limit
   // A joint PD far too stiff for the step: the state blows up.
-  cases.push_back({&arm, JointTorques({JointPD{1e9, 0.0, 0.1, std::nullopt, -1}, Constant{0.0}}), options(0.1, 1e-4)});
+  SimulationOptions unchecked_step = options(0.1, 1e-4);
+  unchecked_step.check_stability = false;  // the check sees the gain and would refuse the step
+  cases.push_back({&arm, JointTorques({JointPD{1e9, 0.0, 0.1, std::nullopt, -1}, Constant{0.0}}), unchecked_step});
   SimulationOptions bad_q0 = options(0.1, 1e-4);
   bad_q0.q0 = Eigen::VectorXd::Zero(3);
   cases.push_back({&arm, torques, bad_q0});

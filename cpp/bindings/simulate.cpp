@@ -137,7 +137,7 @@ JointTorques::Function wrap_callable(py::function f, int n) {
 
 py::dict run(const BoundArm& arm, const py::object& torques, double t_end, double dt, const py::object& q0,
              const py::object& qd0, const std::string& method, int record_every, double rtol, double atol,
-             bool check_stability, double rho_inf) {
+             bool check_stability, double rho_inf, const std::string& jacobian_update) {
   const Arm& model = arm.model;
   const int n = model.n_links();
   SimulationOptions o;
@@ -149,6 +149,9 @@ py::dict run(const BoundArm& arm, const py::object& torques, double t_end, doubl
   o.atol = atol;
   o.check_stability = check_stability;
   o.rho_inf = rho_inf;
+  if (jacobian_update == "every_step") o.jacobian_update = JacobianUpdate::every_step;
+  else if (jacobian_update == "when_slow") o.jacobian_update = JacobianUpdate::when_slow;
+  else throw py::value_error("jacobian_update = '" + jacobian_update + "' is invalid: expected 'when_slow' or 'every_step'");
   if (!q0.is_none()) o.q0 = as_vector(q0, "q0", model.dof());
   if (!qd0.is_none()) o.qd0 = as_vector(qd0, "qd0", model.dof());
   // Ctrl-C: take the GIL (held already on the callable path) and ask Python.
@@ -387,7 +390,7 @@ stiffness and the configuration dependence left out; a callable's gains are not 
   m.def("simulate", &run, py::arg("arm"), py::arg("torques"), py::arg("t_end"), py::arg("dt"),
         py::arg("q0") = py::none(), py::arg("qd0") = py::none(), py::arg("method") = "rk4",
         py::arg("record_every") = 1, py::arg("rtol") = 1e-8, py::arg("atol") = 1e-10,
-        py::arg("check_stability") = true, py::arg("rho_inf") = 0.8,
+        py::arg("check_stability") = true, py::arg("rho_inf") = 0.8, py::arg("jacobian_update") = "when_slow",
         "Low-level simulate: returns a dict of arrays and run information (use flexarm.simulate).");
 }
 

@@ -4,6 +4,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <complex>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -228,7 +229,11 @@ void ArmResidual::iteration_matrix(double t, const VectorRef& q, const VectorRef
   }
 }
 
-double max_angular_frequency(const Arm& arm, const JointTorques& torques) {
+namespace {
+// Eigenvalues λ of λ² M + λ (D + K_d) + (K + K_p) = 0 at q = 0 (the first-order
+// matrix [0 I; −M⁻¹K' −M⁻¹D']); empty when the arm has no damping and no
+// JointPD has gains (then the undamped arm.max_angular_frequency() is exact).
+Eigen::VectorXcd linearized_eigenvalues(const Arm& arm, const JointTorques& torques) {
   const int N = arm.dof();
   Eigen::VectorXd kp = Eigen::VectorXd::Zero(N), kd = Eigen::VectorXd::Zero(N);
   bool gains = false;
@@ -238,22 +243,55 @@ double max_angular_frequency(const Arm& arm, const JointTorques& torques) {
       kd[pd->joint] += pd->kd;
       gains = gains || pd->kp > 0.0 || pd->kd > 0.0;
     }
-  const double arm_omega = arm.max_angular_frequency();
-  if (!gains) return arm_omega;
-  // λ² M + λ D' + K' = 0 as the first-order eigenproblem of [0 I; −M⁻¹K' −M⁻¹D'].
+  const bool damped = (arm.damping_diagonal().array() > 0.0).any();
+  if (!gains && !damped) return {};
   const Eigen::MatrixXd M = mass_matrix(arm, Eigen::VectorXd::Zero(N));
   const Eigen::LLT<Eigen::MatrixXd> llt(M);
   Eigen::MatrixXd A = Eigen::MatrixXd::Zero(2 * N, 2 * N);
   A.topRightCorner(N, N).setIdentity();
   A.bottomLeftCorner(N, N) = -llt.solve(Eigen::MatrixXd((arm.stiffness_diagonal() + kp).asDiagonal()));
   A.bottomRightCorner(N, N) = -llt.solve(Eigen::MatrixXd((arm.damping_diagonal() + kd).asDiagonal()));
-  const Eigen::EigenSolver<Eigen::MatrixXd> eig(A, false);
-  return std::max(arm_omega, eig.eigenvalues().cwiseAbs().maxCoeff());
+  return Eigen::EigenSolver<Eigen::MatrixXd>(A, false).eigenvalues();
+}
+
+// Radius of RK4's stability region |1 + z + z²/2 + z³/6 + z⁴/24| <= 1 along
+// the direction of z (2√2 on the imaginary axis, 2.785 on the negative real
+// axis, about 2.62 at 120°).
+double rk4_region_radius(std::complex<double> direction) {
+  const auto unstable = [&](double r) {
+    const std::complex<double> z = r * direction;
+    return std::abs(1.0 + z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)))) > 1.0 + 1e-12;
+  };
+  double lo = 0.0, hi = 0.01;
+  while (!unstable(hi) && hi < 10.0) lo = hi, hi += 0.01;
+  for (int k = 0; k < 50; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (unstable(mid) ? hi : lo) = mid;
+  }
+  return lo;
+}
+}  // namespace
+
+double max_angular_frequency(const Arm& arm, const JointTorques& torques) {
+  const Eigen::VectorXcd ev = linearized_eigenvalues(arm, torques);
+  if (ev.size() == 0) return arm.max_angular_frequency();
+  return ev.cwiseAbs().maxCoeff();
 }
 
 double stable_step(const Arm& arm, const JointTorques& torques, Method method) {
-  if (method == Method::dopri5 || method == Method::generalized_alpha) return std::numeric_limits<double>::infinity();
-  return stable_step_limit(method, max_angular_frequency(arm, torques));
+  const double inf = std::numeric_limits<double>::infinity();
+  if (method == Method::dopri5 || method == Method::generalized_alpha) return inf;
+  const Eigen::VectorXcd ev = linearized_eigenvalues(arm, torques);
+  if (ev.size() == 0) return stable_step_limit(method, arm.max_angular_frequency());
+  if (method == Method::semi_implicit_euler) return stable_step_limit(method, ev.cwiseAbs().maxCoeff());
+  // RK4: every h λ inside the region, with the margin 2.78/(2√2) of rk4_stability_factor.
+  const double margin = rk4_stability_factor / (2.0 * std::sqrt(2.0));
+  double h = inf;
+  for (Eigen::Index i = 0; i < ev.size(); ++i) {
+    const double r = std::abs(ev[i]);
+    if (r > 1e-12 * std::max(1.0, arm.max_angular_frequency())) h = std::min(h, margin * rk4_region_radius(ev[i] / r) / r);
+  }
+  return h;
 }
 
 long step_count(double t_end, double dt) {
@@ -296,15 +334,17 @@ void validate(const Arm& arm, const JointTorques& torques, const SimulationOptio
   const double step = std::min(o.dt, o.t_end);
   const bool explicit_fixed = o.method == Method::rk4 || o.method == Method::semi_implicit_euler;
   if (o.check_stability && explicit_fixed) {
-    const double omega = max_angular_frequency(arm, torques);
-    const double limit = stable_step_limit(o.method, omega);
+    const double limit = stable_step(arm, torques, o.method);
     if (step > limit) {
-      const double factor = o.method == Method::rk4 ? rk4_stability_factor : semi_implicit_euler_stability_factor;
-      const bool pd = omega > arm.max_angular_frequency();
+      const double omega = max_angular_frequency(arm, torques);
+      const bool pd = std::any_of(torques.inputs().begin(), torques.inputs().end(), [](const TorqueInput& in) {
+        const auto* p = std::get_if<JointPD>(&in);
+        return p && (p->kp > 0.0 || p->kd > 0.0);
+      });
       invalid("dt", detail::format_value(o.dt),
               "dt <= " + detail::format_value(limit) + " s, the largest stable step of " + method_name(o.method) +
-                  " for the arm's highest mode" + (pd ? " with the JointPD gains" : "") + " (" +
-                  detail::format_value(factor) + "/ω_max, ω_max = " + detail::format_value(omega) +
+                  " for the arm's fastest mode" + (pd ? " with the JointPD gains" : "") + " (|λ|_max = " +
+                  detail::format_value(omega) +
                   " rad/s); use a smaller dt, method='generalized_alpha' (implicit, no stability limit), "
                   "method='dopri5', or check_stability=False to integrate anyway");
     }

@@ -207,11 +207,29 @@ def test_stable_step_sees_joint_pd_gains():
     kd = 100.0
     lam = kd / J  # the fast root of J λ² + kd λ + kp ≈ kd/J for kd² ≫ 4 J kp
     fast = (kd + math.sqrt(kd * kd - 4 * J * kp)) / (2 * J)
-    assert flexarm.stable_step(arm, "rk4", [JointPD(kp, kd)]) == pytest.approx(2.78 / fast, rel=1e-9)
+    # RK4's real-axis limit: the negative root of z + z²/2 + z³/6 + z⁴/24 = 0, with the 2.78/2√2 margin.
+    real_axis = -min(r.real for r in np.roots([1 / 24, 1 / 6, 1 / 2, 1]) if abs(r.imag) < 1e-12)
+    assert real_axis == pytest.approx(2.785, abs=1e-3)
+    expected = 2.78 / (2 * math.sqrt(2)) * real_axis / fast
+    assert flexarm.stable_step(arm, "rk4", [JointPD(kp, kd)]) == pytest.approx(expected, rel=1e-9)
     assert fast == pytest.approx(lam, rel=0.1)
     with pytest.raises(ValueError, match=r"dt .*JointPD gains"):
         flexarm.simulate(arm, torques, 0.1, 3.0 / math.sqrt(kp / J))
     flexarm.simulate(arm, torques, 0.1, 3.0 / math.sqrt(kp / J), method="generalized_alpha")
+
+
+def test_damped_arm_is_stable_at_the_limit_rk4_is_given():
+    # Modal damping makes the fastest mode of this arm overdamped (a real
+    # eigenvalue far above the undamped ω_max): the limit must see it.
+    link = flexarm.Link(0.5, 0.2, 1.0, modes=6, damping_ratio=0.05)
+    arm = flexarm.Arm([link, link], [flexarm.Hub(0.0, 0.01), flexarm.Hub(0.1, 0.01)], flexarm.Payload(0.05, 1e-5))
+    undamped = 2.78 / arm.max_angular_frequency
+    limit = flexarm.stable_step(arm, "rk4")
+    assert limit < undamped
+    tr = flexarm.simulate(arm, BANG, 0.2, limit)
+    assert np.all(np.isfinite(tr.q)) and np.max(np.abs(tr.q)) < 1.0
+    with pytest.raises(ValueError):  # the old limit diverges
+        flexarm.simulate(arm, BANG, 0.2, undamped, check_stability=False)
 
 
 def test_batch_is_identical_to_simulate():

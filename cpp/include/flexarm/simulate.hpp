@@ -115,16 +115,21 @@ class ArmResidual final : public ResidualSystem {
   Eigen::MatrixXd dtau_dq_, dtau_dqd_, tangent_q_, tangent_qd_;
 };
 
-// Highest angular frequency [rad/s] that bounds the step of the explicit
-// methods: arm.max_angular_frequency() when no JointPD has gains; otherwise
-// the largest |λ| of λ² M + λ (D + K_d) + (K + K_p) = 0 at q = 0, with the
-// JointPD gains kp, kd on the diagonal entries of their joints (equal to the
-// highest undamped frequency of (K + K_p, M) for light damping, and to the
-// rate kd/J of an overdamped joint). Approximations: the straight
-// configuration only, gravity stiffness left out, a Python callable not seen.
+// Fastest rate [rad/s] that bounds the step of the explicit methods:
+// arm.max_angular_frequency() for an undamped arm without JointPD gains;
+// otherwise the largest |λ| of λ² M + λ (D + K_d) + (K + K_p) = 0 at q = 0,
+// with the JointPD gains kp, kd on the diagonal entries of their joints
+// (about the highest undamped frequency of (K + K_p, M) for light damping;
+// the rate kd/J of an overdamped joint; the fast real root of an
+// overdamped mode). Approximations: the straight configuration only
+// (M(q) changes with q), gravity stiffness left out, a Python callable not seen.
 double max_angular_frequency(const Arm& arm, const JointTorques& torques);
-// stable_step_limit(method, max_angular_frequency(arm, torques)): the largest
-// fixed step check_stability accepts (inf for dopri5 and generalized_alpha).
+// The largest fixed step check_stability accepts: inf for dopri5 and
+// generalized_alpha; for an undamped arm without gains
+// stable_step_limit(method, arm.max_angular_frequency()); otherwise, for
+// rk4, the largest h with every h λ of the eigenvalues above inside RK4's
+// stability region (with the margin 2.78/2√2), and 2/|λ|_max for
+// semi_implicit_euler (its undamped limit; damping lowers it slightly).
 double stable_step(const Arm& arm, const JointTorques& torques, Method method);
 
 // Output times for (t_end, dt, record_every), as described above.

@@ -187,3 +187,15 @@ def test_python_dash_m_and_quiet(tmp_path):
     assert out.stdout.splitlines()[0] == "mode,locked [Hz],free [Hz]"
     bad = subprocess.run([sys.executable, "-m", "flexarm", "modes", "nope"], capture_output=True, text=True, env=env)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_simulate_with_generalized_alpha_and_rho_inf(tmp_path):
+    out = tmp_path / "run.npz"
+    run("-q", "simulate", PRESET, *SHORT, "--method", "generalized_alpha", "--rho-inf", "0.5", "--out", str(out))
+    traj = flexarm.Trajectory.load(out)
+    assert traj.method == "generalized_alpha" and traj.metadata["rho_inf"] == 0.5
+    model = flexarm.load_model(PRESET)
+    ref = flexarm.simulate(model.arm, model.make_torques(), 1.5, 0.002, method="genalpha", rho_inf=0.5)
+    np.testing.assert_allclose(traj.q, ref.q, rtol=0, atol=1e-12)
+    res = run("-q", "simulate", PRESET, *SHORT, "--method", "genalpha", "--rho-inf", "2", ok=False)
+    assert res.exit_code == 2 and "rho_inf" in res.output

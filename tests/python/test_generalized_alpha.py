@@ -255,3 +255,16 @@ def test_track_with_generalized_alpha_matches_rk4():
     assert np.max(np.abs(tr.tau - ref_at)) < 1e-2 * np.ptp(ref.tau)
     tr = flexarm.track(arm, jt, big, method="genalpha", rho_inf=0.5)
     assert np.all(np.isfinite(tr.tau))
+
+
+def test_sweep_runs_generalized_alpha_with_rho_inf():
+    arm = light_arm(2)
+    df = flexarm.sweep(arm, {"payload.mass": [0.05, 0.1]}, torques=BANG, t_end=0.5, dt=1e-3,
+                       metrics=["peak_tip_deflection"], method="generalized_alpha", rho_inf=0.6, progress=False)
+    assert df["error"].isna().all()
+    d = arm.to_dict()
+    d["payload"]["mass"] = 0.1
+    direct = flexarm.simulate(flexarm.Arm.from_dict(d), BANG, 0.5, 1e-3, method="generalized_alpha", rho_inf=0.6)
+    assert df["peak_tip_deflection"].iloc[1] == pytest.approx(np.max(np.abs(direct.tip_deflections)), rel=1e-12)
+    other = flexarm.simulate(flexarm.Arm.from_dict(d), BANG, 0.5, 1e-3, method="generalized_alpha", rho_inf=0.8)
+    assert abs(np.max(np.abs(other.tip_deflections)) - df["peak_tip_deflection"].iloc[1]) > 1e-9  # rho_inf was used

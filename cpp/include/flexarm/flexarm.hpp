@@ -4,6 +4,7 @@
 #include "flexarm/arm.hpp"
 #include "flexarm/batch.hpp"
 #include "flexarm/dynamics.hpp"
+#include "flexarm/generalized_alpha.hpp"
 #include "flexarm/integrators.hpp"
 #include "flexarm/inverse_kinematics.hpp"
 #include "flexarm/joint_trajectory.hpp"

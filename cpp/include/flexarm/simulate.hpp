@@ -84,7 +84,7 @@ struct Trajectory {
   long factorizations = 0;     // generalized_alpha: iteration matrices built and factorised
 };
 
-// The arm's equations as a residual for the implicit integrator (MODEL.md §4):
+// The arm's equations as a residual for the implicit integrator (docs/theory.md §4):
 // r = M q̈ + h + K q + D q̇ + G − B τ(t, q, q̇), with the iteration matrix
 // described at the top of this file. Holds every buffer it needs.
 class ArmResidual final : public ResidualSystem {

@@ -113,7 +113,9 @@ void GeneralizedAlpha::step(ResidualSystem& system, double t, double h, bool end
   const double t1 = t + h;
   predict(h);
   bool fresh = false;
-  if (s_.jacobian_update == JacobianUpdate::every_step || h_factored_ != h) {
+  // A step that differs from the factorised one only by rounding (k·dt grids)
+  // or by less than 0.1 % keeps the matrix: it only slows the contraction.
+  if (s_.jacobian_update == JacobianUpdate::every_step || !(std::abs(h - h_factored_) <= 1e-3 * h)) {
     factorize(system, t1, h);
     fresh = true;
   }

@@ -54,7 +54,7 @@ class ResidualSystem {
 // When the iteration matrix is rebuilt and factorised.
 enum class JacobianUpdate {
   every_step,  // at the predictor of every step
-  when_slow,   // kept across steps; rebuilt when the step size changes, when
+  when_slow,   // kept across steps; rebuilt when the step size changes (by more than 0.1 %), when
                // the iterations contract slower than settings.slow_rate, or
                // (once per step) when they fail
 };

@@ -189,8 +189,10 @@ def run_simulation(model, torques, t_end=None, dt=None, method=None, record_ever
         settings["t_end"] = DEFAULT_T_END
         _note(quiet, f"note: no --t-end and no [simulation] t_end in the model: t_end = {DEFAULT_T_END:g} s")
     if "dt" not in settings:
-        # Half the stability limit of the highest mode, at most 1 ms (output spacing for dopri5).
-        limit = float(flexarm.stable_step(model.arm, settings["method"]))
+        # Half the stability limit of the fastest mode (with JointPD gains), at most 1 ms
+        # (output spacing for dopri5; generalized_alpha has no limit).
+        gains = torques if isinstance(torques, (list, tuple)) else None
+        limit = float(flexarm.stable_step(model.arm, settings["method"], gains))
         settings["dt"] = float(min(1e-3, 0.5 * limit))
         _note(quiet, f"note: no --dt and no [simulation] dt in the model: dt = {settings['dt']:.3g} s")
     params = inspect.signature(flexarm.simulate).parameters

@@ -4,10 +4,12 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <stdexcept>
 #include <vector>
 
 #include "flexarm/dynamics.hpp"
+#include "flexarm/generalized_alpha.hpp"
 #include "flexarm/linear_analysis.hpp"
 #include "flexarm/validation.hpp"
 
@@ -87,6 +89,55 @@ class ModalRows {
   Eigen::LLT<Eigen::MatrixXd> llt_;
 };
 
+// The modal rows as a residual for generalized-α: unknowns δ (m entries),
+// the joint motion read from the trajectory at each time.
+class ModalResidual final : public ResidualSystem {
+ public:
+  ModalResidual(const Arm& arm, Workspace& ws, const JointTrajectory& traj)
+      : arm_(arm), ws_(ws), traj_(traj), n_(arm.n_links()), m_(arm.dof() - arm.n_links()), q_(arm.dof()),
+        qd_(arm.dof()), qdd_(arm.dof()), force_(arm.dof()) {}
+  int dof() const override { return m_; }
+  double residual(double t, const VectorRef& d, const VectorRef& dd, const VectorRef& ddd,
+                  Eigen::Ref<Eigen::VectorXd> r, bool left_limit) override {
+    set(t, d, dd, left_limit);
+    qdd_.tail(m_) = ddd;
+    unchecked::inertial_forces(arm_, ws_, q_, qd_, qdd_, true, force_);
+    const auto k = arm_.stiffness_diagonal().tail(m_);
+    const auto c = arm_.damping_diagonal().tail(m_);
+    double size = force_.tail(m_).lpNorm<Eigen::Infinity>();
+    for (int i = 0; i < m_; ++i) {
+      const double kq = k[i] * d[i], dv = c[i] * dd[i];
+      size = std::max(size, std::max(std::abs(kq), std::abs(dv)));
+      r[i] = force_[n_ + i] + kq + dv;
+    }
+    return size;
+  }
+  void mass_matrix(double t, const VectorRef& d, Eigen::Ref<Eigen::MatrixXd> M) override {
+    set(t, d, d, false);
+    unchecked::mass_matrix(arm_, ws_, q_, ws_.mass);
+    M = ws_.mass.bottomRightCorner(m_, m_);
+  }
+  void iteration_matrix(double t, const VectorRef& d, const VectorRef& dd, const VectorRef& /*ddd*/, double beta_p,
+                        double gamma_p, Eigen::Ref<Eigen::MatrixXd> S) override {
+    mass_matrix(t, d, S);
+    S *= beta_p;
+    S.diagonal() += gamma_p * arm_.damping_diagonal().tail(m_) + arm_.stiffness_diagonal().tail(m_);
+    (void)dd;
+  }
+
+ private:
+  void set(double t, const VectorRef& d, const VectorRef& dd, bool left_limit) {
+    traj_.evaluate(t, q_.head(n_), qd_.head(n_), qdd_.head(n_), left_limit);
+    q_.tail(m_) = d;
+    qd_.tail(m_) = dd;
+  }
+  const Arm& arm_;
+  Workspace& ws_;
+  const JointTrajectory& traj_;
+  int n_, m_;
+  Eigen::VectorXd q_, qd_, qdd_, force_;
+};
+
 double locked_omega_max(const Arm& arm, const Eigen::VectorXd& q) {
   const Eigen::VectorXd f = natural_frequencies(arm, q, Joints::locked);
   return f.size() ? 2.0 * M_PI * f.maxCoeff() : 0.0;
@@ -143,6 +194,9 @@ double checked_end_time(const Arm& arm, const Workspace& ws, const JointTrajecto
     invalid("joint_trajectory", "a trajectory of " + std::to_string(trajectory.joints()) + " joints",
             "one joint angle per link of the arm (" + std::to_string(n) + ")");
   require_positive("dt", options.dt);
+  if (options.method != Method::rk4 && options.method != Method::generalized_alpha)
+    invalid("method", "'" + method_name(options.method) + "'", "'rk4' or 'generalized_alpha' for tracking");
+  GeneralizedAlphaParameters{options.rho_inf};  // checks rho_inf
   require_count("record_every", options.record_every, 1, std::numeric_limits<int>::max());
   const double t0 = trajectory.start_time();
   const double t_end = std::isnan(options.t_end) ? trajectory.end_time() : options.t_end;
@@ -154,13 +208,15 @@ double checked_end_time(const Arm& arm, const Workspace& ws, const JointTrajecto
 }
 
 void check_stable_step(const TrackingOptions& options, double stable_step) {
-  if (options.check_stability && options.dt > stable_step)
+  const bool implicit = options.method == Method::generalized_alpha;
+  if (options.check_stability && !implicit && options.dt > stable_step)
     invalid("dt", detail::format_value(options.dt),
             "a step of at most " + detail::format_value(stable_step) +
                 " s: RK4 is unstable above 2.78/omega_max for the highest mode with the joints locked (omega_max = " +
                 detail::format_value(rk4_factor / stable_step) +
                 " rad/s); use dt <= " + detail::format_value(stable_step) +
-                " (or check_stability=False at your own risk)");
+                ", method='generalized_alpha' (implicit, no stability limit), or check_stability=False at your "
+                "own risk");
 }
 
 // The steps whose end is recorded: every record_every-th, and the last.
@@ -282,24 +338,45 @@ class ModalIntegrator {
       : rows_(rows), breaks_(trajectory.breakpoints()), k1_(2 * rows.modes()), k2_(2 * rows.modes()),
         k3_(2 * rows.modes()), k4_(2 * rows.modes()), ys_(2 * rows.modes()) {}
 
+  // Generalized-α (docs/theory.md §10) on the modal rows instead of RK4, from
+  // the modal state y at t0; the stepper keeps its own state.
+  void use_generalized_alpha(const Arm& arm, Workspace& ws, const JointTrajectory& trajectory, double rho_inf,
+                             double t0, const Eigen::VectorXd& y) {
+    const int m = rows_.modes();
+    modal_ = std::make_unique<ModalResidual>(arm, ws, trajectory);
+    GeneralizedAlphaSettings settings;
+    settings.rho_inf = rho_inf;
+    ga_ = std::make_unique<GeneralizedAlpha>(m, settings);
+    ga_->initialize(*modal_, t0, y.head(m), y.tail(m));
+  }
+
   // One step of the output grid from ta to tb, split at the breakpoints
   // strictly inside it; a breakpoint at its end takes the left limit there.
-  // Returns the RK4 steps taken.
+  // Returns the steps taken.
   long advance(Eigen::VectorXd& y, double ta, double tb, double dt) {
     long taken = 0;
     while (b_ < breaks_.size() && breaks_[b_] <= ta + 1e-12 * dt) ++b_;
     double t = ta;
     while (b_ < breaks_.size() && breaks_[b_] < tb - 1e-12 * dt) {
-      rk4(y, t, breaks_[b_] - t, true);
+      step(y, t, breaks_[b_] - t, true);
       ++taken;
       t = breaks_[b_++];
     }
     const bool end_on_break = b_ < breaks_.size() && std::abs(breaks_[b_] - tb) <= 1e-12 * dt;
-    rk4(y, t, tb - t, end_on_break);
+    step(y, t, tb - t, end_on_break);
     return taken + 1;
   }
 
  private:
+  void step(Eigen::VectorXd& y, double t, double h, bool end_left) {
+    if (!ga_) return rk4(y, t, h, end_left);
+    const int m = rows_.modes();
+    ga_->step(*modal_, t, h, end_left);
+    if (end_left) ga_->initialize(*modal_, t + h, ga_->q(), ga_->qd());  // restart with the right limit
+    y.head(m) = ga_->q();
+    y.tail(m) = ga_->qd();
+  }
+
   void rk4(Eigen::VectorXd& y, double t, double h, bool end_left) {
     rows_.derivative(t, y, k1_, false);
     ys_ = y + 0.5 * h * k1_;
@@ -315,6 +392,8 @@ class ModalIntegrator {
   const std::vector<double> breaks_;
   std::size_t b_ = 0;
   Eigen::VectorXd k1_, k2_, k3_, k4_, ys_;
+  std::unique_ptr<ModalResidual> modal_;
+  std::unique_ptr<GeneralizedAlpha> ga_;
 };
 
 }  // namespace
@@ -341,6 +420,8 @@ TrackingResult track(const Arm& arm, Workspace& ws, const JointTrajectory& traje
     res.static_iterations = static_initial_modes(arm, rows, options, t0, y);
 
   ModalIntegrator integrator(rows, trajectory);
+  if (options.method == Method::generalized_alpha && m > 0)
+    integrator.use_generalized_alpha(arm, ws, trajectory, options.rho_inf, t0, y);
   Eigen::Index next_row = 0;
   record_row(res, rows, arm, ws, next_row++, t0, y);
   for (long k = 1; k <= steps; ++k) {

@@ -79,7 +79,8 @@ def _simulate_group(arms, torques_list, settings: Mapping, threads) -> list:
     simulate_batch = getattr(flexarm, "simulate_batch", None)
     common = dict(t_end=settings["t_end"], dt=settings["dt"], q0=settings.get("q0"), qd0=settings.get("qd0"),
                   method=settings.get("method", "rk4"), record_every=settings.get("record_every", 1),
-                  rtol=settings.get("rtol", 1e-8), atol=settings.get("atol", 1e-10))
+                  rtol=settings.get("rtol", 1e-8), atol=settings.get("atol", 1e-10),
+                  rho_inf=settings.get("rho_inf", 0.8))
     if simulate_batch is not None:
         try:
             results = simulate_batch(arms, torques_list, threads=threads, errors="return", **common)
@@ -113,8 +114,10 @@ def _track_one(arm, spec: Mapping, settings: Mapping):
     from ..tracking import track
 
     jt = _build_trajectory(spec)
+    implicit = settings.get("method", "rk4") in ("generalized_alpha", "genalpha", "generalized-alpha")
     result = track(arm, jt, settings["dt"], record_every=int(settings.get("record_every", 1)),
-                   t_end=settings.get("t_end"), initial_modes=spec.get("initial_modes", "static"))
+                   t_end=settings.get("t_end"), initial_modes=spec.get("initial_modes", "static"),
+                   method="generalized_alpha" if implicit else "rk4", rho_inf=settings.get("rho_inf", 0.8))
     return result, jt.end_time
 
 
@@ -170,6 +173,10 @@ def _run_chunk(task: Mapping) -> list[dict]:
 
     mode = task["mode"]
     rows, built = _build_cases(task["cases"], task["metrics"], mode)
+    rho_inf = task["settings"].get("rho_inf")
+    if rho_inf is not None:  # generalized_alpha's rho_inf (a keyword of the sweep, not a model-file field)
+        for item in built:
+            item[3]["rho_inf"] = rho_inf
     if mode == "simulate":
         runs = _simulate_built(built, task.get("threads"))
     elif mode == "track":

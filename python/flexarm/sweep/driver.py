@@ -53,6 +53,7 @@ def sweep(
     record_every: int | None = None,
     rtol: float | None = None,
     atol: float | None = None,
+    rho_inf: float | None = None,
     input_end: float | None = None,
     settling_tolerance: float | None = None,
     settling_fraction: float = 0.02,
@@ -80,7 +81,9 @@ def sweep(
         ``{"type": "bang-bang", "amplitude": ...}``, arrays at the output
         times); not a Python callable.
     t_end, dt [s]: duration and step of each run (as :func:`flexarm.simulate`);
-        q0, qd0, method, record_every, rtol, atol likewise.
+        q0, qd0, method, record_every, rtol, atol, rho_inf likewise (method
+        ``"generalized_alpha"`` also applies to tracking sweeps; any other
+        method tracks with RK4).
     metrics: names of built-in metrics (:data:`METRICS`, optionally ``[i]``)
         and callables ``f(run) -> float``, or a dict ``{column: name or
         callable}``. Default: peak_tip_deflection, residual_vibration,
@@ -119,6 +122,9 @@ def sweep(
     cases = _cases(doc0, variants, mode)
     param_columns = list(dict.fromkeys(k for v in variants for k in v))
     settings, metric_names = _metric_identity(metric_items, input_end, settling_tolerance, settling_fraction)
+    if rho_inf is not None:  # changes the runs: part of a checkpoint row's identity
+        settings["rho_inf"] = float(rho_inf)
+        metric_names = metric_names + [f"rho_inf={float(rho_inf)!r}"]
 
     ck_path = _checkpoint_path(checkpoint) if checkpoint is not None else None
     traj_dir = _trajectory_dir(ck_path, trajectories)

@@ -192,9 +192,10 @@ void add_stiffening(const LinkModes& lm, const S* d, const S* dd, const S* ddd, 
 // The pass. q, qd, qdd: N entries each; out: N entries. with_gravity adds G
 // (a uniform field is the base accelerating by −g). frames_ready: res.links[i].c
 // and .s already hold cos α_i, sin α_i for this q.
-template <class S>
-void recursive_pass(const Arm& arm, PassResult<S>& res, const S* q, const S* qd, const S* qdd, bool with_gravity,
-                    S* out, bool frames_ready = false) {
+// Fixed > 0: every link has exactly Fixed modes (compile-time loop bounds).
+template <int Fixed, class S>
+void recursive_pass_n(const Arm& arm, PassResult<S>& res, const S* q, const S* qd, const S* qdd, bool with_gravity,
+                      S* out, bool frames_ready) {
   res.resize(arm);
   const int n = arm.n_links();
   const bool stiff = arm.geometric_stiffening();
@@ -207,7 +208,7 @@ void recursive_pass(const Arm& arm, PassResult<S>& res, const S* q, const S* qd,
   // Forward pass: frames, joint velocities and accelerations (docs/theory.md §3, §8).
   for (int i = 0; i < n; ++i) {
     const LinkModes& lm = arm.modes(i);
-    const int m = lm.count(), k0 = arm.mode_index(i);
+    const int m = Fixed > 0 ? Fixed : lm.count(), k0 = arm.mode_index(i);
     const S* d = q + k0;
     const S* dd = qd + k0;
     const S* ddd = qdd + k0;
@@ -273,7 +274,7 @@ void recursive_pass(const Arm& arm, PassResult<S>& res, const S* q, const S* qd,
   for (int i = n - 1; i >= 0; --i) {
     const LinkModes& lm = arm.modes(i);
     PassFrame<S>& st = res.links[i];
-    const int m = lm.count(), k0 = arm.mode_index(i);
+    const int m = Fixed > 0 ? Fixed : lm.count(), k0 = arm.mode_index(i);
     const double rho = lm.mass_per_length(), l = lm.length();
     const double mass = rho * l, S1 = 0.5 * rho * l * l, I0 = rho * l * l * l / 3.0;
     const S a1 = st.alpha_dot, a2 = st.alpha_ddot;
@@ -303,7 +304,7 @@ void recursive_pass(const Arm& arm, PassResult<S>& res, const S* q, const S* qd,
       I_u = I_u + dot_s(d, Md, m);
       J_u = dot_s(dd, Md, m);
       K_u = dot(dmom, ddd, m);
-      if (stiff) add_stiffening(lm, d, dd, ddd, Af, a1, a2, b + 3 * m, own, I_u, J_u, K_u);
+      if (stiff) add_stiffening_n<Fixed>(lm, d, dd, ddd, Af, a1, a2, b + 3 * m, own, I_u, J_u, K_u);
       // Distal part: δ_j moves joint i+1 by R[−(H(l)δ)_j, φ_j(l)] and turns it by φ_j'(l).
       const auto& phi_l = lm.tip_value();
       const auto& slope = lm.tip_slope();
@@ -328,6 +329,22 @@ void recursive_pass(const Arm& arm, PassResult<S>& res, const S* q, const S* qd,
     N = N + hub.inertia * a2;
     st.moment = N;
     out[i] = N;
+  }
+}
+
+template <class S>
+void recursive_pass(const Arm& arm, PassResult<S>& res, const S* q, const S* qd, const S* qdd, bool with_gravity,
+                    S* out, bool frames_ready = false) {
+  // The usual arms have the same few modes on every link: unrolled loops.
+  int fixed = arm.n_links() > 0 ? arm.mode_count(0) : 0;
+  for (int i = 1; i < arm.n_links(); ++i)
+    if (arm.mode_count(i) != fixed) fixed = 0;
+  switch (fixed) {
+    case 1: return recursive_pass_n<1>(arm, res, q, qd, qdd, with_gravity, out, frames_ready);
+    case 2: return recursive_pass_n<2>(arm, res, q, qd, qdd, with_gravity, out, frames_ready);
+    case 3: return recursive_pass_n<3>(arm, res, q, qd, qdd, with_gravity, out, frames_ready);
+    case 4: return recursive_pass_n<4>(arm, res, q, qd, qdd, with_gravity, out, frames_ready);
+    default: return recursive_pass_n<0>(arm, res, q, qd, qdd, with_gravity, out, frames_ready);
   }
 }
 

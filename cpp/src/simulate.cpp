@@ -1,5 +1,7 @@
 #include "flexarm/simulate.hpp"
 
+#include "flexarm/derivatives.hpp"
+
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
@@ -406,8 +408,15 @@ Trajectory simulate(const Arm& arm, Workspace& ws, const JointTorques& torques, 
     case Method::dopri5: run_adaptive(system, record, o, breaks, times, x, omega_max, traj); break;
     case Method::generalized_alpha: {
       ArmResidual residual(arm, ws, torques);
-      // When the exact derivatives of the dynamics are available, set
-      // residual.inertial_tangent here (full Newton instead of modified).
+      // The exact tangent of M q̈ + h + G (derivatives.hpp; full Newton). The
+      // derivatives include K and D, which the iteration matrix adds itself.
+      DerivativeWorkspace dws(arm);
+      residual.inertial_tangent = [&](const VectorRef& q, const VectorRef& qd, const VectorRef& qdd,
+                                      Eigen::Ref<Eigen::MatrixXd> dq, Eigen::Ref<Eigen::MatrixXd> dqd) {
+        inverse_dynamics_derivatives(arm, dws, q, qd, qdd, dq, dqd);
+        dq.diagonal() -= arm.stiffness_diagonal();
+        dqd.diagonal() -= arm.damping_diagonal();
+      };
       run_generalized_alpha(residual, record, o, breaks, x, omega_max, traj);
       system.evaluations = residual.evaluations;
       break;

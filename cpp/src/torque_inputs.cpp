@@ -256,7 +256,7 @@ void torque_gradient(const TorqueInput& input, int row, double /*t*/, const Vect
                           dtau_dqd(row, pd.joint) = -pd.kd;
                         },
                         [](const Constant&) {}, [](const Step&) {}, [](const BangBang&) {}, [](const Sine&) {},
-                        [](const Table&) {}},
+                        [](const Table&) {}, [](const Shaped&) {}},
              input);
 }
 
@@ -382,6 +382,13 @@ bool JointTorques::gradient(double t, const VectorRef& q, const VectorRef& qd, E
     dtau_dq.setZero();
     dtau_dqd.setZero();
     return false;
+  }
+  if (feedback_) {  // τ = τ_ff(t) − K (x − x_ref(t)), x = (q, q̇)
+    const Eigen::MatrixXd& K = feedback_->gain();
+    const Eigen::Index N = K.cols() / 2;
+    dtau_dq = -K.leftCols(N);
+    dtau_dqd = -K.rightCols(N);
+    return true;
   }
   for (int i = 0; i < n_joints_; ++i) torque_gradient(inputs_[i], i, t, q, qd, dtau_dq, dtau_dqd);
   return true;

@@ -17,10 +17,11 @@
 //   r = M(q) q̈ + h + K q + D q̇ + G − B τ(t, q, q̇) = 0
 // by Newton iterations on S = β' M + γ' C_t + K_t with C_t = D − B ∂τ/∂q̇ and
 // K_t = K − B ∂τ/∂q: the arm's stiffness and damping and the derivatives
-// the torque sources report (JointPD: kp, kd). The derivatives of the
-// inertial forces, ∂(h + G)/∂q and ∂h/∂q̇, are left out (modified Newton)
-// unless ArmResidual::inertial_tangent is set; a Python callable contributes
-// no derivatives.
+// the torque sources report (JointPD: kp, kd), plus the exact tangent of the
+// inertial forces, ∂(M q̈ + h + G)/∂q and ∂h/∂q̇ (derivatives.hpp), which
+// simulate() sets through ArmResidual::inertial_tangent (full Newton; left
+// empty the method is a modified Newton). A Python callable contributes no
+// torque derivatives.
 #pragma once
 
 #include <Eigen/Core>

@@ -22,7 +22,7 @@ namespace {
 // Directions per dual pass, chosen by measurement (bench/README.md): 8
 // directions cover the 2N = 12 directions of the 2-link 2-mode arm in two
 // passes and keep a dual (9 doubles) small enough for the registers.
-constexpr int kDirections = 8;
+constexpr int kDirections = 12;
 using D = detail::Dual<kDirections>;
 
 std::vector<int> mode_counts(const Arm& arm) {

@@ -130,27 +130,7 @@ void idd_unchecked(const Arm& arm, Impl& im, const VectorRef& q, const VectorRef
   }
 }
 
-// In-place Cholesky factorisation of the symmetric positive-definite M (lower
-// triangle), plain loops as in dynamics.cpp: for the N of an arm several times
-// faster than a blocked factorisation.
-void cholesky_in_place(Eigen::MatrixXd& M) {
-  const Eigen::Index N = M.rows();
-  for (Eigen::Index j = 0; j < N; ++j) {
-    double d = M(j, j);
-    for (Eigen::Index k = 0; k < j; ++k) d -= M(j, k) * M(j, k);
-    if (!(d > 0.0))
-      throw std::domain_error("the mass matrix is not positive definite at this state (pivot " + std::to_string(j) +
-                              " = " + std::to_string(d) + "): check the arm parameters and that the state is finite");
-    const double ljj = std::sqrt(d);
-    M(j, j) = ljj;
-    for (Eigen::Index i = j + 1; i < N; ++i) {
-      double v = M(i, j);
-      for (Eigen::Index k = 0; k < j; ++k) v -= M(i, k) * M(j, k);
-      M(i, j) = v / ljj;
-    }
-  }
-}
-// b ← (L Lᵀ)⁻¹ b for every column of b.
+// b ← (L Lᵀ)⁻¹ b for every column of b (L: the lower Cholesky factor of M).
 template <class Mat>
 void cholesky_solve(const Eigen::MatrixXd& L, Mat&& b) {
   const Eigen::Index N = L.rows();
@@ -170,13 +150,10 @@ void cholesky_solve(const Eigen::MatrixXd& L, Mat&& b) {
 
 // q̈ into im.qdd, M's factor into im.L (inputs checked by the caller).
 void fd_unchecked(const Arm& arm, Impl& im, const VectorRef& q, const VectorRef& qd, const VectorRef& tau) {
-  unchecked::mass_matrix(arm, im.ws, q, im.L);
-  unchecked::inertial_forces(arm, im.ws, q, qd, im.zero, true, im.rhs);
-  im.rhs = -im.rhs - arm.stiffness_diagonal().cwiseProduct(q) - arm.damping_diagonal().cwiseProduct(qd);
-  im.rhs.head(im.n) += tau;
-  cholesky_in_place(im.L);
-  cholesky_solve(im.L, im.rhs);
-  im.qdd = im.rhs;
+  // The production forward dynamics (frames shared by M and the pass) leaves
+  // the Cholesky factor of M in the lower triangle of ws.mass.
+  unchecked::forward_dynamics(arm, im.ws, q, qd, tau, im.qdd);
+  im.L = im.ws.mass;
 }
 
 // q̈ and its derivatives into im.qdd, im.Aq, im.Av, im.Au.

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "flexarm/arm.hpp"
+#include "rigid_link.hpp"
 #include "flexarm/input_shaper.hpp"
 #include "flexarm/joint_trajectory.hpp"
 #include "flexarm/simulate.hpp"
@@ -18,18 +19,7 @@ using namespace flexarm;
 
 namespace {
 
-// A rigid rod on a hub with a tip payload: J θ̈ = τ, J known in closed form.
-struct RigidRod {
-  double rho = 2.0, l = 0.8, hub = 0.05, mp = 0.3, jp = 0.01;
-  Arm arm() const {
-    Link link;
-    link.length = l;
-    link.mass_per_length = rho;
-    link.modes = 0;
-    return Arm({link}, {Hub{0.0, hub, 0.0}}, Payload{mp, jp});
-  }
-  double inertia() const { return hub + rho * l * l * l / 3.0 + mp * l * l + jp; }
-};
+using RigidRod = flexarm_test::RigidLink;
 
 SimulationOptions options(double t_end, double dt) {
   SimulationOptions o;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "flexarm/arm.hpp"
+#include "rigid_link.hpp"
 #include "flexarm/dynamics.hpp"
 #include "flexarm/integrators.hpp"
 #include "flexarm/kinematics.hpp"
@@ -31,18 +32,7 @@ Arm two_link_arm(double damping_ratio = 0.0, double friction = 0.0) {
   return Arm({link, link}, {h0, h1}, Payload{0.1, 0.0005});
 }
 
-// A rigid rod (ρ, l) on a hub J_h with a tip payload: J_total about the joint.
-struct RigidLink {
-  double rho = 2.0, l = 0.8, hub = 0.05, mp = 0.3, jp = 0.01;
-  Arm arm() const {
-    Link link;
-    link.length = l;
-    link.mass_per_length = rho;
-    link.modes = 0;
-    return Arm({link}, {Hub{0.0, hub, 0.0}}, Payload{mp, jp});
-  }
-  double inertia() const { return hub + rho * l * l * l / 3.0 + mp * l * l + jp; }
-};
+using RigidLink = flexarm_test::RigidLink;
 
 SimulationOptions options(double t_end, double dt, Method method = Method::rk4) {
   SimulationOptions o;

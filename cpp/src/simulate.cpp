@@ -1,7 +1,5 @@
 #include "flexarm/simulate.hpp"
 
-#include "flexarm/derivatives.hpp"
-
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
@@ -408,15 +406,11 @@ Trajectory simulate(const Arm& arm, Workspace& ws, const JointTorques& torques, 
     case Method::dopri5: run_adaptive(system, record, o, breaks, times, x, omega_max, traj); break;
     case Method::generalized_alpha: {
       ArmResidual residual(arm, ws, torques);
-      // The exact tangent of M q̈ + h + G (derivatives.hpp; full Newton). The
-      // derivatives include K and D, which the iteration matrix adds itself.
-      DerivativeWorkspace dws(arm);
-      residual.inertial_tangent = [&](const VectorRef& q, const VectorRef& qd, const VectorRef& qdd,
-                                      Eigen::Ref<Eigen::MatrixXd> dq, Eigen::Ref<Eigen::MatrixXd> dqd) {
-        inverse_dynamics_derivatives(arm, dws, q, qd, qdd, dq, dqd);
-        dq.diagonal() -= arm.stiffness_diagonal();
-        dqd.diagonal() -= arm.damping_diagonal();
-      };
+      // residual.inertial_tangent is left empty (modified Newton). Measured:
+      // the exact tangent (inverse_dynamics_derivatives less K and D) did not
+      // reduce the iterations per step (3.5 either way with a fresh matrix
+      // every step, 2 × 4 modes) and, with the matrix kept over steps, made
+      // Newton diverge at a torque switch for dt = 4 ms on a 12-mode arm.
       run_generalized_alpha(residual, record, o, breaks, x, omega_max, traj);
       system.evaluations = residual.evaluations;
       break;

@@ -17,11 +17,11 @@
 //   r = M(q) q̈ + h + K q + D q̇ + G − B τ(t, q, q̇) = 0
 // by Newton iterations on S = β' M + γ' C_t + K_t with C_t = D − B ∂τ/∂q̇ and
 // K_t = K − B ∂τ/∂q: the arm's stiffness and damping and the derivatives
-// the torque sources report (JointPD: kp, kd), plus the exact tangent of the
-// inertial forces, ∂(M q̈ + h + G)/∂q and ∂h/∂q̇ (derivatives.hpp), which
-// simulate() sets through ArmResidual::inertial_tangent (full Newton; left
-// empty the method is a modified Newton). A Python callable contributes no
-// torque derivatives.
+// the torque sources report (JointPD: kp, kd; StateFeedback: its gain). The
+// tangent of the inertial forces, ∂(M q̈ + h + G)/∂q and ∂h/∂q̇, can be added
+// through ArmResidual::inertial_tangent (e.g. from derivatives.hpp); simulate()
+// leaves it out (modified Newton), which measured as fast and more robust. A
+// Python callable contributes no torque derivatives.
 #pragma once
 
 #include <Eigen/Core>

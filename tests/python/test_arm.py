@@ -663,3 +663,22 @@ def test_bad_arguments_raise_value_error_naming_them(small_arm, call, name):
 def test_bad_construction_raises_value_error_naming_the_argument(make, name):
     with pytest.raises(ValueError, match=name):
         make()
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_stiffened_model_matches_reference_to_1e_10_at_large_deflections(name):
+    """docs/theory.md §8: M, h, G and the inverse dynamics of the shortened
+    kinematics against the independent reference, with modal amplitudes three
+    times those of random_state (tip deflections up to a third of a link)."""
+    arm, reference = random_arm(name, seed=ALL.index(name), stiffening=True)
+    rng = np.random.default_rng(31)
+    for _ in range(2):
+        q, qd = random_state(arm, reference, rng)
+        q[arm.n_links:] *= 3.0
+        qdd = rng.normal(size=arm.dof)
+        M_ref, h_ref, G_ref = reference.mass_matrix(q), reference.coriolis_centrifugal(q, qd), reference.gravity_forces(q)
+        assert rel_err(arm.mass_matrix(q), M_ref) < 1e-10  # measured ≤ 7e-15
+        assert rel_err(arm.coriolis_centrifugal(q, qd), h_ref) < 1e-10  # ≤ 4e-12 (the reference's differences)
+        assert rel_err(arm.gravity_forces(q), G_ref) < 1e-10  # ≤ 4e-15
+        expected = M_ref @ qdd + h_ref + reference.stiffness_matrix() @ q + arm.damping_matrix() @ qd + G_ref
+        assert rel_err(arm.inverse_dynamics(q, qd, qdd), expected) < 1e-10  # ≤ 3e-14

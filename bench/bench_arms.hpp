@@ -8,6 +8,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include <cmath>
 #include <vector>
 
 #include "flexarm/arm.hpp"
@@ -33,6 +34,13 @@ inline flexarm::Arm make_arm(int n, int m, bool stiffening = false) {
 inline void arm_args(benchmark::internal::Benchmark* b) {
   for (int stiff : {0, 1}) b->Args({2, 2, stiff})->Args({2, 5, stiff})->Args({5, 3, stiff});
   b->ArgNames({"links", "modes", "stiff"});
+}
+
+// A fixed, non-trivial state vector of N entries of size s.
+inline Eigen::VectorXd state(int N, double s) {
+  Eigen::VectorXd v(N);
+  for (int k = 0; k < N; ++k) v[k] = s * std::sin(1.0 + k);
+  return v;
 }
 
 inline flexarm::Arm arm_of(const benchmark::State& st) {

@@ -1,7 +1,8 @@
 // Cost of the exact derivatives (docs/theory.md §14) against one forward
 // dynamics call of the same arm, measured in the same run: the ratio
-// forward_dynamics_derivatives / forward_dynamics_baseline is the figure of
-// bench/README.md. Third argument: 0 linear model, 1 geometric stiffening.
+// forward_dynamics_derivatives / forward_dynamics (bench_dynamics.cpp, same
+// arms) is the figure of bench/README.md. stiff: 0 linear model, 1 geometric
+// stiffening.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -12,32 +13,9 @@
 
 namespace {
 
-Eigen::VectorXd state(int N, double s) {
-  Eigen::VectorXd v(N);
-  for (int k = 0; k < N; ++k) v[k] = s * std::sin(1.0 + k);
-  return v;
-}
-
-flexarm::Arm arm_of(const benchmark::State& st) {
-  return flexarm_bench::arm_of(st).with_geometric_stiffening(st.range(2) != 0);
-}
-
-void model_args(benchmark::internal::Benchmark* b) {
-  for (int stiff : {0, 1}) b->Args({2, 2, stiff})->Args({2, 5, stiff})->Args({5, 3, stiff});
-}
-
-void forward_dynamics_baseline(benchmark::State& st) {
-  const flexarm::Arm arm = arm_of(st);
-  flexarm::Workspace ws(arm);
-  Eigen::VectorXd q = state(arm.dof(), 0.3), qd = state(arm.dof(), 1.0), tau = state(arm.n_links(), 0.1);
-  Eigen::VectorXd qdd(arm.dof());
-  for (auto _ : st) {
-    flexarm::unchecked::forward_dynamics(arm, ws, q, qd, tau, qdd);
-    benchmark::DoNotOptimize(qdd.data());
-  }
-  st.counters["dof"] = arm.dof();
-}
-BENCHMARK(forward_dynamics_baseline)->Apply(model_args);
+using flexarm_bench::arm_args;
+using flexarm_bench::arm_of;
+using flexarm_bench::state;
 
 void forward_dynamics_derivatives(benchmark::State& st) {
   const flexarm::Arm arm = arm_of(st);
@@ -52,7 +30,7 @@ void forward_dynamics_derivatives(benchmark::State& st) {
   st.counters["dof"] = N;
   st.counters["directions_per_pass"] = flexarm::DerivativeWorkspace::directions_per_pass();
 }
-BENCHMARK(forward_dynamics_derivatives)->Apply(model_args);
+BENCHMARK(forward_dynamics_derivatives)->Apply(arm_args);
 
 void inverse_dynamics_derivatives(benchmark::State& st) {
   const flexarm::Arm arm = arm_of(st);
@@ -66,7 +44,7 @@ void inverse_dynamics_derivatives(benchmark::State& st) {
   }
   st.counters["dof"] = N;
 }
-BENCHMARK(inverse_dynamics_derivatives)->Apply(model_args);
+BENCHMARK(inverse_dynamics_derivatives)->Apply(arm_args);
 
 void rk4_step_derivatives(benchmark::State& st) {
   const flexarm::Arm arm = arm_of(st);
@@ -81,6 +59,6 @@ void rk4_step_derivatives(benchmark::State& st) {
   }
   st.counters["dof"] = N;
 }
-BENCHMARK(rk4_step_derivatives)->Apply(model_args);
+BENCHMARK(rk4_step_derivatives)->Apply(arm_args);
 
 }  // namespace

@@ -8,11 +8,7 @@ namespace {
 
 using flexarm_bench::arm_args;
 
-Eigen::VectorXd state(int N, double s) {
-  Eigen::VectorXd v(N);
-  for (int k = 0; k < N; ++k) v[k] = s * std::sin(1.0 + k);
-  return v;
-}
+using flexarm_bench::state;
 
 void build_arm(benchmark::State& st) {
   for (auto _ : st) benchmark::DoNotOptimize(flexarm_bench::arm_of(st));

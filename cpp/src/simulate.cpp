@@ -91,9 +91,14 @@ class Recorder {
 // far above the rounding of k·dt.
 double time_tolerance(double t_end, double dt) { return std::min(1e-12 * std::max(1.0, t_end), 1e-6 * dt); }
 
-template <class Stepper>
-void run_fixed(Stepper& stepper, ArmSystem& system, Recorder& record, const SimulationOptions& o,
-               const std::vector<double>& breaks, Eigen::VectorXd& x, double omega_max, Trajectory& traj) {
+// The fixed grid t_k = k dt (the last step ending on t_end) with every step
+// split at the breakpoints strictly inside it: step(s, t1, left) advances the
+// state from s to t1, left: t1 is a breakpoint (use the inputs' left limit
+// there); after(tb) checks the state at the grid time tb, which is then
+// recorded every record_every-th step and at t_end.
+template <class Step, class After>
+long march_fixed_grid(const SimulationOptions& o, const std::vector<double>& breaks, Recorder& record,
+                      const Eigen::VectorXd& x, Step&& step, After&& after) {
   const long n_steps = step_count(o.t_end, o.dt);
   const double eps = time_tolerance(o.t_end, o.dt);
   auto grid = [&](long k) { return k == n_steps ? o.t_end : static_cast<double>(k) * o.dt; };
@@ -104,16 +109,26 @@ void run_fixed(Stepper& stepper, ArmSystem& system, Recorder& record, const Simu
     double s = ta;
     while (p < breaks.size() && breaks[p] <= s + eps) ++p;
     while (p < breaks.size() && breaks[p] < tb - eps) {
-      stepper.step(system, s, breaks[p] - s, x, true);
+      step(s, breaks[p], true);
       s = breaks[p++];
     }
     const bool end_on_break = p < breaks.size() && std::abs(breaks[p] - tb) <= eps;
-    stepper.step(system, s, tb - s, x, end_on_break);
-    if (!x.allFinite()) diverged(tb, o, omega_max, system.failure);
+    step(s, tb, end_on_break);
+    after(tb);
     if ((k + 1) % o.record_every == 0 || k + 1 == n_steps) record(row++, tb, x);
     if (o.poll && (k + 1) % o.poll_interval == 0) o.poll();
   }
-  traj.steps = n_steps;
+  return n_steps;
+}
+
+template <class Stepper>
+void run_fixed(Stepper& stepper, ArmSystem& system, Recorder& record, const SimulationOptions& o,
+               const std::vector<double>& breaks, Eigen::VectorXd& x, double omega_max, Trajectory& traj) {
+  traj.steps = march_fixed_grid(
+      o, breaks, record, x, [&](double s, double t1, bool left) { stepper.step(system, s, t1 - s, x, left); },
+      [&](double tb) {
+        if (!x.allFinite()) diverged(tb, o, omega_max, system.failure);
+      });
 }
 
 void run_adaptive(ArmSystem& system, Recorder& record, const SimulationOptions& o,
@@ -154,30 +169,18 @@ void run_generalized_alpha(ArmResidual& system, Recorder& record, const Simulati
   settings.jacobian_update = o.jacobian_update;
   GeneralizedAlpha ga(N, settings);
   ga.initialize(system, 0.0, x.head(N), x.tail(N));
-  const long n_steps = step_count(o.t_end, o.dt);
-  const double eps = time_tolerance(o.t_end, o.dt);
-  auto grid = [&](long k) { return k == n_steps ? o.t_end : static_cast<double>(k) * o.dt; };
-  std::size_t p = 0;
-  Eigen::Index row = 1;
-  for (long k = 0; k < n_steps; ++k) {
-    const double ta = grid(k), tb = grid(k + 1);
-    double s = ta;
-    while (p < breaks.size() && breaks[p] <= s + eps) ++p;
-    while (p < breaks.size() && breaks[p] < tb - eps) {
-      ga.step(system, s, breaks[p] - s, true);
-      s = breaks[p++];
-      ga.initialize(system, s, ga.q(), ga.qd());
-    }
-    const bool end_on_break = p < breaks.size() && std::abs(breaks[p] - tb) <= eps;
-    ga.step(system, s, tb - s, end_on_break);
-    if (end_on_break) ga.initialize(system, tb, ga.q(), ga.qd());
-    x.head(N) = ga.q();
-    x.tail(N) = ga.qd();
-    if (!x.allFinite()) diverged(tb, o, omega_max, "");
-    if ((k + 1) % o.record_every == 0 || k + 1 == n_steps) record(row++, tb, x);
-    if (o.poll && (k + 1) % o.poll_interval == 0) o.poll();
-  }
-  traj.steps = n_steps;
+  // After a breakpoint the method restarts with the inputs' right limit.
+  traj.steps = march_fixed_grid(
+      o, breaks, record, x,
+      [&](double s, double t1, bool left) {
+        ga.step(system, s, t1 - s, left);
+        if (left) ga.initialize(system, t1, ga.q(), ga.qd());
+      },
+      [&](double tb) {
+        x.head(N) = ga.q();
+        x.tail(N) = ga.qd();
+        if (!x.allFinite()) diverged(tb, o, omega_max, "");
+      });
   traj.rho_inf = o.rho_inf;
   traj.newton_iterations = ga.iterations();
   traj.factorizations = ga.factorizations();

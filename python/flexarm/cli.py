@@ -171,9 +171,17 @@ def _format_option(fn):
 
 
 def _load(model: str):
-    from .model_file import load_model
+    """The model file or preset, with the group's --geometric-stiffening/--linear applied."""
+    from .model_file import load_model, model_from_dict
 
-    return load_model(model)
+    m = load_model(model)
+    root = click.get_current_context().find_root()
+    override = (root.obj or {}).get("geometric_stiffening")
+    if override is not None and override != m.arm.geometric_stiffening:
+        data = m.to_dict()
+        data["geometric_stiffening"] = bool(override)
+        m = model_from_dict(data, source=str(m.source), name=m.name)
+    return m
 
 
 def _model_kind(arm) -> str:
@@ -362,14 +370,17 @@ def write_figures(traj, arm, directory: Path, fmt: str = "png", quiet: bool = Tr
 
 @click.group(name="flexarm", cls=_Cli, context_settings={"help_option_names": ["-h", "--help"]})
 @click.option("-q", "--quiet", is_flag=True, help="No progress bars or notes, for every command.")
+@click.option("--geometric-stiffening/--linear", "stiffening", default=None,
+              help="Override the model file's geometric_stiffening for every command: --linear gives the "
+                   "classical linear assumed-mode model (docs/theory.md §8).")
 @click.version_option(version=__version__, prog_name="flexarm", message="%(prog)s %(version)s")
 @click.pass_context
-def cli(ctx, quiet):
+def cli(ctx, quiet, stiffening):
     """Dynamics of planar robot arms with flexible links.
 
     MODEL is a TOML model file or a preset name (see `flexarm presets`).
     """
-    ctx.obj = {"quiet": quiet}
+    ctx.obj = {"quiet": quiet, "geometric_stiffening": stiffening}
 
 
 @cli.command()

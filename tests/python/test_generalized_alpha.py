@@ -268,3 +268,17 @@ def test_sweep_runs_generalized_alpha_with_rho_inf():
     assert df["peak_tip_deflection"].iloc[1] == pytest.approx(np.max(np.abs(direct.tip_deflections)), rel=1e-12)
     other = flexarm.simulate(flexarm.Arm.from_dict(d), BANG, 0.5, 1e-3, method="generalized_alpha", rho_inf=0.8)
     assert abs(np.max(np.abs(other.tip_deflections)) - df["peak_tip_deflection"].iloc[1]) > 1e-9  # rho_inf was used
+
+
+def test_rho_inf_in_a_model_file(tmp_path):
+    text = flexarm.preset_path("deluca-siciliano-1991").read_text()
+    good = tmp_path / "ga.toml"
+    good.write_text(text.replace('method = "rk4"', 'method = "generalized_alpha"\nrho_inf = 0.5', 1))
+    model = flexarm.load_model(good)
+    assert model.simulation["rho_inf"] == 0.5
+    run = flexarm.simulate(model.arm, model.make_torques(), **{**model.simulation, "t_end": 0.2})
+    assert run.metadata["rho_inf"] == 0.5
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace("[simulation]", "[simulation]\nrho_inf = -1.0", 1))
+    with pytest.raises(flexarm.ModelFileError, match="rho_inf"):
+        flexarm.load_model(bad)

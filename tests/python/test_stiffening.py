@@ -287,3 +287,23 @@ def test_stiffening_is_a_sweepable_key():
                           metrics=["peak_tip_deflection[0]"], t_end=0.3, progress=False)
     assert list(table["geometric_stiffening"]) == [False, True]
     assert table["peak_tip_deflection[0]"].iloc[0] != table["peak_tip_deflection[0]"].iloc[1]
+
+
+def test_cli_reports_the_model_and_linear_overrides_the_file():
+    from click.testing import CliRunner
+
+    from flexarm.cli import cli
+
+    runner = CliRunner()
+    default = runner.invoke(cli, ["frequencies", "deluca-siciliano-1991", "--spin", "3"])
+    linear = runner.invoke(cli, ["--linear", "frequencies", "deluca-siciliano-1991", "--spin", "3"])
+    assert default.exit_code == 0 and linear.exit_code == 0, (default.output, linear.output)
+    assert "geometric stiffening" in default.output.splitlines()[0]
+    assert "linear model" in linear.output.splitlines()[0]
+    # the spinning frequencies differ between the two models, and match the API
+    arm = flexarm.Arm.from_toml("deluca-siciliano-1991")
+    for out, model in ((default.output, arm), (linear.output, arm.with_geometric_stiffening(False))):
+        first_locked = float(out.splitlines()[2].split()[1])
+        assert first_locked == pytest.approx(model.natural_frequencies(joints="locked", spin=3.0)[0], rel=1e-4)
+    bad = runner.invoke(cli, ["frequencies", "deluca-siciliano-1991", "--spin", "nan"])
+    assert bad.exit_code == 2 and "spin" in bad.output

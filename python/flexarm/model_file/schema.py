@@ -71,6 +71,7 @@ SIMULATION_FIELDS: dict[str, Field] = {
     "record_every": Field("int", "", doc="record every k-th step (>= 1)"),
     "rtol": Field("positive", "", doc="relative tolerance of dopri5"),
     "atol": Field("positive", "", doc="absolute tolerance of dopri5"),
+    "rho_inf": Field("non_negative", "", doc="spectral radius at infinite frequency of generalized_alpha, in [0, 1]"),
 }
 TOP_FIELDS: dict[str, Field] = {
     "name": Field("str"),

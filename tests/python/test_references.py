@@ -53,7 +53,8 @@ def test_no_reference_to_a_file_outside_the_repository():
     offenders = []
     for path in project_files():
         text = path.read_text(encoding="utf-8", errors="replace")
-        for bad in ("MODEL.md", "../shared", "shared/STYLE", "PACKAGING.md"):
+        # the steering documents, spelled so that this file does not name them itself
+        for bad in ("MODEL" + ".md", "../" + "shared", "shared/" + "STYLE", "PACKAGING" + ".md"):
             if bad in text:
                 offenders.append(f"{path.relative_to(ROOT)}: mentions {bad}")
     assert not offenders, "\n".join(offenders)

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "flexarm/arm.hpp"
+#include "flexarm/simulate.hpp"
 
 namespace flexarm_bench {
 
@@ -45,6 +46,20 @@ inline Eigen::VectorXd state(int N, double s) {
 
 inline flexarm::Arm arm_of(const benchmark::State& st) {
   return make_arm(static_cast<int>(st.range(0)), static_cast<int>(st.range(1)), st.range(2) != 0);
+}
+
+// Times whole simulations of `arm` under `torques` with options `o`; reports
+// the integration steps per second (counter "steps/s").
+inline void time_simulations(benchmark::State& st, const flexarm::Arm& arm, const flexarm::JointTorques& torques,
+                             const flexarm::SimulationOptions& o) {
+  flexarm::Workspace ws(arm);
+  long steps = 0;
+  for (auto _ : st) {
+    flexarm::Trajectory tr = flexarm::simulate(arm, ws, torques, o);
+    steps += tr.steps;
+    benchmark::DoNotOptimize(tr.q.data());
+  }
+  st.counters["steps/s"] = benchmark::Counter(static_cast<double>(steps), benchmark::Counter::kIsRate);
 }
 
 }  // namespace flexarm_bench

@@ -23,19 +23,11 @@
 namespace {
 
 void run(benchmark::State& state, const flexarm::JointTorques& torques) {
-  const flexarm::Arm arm = flexarm_bench::make_arm(2, 2);
-  flexarm::Workspace ws(arm);
   flexarm::SimulationOptions o;
   o.t_end = 2.0;
   o.dt = 1e-4;
   o.record_every = 100;
-  long steps = 0;
-  for (auto _ : state) {
-    flexarm::Trajectory tr = flexarm::simulate(arm, ws, torques, o);
-    steps += tr.steps;
-    benchmark::DoNotOptimize(tr.q.data());
-  }
-  state.counters["steps/s"] = benchmark::Counter(static_cast<double>(steps), benchmark::Counter::kIsRate);
+  flexarm_bench::time_simulations(state, flexarm_bench::make_arm(2, 2), torques, o);
 }
 
 flexarm::InputShaper three_mode_zvd() {

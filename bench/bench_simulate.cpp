@@ -13,21 +13,13 @@
 namespace {
 
 void simulate_bang_bang(benchmark::State& state, flexarm::Method method, int record_every) {
-  const flexarm::Arm arm = flexarm_bench::make_arm(2, 2);
-  flexarm::Workspace ws(arm);
   const flexarm::JointTorques torques({flexarm::BangBang{1.0, 0.5, 1.0}, flexarm::BangBang{0.2, 0.5, 1.0}});
   flexarm::SimulationOptions o;
   o.t_end = 2.0;
   o.dt = 1e-5;
   o.method = method;
   o.record_every = record_every;
-  long steps = 0;
-  for (auto _ : state) {
-    flexarm::Trajectory tr = flexarm::simulate(arm, ws, torques, o);
-    steps += tr.steps;
-    benchmark::DoNotOptimize(tr.q.data());
-  }
-  state.counters["steps/s"] = benchmark::Counter(static_cast<double>(steps), benchmark::Counter::kIsRate);
+  flexarm_bench::time_simulations(state, flexarm_bench::make_arm(2, 2), torques, o);
 }
 
 void forward_dynamics_call(benchmark::State& state) {

@@ -71,20 +71,12 @@ BENCHMARK(rk4_step)->Apply(arm_args);
 // 2 s of motion at dt = 1e-5 with RK4: 200,000 steps, recorded every 100th.
 void simulate_2s_bang_bang(benchmark::State& st) {
   const flexarm::Arm arm = arm_of(st);
-  flexarm::Workspace ws(arm);
-  const flexarm::JointTorques torques = bang_bang(arm.n_links());
   flexarm::SimulationOptions o;
   o.t_end = 2.0;
   o.dt = 1e-5;
   o.record_every = 100;
-  long steps = 0;
-  for (auto _ : st) {
-    flexarm::Trajectory tr = flexarm::simulate(arm, ws, torques, o);
-    steps += tr.steps;
-    benchmark::DoNotOptimize(tr.q.data());
-  }
+  flexarm_bench::time_simulations(st, arm, bang_bang(arm.n_links()), o);
   st.counters["dof"] = arm.dof();
-  st.counters["steps/s"] = benchmark::Counter(static_cast<double>(steps), benchmark::Counter::kIsRate);
 }
 BENCHMARK(simulate_2s_bang_bang)->Apply(arm_args)->Unit(benchmark::kMillisecond);
 

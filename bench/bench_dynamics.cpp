@@ -54,4 +54,17 @@ void forward_dynamics(benchmark::State& st) {
 }
 BENCHMARK(forward_dynamics)->Apply(arm_args);
 
+void inverse_dynamics(benchmark::State& st) {
+  flexarm::Arm arm = flexarm_bench::arm_of(st);
+  flexarm::Workspace ws(arm);
+  Eigen::VectorXd q = state(arm.dof(), 0.3), qd = state(arm.dof(), 1.0), qdd = state(arm.dof(), 2.0);
+  Eigen::VectorXd f(arm.dof());
+  for (auto _ : st) {
+    flexarm::inverse_dynamics(arm, ws, q, qd, qdd, f);
+    benchmark::DoNotOptimize(f.data());
+  }
+  st.counters["dof"] = arm.dof();
+}
+BENCHMARK(inverse_dynamics)->Apply(arm_args);
+
 }  // namespace

@@ -110,6 +110,12 @@ assumed-mode model. Immutable after construction.)")
                              "gravity vector in the plane [m/s²], shape (2,)")
       .def_property_readonly("max_angular_frequency", [](const BoundArm& a) { return a.model.max_angular_frequency(); },
                              "highest natural frequency of the straight arm, joints free [rad/s]")
+      .def("parameters", [](const BoundArm& a) { return a.model.parameter_vector(); },
+           "The parameters π the equations are linear in (docs/theory.md §17), shape (P,): per link the density "
+           "and rigidity scales (1 as built) and the modal damping coefficients 2ζω, per hub mass, inertia and "
+           "friction, then payload mass and inertia; names in parameter_names().")
+      .def("parameter_names", [](const BoundArm& a) { return a.model.parameter_names(); },
+           "Names of the entries of parameters(), e.g. 'links[0].density_scale', 'hubs[1].mass'.")
       .def("modes", [](const BoundArm& a, int i) {
              if (i < 0 || i >= a.model.n_links()) throw py::index_error("link " + std::to_string(i) + " out of range");
              return a.model.modes(i);

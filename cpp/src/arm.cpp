@@ -52,14 +52,28 @@ Arm::Arm(std::vector<Link> links, std::vector<Hub> hubs, Payload payload, Eigen:
     modes_.emplace_back(link, link.tip_mass.value_or(default_tip_mass(i)),
                         link.tip_inertia.value_or(default_tip_inertia(i)), geometric_stiffening_);
   }
+  std::vector<int> counts(n);
+  for (int i = 0; i < n; ++i) counts[i] = links_[i].modes;
+  parameters_ = ArmParameters<double>(counts);
+  for (int i = 0; i < n; ++i) {
+    parameters_[parameters_.density_scale_index(i)] = 1.0;
+    parameters_[parameters_.rigidity_scale_index(i)] = 1.0;
+    for (int j = 0; j < links_[i].modes; ++j)
+      parameters_[parameters_.modal_damping_index(i, j)] = 2.0 * links_[i].damping_ratio_of(j) * modes_[i].omega()[j];
+    parameters_[parameters_.hub_mass_index(i)] = hubs_[i].mass;
+    parameters_[parameters_.hub_inertia_index(i)] = hubs_[i].inertia;
+    parameters_[parameters_.hub_friction_index(i)] = hubs_[i].friction;
+  }
+  parameters_[parameters_.payload_mass_index()] = payload_.mass;
+  parameters_[parameters_.payload_inertia_index()] = payload_.inertia;
   stiffness_ = Eigen::VectorXd::Zero(dof_);
   damping_ = Eigen::VectorXd::Zero(dof_);
   for (int i = 0; i < n; ++i) {
-    damping_[i] = hubs_[i].friction;
+    damping_[i] = parameters_.hub_friction(i);
     for (int j = 0; j < links_[i].modes; ++j) {
       const double w = modes_[i].omega()[j];
-      stiffness_[mode_index_[i] + j] = w * w;
-      damping_[mode_index_[i] + j] = 2.0 * links_[i].damping_ratio_of(j) * w;
+      stiffness_[mode_index_[i] + j] = parameters_.rigidity_scale(i) * (w * w);
+      damping_[mode_index_[i] + j] = parameters_.modal_damping(i, j);
     }
   }
   if (dof_ > n) {

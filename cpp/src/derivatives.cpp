@@ -11,6 +11,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "cholesky.hpp"
 #include "dual.hpp"
 #include "flexarm/dynamics.hpp"
 #include "flexarm/validation.hpp"
@@ -19,9 +20,9 @@
 namespace flexarm {
 
 namespace {
-// Directions per dual pass, chosen by measurement (bench/README.md): 8
-// directions cover the 2N = 12 directions of the 2-link 2-mode arm in two
-// passes and keep a dual (9 doubles) small enough for the registers.
+// Directions per dual pass, chosen by measurement (bench/README.md): 12
+// directions cover the 2N = 12 directions of the 2-link 2-mode arm in one
+// pass (a dual of 13 doubles).
 constexpr int kDirections = 12;
 using D = detail::Dual<kDirections>;
 
@@ -130,24 +131,6 @@ void idd_unchecked(const Arm& arm, Impl& im, const VectorRef& q, const VectorRef
   }
 }
 
-// b ← (L Lᵀ)⁻¹ b for every column of b (L: the lower Cholesky factor of M).
-template <class Mat>
-void cholesky_solve(const Eigen::MatrixXd& L, Mat&& b) {
-  const Eigen::Index N = L.rows();
-  for (Eigen::Index c = 0; c < b.cols(); ++c) {
-    for (Eigen::Index i = 0; i < N; ++i) {
-      double v = b(i, c);
-      for (Eigen::Index k = 0; k < i; ++k) v -= L(i, k) * b(k, c);
-      b(i, c) = v / L(i, i);
-    }
-    for (Eigen::Index i = N - 1; i >= 0; --i) {
-      double v = b(i, c);
-      for (Eigen::Index k = i + 1; k < N; ++k) v -= L(k, i) * b(k, c);
-      b(i, c) = v / L(i, i);
-    }
-  }
-}
-
 // q̈ into im.qdd, M's factor into im.L (inputs checked by the caller).
 void fd_unchecked(const Arm& arm, Impl& im, const VectorRef& q, const VectorRef& qd, const VectorRef& tau) {
   // The production forward dynamics (frames shared by M and the pass) leaves
@@ -164,9 +147,9 @@ void fdd_unchecked(const Arm& arm, Impl& im, const VectorRef& q, const VectorRef
   im.Av = -im.Jqd;
   im.Au.setZero();
   for (int i = 0; i < im.n; ++i) im.Au(i, i) = 1.0;
-  cholesky_solve(im.L, im.Aq);
-  cholesky_solve(im.L, im.Av);
-  cholesky_solve(im.L, im.Au);
+  detail::cholesky_solve(im.L, im.Aq);
+  detail::cholesky_solve(im.L, im.Av);
+  detail::cholesky_solve(im.L, im.Au);
 }
 
 void check_state(const Arm& arm, const DerivativeWorkspace& dws, const VectorRef& q, const VectorRef& qd) {

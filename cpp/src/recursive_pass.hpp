@@ -8,9 +8,11 @@
 // Q_k = Σ ∫ρ (∂p/∂q_k)·p̈ dx + Σ m (∂r/∂q_k)·r̈ + Σ J (∂α/∂q_k) α̈, with
 // resultant forces of everything beyond a joint and their moments about it.
 //
-// Internal header: the production double path of the linear model lives in
-// dynamics.cpp (kept bit-identical to earlier releases); this template serves
-// the stiffened model and the exact derivatives.
+// Every physical parameter is read through ArmParameters<P> (parameters.hpp):
+// the ρ-weighted modal integrals of each link times its density scale, hub and
+// payload values from π. P is double (the arm as built, or any other π) or the
+// scalar type S itself (π as dual numbers or symbols). Internal header: the
+// one implementation behind both models, every scalar type and the derivatives.
 #pragma once
 
 #include <cmath>
@@ -18,6 +20,7 @@
 #include <vector>
 
 #include "flexarm/arm.hpp"
+#include "flexarm/parameters.hpp"
 #include "flexarm/recursive_state.hpp"
 
 namespace flexarm::detail {
@@ -33,6 +36,15 @@ template <class S>
 inline V2<S> rotate_back(const S& c, const S& s, const V2<S>& u) {  // R(α)ᵀ u
   return {c * u.x + s * u.y, c * u.y - s * u.x};
 }
+// The mode count of every link when they all have the same (else 0): selects
+// the compile-time specialisations of the passes.
+inline int uniform_mode_count(const Arm& arm) {
+  int fixed = arm.n_links() > 0 ? arm.mode_count(0) : 0;
+  for (int i = 1; i < arm.n_links(); ++i)
+    if (arm.mode_count(i) != fixed) fixed = 0;
+  return fixed;
+}
+
 // Σ_j x_j y_j.
 template <class S>
 inline S dot_s(const S* x, const S* y, int m) {
@@ -177,25 +189,13 @@ void add_stiffening_n(const LinkModes& lm, const S* d, const S* dd, const S* ddd
   K_u = K_u - 0.5 * dot_s(p, ddd, m) + dBd + dBdd;
 }
 
-template <class S>
-void add_stiffening(const LinkModes& lm, const S* d, const S* dd, const S* ddd, const V2<S>& Af, const S& a1,
-                    const S& a2, S* scratch, S* own, S& I_u, S& J_u, S& K_u) {
-  switch (lm.count()) {
-    case 1: return add_stiffening_n<1>(lm, d, dd, ddd, Af, a1, a2, scratch, own, I_u, J_u, K_u);
-    case 2: return add_stiffening_n<2>(lm, d, dd, ddd, Af, a1, a2, scratch, own, I_u, J_u, K_u);
-    case 3: return add_stiffening_n<3>(lm, d, dd, ddd, Af, a1, a2, scratch, own, I_u, J_u, K_u);
-    case 4: return add_stiffening_n<4>(lm, d, dd, ddd, Af, a1, a2, scratch, own, I_u, J_u, K_u);
-    default: return add_stiffening_n<0>(lm, d, dd, ddd, Af, a1, a2, scratch, own, I_u, J_u, K_u);
-  }
-}
-
 // The pass. q, qd, qdd: N entries each; out: N entries. with_gravity adds G
 // (a uniform field is the base accelerating by −g). frames_ready: res.links[i].c
 // and .s already hold cos α_i, sin α_i for this q.
 // Fixed > 0: every link has exactly Fixed modes (compile-time loop bounds).
-template <int Fixed, class S>
-void recursive_pass_n(const Arm& arm, PassResult<S>& res, const S* q, const S* qd, const S* qdd, bool with_gravity,
-                      S* out, bool frames_ready) {
+template <int Fixed, class S, class P>
+void recursive_pass_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>& res, const S* q, const S* qd,
+                      const S* qdd, bool with_gravity, S* out, bool frames_ready) {
   res.resize(arm);
   const int n = arm.n_links();
   const bool stiff = arm.geometric_stiffening();
@@ -230,9 +230,10 @@ void recursive_pass_n(const Arm& arm, PassResult<S>& res, const S* q, const S* q
     st.wl = dot(phi_l, d, m);
     st.wld = dot(phi_l, dd, m);
     st.wldd = dot(phi_l, ddd, m);
-    st.cw = dot(lm.mass_integral(), d, m);
-    st.cwd = dot(lm.mass_integral(), dd, m);
-    st.cwdd = dot(lm.mass_integral(), ddd, m);
+    const P& sr = par.density_scale(i);  // every ρ-weighted integral of link i is scaled by it
+    st.cw = sr * dot(lm.mass_integral(), d, m);
+    st.cwd = sr * dot(lm.mass_integral(), dd, m);
+    st.cwdd = sr * dot(lm.mass_integral(), ddd, m);
     st.sl = st.sld = st.sldd = st.sx = st.sxd = st.sxdd = S(0.0);
     if (stiff && m > 0) {
       const auto& Hl = lm.tip_shortening();
@@ -241,9 +242,9 @@ void recursive_pass_n(const Arm& arm, PassResult<S>& res, const S* q, const S* q
       st.sl = 0.5 * dot_s(gbuf, d, m);
       st.sld = dot_s(gbuf, dd, m);
       st.sldd = quad(Hl, dd, dd, m) + dot_s(gbuf, ddd, m);
-      st.sx = 0.5 * quad(C, d, d, m);
-      st.sxd = quad(C, d, dd, m);
-      st.sxdd = quad(C, dd, dd, m) + quad(C, d, ddd, m);
+      st.sx = sr * (0.5 * quad(C, d, d, m));
+      st.sxd = sr * quad(C, d, dd, m);
+      st.sxdd = sr * (quad(C, dd, dd, m) + quad(C, d, ddd, m));
     }
     const double l = lm.length();
     // u(l) = [l − s(l), w(l)] in the frame; p̈ = r̈ + R(α̈ S u − α̇² u + 2α̇ S u̇ + ü).
@@ -267,16 +268,17 @@ void recursive_pass_n(const Arm& arm, PassResult<S>& res, const S* q, const S* q
   res.tip.alpha_ddot = add;
 
   // Backward pass.
-  const Payload& payload = arm.payload();
-  V2<S> F = S(payload.mass) * A;
-  S N = payload.inertia * add;  // about the current distal joint
+  V2<S> F = S(par.payload_mass()) * A;
+  S N = par.payload_inertia() * add;  // about the current distal joint
   S* b = res.buffer.data();
   for (int i = n - 1; i >= 0; --i) {
     const LinkModes& lm = arm.modes(i);
     PassFrame<S>& st = res.links[i];
     const int m = Fixed > 0 ? Fixed : lm.count(), k0 = arm.mode_index(i);
     const double rho = lm.mass_per_length(), l = lm.length();
-    const double mass = rho * l, S1 = 0.5 * rho * l * l, I0 = rho * l * l * l / 3.0;
+    const P& sr = par.density_scale(i);
+    const P mass = sr * (rho * l);
+    const double S1 = 0.5 * rho * l * l, I0 = rho * l * l * l / 3.0;
     const S a1 = st.alpha_dot, a2 = st.alpha_ddot;
     const S* d = q + k0;
     const S* dd = qd + k0;
@@ -286,7 +288,9 @@ void recursive_pass_n(const Arm& arm, PassResult<S>& res, const S* q, const S* q
     const V2<S> Ff = rotate_back(st.c, st.s, F);
 
     // Link i's own resultant (frame) and moment about r_i: ∫ρ u, ∫ρ u̇, ∫ρ ü.
-    const V2<S> U0{S1 - st.sx, st.cw}, U1{-st.sxd, st.cwd}, U2{-st.sxdd, st.cwdd};
+    // (cw, sx and their rates are already scaled; the rest of link i's own
+    // integrals are summed unscaled and scaled once.)
+    const V2<S> U0{sr * S1 - st.sx, st.cw}, U1{-st.sxd, st.cwd}, U2{-st.sxdd, st.cwdd};
     S I_u = S(I0), J_u = S(0.0), K_u = S(0.0);  // ∫ρ|u|², ∫ρ u·u̇, ∫ρ u×ü
     if (m > 0) {
       const auto& Mphi = lm.beam_mass_matrix();
@@ -305,6 +309,7 @@ void recursive_pass_n(const Arm& arm, PassResult<S>& res, const S* q, const S* q
       J_u = dot_s(dd, Md, m);
       K_u = dot(dmom, ddd, m);
       if (stiff) add_stiffening_n<Fixed>(lm, d, dd, ddd, Af, a1, a2, b + 3 * m, own, I_u, J_u, K_u);
+      for (int j = 0; j < m; ++j) own[j] = sr * own[j];
       // Distal part: δ_j moves joint i+1 by R[−(H(l)δ)_j, φ_j(l)] and turns it by φ_j'(l).
       const auto& phi_l = lm.tip_value();
       const auto& slope = lm.tip_slope();
@@ -315,6 +320,9 @@ void recursive_pass_n(const Arm& arm, PassResult<S>& res, const S* q, const S* q
         out[k0 + j] = value;
       }
     }
+    I_u = sr * I_u;
+    J_u = sr * J_u;
+    K_u = sr * K_u;
     const V2<S> Fl{mass * Af.x - a2 * U0.y - a1 * a1 * U0.x - 2.0 * a1 * U1.y + U2.x,
                    mass * Af.y + a2 * U0.x - a1 * a1 * U0.y + 2.0 * a1 * U1.x + U2.y};
     const S N_link = cross(U0, Af) + a2 * I_u + 2.0 * a1 * J_u + K_u;
@@ -324,28 +332,33 @@ void recursive_pass_n(const Arm& arm, PassResult<S>& res, const S* q, const S* q
     N = N + cross(ul, Ff) + N_link;
     F = F + rotate(st.c, st.s, Fl);
     st.force = F;
-    const Hub& hub = arm.hub(i);
-    F = F + S(hub.mass) * st.a;
-    N = N + hub.inertia * a2;
+    F = F + S(par.hub_mass(i)) * st.a;
+    N = N + par.hub_inertia(i) * a2;
     st.moment = N;
     out[i] = N;
   }
 }
 
+// The pass with the mode count as a compile-time constant when every link
+// has the same 1–4 modes (the usual arms: unrolled loops). par: π (the arm's
+// own, arm.parameters(), or any other of the same layout).
+template <class S, class P>
+void recursive_pass(const Arm& arm, const ArmParameters<P>& par, PassResult<S>& res, const S* q, const S* qd,
+                    const S* qdd, bool with_gravity, S* out, bool frames_ready = false) {
+  switch (uniform_mode_count(arm)) {
+    case 1: return recursive_pass_n<1>(arm, par, res, q, qd, qdd, with_gravity, out, frames_ready);
+    case 2: return recursive_pass_n<2>(arm, par, res, q, qd, qdd, with_gravity, out, frames_ready);
+    case 3: return recursive_pass_n<3>(arm, par, res, q, qd, qdd, with_gravity, out, frames_ready);
+    case 4: return recursive_pass_n<4>(arm, par, res, q, qd, qdd, with_gravity, out, frames_ready);
+    default: return recursive_pass_n<0>(arm, par, res, q, qd, qdd, with_gravity, out, frames_ready);
+  }
+}
+
+// The arm's own parameters.
 template <class S>
 void recursive_pass(const Arm& arm, PassResult<S>& res, const S* q, const S* qd, const S* qdd, bool with_gravity,
                     S* out, bool frames_ready = false) {
-  // The usual arms have the same few modes on every link: unrolled loops.
-  int fixed = arm.n_links() > 0 ? arm.mode_count(0) : 0;
-  for (int i = 1; i < arm.n_links(); ++i)
-    if (arm.mode_count(i) != fixed) fixed = 0;
-  switch (fixed) {
-    case 1: return recursive_pass_n<1>(arm, res, q, qd, qdd, with_gravity, out, frames_ready);
-    case 2: return recursive_pass_n<2>(arm, res, q, qd, qdd, with_gravity, out, frames_ready);
-    case 3: return recursive_pass_n<3>(arm, res, q, qd, qdd, with_gravity, out, frames_ready);
-    case 4: return recursive_pass_n<4>(arm, res, q, qd, qdd, with_gravity, out, frames_ready);
-    default: return recursive_pass_n<0>(arm, res, q, qd, qdd, with_gravity, out, frames_ready);
-  }
+  recursive_pass(arm, arm.parameters(), res, q, qd, qdd, with_gravity, out, frames_ready);
 }
 
 }  // namespace flexarm::detail

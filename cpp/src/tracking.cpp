@@ -271,32 +271,36 @@ int static_initial_modes(const Arm& arm, ModalRows& rows, const TrackingOptions&
 
 // Link i's reaction force, tip deflection and centre of mass (position,
 // velocity, acceleration) in row `row`, from the kinematic state of a full pass.
-void record_link(TrackingResult& res, Eigen::Index row, int i, const Workspace::LinkState& st, const LinkModes& lm,
-                 const Eigen::Vector2d& g) {
-  res.reaction_forces.block<1, 2>(row, 2 * i) = st.force.transpose();
+void record_link(TrackingResult& res, Eigen::Index row, int i, const detail::PassFrame<double>& frame, const LinkModes& lm,
+                 double density_scale, const Eigen::Vector2d& g) {
+  const auto& st = frame;
+  const Eigen::Vector2d r(st.r.x, st.r.y), vel(st.v.x, st.v.y), acc(st.a.x, st.a.y);
+  Eigen::Matrix2d R;
+  R << st.c, -st.s, st.s, st.c;
+  res.reaction_forces.block<1, 2>(row, 2 * i) = Eigen::Vector2d(st.force.x, st.force.y).transpose();
   res.tip_deflections(row, i) = st.wl;
   // Centre of mass r + R[l/2 − ∫ρs/m, cᵀδ/m] and its rates (kinematics.cpp;
   // ∫ρs, the shortening's first moment, is zero in the linear model);
-  // st.acc is r̈_i − g in a pass with gravity.
-  const double mass = lm.mass_per_length() * lm.length();
+  // acc is r̈_i − g in a pass with gravity.
+  const double mass = density_scale * (lm.mass_per_length() * lm.length());
   const double cy = st.cw / mass, cyd = st.cwd / mass, cydd = st.cwdd / mass;
   const double a1 = st.alpha_dot, a2 = st.alpha_ddot;
   if (st.sx == 0.0 && st.sxd == 0.0 && st.sxdd == 0.0) {
     const double cx = 0.5 * lm.length();
-    res.com_position.block<1, 2>(row, 2 * i) = (st.r + st.R * Eigen::Vector2d(cx, cy)).transpose();
-    res.com_velocity.block<1, 2>(row, 2 * i) = (st.vel + st.R * Eigen::Vector2d(-a1 * cy, a1 * cx + cyd)).transpose();
+    res.com_position.block<1, 2>(row, 2 * i) = (r + R * Eigen::Vector2d(cx, cy)).transpose();
+    res.com_velocity.block<1, 2>(row, 2 * i) = (vel + R * Eigen::Vector2d(-a1 * cy, a1 * cx + cyd)).transpose();
     res.com_acceleration.block<1, 2>(row, 2 * i) =
-        (st.acc + g + st.R * Eigen::Vector2d(-a2 * cy - a1 * a1 * cx - 2.0 * a1 * cyd, a2 * cx - a1 * a1 * cy + cydd))
+        (acc + g + R * Eigen::Vector2d(-a2 * cy - a1 * a1 * cx - 2.0 * a1 * cyd, a2 * cx - a1 * a1 * cy + cydd))
             .transpose();
     return;
   }
   const double cx = 0.5 * lm.length() - st.sx / mass, cxd = -st.sxd / mass, cxdd = -st.sxdd / mass;
-  res.com_position.block<1, 2>(row, 2 * i) = (st.r + st.R * Eigen::Vector2d(cx, cy)).transpose();
+  res.com_position.block<1, 2>(row, 2 * i) = (r + R * Eigen::Vector2d(cx, cy)).transpose();
   res.com_velocity.block<1, 2>(row, 2 * i) =
-      (st.vel + st.R * Eigen::Vector2d(-a1 * cy + cxd, a1 * cx + cyd)).transpose();
+      (vel + R * Eigen::Vector2d(-a1 * cy + cxd, a1 * cx + cyd)).transpose();
   res.com_acceleration.block<1, 2>(row, 2 * i) =
-      (st.acc + g +
-       st.R * Eigen::Vector2d(-a2 * cy - a1 * a1 * cx - 2.0 * a1 * cyd + cxdd,
+      (acc + g +
+       R * Eigen::Vector2d(-a2 * cy - a1 * a1 * cx - 2.0 * a1 * cyd + cxdd,
                               a2 * cx - a1 * a1 * cy + 2.0 * a1 * cxd + cydd))
           .transpose();
 }
@@ -320,13 +324,13 @@ void record_row(TrackingResult& res, ModalRows& rows, const Arm& arm, const Work
   double a = 0.0;
   Eigen::Vector2d rigid = Eigen::Vector2d::Zero();
   for (int i = 0; i < n; ++i) {
-    record_link(res, row, i, ws.links[i], arm.modes(i), g);
+    record_link(res, row, i, ws.pass.links[i], arm.modes(i), arm.parameters().density_scale(i), g);
     a += q[i];
     rigid += arm.modes(i).length() * Eigen::Vector2d(std::cos(a), std::sin(a));
   }
-  res.end_effector.row(row) = ws.tip.transpose();
-  res.end_effector_velocity.row(row) = ws.tip_vel.transpose();
-  res.end_effector_acceleration.row(row) = (ws.tip_acc + g).transpose();
+  res.end_effector.row(row) = Eigen::Vector2d(ws.pass.tip.r.x, ws.pass.tip.r.y).transpose();
+  res.end_effector_velocity.row(row) = Eigen::Vector2d(ws.pass.tip.v.x, ws.pass.tip.v.y).transpose();
+  res.end_effector_acceleration.row(row) = (Eigen::Vector2d(ws.pass.tip.a.x, ws.pass.tip.a.y) + g).transpose();
   res.commanded_end_effector.row(row) = rigid.transpose();
 }
 

@@ -1,6 +1,4 @@
-// Geometric stiffening (docs/theory.md §8) in C++: the generic recursive pass
-// (recursive_pass.hpp, which serves the stiffened model and the derivatives)
-// against the linear model's production pass, and the composite-inertia mass
+// Geometric stiffening (docs/theory.md §8) in C++: the composite-inertia mass
 // matrix of both models against columns of their inverse dynamics (two
 // independent algorithms). The stiffened equations themselves are checked
 // against an independent quadrature/complex-step reference in
@@ -11,7 +9,6 @@
 #include <random>
 #include <vector>
 
-#include "../../cpp/src/recursive_pass.hpp"
 #include "flexarm/arm.hpp"
 #include "flexarm/dynamics.hpp"
 #include "flexarm/workspace.hpp"
@@ -49,29 +46,6 @@ void random_state(const flexarm::Arm& arm, std::mt19937& gen, VectorXd& q, Vecto
 }
 
 }  // namespace
-
-TEST(Stiffening, GenericPassIsTheLinearProductionPassWhenOff) {
-  const flexarm::Arm arm = three_link(false);
-  flexarm::Workspace ws(arm);
-  flexarm::detail::PassResult<double> res;
-  std::mt19937 gen(5);
-  for (int trial = 0; trial < 5; ++trial) {
-    VectorXd q, qd, qdd;
-    random_state(arm, gen, q, qd, qdd);
-    for (bool gravity : {false, true}) {
-      VectorXd expected(arm.dof()), got(arm.dof());
-      flexarm::unchecked::inertial_forces(arm, ws, q, qd, qdd, gravity, expected);
-      flexarm::detail::recursive_pass(arm, res, q.data(), qd.data(), qdd.data(), gravity, got.data());
-      EXPECT_LT((got - expected).cwiseAbs().maxCoeff(), 1e-13 * (1.0 + expected.cwiseAbs().maxCoeff()));
-      for (int i = 0; i < arm.n_links(); ++i) {
-        EXPECT_NEAR(res.links[i].force.x, ws.links[i].force.x(), 1e-12);
-        EXPECT_NEAR(res.links[i].force.y, ws.links[i].force.y(), 1e-12);
-      }
-      EXPECT_NEAR(res.tip.r.x, ws.tip.x(), 1e-15);
-      EXPECT_NEAR(res.tip.r.y, ws.tip.y(), 1e-15);
-    }
-  }
-}
 
 TEST(Stiffening, MassMatrixIsTheInverseDynamicsColumnsInBothModels) {
   for (bool stiffening : {false, true}) {

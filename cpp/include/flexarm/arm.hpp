@@ -9,6 +9,7 @@
 
 #include "flexarm/link.hpp"
 #include "flexarm/modes.hpp"
+#include "flexarm/parameters.hpp"
 
 namespace flexarm {
 
@@ -61,8 +62,17 @@ class Arm {
   double default_tip_mass(int i) const;
   double default_tip_inertia(int i) const;
 
-  // Diagonals of K and D (docs/theory.md §4): K = diag(0_n, ω_ij²),
-  // D = diag(b_i, 2 ζ_ij ω_ij).
+  // The parameters π the equations are linear in (parameters.hpp, docs/theory.md
+  // §17), as built: density and rigidity scales 1, c_ij = 2 ζ_ij ω_ij, the hub
+  // and payload values. Every evaluation of the dynamics reads them from here.
+  const ArmParameters<double>& parameters() const { return parameters_; }
+  Eigen::VectorXd parameter_vector() const {
+    return Eigen::Map<const Eigen::VectorXd>(parameters_.values().data(), parameters_.size());
+  }
+  std::vector<std::string> parameter_names() const { return parameters_.names(); }
+
+  // Diagonals of K and D (docs/theory.md §4) from π: K = diag(0_n, s_EI,i ω_ij²),
+  // D = diag(b_i, c_ij).
   const Eigen::VectorXd& stiffness_diagonal() const { return stiffness_; }
   const Eigen::VectorXd& damping_diagonal() const { return damping_; }
   Eigen::MatrixXd stiffness_matrix() const { return stiffness_.asDiagonal(); }
@@ -84,6 +94,7 @@ class Arm {
   Eigen::Vector2d gravity_;
   bool geometric_stiffening_ = true;
   std::vector<LinkModes> modes_;
+  ArmParameters<double> parameters_;
   std::vector<int> mode_index_;
   int dof_ = 0;
   Eigen::VectorXd stiffness_, damping_;

@@ -3,7 +3,9 @@
 // M comes from composite inertias of the chain beyond each coordinate
 // (O(N²)); h, G and the inverse dynamics from a recursive Newton–Euler pass
 // over the links with the modal integrals (O(N + Σ m_i²)). Nothing is
-// differentiated numerically at run time.
+// differentiated numerically at run time. Both are written once for any
+// scalar type and read every physical parameter through the arm's π
+// (parameters.hpp); these functions evaluate them in double.
 //
 // Every function checks the sizes and finiteness of its inputs and throws
 // std::invalid_argument naming the argument; the workspace must belong to an
@@ -54,8 +56,8 @@ Eigen::VectorXd inverse_dynamics(const Arm& arm, const VectorRef& q, const Vecto
                                  const VectorRef& qdd);
 
 namespace unchecked {
-// Frames of every link (ws.links[i].alpha, R, r, cw, wl; ws.tip) and the
-// twists of every coordinate (ws.omega, ws.v0) at q.
+// Frames of every link (ws.pass.links[i]: alpha, c, s, r, cw, wl; ws.pass.tip)
+// and the twists of every coordinate (ws.pass.omega, translation, center) at q.
 void position_kinematics(const Arm& arm, Workspace& ws, const VectorRef& q);
 // The same without input checks, for inner loops whose inputs were checked once.
 void mass_matrix(const Arm& arm, Workspace& ws, const VectorRef& q, Eigen::Ref<Eigen::MatrixXd> M);

@@ -41,10 +41,21 @@ struct PassFrame {
   S sx, sxd, sxdd;                        // ∫ρ s dx and rates (0: linear)
 };
 
+// Frames and motion of every link (the recursive pass, or position kinematics
+// alone), the rigid-motion twists of every coordinate (position kinematics,
+// for M and the Jacobians) and scratch space.
 template <class S>
 struct PassResult {
   std::vector<PassFrame<S>> links;
   PassFrame<S> tip;  // r, v, a of the end effector; alpha.. of the payload
+  // Twists: coordinate k moves the material beyond it with angular rate
+  // omega[k] about the point center[k] plus the translation translation[k]
+  // (θ_i turns about joint i; δ_ij translates by R_i[−(H(l)δ)_j, φ_j(l)] and
+  // turns by φ_j'(l) about joint i+1). Kept relative to the joints, not the
+  // world origin, so that large tip slopes do not cancel against far positions.
+  std::vector<S> omega;
+  std::vector<V2<S>> translation, center;
+  std::vector<V2<S>> velocity_at, velocity_at_joint;  // scratch of M: twist velocities at joints b+1, b
   std::vector<S> buffer;
   // Sizes the buffers for `arm` (a no-op when they already fit: no allocation
   // in the hot path); the check covers every link's mode count, not only N.
@@ -52,9 +63,15 @@ struct PassResult {
     int mmax = 0;
     for (int i = 0; i < arm.n_links(); ++i) mmax = std::max(mmax, arm.mode_count(i));
     const int pairs = mmax * (mmax + 1) / 2;
-    const std::size_t need = static_cast<std::size_t>(12 * mmax + 4 * pairs + 2 * mmax * mmax + 1);
+    const std::size_t need = static_cast<std::size_t>(12 * mmax + 4 * pairs + 3 * mmax * mmax + 1);
     if (static_cast<int>(links.size()) != arm.n_links()) links.assign(arm.n_links(), PassFrame<S>{});
     if (buffer.size() < need) buffer.assign(need, S(0.0));
+    const std::size_t N = static_cast<std::size_t>(arm.dof());
+    if (omega.size() != N) {
+      const V2<S> zero{S(0.0), S(0.0)};
+      omega.assign(N, S(0.0));
+      for (auto* v : {&translation, &center, &velocity_at, &velocity_at_joint}) v->assign(N, zero);
+    }
   }
 };
 

@@ -1,5 +1,7 @@
 cmake_minimum_required(VERSION 3.18)
-project(flexarm VERSION 0.1.0 LANGUAGES CXX)
+# The version is written once, in the file VERSION (pyproject.toml reads it too).
+file(STRINGS "${CMAKE_CURRENT_SOURCE_DIR}/VERSION" FLEXARM_VERSION LIMIT_COUNT 1)
+project(flexarm VERSION ${FLEXARM_VERSION} LANGUAGES CXX)
 
 # ---------------------------------------------------------------------------
 # Options. Inside a scikit-build-core build SKBUILD is "2", which option()
@@ -87,6 +89,9 @@ if(DEFINED SKBUILD OR FLEXARM_BUILD_PYTHON)
   find_package(pybind11 CONFIG REQUIRED)
   file(GLOB FLEXARM_BINDINGS CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/cpp/bindings/*.cpp")
   pybind11_add_module(_core ${FLEXARM_BINDINGS})
+  # flexarm.__version__ comes from the extension (one definition: VERSION).
+  set_source_files_properties(cpp/bindings/module.cpp PROPERTIES COMPILE_DEFINITIONS
+                              "FLEXARM_VERSION=\"${PROJECT_VERSION}\"")
   target_link_libraries(_core PRIVATE flexarm::flexarm)
   install(TARGETS _core LIBRARY DESTINATION flexarm COMPONENT python)
   # The theory document travels with the package (reports link their sections to it).

@@ -45,7 +45,7 @@ py::list run_batch(const py::sequence& arms, const py::sequence& torques, double
   const std::size_t count = py::len(arms);
   if (py::len(torques) != count || py::len(q0) != count || py::len(qd0) != count)
     throw py::value_error("arms, torques, q0 and qd0 must have one entry per case (" + std::to_string(count) + ")");
-  const Method m = method_from_name(method);
+  method_from_name(method);  // checks the name once, before any case
   batch_threads(threads, count);  // checks threads
 
   std::vector<BatchCase> cases;
@@ -76,15 +76,7 @@ py::list run_batch(const py::sequence& arms, const py::sequence& torques, double
       sources = std::make_unique<JointTorques>(std::move(inputs));
     }
 
-    SimulationOptions o;
-    o.t_end = t_end;
-    o.dt = dt;
-    o.method = m;
-    o.record_every = record_every;
-    o.rtol = rtol;
-    o.atol = atol;
-    o.rho_inf = rho_inf;
-    o.check_stability = check_stability;
+    SimulationOptions o = simulation_options(t_end, dt, method, record_every, rtol, atol, check_stability, rho_inf);
     // Sizes are checked per case by simulate()'s validation (so that a
     // mismatch fails that case only); here only the conversion.
     auto vector_of = [](const py::handle& h, const std::string& name) -> Eigen::VectorXd {
@@ -138,10 +130,12 @@ py::list run_batch(const py::sequence& arms, const py::sequence& torques, double
 }  // namespace
 
 void bind_batch(py::module_& m) {
+  const SimulationOptions defaults;
   m.def("simulate_batch", &run_batch, py::arg("arms"), py::arg("torques"), py::arg("t_end"), py::arg("dt"),
-        py::arg("q0"), py::arg("qd0"), py::arg("method") = "rk4", py::arg("record_every") = 1,
-        py::arg("rtol") = 1e-8, py::arg("atol") = 1e-10, py::arg("check_stability") = true,
-        py::arg("threads") = 0, py::arg("rho_inf") = 0.8,
+        py::arg("q0"), py::arg("qd0"), py::arg("method") = method_name(defaults.method),
+        py::arg("record_every") = defaults.record_every, py::arg("rtol") = defaults.rtol,
+        py::arg("atol") = defaults.atol, py::arg("check_stability") = defaults.check_stability,
+        py::arg("threads") = 0, py::arg("rho_inf") = defaults.rho_inf,
         "Low-level batch: one entry per case in arms, torques (lists of torque inputs), q0, qd0 "
         "(None or arrays); returns per case the dict of _core.simulate or the error message "
         "(use flexarm.simulate_batch).");

@@ -6,6 +6,7 @@
 
 #include <string>
 
+#include "flexarm/simulate.hpp"
 #include "flexarm/torque_inputs.hpp"
 
 namespace flexarm::python {
@@ -21,4 +22,10 @@ void bind_control(pybind11::module_& m);
 TorqueProfile to_profile(const pybind11::handle& h, const std::string& name);
 bool is_number(const pybind11::handle& h);
 void bind_derivatives(pybind11::module_& m);
+void bind_settings(pybind11::module_& m);
+
+// The settings a binding receives as arguments, as the one settings object
+// (defined in settings.cpp; method by any name of method_names()).
+SimulationOptions simulation_options(double t_end, double dt, const std::string& method, int record_every,
+                                     double rtol, double atol, bool check_stability, double rho_inf);
 }  // namespace flexarm::python

@@ -2,6 +2,7 @@
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "flexarm C++ core: link modes, arm dynamics, simulation (see flexarm for the Python API)";
+  m.attr("__version__") = FLEXARM_VERSION;
   flexarm::python::bind_modes(m);
   flexarm::python::bind_arm(m);
   flexarm::python::bind_trajectory(m);
@@ -9,4 +10,5 @@ PYBIND11_MODULE(_core, m) {
   flexarm::python::bind_batch(m);
   flexarm::python::bind_control(m);
   flexarm::python::bind_derivatives(m);
+  flexarm::python::bind_settings(m);
 }

@@ -145,15 +145,7 @@ py::dict run(const BoundArm& arm, const py::object& torques, double t_end, doubl
              bool check_stability, double rho_inf, const std::string& jacobian_update) {
   const Arm& model = arm.model;
   const int n = model.n_links();
-  SimulationOptions o;
-  o.t_end = t_end;
-  o.dt = dt;
-  o.method = method_from_name(method);
-  o.record_every = record_every;
-  o.rtol = rtol;
-  o.atol = atol;
-  o.check_stability = check_stability;
-  o.rho_inf = rho_inf;
+  SimulationOptions o = simulation_options(t_end, dt, method, record_every, rtol, atol, check_stability, rho_inf);
   if (jacobian_update == "every_step") o.jacobian_update = JacobianUpdate::every_step;
   else if (jacobian_update == "when_slow") o.jacobian_update = JacobianUpdate::when_slow;
   else throw py::value_error("jacobian_update = '" + jacobian_update + "' is invalid: expected 'when_slow' or 'every_step'");
@@ -428,6 +420,11 @@ grid k·dt (k = 0 … round(t_end/dt)) and t_end itself. Torque arrays are sampl
           const Method mm = method_from_name(method);
           const int n = arm.model.n_links();
           if (torques.is_none()) return stable_step(arm.model, JointTorques(std::vector<TorqueInput>(n, Constant{})), mm);
+          if (py::isinstance<StateFeedback>(torques)) {
+            JointTorques sources(std::make_shared<const StateFeedback>(torques.cast<StateFeedback>()));
+            sources.validate(n, "torques", arm.model.dof());
+            return stable_step(arm.model, sources, mm);
+          }
           // Only the JointPD gains matter; profiles, arrays and callables add no stiffness it can see.
           std::vector<TorqueInput> inputs(n, Constant{});
           if (py::isinstance<py::sequence>(torques) && !py::isinstance<py::str>(torques) &&
@@ -444,11 +441,14 @@ grid k·dt (k = 0 … round(t_end/dt)) and t_end itself. Torque arrays are sampl
           return stable_step(arm.model, sources, mm);
         },
         py::arg("arm"), py::arg("method") = "rk4", py::arg("torques") = py::none(),
-        R"(Largest fixed step [s] that simulate() accepts for `method` (check_stability): 2.78/ω_max
-(rk4), 2/ω_max (semi_implicit_euler), inf (dopri5, generalized_alpha). ω_max is the arm's highest
-natural frequency; with `torques` (one entry per joint) the JointPD gains kp, kd are included:
-the largest |λ| of λ² M + λ (D + K_d) + (K + K_p) = 0 in the straight configuration (gravity
-stiffness and the configuration dependence left out; a callable's gains are not seen).)");
+        R"(Largest fixed step [s] that simulate() accepts for `method` (check_stability); inf for dopri5
+and generalized_alpha. `torques`: None, one entry per joint, or a StateFeedback. Every linear feedback
+(JointPD gains kp, kd; a StateFeedback's K) is seen through the eigenvalues λ of the closed loop
+A + B ∂τ/∂x, linearised exactly about a StateFeedback's reference (at t = 0) or q = 0, q̇ = 0
+(D and the gravity stiffness included). rk4: 0.983 (= 2.78/2√2) times the largest h with every
+h λ inside RK4's stability region; semi_implicit_euler: 2/|λ|_max. Without damping, gravity or
+feedback this is 2.78/ω_max and 2/ω_max of the straight arm. A linearisation at the start: a
+limit that changes along the motion, and a Python callable's gains, are not seen.)");
 
   m.def("generalized_alpha_parameters", [](double rho_inf) {
           const GeneralizedAlphaParameters p(rho_inf);
@@ -459,14 +459,16 @@ stiffness and the configuration dependence left out; a callable's gains are not 
           d["beta"] = p.beta;
           return d;
         },
-        py::arg("rho_inf") = 0.8,
+        py::arg("rho_inf") = default_rho_inf,
         "The Chung–Hulbert parameters alpha_m, alpha_f, gamma, beta of generalized_alpha for a spectral "
         "radius rho_inf in [0, 1] (ValueError otherwise).");
 
+  const SimulationOptions defaults;
   m.def("simulate", &run, py::arg("arm"), py::arg("torques"), py::arg("t_end"), py::arg("dt"),
-        py::arg("q0") = py::none(), py::arg("qd0") = py::none(), py::arg("method") = "rk4",
-        py::arg("record_every") = 1, py::arg("rtol") = 1e-8, py::arg("atol") = 1e-10,
-        py::arg("check_stability") = true, py::arg("rho_inf") = 0.8, py::arg("jacobian_update") = "when_slow",
+        py::arg("q0") = py::none(), py::arg("qd0") = py::none(), py::arg("method") = method_name(defaults.method),
+        py::arg("record_every") = defaults.record_every, py::arg("rtol") = defaults.rtol,
+        py::arg("atol") = defaults.atol, py::arg("check_stability") = defaults.check_stability,
+        py::arg("rho_inf") = defaults.rho_inf, py::arg("jacobian_update") = "when_slow",
         "Low-level simulate: returns a dict of arrays and run information (use flexarm.simulate).");
 }
 

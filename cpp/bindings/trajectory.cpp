@@ -270,7 +270,7 @@ angles theta0 (n,); None: straight arm only). inf when every link is rigid.)");
         return d;
       }, py::arg("arm"), py::arg("joint_trajectory"), py::arg("dt"), py::arg("record_every") = 1,
       py::arg("t_end") = py::none(), py::arg("initial_modes") = "static", py::arg("check_stability") = true,
-      py::arg("method") = "rk4", py::arg("rho_inf") = 0.8,
+      py::arg("method") = "rk4", py::arg("rho_inf") = default_rho_inf,
       "Flexible inverse dynamics (tracking.hpp) as a dict of arrays; use flexarm.track for a TrackingResult.");
 }
 

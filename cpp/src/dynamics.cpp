@@ -17,10 +17,6 @@ namespace flexarm {
 
 namespace unchecked {
 
-void position_kinematics(const Arm& arm, Workspace& ws, const VectorRef& q) {
-  detail::position_kinematics(arm, arm.parameters(), ws.pass, q.data());
-}
-
 void mass_matrix(const Arm& arm, Workspace& ws, const VectorRef& q, Eigen::Ref<Eigen::MatrixXd> M) {
   detail::mass_matrix(arm, arm.parameters(), ws.pass, q.data(), M);
 }

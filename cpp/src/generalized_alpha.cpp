@@ -12,7 +12,8 @@ namespace flexarm {
 GeneralizedAlphaParameters::GeneralizedAlphaParameters(double rho_inf) {
   if (!(rho_inf >= 0.0 && rho_inf <= 1.0))
     invalid("rho_inf", detail::format_value(rho_inf),
-            "a spectral radius in [0, 1] (1: no numerical damping, 0: the most; default 0.8)");
+            "a spectral radius in [0, 1] (1: no numerical damping, 0: the most; default " +
+                detail::format_value(default_rho_inf) + ")");
   alpha_m = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0);
   alpha_f = rho_inf / (rho_inf + 1.0);
   gamma = 0.5 + alpha_f - alpha_m;

@@ -8,15 +8,27 @@
 
 namespace flexarm {
 
+const std::vector<std::pair<std::string, Method>>& method_names() {
+  static const std::vector<std::pair<std::string, Method>> names = {
+      {"rk4", Method::rk4},
+      {"semi_implicit_euler", Method::semi_implicit_euler},
+      {"dopri5", Method::dopri5},
+      {"generalized_alpha", Method::generalized_alpha},
+      {"euler", Method::semi_implicit_euler},
+      {"symplectic_euler", Method::semi_implicit_euler},
+      {"rk45", Method::dopri5},
+      {"genalpha", Method::generalized_alpha},
+      {"generalized-alpha", Method::generalized_alpha},
+  };
+  return names;
+}
+
 Method method_from_name(const std::string& name) {
-  if (name == "rk4") return Method::rk4;
-  if (name == "semi_implicit_euler" || name == "euler" || name == "symplectic_euler")
-    return Method::semi_implicit_euler;
-  if (name == "dopri5" || name == "rk45") return Method::dopri5;
-  if (name == "generalized_alpha" || name == "genalpha" || name == "generalized-alpha")
-    return Method::generalized_alpha;
-  invalid("method", "'" + name + "'",
-          "one of 'rk4' (default), 'semi_implicit_euler' (or 'euler'), 'dopri5', 'generalized_alpha'");
+  for (const auto& [alias, method] : method_names())
+    if (alias == name) return method;
+  std::string all;
+  for (const auto& entry : method_names()) all += (all.empty() ? "'" : ", '") + entry.first + "'";
+  invalid("method", "'" + name + "'", "one of " + all);
 }
 
 std::string method_name(Method method) {

@@ -3,8 +3,14 @@
 #include "flexarm/dynamics.hpp"
 #include "flexarm/validation.hpp"
 #include "flexarm/workspace.hpp"
+#include "kinematics_pass.hpp"
 
 namespace flexarm {
+
+void unchecked::position_kinematics(const Arm& arm, Workspace& ws, const VectorRef& q) {
+  detail::position_kinematics(arm, arm.parameters(), ws.pass, q.data());
+}
+
 namespace {
 
 inline Eigen::Vector2d perp(const Eigen::Vector2d& v) { return {-v.y(), v.x()}; }

@@ -232,71 +232,6 @@ void ArmResidual::iteration_matrix(double t, const VectorRef& q, const VectorRef
   }
 }
 
-namespace {
-// Eigenvalues λ of λ² M + λ (D + K_d) + (K + K_p) = 0 at q = 0 (the first-order
-// matrix [0 I; −M⁻¹K' −M⁻¹D']); empty when the arm has no damping and no
-// JointPD has gains (then the undamped arm.max_angular_frequency() is exact).
-Eigen::VectorXcd linearized_eigenvalues(const Arm& arm, const JointTorques& torques) {
-  const int N = arm.dof();
-  Eigen::VectorXd kp = Eigen::VectorXd::Zero(N), kd = Eigen::VectorXd::Zero(N);
-  bool gains = false;
-  for (const auto& input : torques.inputs())
-    if (const auto* pd = std::get_if<JointPD>(&input); pd && pd->joint >= 0 && pd->joint < arm.n_links()) {
-      kp[pd->joint] += pd->kp;
-      kd[pd->joint] += pd->kd;
-      gains = gains || pd->kp > 0.0 || pd->kd > 0.0;
-    }
-  const bool damped = (arm.damping_diagonal().array() > 0.0).any();
-  if (!gains && !damped) return {};
-  const Eigen::MatrixXd M = mass_matrix(arm, Eigen::VectorXd::Zero(N));
-  const Eigen::LLT<Eigen::MatrixXd> llt(M);
-  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(2 * N, 2 * N);
-  A.topRightCorner(N, N).setIdentity();
-  A.bottomLeftCorner(N, N) = -llt.solve(Eigen::MatrixXd((arm.stiffness_diagonal() + kp).asDiagonal()));
-  A.bottomRightCorner(N, N) = -llt.solve(Eigen::MatrixXd((arm.damping_diagonal() + kd).asDiagonal()));
-  return Eigen::EigenSolver<Eigen::MatrixXd>(A, false).eigenvalues();
-}
-
-// Radius of RK4's stability region |1 + z + z²/2 + z³/6 + z⁴/24| <= 1 along
-// the direction of z (2√2 on the imaginary axis, 2.785 on the negative real
-// axis, about 2.62 at 120°).
-double rk4_region_radius(std::complex<double> direction) {
-  const auto unstable = [&](double r) {
-    const std::complex<double> z = r * direction;
-    return std::abs(1.0 + z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)))) > 1.0 + 1e-12;
-  };
-  double lo = 0.0, hi = 0.01;
-  while (!unstable(hi) && hi < 10.0) lo = hi, hi += 0.01;
-  for (int k = 0; k < 50; ++k) {
-    const double mid = 0.5 * (lo + hi);
-    (unstable(mid) ? hi : lo) = mid;
-  }
-  return lo;
-}
-}  // namespace
-
-double max_angular_frequency(const Arm& arm, const JointTorques& torques) {
-  const Eigen::VectorXcd ev = linearized_eigenvalues(arm, torques);
-  if (ev.size() == 0) return arm.max_angular_frequency();
-  return ev.cwiseAbs().maxCoeff();
-}
-
-double stable_step(const Arm& arm, const JointTorques& torques, Method method) {
-  const double inf = std::numeric_limits<double>::infinity();
-  if (method == Method::dopri5 || method == Method::generalized_alpha) return inf;
-  const Eigen::VectorXcd ev = linearized_eigenvalues(arm, torques);
-  if (ev.size() == 0) return stable_step_limit(method, arm.max_angular_frequency());
-  if (method == Method::semi_implicit_euler) return stable_step_limit(method, ev.cwiseAbs().maxCoeff());
-  // RK4: every h λ inside the region, with the margin 2.78/(2√2) of rk4_stability_factor.
-  const double margin = rk4_stability_factor / (2.0 * std::sqrt(2.0));
-  double h = inf;
-  for (Eigen::Index i = 0; i < ev.size(); ++i) {
-    const double r = std::abs(ev[i]);
-    if (r > 1e-12 * std::max(1.0, arm.max_angular_frequency())) h = std::min(h, margin * rk4_region_radius(ev[i] / r) / r);
-  }
-  return h;
-}
-
 long step_count(double t_end, double dt) {
   const double ratio = t_end / dt;
   const double nearest = std::round(ratio);
@@ -316,22 +251,26 @@ std::vector<double> output_times(double t_end, double dt, int record_every) {
   return times;
 }
 
-void validate(const Arm& arm, const JointTorques& torques, const SimulationOptions& o) {
-  require_positive("t_end", o.t_end);
-  require_positive("dt", o.dt);
-  if (o.record_every < 1)
-    invalid("record_every", std::to_string(o.record_every), "a whole number >= 1 (1 records every step)");
-  if (o.method == Method::dopri5) {
-    require_non_negative("rtol", o.rtol);
-    require_non_negative("atol", o.atol);
-    if (!(o.rtol > 0.0 || o.atol > 0.0)) invalid("rtol", "0 with atol = 0", "rtol > 0 or atol > 0");
+void SimulationOptions::check() const {
+  require_positive("t_end", t_end);
+  require_positive("dt", dt);
+  if (record_every < 1)
+    invalid("record_every", std::to_string(record_every), "a whole number >= 1 (1 records every step)");
+  if (method == Method::dopri5) {
+    require_non_negative("rtol", rtol);
+    require_non_negative("atol", atol);
+    if (!(rtol > 0.0 || atol > 0.0)) invalid("rtol", "0 with atol = 0", "rtol > 0 or atol > 0");
   }
-  GeneralizedAlphaParameters{o.rho_inf};  // checks rho_inf
-  if (!(o.newton_tolerance > 0.0 && o.newton_tolerance < 1.0))
-    invalid("newton_tolerance", detail::format_value(o.newton_tolerance), "a relative tolerance in (0, 1), e.g. 1e-9");
+  GeneralizedAlphaParameters{rho_inf};  // checks rho_inf
+  if (!(newton_tolerance > 0.0 && newton_tolerance < 1.0))
+    invalid("newton_tolerance", detail::format_value(newton_tolerance), "a relative tolerance in (0, 1), e.g. 1e-9");
+  if (poll_interval < 1) invalid("poll_interval", std::to_string(poll_interval), "a whole number >= 1");
+}
+
+void validate(const Arm& arm, const JointTorques& torques, const SimulationOptions& o) {
+  o.check();
   if (o.q0.size() != 0) require_vector("q0", o.q0, arm.dof());
   if (o.qd0.size() != 0) require_vector("qd0", o.qd0, arm.dof());
-  if (o.poll_interval < 1) invalid("poll_interval", std::to_string(o.poll_interval), "a whole number >= 1");
   torques.validate(arm.n_links(), "torques", arm.dof());
 
   const double step = std::min(o.dt, o.t_end);
@@ -344,12 +283,14 @@ void validate(const Arm& arm, const JointTorques& torques, const SimulationOptio
         const auto* p = std::get_if<JointPD>(&in);
         return p && (p->kp > 0.0 || p->kd > 0.0);
       });
+      const std::string loop = torques.is_state_feedback() ? " in closed loop with the StateFeedback K"
+                               : pd                         ? " in closed loop with the JointPD gains"
+                                                            : "";
       invalid("dt", detail::format_value(o.dt),
               "dt <= " + detail::format_value(limit) + " s, the largest stable step of " + method_name(o.method) +
-                  " for the arm's fastest mode" + (pd ? " with the JointPD gains" : "") + " (|λ|_max = " +
-                  detail::format_value(omega) +
-                  " rad/s); use a smaller dt, method='generalized_alpha' (implicit, no stability limit), "
-                  "method='dopri5', or check_stability=False to integrate anyway");
+                  " for the arm's fastest mode" + loop + " (|λ|_max = " + detail::format_value(omega) +
+                  " rad/s, linearised at the start); use a smaller dt, method='generalized_alpha' (implicit, no "
+                  "stability limit), method='dopri5', or check_stability=False to integrate anyway");
     }
   }
   const long n_steps = step_count(o.t_end, o.dt);

@@ -23,8 +23,10 @@ from .study import StudyResult, study
 from .labelled import sweep_to_xarray
 from .control import design_shaper, joint_pd_gain, lqr, vibration_modes
 from .analysis import sensor_matrix
+from .settings import SimulationOptions, method_names
+from . import _core
 
-__version__ = "0.1.0"
+__version__ = _core.__version__  # one definition: the file VERSION, read by CMake and pyproject
 
 
 def link_modes(link: Link, tip_mass: float = 0.0, tip_inertia: float = 0.0) -> LinkModes:
@@ -39,6 +41,8 @@ def link_modes(link: Link, tip_mass: float = 0.0, tip_inertia: float = 0.0) -> L
 
 
 __all__ = [
+    "SimulationOptions",
+    "method_names",
     "Arm",
     "Hub",
     "Payload",

@@ -21,6 +21,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from . import _core
+from .settings import DEFAULT, resolve
 from .simulation import Trajectory
 
 __all__ = ["simulate_batch", "SimulationError"]
@@ -127,14 +128,14 @@ def simulate_batch(
     dt: float,
     q0=None,
     qd0=None,
-    method: str = "rk4",
-    record_every: int = 1,
-    rtol: float = 1e-8,
-    atol: float = 1e-10,
+    method: str = DEFAULT,
+    record_every: int = DEFAULT,
+    rtol: float = DEFAULT,
+    atol: float = DEFAULT,
     threads: int | None = None,
     errors: str = "raise",
-    check_stability: bool = True,
-    rho_inf: float = 0.8,
+    check_stability: bool = DEFAULT,
+    rho_inf: float = DEFAULT,
 ) -> list:
     """Run many independent simulations in parallel (same arguments as :func:`flexarm.simulate`).
 
@@ -158,6 +159,10 @@ def simulate_batch(
     (or :class:`SimulationError` for failed cases with errors="return"), in case
     order, each identical to ``simulate`` of that case alone.
     """
+    s = resolve(method=method, record_every=record_every, rtol=rtol, atol=atol, check_stability=check_stability,
+                rho_inf=rho_inf)
+    method, record_every, rtol, atol = s["method"], s["record_every"], s["rtol"], s["atol"]
+    check_stability, rho_inf = s["check_stability"], s["rho_inf"]
     if errors not in ("raise", "return"):
         raise ValueError(f"errors = {errors!r} is invalid: expected 'raise' or 'return'")
     if threads is None:

@@ -22,9 +22,12 @@ import numpy as np
 
 from . import __version__
 from .model_file import TORQUE_TYPES, ModelFileError
+from .settings import default as settings_default
+from .settings import method_names
 
 TABLE_FORMATS = ["text", "markdown", "latex", "csv"]
 DEFAULT_T_END = 2.0  # [s] when neither the model nor the command line gives one
+METHOD_NAMES = list(method_names())  # canonical names and aliases, from the library's one list
 
 
 class InputError(click.ClickException):
@@ -259,17 +262,20 @@ def _torques_for(model, torque_options: tuple[str, ...], quiet: bool):
 
 
 def run_simulation(model, torques, t_end=None, dt=None, method=None, record_every=None, quiet=True, rho_inf=None):
-    """flexarm.simulate with the model's [simulation] settings overridden by the given ones
-    (rho_inf, generalized_alpha's spectral radius, is passed on but not part of the settings)."""
+    """flexarm.simulate with the model's [simulation] settings overridden by the given ones.
+
+    Returns the trajectory and the settings of the run (everything given, so that a model
+    file's [simulation] table written from them reproduces the run)."""
     import flexarm
 
     if not hasattr(flexarm, "simulate"):
         raise CommandError("flexarm.simulate is not available in this build")
     settings = dict(model.simulation)
-    for key, value in (("t_end", t_end), ("dt", dt), ("method", method), ("record_every", record_every)):
+    for key, value in (("t_end", t_end), ("dt", dt), ("method", method), ("record_every", record_every),
+                       ("rho_inf", rho_inf)):
         if value is not None:
             settings[key] = value
-    settings.setdefault("method", "rk4")
+    settings.setdefault("method", settings_default("method"))
     if "t_end" not in settings:
         settings["t_end"] = DEFAULT_T_END
         _note(quiet, f"note: no --t-end and no [simulation] t_end in the model: t_end = {DEFAULT_T_END:g} s")
@@ -282,8 +288,6 @@ def run_simulation(model, torques, t_end=None, dt=None, method=None, record_ever
         _note(quiet, f"note: no --dt and no [simulation] dt in the model: dt = {settings['dt']:.3g} s")
     params = inspect.signature(flexarm.simulate).parameters
     kwargs = {k: v for k, v in settings.items() if k in params}
-    if rho_inf is not None:
-        kwargs["rho_inf"] = float(rho_inf)
     for k in ("q0", "qd0"):
         if k in kwargs:
             kwargs[k] = np.asarray(kwargs[k], dtype=float)
@@ -472,11 +476,11 @@ torque_help = ("Torque of one joint, once per joint in order: TYPE[:key=value,..
 @click.option("--torque", "torque_options", multiple=True, metavar="SPEC", help=torque_help)
 @click.option("--t-end", type=float, help="End time [s] (default: the model's [simulation] t_end).")
 @click.option("--dt", type=float, help="Time step [s] (output spacing for dopri5).")
-@click.option("--method", type=click.Choice(["rk4", "semi_implicit_euler", "euler", "dopri5", "rk45", "generalized_alpha", "genalpha",
-                                                "generalized-alpha"]),
+@click.option("--method", type=click.Choice(METHOD_NAMES),
               help="Integrator (default: the model's, else rk4).")
 @click.option("--rho-inf", type=float, default=None,
-              help="generalized_alpha's spectral radius at infinite frequency, in [0, 1] (default 0.8).")
+              help="generalized_alpha's spectral radius at infinite frequency, in [0, 1] "
+                   f"(default {settings_default('rho_inf')}).")
 @click.option("--record-every", type=int, help="Record every k-th step.")
 @click.option("--out", "out_path", type=OutputPath("file", (".npz", ".csv")),
               help="Save the trajectory (.npz or .csv).")
@@ -700,10 +704,10 @@ def _extra_keywords(args: list[str]) -> dict[str, Any]:
 @click.option("--torque", "torque_options", multiple=True, metavar="SPEC", help=torque_help)
 @click.option("--t-end", type=float, help="End time [s].")
 @click.option("--dt", type=float, help="Time step [s].")
-@click.option("--method", type=click.Choice(["rk4", "semi_implicit_euler", "euler", "dopri5", "rk45", "generalized_alpha", "genalpha",
-                                                "generalized-alpha"]))
+@click.option("--method", type=click.Choice(METHOD_NAMES))
 @click.option("--rho-inf", type=float, default=None,
-              help="generalized_alpha's spectral radius at infinite frequency, in [0, 1] (default 0.8).")
+              help="generalized_alpha's spectral radius at infinite frequency, in [0, 1] "
+                   f"(default {settings_default('rho_inf')}).")
 @click.option("--signal", default="tip[0]", show_default=True, help="Signal whose PSD is shown.")
 @click.option("--convergence/--no-convergence", default=True, show_default=True,
               help="Include the mode-count convergence table (1…8 modes per link).")

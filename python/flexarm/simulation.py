@@ -23,6 +23,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from . import _core
+from .settings import DEFAULT, resolve
 
 __all__ = ["simulate", "Trajectory"]
 
@@ -37,12 +38,12 @@ def simulate(
     dt: float,
     q0=None,
     qd0=None,
-    method: str = "rk4",
-    record_every: int = 1,
-    rtol: float = 1e-8,
-    atol: float = 1e-10,
-    check_stability: bool = True,
-    rho_inf: float = 0.8,
+    method: str = DEFAULT,
+    record_every: int = DEFAULT,
+    rtol: float = DEFAULT,
+    atol: float = DEFAULT,
+    check_stability: bool = DEFAULT,
+    rho_inf: float = DEFAULT,
 ) -> "Trajectory":
     """Simulate the arm from t = 0 to t_end under joint torques (docs/theory.md §4).
 
@@ -76,9 +77,15 @@ def simulate(
         stability limit of the arm's highest mode with the JointPD gains
         (:func:`flexarm.stable_step`); False integrates anyway.
 
+    Settings left out (``DEFAULT``) take the defaults of :class:`flexarm.SimulationOptions`.
+
     Returns a :class:`Trajectory` with K samples. Raises ValueError naming the
     argument for bad input, and when the state diverges (with the time).
     """
+    s = resolve(method=method, record_every=record_every, rtol=rtol, atol=atol, check_stability=check_stability,
+                rho_inf=rho_inf)
+    method, record_every, rtol, atol = s["method"], s["record_every"], s["rtol"], s["atol"]
+    check_stability, rho_inf = s["check_stability"], s["rho_inf"]
     try:
         record_every = operator.index(record_every)
     except TypeError:

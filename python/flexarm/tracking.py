@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from . import _core
+from .settings import DEFAULT, resolve
 from ._core import JointTrajectory
 from .trajectories import TaskPath, joint_trajectory_from_path
 
@@ -179,9 +180,9 @@ def tracking_step_limit(arm, joint_trajectory=None) -> float:
     return _core.tracking_step_limit(arm, joint_trajectory)
 
 
-def track(arm, joint_trajectory, dt: float, *, record_every: int = 1, t_end: float | None = None,
-          initial_modes: str = "static", check_stability: bool = True, elbow: str = "down",
-          method: str = "rk4", rho_inf: float = 0.8) -> TrackingResult:
+def track(arm, joint_trajectory, dt: float, *, record_every: int = DEFAULT, t_end: float | None = None,
+          initial_modes: str = "static", check_stability: bool = DEFAULT, elbow: str = "down",
+          method: str = DEFAULT, rho_inf: float = DEFAULT) -> TrackingResult:
     """Joint torques that make `arm` follow a commanded motion (flexible inverse dynamics).
 
     joint_trajectory: a :class:`JointTrajectory` (θ(t) prescribed), or a
@@ -196,10 +197,14 @@ def track(arm, joint_trajectory, dt: float, *, record_every: int = 1, t_end: flo
     method: "rk4" (default; dt at most :func:`tracking_step_limit`) or
     "generalized_alpha" ("genalpha"): the implicit Chung–Hulbert method on the
     modal rows, second order, no stability limit (dt set by accuracy), with
-    spectral radius rho_inf in [0, 1] (default 0.8).
+    spectral radius rho_inf in [0, 1]. Settings left out (``DEFAULT``) take the
+    defaults of :class:`flexarm.SimulationOptions`.
 
     Rigid links (0 modes) give exactly the rigid-arm inverse dynamics.
     """
+    s = resolve(record_every=record_every, check_stability=check_stability, method=method, rho_inf=rho_inf)
+    record_every, check_stability, method, rho_inf = (s["record_every"], s["check_stability"], s["method"],
+                                                      s["rho_inf"])
     if isinstance(record_every, bool) or not isinstance(record_every, (int, np.integer)) or record_every < 1:
         raise ValueError(f"record_every = {record_every!r} is invalid: expected a whole number >= 1")
     try:

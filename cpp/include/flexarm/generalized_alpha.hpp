@@ -59,8 +59,13 @@ enum class JacobianUpdate {
                // (once per step) when they fail
 };
 
+// The default spectral radius at infinite frequency of generalized_alpha: the
+// one definition every settings struct (SimulationOptions, TrackingOptions)
+// and binding reads.
+constexpr double default_rho_inf = 0.8;
+
 struct GeneralizedAlphaSettings {
-  double rho_inf = 0.8;             // spectral radius at infinite frequency, in [0, 1]
+  double rho_inf = default_rho_inf;  // spectral radius at infinite frequency, in [0, 1]
   double tolerance = 1e-9;          // ‖r‖∞ <= tolerance · size of the terms
   double increment_tolerance = 1e-12;  // or ‖Δq‖∞ <= this · (‖q‖∞ + ‖h q̇‖∞ + ‖h² q̈‖∞), converging
   int max_iterations = 25;

@@ -30,6 +30,8 @@
 #include <functional>
 #include <limits>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace flexarm {
 
@@ -37,9 +39,13 @@ using VectorRef = Eigen::Ref<const Eigen::VectorXd>;
 
 enum class Method { rk4, semi_implicit_euler, dopri5, generalized_alpha };
 
-// "rk4", "euler" / "semi_implicit_euler" / "symplectic_euler", "dopri5" /
-// "rk45", "generalized_alpha" / "genalpha" / "generalized-alpha"; throws
-// std::invalid_argument naming `method` otherwise.
+// Every accepted method name with the method it selects, canonical names
+// first: "rk4", "semi_implicit_euler", "dopri5", "generalized_alpha", then
+// the aliases "euler", "symplectic_euler", "rk45", "genalpha",
+// "generalized-alpha". The one list every entry point (C++, Python, CLI) uses.
+const std::vector<std::pair<std::string, Method>>& method_names();
+// The method of a name of method_names(); throws std::invalid_argument naming
+// `method` otherwise.
 Method method_from_name(const std::string& name);
 // Canonical name: "rk4", "semi_implicit_euler", "dopri5", "generalized_alpha".
 std::string method_name(Method method);

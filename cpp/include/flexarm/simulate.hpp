@@ -32,6 +32,7 @@
 #include "flexarm/arm.hpp"
 #include "flexarm/generalized_alpha.hpp"
 #include "flexarm/integrators.hpp"
+#include "flexarm/stability.hpp"
 #include "flexarm/torque_inputs.hpp"
 #include "flexarm/workspace.hpp"
 
@@ -39,6 +40,11 @@ namespace flexarm {
 
 using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
+// The settings of a simulation: the one definition of their defaults and
+// checks (check()), used by simulate, simulate_batch, the Python entry points,
+// the model file's [simulation] table and the CLI (bound once as
+// flexarm.SimulationOptions). A new setting is one field here, one line in
+// check() and one property in the binding.
 struct SimulationOptions {
   double t_end = 1.0;  // [s], > 0
   double dt = 1e-4;    // [s], > 0: the fixed step, or the output spacing of dopri5
@@ -50,7 +56,7 @@ struct SimulationOptions {
   // (1: no numerical damping; lower values damp the modes above about
   // 1/(2 dt) Hz faster); the Newton tolerance on the residual relative to
   // the size of its terms, and when the iteration matrix is rebuilt.
-  double rho_inf = 0.8;
+  double rho_inf = default_rho_inf;
   double newton_tolerance = 1e-9;
   JacobianUpdate jacobian_update = JacobianUpdate::when_slow;
   // Refuse a fixed step of an explicit method above its stability limit
@@ -63,6 +69,9 @@ struct SimulationOptions {
   // Ctrl-C); may throw to abort the simulation.
   std::function<void()> poll;
   long poll_interval = 4096;
+
+  // The checks that need no arm (std::invalid_argument naming the field and the fix).
+  void check() const;
 };
 
 // Recorded trajectory: K samples; matrices are row-major, one row per sample.
@@ -116,22 +125,8 @@ class ArmResidual final : public ResidualSystem {
   Eigen::MatrixXd dtau_dq_, dtau_dqd_, tangent_q_, tangent_qd_;
 };
 
-// Fastest rate [rad/s] that bounds the step of the explicit methods:
-// arm.max_angular_frequency() for an undamped arm without JointPD gains;
-// otherwise the largest |λ| of λ² M + λ (D + K_d) + (K + K_p) = 0 at q = 0,
-// with the JointPD gains kp, kd on the diagonal entries of their joints
-// (about the highest undamped frequency of (K + K_p, M) for light damping;
-// the rate kd/J of an overdamped joint; the fast real root of an
-// overdamped mode). Approximations: the straight configuration only
-// (M(q) changes with q), gravity stiffness left out, a Python callable not seen.
-double max_angular_frequency(const Arm& arm, const JointTorques& torques);
-// The largest fixed step check_stability accepts: inf for dopri5 and
-// generalized_alpha; for an undamped arm without gains
-// stable_step_limit(method, arm.max_angular_frequency()); otherwise, for
-// rk4, the largest h with every h λ of the eigenvalues above inside RK4's
-// stability region (with the margin 2.78/2√2), and 2/|λ|_max for
-// semi_implicit_euler (its undamped limit; damping lowers it slightly).
-double stable_step(const Arm& arm, const JointTorques& torques, Method method);
+// max_angular_frequency(arm, torques) and stable_step(arm, torques, method):
+// flexarm/stability.hpp.
 
 // Output times for (t_end, dt, record_every), as described above.
 std::vector<double> output_times(double t_end, double dt, int record_every);

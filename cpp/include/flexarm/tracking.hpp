@@ -38,6 +38,7 @@
 #include <string>
 
 #include "flexarm/arm.hpp"
+#include "flexarm/generalized_alpha.hpp"
 #include "flexarm/integrators.hpp"
 #include "flexarm/joint_trajectory.hpp"
 #include "flexarm/workspace.hpp"
@@ -55,7 +56,7 @@ InitialModes initial_modes_from_name(const std::string& name);
 struct TrackingOptions {
   double dt = 1e-4;                                        // fixed step [s], > 0
   Method method = Method::rk4;                             // rk4 or generalized_alpha
-  double rho_inf = 0.8;                                    // generalized_alpha: spectral radius in [0, 1]
+  double rho_inf = default_rho_inf;                        // generalized_alpha: spectral radius in [0, 1]
   int record_every = 1;                                    // >= 1
   double t_end = std::numeric_limits<double>::quiet_NaN();  // NaN: the trajectory's end time
   InitialModes initial_modes = InitialModes::static_equilibrium;

@@ -15,6 +15,7 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Mapping
 
 from ..model_file import model_from_dict
+from ..settings import DEFAULT, default, method_names
 from .inputs import _build_trajectory
 from .metrics import _frequency_metrics, _input_end_of_torques, _run_metrics
 
@@ -78,9 +79,7 @@ def _simulate_group(arms, torques_list, settings: Mapping, threads) -> list:
 
     simulate_batch = getattr(flexarm, "simulate_batch", None)
     common = dict(t_end=settings["t_end"], dt=settings["dt"], q0=settings.get("q0"), qd0=settings.get("qd0"),
-                  method=settings.get("method", "rk4"), record_every=settings.get("record_every", 1),
-                  rtol=settings.get("rtol", 1e-8), atol=settings.get("atol", 1e-10),
-                  rho_inf=settings.get("rho_inf", 0.8))
+                  **{k: settings.get(k, DEFAULT) for k in ("method", "record_every", "rtol", "atol", "rho_inf")})
     if simulate_batch is not None:
         try:
             results = simulate_batch(arms, torques_list, threads=threads, errors="return", **common)
@@ -114,10 +113,10 @@ def _track_one(arm, spec: Mapping, settings: Mapping):
     from ..tracking import track
 
     jt = _build_trajectory(spec)
-    implicit = settings.get("method", "rk4") in ("generalized_alpha", "genalpha", "generalized-alpha")
-    result = track(arm, jt, settings["dt"], record_every=int(settings.get("record_every", 1)),
+    implicit = method_names().get(settings.get("method", default("method"))) == "generalized_alpha"
+    result = track(arm, jt, settings["dt"], record_every=settings.get("record_every", DEFAULT),
                    t_end=settings.get("t_end"), initial_modes=spec.get("initial_modes", "static"),
-                   method="generalized_alpha" if implicit else "rk4", rho_inf=settings.get("rho_inf", 0.8))
+                   method="generalized_alpha" if implicit else "rk4", rho_inf=settings.get("rho_inf", DEFAULT))
     return result, jt.end_time
 
 

@@ -1,0 +1,309 @@
+"""Support of the ``flexarm`` command line: errors and exit codes, output paths checked before
+any work, progress bars, model loading, and the run helper that applies the command-line settings
+over a model file's ``[simulation]`` table. The commands themselves are in :mod:`flexarm.cli`."""
+
+from __future__ import annotations
+
+import inspect
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import click
+import numpy as np
+
+from . import __version__
+from .model_file import TORQUE_TYPES, ModelFileError
+from .settings import default as settings_default
+from .settings import method_names
+
+TABLE_FORMATS = ["text", "markdown", "latex", "csv"]
+DEFAULT_T_END = 2.0  # [s] when neither the model nor the command line gives one
+METHOD_NAMES = list(method_names())  # canonical names and aliases, from the library's one list
+
+
+class InputError(click.ClickException):
+    """Bad input from the user: exit status 2, one line."""
+
+    exit_code = 2
+
+    def __init__(self, message: str):
+        super().__init__(message)
+        self.ctx = click.get_current_context(silent=True)
+
+
+class CommandError(click.ClickException):
+    """A command that cannot run (not the user's input): exit status 1, one line."""
+
+    def __init__(self, message: str):
+        super().__init__(message)
+        self.ctx = click.get_current_context(silent=True)
+
+
+class _Cli(click.Group):
+    """A group whose errors are one line on stderr: ``flexarm <command>: error: ...``."""
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        try:
+            rv = super().main(args, prog_name or "flexarm", complete_var, standalone_mode=False, **extra)
+        except click.ClickException as err:
+            ctx = getattr(err, "ctx", None)
+            where = ctx.command_path if ctx is not None else "flexarm"
+            message = " ".join(err.format_message().split())
+            hint = f" (see {where} --help)" if isinstance(err, click.UsageError) else ""
+            click.echo(f"{where}: error: {message}{hint}", err=True)
+            sys.exit(err.exit_code)
+        except click.exceptions.Abort:
+            click.echo("flexarm: aborted", err=True)
+            sys.exit(1)
+        sys.exit(rv if isinstance(rv, int) else 0)
+
+
+def _input_errors(fn):
+    """Turn ModelFileError / ValueError (bad input, named by the core) and OSError (a path that
+    cannot be read or written) into exit status 2 with one line."""
+    import functools
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except (ModelFileError, ValueError) as err:
+            raise InputError(" ".join(str(err).split())) from err
+        except OSError as err:
+            raise InputError(_os_error_text(err)) from err
+
+    return wrapper
+
+
+def _os_error_text(err: OSError) -> str:
+    reason = err.strerror or type(err).__name__
+    where = err.filename if err.filename is not None else None
+    if where is None:
+        return f"cannot write the output: {' '.join(str(err).split()) or reason}"
+    return f"cannot write {where}: {reason}; expected a path in a writable directory"
+
+
+def _blocking_ancestor(path: Path) -> tuple[Path, str] | None:
+    """The first existing ancestor of path when it is not a writable directory: (it, why).
+
+    Writability is probed by creating (and at once removing) a temporary file there: permission
+    bits do not tell for root, read-only mounts or pseudo file systems.
+    """
+    import os
+    import tempfile
+
+    for parent in [path.parent, *path.parent.parents]:
+        if parent.exists():
+            if not parent.is_dir():
+                return parent, "is a file, not a directory"
+            try:
+                fd, probe = tempfile.mkstemp(prefix=".flexarm-probe-", dir=parent)
+            except OSError as err:
+                return parent, f"is a directory that cannot be written ({err.strerror or err})"
+            os.close(fd)
+            os.unlink(probe)
+            return None
+    return None
+
+
+class OutputPath(click.Path):
+    """A path to write: checked before any work (no directory where a file goes and the reverse,
+    no regular file among its parents, a writable directory, a known suffix).
+
+    kind "file" or "dir"; suffixes: the accepted file name endings (lower case), or a callable
+    returning them (read when an option is given, so the plotting module loads only then).
+    """
+
+    def __init__(self, kind: str = "file", suffixes=None):
+        super().__init__(dir_okay=kind == "dir", file_okay=kind == "file", path_type=Path)
+        self.kind = kind
+        self.suffixes = suffixes
+
+    def convert(self, value, param, ctx):
+        import os
+
+        path = super().convert(value, param, ctx)
+        suffixes = self.suffixes() if callable(self.suffixes) else self.suffixes
+        if suffixes and path.suffix.lower() not in suffixes:
+            names = list(suffixes)
+            ending = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " or " + names[-1]
+            self.fail(f"{path}: expected a file name ending in {ending}", param, ctx)
+        blocked = _blocking_ancestor(path)
+        if blocked is not None:
+            self.fail(f"{path}: {blocked[0]} {blocked[1]}", param, ctx)
+        if path.exists() and not os.access(path, os.W_OK):
+            self.fail(f"{path}: exists and cannot be written", param, ctx)
+        return path
+
+
+def _figure_suffixes():
+    from .plots import FIGURE_FORMATS
+
+    return tuple(FIGURE_FORMATS)
+
+
+def _quiet_option(fn):
+    return click.option("-q", "--quiet", is_flag=True, help="No progress bars or notes (tables and files only).")(fn)
+
+
+def _is_quiet(quiet: bool) -> bool:
+    ctx = click.get_current_context()
+    root = ctx.find_root()
+    return bool(quiet or (root.obj or {}).get("quiet"))
+
+
+def _note(quiet: bool, text: str) -> None:
+    if not quiet:
+        click.echo(text, err=True)
+
+
+def _format_option(fn):
+    return click.option("--format", "fmt", type=click.Choice(TABLE_FORMATS), default="text", show_default=True,
+                        help="Table format on standard output.")(fn)
+
+
+def _load(model: str):
+    """The model file or preset, with the group's --geometric-stiffening/--linear applied."""
+    from .model_file import load_model, model_from_dict
+
+    m = load_model(model)
+    root = click.get_current_context().find_root()
+    override = (root.obj or {}).get("geometric_stiffening")
+    if override is not None and override != m.arm.geometric_stiffening:
+        data = m.to_dict()
+        data["geometric_stiffening"] = bool(override)
+        m = model_from_dict(data, source=str(m.source), name=m.name)
+    return m
+
+
+def _model_kind(arm) -> str:
+    """How the summaries name the model (docs/theory.md §8)."""
+    return "geometric stiffening" if arm.geometric_stiffening else "linear model (no geometric stiffening)"
+
+
+def _echo_table(table, fmt: str, title: str | None = None, quiet: bool = False) -> None:
+    from .analysis import format_table
+
+    if title and fmt == "text" and not quiet:
+        click.echo(title)
+    click.echo(format_table(table, fmt), nl=False)
+
+
+class _Progress:
+    """tqdm bar on stderr, shown only for work that lasts over a second.
+
+    With ``total`` it counts steps; without, it shows the elapsed time of one
+    long call (updated from a thread while the C++ core runs).
+    """
+
+    def __init__(self, quiet: bool, desc: str, total: int | None = None, unit: str = "step"):
+        from tqdm.auto import tqdm
+
+        if total is None:  # an elapsed-time line only makes sense on a terminal
+            quiet = quiet or not sys.stderr.isatty()
+        self._bar = tqdm(total=total, desc=desc, unit=unit, disable=quiet, file=sys.stderr, leave=False,
+                         delay=1.0, bar_format=None if total else "{desc}: {elapsed}")
+        self._stop = threading.Event()
+        self._thread = None
+        if total is None and not quiet:
+            self._thread = threading.Thread(target=self._tick, daemon=True)
+
+    def _tick(self):
+        while not self._stop.wait(0.25):
+            self._bar.refresh()
+
+    def update(self, k: int = 1):
+        self._bar.update(k)
+
+    def __enter__(self):
+        if self._thread is not None:
+            self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+        self._bar.close()
+        return False
+
+
+# ---------------------------------------------------------------------------
+# Simulation glue (flexarm.simulate is the C++ loop; this only gathers settings)
+# ---------------------------------------------------------------------------
+
+
+def _torques_for(model, torque_options: tuple[str, ...], quiet: bool):
+    from .model_file import make_torques, parse_torque_option
+
+    n = model.arm.n_links
+    if torque_options:
+        if len(torque_options) != n:
+            raise InputError(f"--torque given {len(torque_options)} times for {n} joints: "
+                             f"give one --torque per joint, in joint order")
+        specs = [parse_torque_option(t, "--torque", f"torques[{i}]") for i, t in enumerate(torque_options)]
+        return specs, make_torques(specs, "--torque")
+    if model.torques is not None:
+        return model.torques, model.make_torques()
+    _note(quiet, "note: no --torque and no [[torques]] in the model: every joint at zero torque")
+    specs = [{"type": "constant", "value": 0.0} for _ in range(n)]
+    return specs, make_torques(specs, "<default>")
+
+
+def run_simulation(model, torques, t_end=None, dt=None, method=None, record_every=None, quiet=True, rho_inf=None):
+    """flexarm.simulate with the model's [simulation] settings overridden by the given ones.
+
+    Returns the trajectory and the settings of the run (everything given, so that a model
+    file's [simulation] table written from them reproduces the run)."""
+    import flexarm
+
+    if not hasattr(flexarm, "simulate"):
+        raise CommandError("flexarm.simulate is not available in this build")
+    settings = dict(model.simulation)
+    for key, value in (("t_end", t_end), ("dt", dt), ("method", method), ("record_every", record_every),
+                       ("rho_inf", rho_inf)):
+        if value is not None:
+            settings[key] = value
+    settings.setdefault("method", settings_default("method"))
+    if "t_end" not in settings:
+        settings["t_end"] = DEFAULT_T_END
+        _note(quiet, f"note: no --t-end and no [simulation] t_end in the model: t_end = {DEFAULT_T_END:g} s")
+    if "dt" not in settings:
+        # Half the stability limit of the fastest mode (with JointPD gains), at most 1 ms
+        # (output spacing for dopri5; generalized_alpha has no limit).
+        gains = torques if isinstance(torques, (list, tuple)) else None
+        limit = float(flexarm.stable_step(model.arm, settings["method"], gains))
+        settings["dt"] = float(min(1e-3, 0.5 * limit))
+        _note(quiet, f"note: no --dt and no [simulation] dt in the model: dt = {settings['dt']:.3g} s")
+    params = inspect.signature(flexarm.simulate).parameters
+    kwargs = {k: v for k, v in settings.items() if k in params}
+    for k in ("q0", "qd0"):
+        if k in kwargs:
+            kwargs[k] = np.asarray(kwargs[k], dtype=float)
+    with _Progress(quiet, "simulating"):
+        traj = flexarm.simulate(model.arm, torques, **kwargs)
+    return traj, settings
+
+
+def save_trajectory(traj, arm, path: Path, model_toml: str | None = None) -> Path:
+    """``--out``: :func:`flexarm.export.export_trajectory` with the error as a usage error."""
+    from .export import export_trajectory
+
+    try:
+        return export_trajectory(traj, arm, path, model_toml)
+    except ValueError as err:
+        raise InputError(f"--out {err}") from None
+
+
+def write_figures(traj, arm, directory: Path, fmt: str = "png", quiet: bool = True, psd_signal: str = "tip[0]"):
+    """``--figures``: :func:`flexarm.figures.write_figures` with a progress bar; returns the paths."""
+    from .figures import FIGURES
+    from .figures import write_figures as write
+
+    with _Progress(quiet, "figures", total=len(FIGURES), unit="fig") as bar:
+        return write(traj, arm, directory, fmt, psd_signal, progress=lambda name: bar.update())

@@ -21,7 +21,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from . import _core
-from .settings import DEFAULT, resolve
+from .settings import DEFAULT, simulation_settings
 from .simulation import Trajectory
 
 __all__ = ["simulate_batch", "SimulationError"]
@@ -159,8 +159,8 @@ def simulate_batch(
     (or :class:`SimulationError` for failed cases with errors="return"), in case
     order, each identical to ``simulate`` of that case alone.
     """
-    s = resolve(method=method, record_every=record_every, rtol=rtol, atol=atol, check_stability=check_stability,
-                rho_inf=rho_inf)
+    s = simulation_settings(method=method, record_every=record_every, rtol=rtol, atol=atol,
+                            check_stability=check_stability, rho_inf=rho_inf)
     method, record_every, rtol, atol = s["method"], s["record_every"], s["rtol"], s["atol"]
     check_stability, rho_inf = s["check_stability"], s["rho_inf"]
     if errors not in ("raise", "return"):
@@ -174,21 +174,13 @@ def simulate_batch(
     if threads < 0:
         raise ValueError(f"threads = {threads} is invalid: expected a whole number >= 1, or None (0 also means "
                          "one per hardware thread)")
-    try:
-        record_every = operator.index(record_every)
-    except TypeError:
-        raise ValueError(f"record_every = {record_every!r} is invalid: expected a whole number >= 1") from None
-    if not isinstance(method, str):
-        raise ValueError(f"method = {method!r} is invalid: expected 'rk4', 'semi_implicit_euler', 'dopri5' or "
-                         "'generalized_alpha'")
     values = {}
-    for name, v in (("t_end", t_end), ("dt", dt), ("rtol", rtol), ("atol", atol), ("rho_inf", rho_inf)):
+    for name, v in (("t_end", t_end), ("dt", dt)):
         try:
             values[name] = float(v)
         except (TypeError, ValueError):
             raise ValueError(f"{name} = {v!r} is invalid: expected a number") from None
-    t_end, dt, rtol, atol = values["t_end"], values["dt"], values["rtol"], values["atol"]
-    rho_inf = values["rho_inf"]
+    t_end, dt = values["t_end"], values["dt"]
     _core.generalized_alpha_parameters(rho_inf)  # checks rho_inf once for all cases
     times = np.asarray(_core.output_times(t_end, dt, record_every))  # checks t_end, dt, record_every
 

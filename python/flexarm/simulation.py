@@ -15,7 +15,6 @@ loads from ``.npz`` and ``.csv`` files.
 from __future__ import annotations
 
 import json
-import operator
 from os import PathLike
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -23,7 +22,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from . import _core
-from .settings import DEFAULT, resolve
+from .settings import DEFAULT, simulation_settings
 
 __all__ = ["simulate", "Trajectory"]
 
@@ -82,23 +81,10 @@ def simulate(
     Returns a :class:`Trajectory` with K samples. Raises ValueError naming the
     argument for bad input, and when the state diverges (with the time).
     """
-    s = resolve(method=method, record_every=record_every, rtol=rtol, atol=atol, check_stability=check_stability,
-                rho_inf=rho_inf)
-    method, record_every, rtol, atol = s["method"], s["record_every"], s["rtol"], s["atol"]
-    check_stability, rho_inf = s["check_stability"], s["rho_inf"]
-    try:
-        record_every = operator.index(record_every)
-    except TypeError:
-        raise ValueError(f"record_every = {record_every!r} is invalid: expected a whole number >= 1") from None
-    if not isinstance(method, str):
-        raise ValueError(f"method = {method!r} is invalid: expected 'rk4', 'semi_implicit_euler', 'dopri5' or "
-                         "'generalized_alpha'")
-    try:
-        rho_inf = float(rho_inf)
-    except (TypeError, ValueError):
-        raise ValueError(f"rho_inf = {rho_inf!r} is invalid: expected a spectral radius in [0, 1]") from None
-    run = _core.simulate(arm, torques, float(t_end), float(dt), q0, qd0, method, record_every,
-                         float(rtol), float(atol), bool(check_stability), rho_inf)
+    s = simulation_settings(method=method, record_every=record_every, rtol=rtol, atol=atol,
+                            check_stability=check_stability, rho_inf=rho_inf)
+    run = _core.simulate(arm, torques, float(t_end), float(dt), q0, qd0, s["method"], s["record_every"],
+                         s["rtol"], s["atol"], s["check_stability"], s["rho_inf"])
     metadata = {key: run[key] for key in ("method", "dt", "t_end", "record_every", "rtol", "atol", "steps",
                                           "rejected_steps", "evaluations", "torques")}
     if run["method"] == "generalized_alpha":

@@ -70,7 +70,9 @@ include(CMakePackageConfigHelpers)
 install(TARGETS flexarm EXPORT flexarmTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT dev
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT dev)
-install(DIRECTORY cpp/include/flexarm DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT dev)
+# validation.hpp is the library's own input checking, not part of the API: not installed.
+install(DIRECTORY cpp/include/flexarm DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT dev
+        PATTERN "validation.hpp" EXCLUDE)
 install(EXPORT flexarmTargets NAMESPACE flexarm::
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/flexarm COMPONENT dev)
 configure_package_config_file(cmake/flexarmConfig.cmake.in

@@ -168,5 +168,14 @@ inline Dual<K> sqrt(const Dual<K>& a) {
   for (int k = 0; k < K; ++k) r.d[k] = f * a.d[k];
   return r;
 }
+// asin: d/dx asin x = 1/√(1 − x²) (|x| < 1; at ±1 the derivative is infinite).
+template <int K>
+inline Dual<K> asin(const Dual<K>& a) {
+  Dual<K> r;
+  r.v = std::asin(a.v);
+  const double f = 1.0 / std::sqrt(1.0 - a.v * a.v);
+  for (int k = 0; k < K; ++k) r.d[k] = f * a.d[k];
+  return r;
+}
 
 }  // namespace flexarm::detail

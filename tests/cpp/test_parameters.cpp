@@ -8,6 +8,8 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Core>
+#include <cmath>
+#include <complex>
 #include <random>
 #include <vector>
 
@@ -157,6 +159,27 @@ TEST(Parameters, DualNumbersOverPiGiveTheRegressor) {
     for (int r = 0; r < arm.dof(); ++r) {
       EXPECT_NEAR(out[r].v + kd[r].v, f0[r], 1e-12 * (1.0 + std::abs(f0[r])));
       EXPECT_NEAR(out[r].d[c] + kd[r].d[c], Yk[r], 1e-10 * (1.0 + Yk.cwiseAbs().maxCoeff())) << c << " " << r;
+    }
+  }
+}
+
+// The elementary functions exact link geometry needs for every scalar: sqrt and asin of a
+// dual number against their closed-form derivatives (and a complex step of asin).
+TEST(DualNumbers, SqrtAndAsinCarryTheirDerivatives) {
+  using D = flexarm::detail::Dual<2>;
+  for (double x : {0.01, 0.3, -0.7, 0.95}) {
+    D a(x);
+    a.d[0] = 1.0;
+    a.d[1] = -2.0;
+    const D s = asin(a);
+    EXPECT_DOUBLE_EQ(s.v, std::asin(x));
+    EXPECT_NEAR(s.d[0], 1.0 / std::sqrt(1.0 - x * x), 1e-14 / std::sqrt(1.0 - x * x));
+    EXPECT_NEAR(s.d[1], -2.0 / std::sqrt(1.0 - x * x), 1e-13 / std::sqrt(1.0 - x * x));
+    const double h = 1e-30;
+    EXPECT_NEAR(s.d[0], std::asin(std::complex<double>(x, h)).imag() / h, 1e-13 / std::sqrt(1.0 - x * x));
+    if (x > 0) {
+      const D r = sqrt(a);
+      EXPECT_NEAR(r.d[0], 0.5 / std::sqrt(x), 1e-14 / std::sqrt(x));
     }
   }
 }

@@ -83,24 +83,48 @@ void bind_arm(py::module_& m) {
 
   py::class_<BoundArm>(m, "Arm", py::dynamic_attr(), R"(Planar n-link arm with flexible links (docs/theory.md).
 
-Arm(links, hubs, payload=Payload(), gravity=(0.0, 0.0), geometric_stiffening=True): one Hub per link.
-Generalised coordinates q = (θ_0..θ_{n-1}, δ of link 0, ..., δ of link n-1),
-length dof = n + Σ modes. geometric_stiffening: the links shorten as they bend
-(inextensible to second order, docs/theory.md §8), which brings the stiffening
-by axial (centrifugal, gravity) forces; False gives the classical linear
-assumed-mode model. Immutable after construction.)")
+Arm(links, hubs, payload=Payload(), gravity=(0.0, 0.0), geometric_stiffening=None, geometry=None): one
+Hub per link. Generalised coordinates q = (θ_0..θ_{n-1}, δ of link 0, ..., δ of link n-1), length
+dof = n + Σ modes. geometry: 'linear' (the classical assumed-mode model), 'stiffened' (the links shorten
+as they bend, inextensible to second order, docs/theory.md §8: the stiffening by axial, centrifugal and
+gravity, forces; the default) or 'exact' (stiffened, with the exact tip rotation asin w'(l) and the exact
+curvature in the bending energy, docs/theory.md §19). geometric_stiffening=True/False is the earlier
+spelling of 'stiffened'/'linear'. Immutable after construction.)")
       .def(py::init([](std::vector<Link> links, std::vector<Hub> hubs, Payload payload, py::object gravity,
-                       py::object stiffening) {
+                       py::object stiffening, py::object geometry) {
              Eigen::Vector2d g = as_vector(gravity, "gravity", 2);
-             if (!py::isinstance<py::bool_>(stiffening))
-               throw py::value_error("geometric_stiffening = " + std::string(py::repr(stiffening)) +
-                                     " is invalid: expected True or False");
-             return BoundArm(Arm(std::move(links), std::move(hubs), payload, g, stiffening.cast<bool>()));
+             Geometry level = default_geometry;
+             if (!stiffening.is_none()) {
+               if (!py::isinstance<py::bool_>(stiffening))
+                 throw py::value_error("geometric_stiffening = " + std::string(py::repr(stiffening)) +
+                                       " is invalid: expected True or False");
+               level = stiffening.cast<bool>() ? Geometry::stiffened : Geometry::linear;
+             }
+             if (!geometry.is_none()) {
+               if (!py::isinstance<py::str>(geometry))
+                 throw py::value_error("geometry = " + std::string(py::repr(geometry)) +
+                                       " is invalid: expected 'linear', 'stiffened' or 'exact'");
+               const Geometry chosen = parse_geometry(geometry.cast<std::string>());
+               if (!stiffening.is_none() && chosen != level)
+                 throw py::value_error("geometric_stiffening = " + std::string(py::repr(stiffening)) +
+                                       " contradicts geometry = '" + geometry.cast<std::string>() +
+                                       "': give only geometry ('linear', 'stiffened' or 'exact')");
+               level = chosen;
+             }
+             return BoundArm(Arm(std::move(links), std::move(hubs), payload, g, level));
            }),
            py::arg("links"), py::arg("hubs"), py::arg("payload") = Payload(),
-           py::arg("gravity") = py::make_tuple(0.0, 0.0), py::arg("geometric_stiffening") = true)
+           py::arg("gravity") = py::make_tuple(0.0, 0.0), py::arg("geometric_stiffening") = py::none(),
+           py::arg("geometry") = py::none())
       .def_property_readonly("geometric_stiffening", [](const BoundArm& a) { return a.model.geometric_stiffening(); },
-                             "whether the links shorten as they bend (docs/theory.md §8)")
+                             "whether the links shorten as they bend (docs/theory.md §8): True for 'stiffened' and 'exact'")
+      .def_property_readonly("geometry", [](const BoundArm& a) { return std::string(geometry_name(a.model.geometry())); },
+                             "the geometric level: 'linear', 'stiffened' or 'exact' (docs/theory.md §3, §8, §19)")
+      .def_property_readonly("curvature_points", [](const BoundArm& a) {
+             std::vector<int> p;
+             for (int i = 0; i < a.model.n_links(); ++i) p.push_back(a.model.exact_geometry() ? a.model.curvature(i).points() : 0);
+             return p;
+           }, "Gauss points per link of the exact-curvature quadrature (0 below the exact level)")
       .def_property_readonly("n_links", [](const BoundArm& a) { return a.model.n_links(); })
       .def_property_readonly("dof", [](const BoundArm& a) { return a.model.dof(); }, "N = n + Σ modes")
       .def_property_readonly("links", [](const BoundArm& a) { return a.model.links(); })
@@ -141,7 +165,14 @@ assumed-mode model. Immutable after construction.)")
              gravity_forces(a.model, a.ws, as_vector(q, "q", a.model.dof()), G);
              return G;
            }, py::arg("q"), "G(q) = ∂U_gravity/∂q, shape (N,).")
-      .def("stiffness_matrix", [](const BoundArm& a) { return a.model.stiffness_matrix(); }, "K, shape (N, N).")
+      .def("stiffness_matrix", [](const BoundArm& a) { return a.model.stiffness_matrix(); },
+           "K, shape (N, N): the modal stiffness (the tangent stiffness at δ = 0 at every level).")
+      .def("stiffness_force", [](const BoundArm& a, const py::object& q) {
+             return stiffness_force(a.model, as_vector(q, "q", a.model.dof()));
+           }, py::arg("q"), "∂U_bending/∂q, shape (N,): K q, plus the exact-curvature force at geometry 'exact'.")
+      .def("tangent_stiffness", [](const BoundArm& a, const py::object& q) {
+             return tangent_stiffness(a.model, as_vector(q, "q", a.model.dof()));
+           }, py::arg("q"), "∂²U_bending/∂q², shape (N, N): K, or its exact-curvature form at geometry 'exact'.")
       .def("damping_matrix", [](const BoundArm& a) { return a.model.damping_matrix(); }, "D, shape (N, N).")
       .def("forward_dynamics", [](BoundArm& a, const py::object& q, const py::object& qd, const py::object& tau) {
              const int N = a.model.dof();
@@ -260,7 +291,8 @@ With spin, 'free' drops the n roots of smallest magnitude; a negative value −s
             py::list hubs;
             for (const Hub& h : a.model.hubs()) hubs.append(py::make_tuple(h.mass, h.inertia, h.friction));
             return py::make_tuple(links, hubs, py::make_tuple(a.model.payload().mass, a.model.payload().inertia),
-                                  Eigen::Vector2d(a.model.gravity()), a.model.geometric_stiffening());
+                                  Eigen::Vector2d(a.model.gravity()), a.model.geometric_stiffening(),
+                                  std::string(geometry_name(a.model.geometry())));
           },
           [](const py::tuple& t) {
             std::vector<Link> links;
@@ -271,9 +303,10 @@ With spin, 'free' drops the n roots of smallest magnitude; a negative value −s
               hubs.push_back(Hub{h[0].cast<double>(), h[1].cast<double>(), h[2].cast<double>()});
             }
             auto p = t[2].cast<py::tuple>();
-            const bool stiff = t.size() > 4 ? t[4].cast<bool>() : true;
+            Geometry level = t.size() > 4 && !t[4].cast<bool>() ? Geometry::linear : Geometry::stiffened;
+            if (t.size() > 5) level = parse_geometry(t[5].cast<std::string>());
             return BoundArm(Arm(links, hubs, Payload{p[0].cast<double>(), p[1].cast<double>()},
-                                t[3].cast<Eigen::Vector2d>(), stiff));
+                                t[3].cast<Eigen::Vector2d>(), level));
           }));
 }
 

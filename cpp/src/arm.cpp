@@ -20,13 +20,36 @@ void Payload::validate(const std::string& name) const {
   require_non_negative(name + ".inertia", inertia);
 }
 
+const char* geometry_name(Geometry geometry) {
+  switch (geometry) {
+    case Geometry::linear: return "linear";
+    case Geometry::stiffened: return "stiffened";
+    case Geometry::exact: return "exact";
+  }
+  return "?";
+}
+
+Geometry parse_geometry(const std::string& name, const std::string& field) {
+  if (name == "linear") return Geometry::linear;
+  if (name == "stiffened") return Geometry::stiffened;
+  if (name == "exact") return Geometry::exact;
+  invalid(field, "'" + name + "'", "'linear', 'stiffened' or 'exact' (docs/theory.md §3, §8, §19)");
+}
+
 Arm::Arm(std::vector<Link> links, std::vector<Hub> hubs, Payload payload, Eigen::Vector2d gravity,
          bool geometric_stiffening)
+    : Arm(std::move(links), std::move(hubs), payload, gravity,
+          geometric_stiffening ? Geometry::stiffened : Geometry::linear) {}
+
+Arm::Arm(std::vector<Link> links, std::vector<Hub> hubs, Payload payload, Eigen::Vector2d gravity,
+         Geometry geometry)
     : links_(std::move(links)),
       hubs_(std::move(hubs)),
       payload_(payload),
       gravity_(gravity),
-      geometric_stiffening_(geometric_stiffening) {
+      geometry_(geometry) {
+  if (geometry_ != Geometry::linear && geometry_ != Geometry::stiffened && geometry_ != Geometry::exact)
+    invalid("geometry", std::to_string(static_cast<int>(geometry_)), "Geometry::linear, stiffened or exact");
   if (links_.empty()) invalid("links", "an empty list", "at least one Link");
   if (hubs_.size() != links_.size())
     invalid("hubs", std::to_string(hubs_.size()) + " hubs",
@@ -50,8 +73,11 @@ Arm::Arm(std::vector<Link> links, std::vector<Hub> hubs, Payload payload, Eigen:
   for (int i = 0; i < n; ++i) {
     const Link& link = links_[i];
     modes_.emplace_back(link, link.tip_mass.value_or(default_tip_mass(i)),
-                        link.tip_inertia.value_or(default_tip_inertia(i)), geometric_stiffening_);
+                        link.tip_inertia.value_or(default_tip_inertia(i)), geometric_stiffening());
   }
+  curvature_.resize(n);
+  if (exact_geometry())
+    for (int i = 0; i < n; ++i) curvature_[i] = CurvatureQuadrature(modes_[i]);
   stiffness_ = Eigen::VectorXd::Zero(dof_);
   damping_ = Eigen::VectorXd::Zero(dof_);
   for (int i = 0; i < n; ++i) {
@@ -97,9 +123,13 @@ double Arm::default_tip_inertia(int i) const {
 }
 
 Arm Arm::with_gravity(const Eigen::Vector2d& gravity) const {
-  return Arm(links_, hubs_, payload_, gravity, geometric_stiffening_);
+  return Arm(links_, hubs_, payload_, gravity, geometry_);
 }
 
-Arm Arm::with_geometric_stiffening(bool on) const { return Arm(links_, hubs_, payload_, gravity_, on); }
+Arm Arm::with_geometric_stiffening(bool on) const {
+  return Arm(links_, hubs_, payload_, gravity_, on ? Geometry::stiffened : Geometry::linear);
+}
+
+Arm Arm::with_geometry(Geometry geometry) const { return Arm(links_, hubs_, payload_, gravity_, geometry); }
 
 }  // namespace flexarm

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "dual.hpp"
+#include "exact_curvature.hpp"
 #include "flexarm/dynamics.hpp"
 #include "flexarm/validation.hpp"
 #include "recursive_pass.hpp"
@@ -120,6 +121,13 @@ void idd_unchecked(const Arm& arm, Impl& im, const VectorRef& q, const VectorRef
         im.xqd[dir - N].d[c] = 1.0;
     }
     detail::recursive_pass(arm, im.res, im.xq.data(), im.xqd.data(), im.xqdd.data(), true, im.out.data());
+    // Exact level: the exact-curvature force, whose dual parts are its Hessian columns.
+    if (arm.exact_geometry() && first < N)
+      for (int i = 0; i < arm.n_links(); ++i) {
+        const int k0 = arm.mode_index(i);
+        if (arm.mode_count(i) > 0)
+          detail::add_curvature_force(arm.curvature(i), i, im.xq.data() + k0, im.out.data() + k0);
+      }
     for (int c = 0; c < count; ++c) {
       const int dir = first + c;
       Eigen::Ref<Eigen::MatrixXd> J = dir < N ? Eigen::Ref<Eigen::MatrixXd>(im.Jq) : Eigen::Ref<Eigen::MatrixXd>(im.Jqd);

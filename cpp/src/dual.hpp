@@ -161,6 +161,14 @@ inline Dual<K> cos(const Dual<K>& a) {
   return r;
 }
 template <int K>
+inline Dual<K> asin(const Dual<K>& a) {
+  Dual<K> r;
+  r.v = std::asin(a.v);
+  const double f = 1.0 / std::sqrt(1.0 - a.v * a.v);
+  for (int k = 0; k < K; ++k) r.d[k] = f * a.d[k];
+  return r;
+}
+template <int K>
 inline Dual<K> sqrt(const Dual<K>& a) {
   Dual<K> r;
   r.v = std::sqrt(a.v);

@@ -40,6 +40,41 @@ inline double quad_form(const Eigen::MatrixXd& A, const VectorRef& x) {
 }  // namespace
 
 namespace unchecked {
+
+// ∂U_c/∂δ of every link into out (zero on the joint rows), exact level.
+void add_curvature_forces(const Arm& arm, const VectorRef& q, Eigen::Ref<Eigen::VectorXd> out) {
+  out.setZero();
+  for (int i = 0; i < arm.n_links(); ++i) {
+    const int m = arm.mode_count(i), k0 = arm.mode_index(i);
+    if (m > 0) arm.curvature(i).add_correction_force(q.segment(k0, m), i, out.segment(k0, m));
+  }
+}
+
+double curvature_energy(const Arm& arm, const VectorRef& q) {
+  double e = 0.0;
+  for (int i = 0; i < arm.n_links(); ++i) {
+    const int m = arm.mode_count(i);
+    if (m > 0) e += arm.curvature(i).correction_energy(q.segment(arm.mode_index(i), m), i);
+  }
+  return e;
+}
+
+void add_stiffness_force(const Arm& arm, Workspace& ws, const VectorRef& q, Eigen::Ref<Eigen::VectorXd> out) {
+  out += arm.stiffness_diagonal().cwiseProduct(q);
+  if (!arm.exact_geometry()) return;
+  add_curvature_forces(arm, q, ws.curvature_force);
+  out += ws.curvature_force;
+}
+
+void add_tangent_stiffness(const Arm& arm, const VectorRef& q, Eigen::Ref<Eigen::MatrixXd> S) {
+  S.diagonal() += arm.stiffness_diagonal();
+  if (!arm.exact_geometry()) return;
+  for (int i = 0; i < arm.n_links(); ++i) {
+    const int m = arm.mode_count(i), k0 = arm.mode_index(i);
+    if (m > 0) arm.curvature(i).add_correction_hessian(q.segment(k0, m), i, S.block(k0, k0, m, m));
+  }
+}
+
 // Positions and the rigid-motion twists of every coordinate (for M).
 void position_kinematics(const Arm& arm, Workspace& ws, const VectorRef& q) {
   const int n = arm.n_links();
@@ -70,12 +105,19 @@ void position_kinematics(const Arm& arm, Workspace& ws, const VectorRef& q) {
       st.sx = 0.5 * quad_form(lm.shortening_mass(), delta);
       const Eigen::Vector2d r_next = r + st.R * Eigen::Vector2d(lm.length() - st.sl, st.wl);
       const Eigen::Vector2d tangent = st.R.col(0);
+      // Exact level (docs/theory.md §19): the tip turns by ψ = asin(s), s = w'(l).
+      const double s = lm.tip_slope().dot(delta);
+      double turn = 1.0;
+      if (arm.exact_geometry()) {
+        if (!(std::abs(s) < 1.0)) throw SlopeError(i, s, lm.length());
+        turn = 1.0 / std::sqrt(1.0 - s * s);
+      }
       for (int j = 0; j < m; ++j) {
-        ws.omega[k0 + j] = lm.tip_slope()[j];
+        ws.omega[k0 + j] = lm.tip_slope()[j] * turn;
         ws.translation.col(k0 + j) = lm.tip_value()[j] * normal - g[j] * tangent;
         ws.center.col(k0 + j) = r_next;
       }
-      alpha += lm.tip_slope().dot(delta);
+      alpha += arm.exact_geometry() ? std::asin(s) : s;
       r = r_next;
       continue;
     }
@@ -462,6 +504,10 @@ void forward_dynamics(const Arm& arm, Workspace& ws, const VectorRef& q, const V
   ws.tmp.setZero();
   inertial_forces_impl(arm, ws, q, qd, ws.tmp, true, true, ws.bias);
   ws.rhs = -ws.bias - arm.stiffness_diagonal().cwiseProduct(q) - arm.damping_diagonal().cwiseProduct(qd);
+  if (arm.exact_geometry()) {
+    add_curvature_forces(arm, q, ws.curvature_force);
+    ws.rhs -= ws.curvature_force;
+  }
   ws.rhs.head(n) += tau;
   cholesky_solve_in_place(ws.mass, ws.rhs);
   qdd = ws.rhs;
@@ -473,6 +519,7 @@ Energy energy(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef
   ws.tmp.noalias() = ws.mass * qd;
   e.kinetic = 0.5 * qd.dot(ws.tmp);
   double elastic = 0.5 * q.dot(arm.stiffness_diagonal().cwiseProduct(q));
+  if (arm.exact_geometry()) elastic += curvature_energy(arm, q);
   // Gravity: U_g = −gᵀ(Σ ∫ρ p + Σ_{i≥1} m_h r_i + m_p p_n(l_n)); frames from mass_matrix's pass.
   Eigen::Vector2d first = arm.payload().mass * ws.tip;
   for (int i = 0; i < arm.n_links(); ++i) {
@@ -523,7 +570,23 @@ void inverse_dynamics(const Arm& arm, Workspace& ws, const VectorRef& q, const V
   require_vector("qd", qd, arm.dof());
   require_vector("qdd", qdd, arm.dof());
   unchecked::inertial_forces(arm, ws, q, qd, qdd, true, force);
-  force += arm.stiffness_diagonal().cwiseProduct(q) + arm.damping_diagonal().cwiseProduct(qd);
+  force += arm.damping_diagonal().cwiseProduct(qd);
+  unchecked::add_stiffness_force(arm, ws, q, force);
+}
+
+Eigen::VectorXd stiffness_force(const Arm& arm, const VectorRef& q) {
+  require_vector("q", q, arm.dof());
+  Workspace ws(arm);
+  Eigen::VectorXd f = Eigen::VectorXd::Zero(arm.dof());
+  unchecked::add_stiffness_force(arm, ws, q, f);
+  return f;
+}
+
+Eigen::MatrixXd tangent_stiffness(const Arm& arm, const VectorRef& q) {
+  require_vector("q", q, arm.dof());
+  Eigen::MatrixXd K = Eigen::MatrixXd::Zero(arm.dof(), arm.dof());
+  unchecked::add_tangent_stiffness(arm, q, K);
+  return K;
 }
 
 void forward_dynamics(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd,

@@ -20,7 +20,9 @@ std::pair<Eigen::VectorXd, Eigen::MatrixXd> natural_modes(const Arm& arm,
   require_vector("q", q, arm.dof());
   const int n = arm.n_links(), N = arm.dof(), nm = N - n;
   Eigen::MatrixXd M = mass_matrix(arm, q);
-  Eigen::MatrixXd K = arm.stiffness_matrix();
+  // The tangent stiffness at q: K, or at the exact level its exact-curvature
+  // Hessian (docs/theory.md §19), which is K at δ = 0.
+  Eigen::MatrixXd K = tangent_stiffness(arm, q);
   Eigen::VectorXd freq(nm);
   Eigen::MatrixXd shapes = Eigen::MatrixXd::Zero(N, nm);
   if (nm == 0) return {freq, shapes};

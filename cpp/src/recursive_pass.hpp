@@ -4,7 +4,9 @@
 // std::complex<double>, dual numbers). It computes
 //     out = M(q) q̈ + h(q, q̇) (+ G(q) with gravity)
 // for the linear model and for the model with geometric stiffening (the axial
-// shortening x − ½ δᵀH(x)δ of every link, docs/theory.md §8). Kane's form:
+// shortening x − ½ δᵀH(x)δ of every link, docs/theory.md §8), and with the
+// exact tip rotation ψ = asin(w'(l)) of the exact level (§19; its curvature
+// term is a stiffness force, exact_curvature.hpp). Kane's form:
 // Q_k = Σ ∫ρ (∂p/∂q_k)·p̈ dx + Σ m (∂r/∂q_k)·r̈ + Σ J (∂α/∂q_k) α̈, with
 // resultant forces of everything beyond a joint and their moments about it.
 //
@@ -19,11 +21,14 @@
 
 #include "flexarm/arm.hpp"
 #include "flexarm/recursive_state.hpp"
+#include "exact_curvature.hpp"
 
 namespace flexarm::detail {
 
+using std::asin;
 using std::cos;
 using std::sin;
+using std::sqrt;
 
 template <class S>
 inline V2<S> rotate(const S& c, const S& s, const V2<S>& u) {  // R(α) u
@@ -198,7 +203,7 @@ void recursive_pass_n(const Arm& arm, PassResult<S>& res, const S* q, const S* q
                       S* out, bool frames_ready) {
   res.resize(arm);
   const int n = arm.n_links();
-  const bool stiff = arm.geometric_stiffening();
+  const bool stiff = arm.geometric_stiffening(), exact = arm.exact_geometry();
   S alpha = S(0.0), ad = S(0.0), add = S(0.0);
   V2<S> r{S(0.0), S(0.0)}, v{S(0.0), S(0.0)};
   V2<S> A{S(0.0), S(0.0)};
@@ -255,9 +260,23 @@ void recursive_pass_n(const Arm& arm, PassResult<S>& res, const S* q, const S* q
     v = v + rotate(st.c, st.s, dv);
     A = A + rotate(st.c, st.s, da);
     const auto& slope = lm.tip_slope();
-    alpha += dot(slope, d, m);
-    ad += dot(slope, dd, m);
-    add += dot(slope, ddd, m);
+    const S ts = dot(slope, d, m), tsd = dot(slope, dd, m), tsdd = dot(slope, ddd, m);
+    if (exact && m > 0) {
+      // ψ = asin(s) of the tip slope s (docs/theory.md §19): ψ̇ = ṡ/c,
+      // ψ̈ = s̈/c + s ṡ²/c³ with c = √(1 − s²).
+      const double sv = real_value(ts);
+      if (!(std::abs(sv) < 1.0)) throw SlopeError(i, sv, l);
+      const S ic = 1.0 / sqrt(1.0 - ts * ts);
+      st.tip_turn = ic;
+      alpha += asin(ts);
+      ad += tsd * ic;
+      add += tsdd * ic + ts * tsd * tsd * (ic * ic * ic);
+    } else {
+      st.tip_turn = S(1.0);
+      alpha += ts;
+      ad += tsd;
+      add += tsdd;
+    }
   }
   res.tip.r = r;
   res.tip.v = v;
@@ -305,12 +324,14 @@ void recursive_pass_n(const Arm& arm, PassResult<S>& res, const S* q, const S* q
       J_u = dot_s(dd, Md, m);
       K_u = dot(dmom, ddd, m);
       if (stiff) add_stiffening_n<Fixed>(lm, d, dd, ddd, Af, a1, a2, b + 3 * m, own, I_u, J_u, K_u);
-      // Distal part: δ_j moves joint i+1 by R[−(H(l)δ)_j, φ_j(l)] and turns it by φ_j'(l).
+      // Distal part: δ_j moves joint i+1 by R[−(H(l)δ)_j, φ_j(l)] and turns it by
+      // φ_j'(l) ∂ψ/∂w'(l) (1 below the exact level).
       const auto& phi_l = lm.tip_value();
       const auto& slope = lm.tip_slope();
       if (stiff) matvec(lm.tip_shortening(), d, g, m);
+      const S Nt = st.tip_turn * N;  // the distal moment times ∂ψ/∂w'(l)
       for (int j = 0; j < m; ++j) {
-        S value = own[j] + phi_l[j] * Ff.y + slope[j] * N;
+        S value = own[j] + phi_l[j] * Ff.y + slope[j] * Nt;
         if (stiff) value -= g[j] * Ff.x;
         out[k0 + j] = value;
       }

@@ -27,6 +27,9 @@ class ArmSystem final : public SecondOrderSystem {
     torques_.evaluate(t, q, qd, tau_);
     try {
       unchecked::forward_dynamics(arm_, ws_, q, qd, tau_, qdd);
+    } catch (const SlopeError& e) {
+      // Outside the exact geometry (|w'| >= 1): stop with the time.
+      throw std::domain_error("at t = " + detail::format_value(t) + " s: " + e.what());
     } catch (const std::domain_error& e) {
       // The state has diverged so far that M(q) cannot be factorised (its
       // entries overflow): report NaN, so that the fixed-step loop stops
@@ -202,8 +205,10 @@ double ArmResidual::residual(double t, const VectorRef& q, const VectorRef& qd, 
   const auto& k = arm_.stiffness_diagonal();
   const auto& d = arm_.damping_diagonal();
   double size = std::max(force_.lpNorm<Eigen::Infinity>(), tau_.lpNorm<Eigen::Infinity>());
+  const bool exact = arm_.exact_geometry();
+  if (exact) unchecked::add_curvature_forces(arm_, q, ws_.curvature_force);
   for (Eigen::Index i = 0; i < r.size(); ++i) {
-    const double kq = k[i] * q[i], dv = d[i] * qd[i];
+    const double kq = k[i] * q[i] + (exact ? ws_.curvature_force[i] : 0.0), dv = d[i] * qd[i];
     size = std::max(size, std::max(std::abs(kq), std::abs(dv)));
     r[i] = force_[i] + kq + dv;
   }
@@ -220,7 +225,8 @@ void ArmResidual::iteration_matrix(double t, const VectorRef& q, const VectorRef
   const int n = arm_.n_links();
   unchecked::mass_matrix(arm_, ws_, q, S);
   S *= beta_p;
-  S.diagonal() += gamma_p * arm_.damping_diagonal() + arm_.stiffness_diagonal();
+  S.diagonal() += gamma_p * arm_.damping_diagonal();
+  unchecked::add_tangent_stiffness(arm_, q, S);  // K, or the exact-curvature tangent (docs/theory.md §19)
   // −B ∂τ/∂q and −B ∂τ/∂q̇ (a Python callable reports none: zero).
   torques_.gradient(t, q, qd, dtau_dq_, dtau_dqd_);
   S.topRows(n) -= dtau_dq_ + gamma_p * dtau_dqd_;

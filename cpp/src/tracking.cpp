@@ -63,6 +63,10 @@ class ModalRows {
     auto rhs = qdd_.tail(m_);
     rhs = -(force_.tail(m_) + arm_.stiffness_diagonal().tail(m_).cwiseProduct(q_.tail(m_)) +
             arm_.damping_diagonal().tail(m_).cwiseProduct(qd_.tail(m_)));
+    if (arm_.exact_geometry()) {
+      unchecked::add_curvature_forces(arm_, q_, ws_.curvature_force);
+      rhs -= ws_.curvature_force.tail(m_);
+    }
     llt_.solveInPlace(rhs);
   }
 
@@ -105,8 +109,10 @@ class ModalResidual final : public ResidualSystem {
     const auto k = arm_.stiffness_diagonal().tail(m_);
     const auto c = arm_.damping_diagonal().tail(m_);
     double size = force_.tail(m_).lpNorm<Eigen::Infinity>();
+    const bool exact = arm_.exact_geometry();
+    if (exact) unchecked::add_curvature_forces(arm_, q_, ws_.curvature_force);
     for (int i = 0; i < m_; ++i) {
-      const double kq = k[i] * d[i], dv = c[i] * dd[i];
+      const double kq = k[i] * d[i] + (exact ? ws_.curvature_force[n_ + i] : 0.0), dv = c[i] * dd[i];
       size = std::max(size, std::max(std::abs(kq), std::abs(dv)));
       r[i] = force_[n_ + i] + kq + dv;
     }
@@ -121,7 +127,14 @@ class ModalResidual final : public ResidualSystem {
                         double gamma_p, Eigen::Ref<Eigen::MatrixXd> S) override {
     mass_matrix(t, d, S);
     S *= beta_p;
-    S.diagonal() += gamma_p * arm_.damping_diagonal().tail(m_) + arm_.stiffness_diagonal().tail(m_);
+    S.diagonal() += gamma_p * arm_.damping_diagonal().tail(m_);
+    if (arm_.exact_geometry()) {  // the exact-curvature tangent (docs/theory.md §19)
+      tangent_.setZero(arm_.dof(), arm_.dof());
+      unchecked::add_tangent_stiffness(arm_, q_, tangent_);
+      S += tangent_.bottomRightCorner(m_, m_);
+    } else {
+      S.diagonal() += arm_.stiffness_diagonal().tail(m_);
+    }
     (void)dd;
   }
 
@@ -136,6 +149,7 @@ class ModalResidual final : public ResidualSystem {
   const JointTrajectory& traj_;
   int n_, m_;
   Eigen::VectorXd q_, qd_, qdd_, force_;
+  Eigen::MatrixXd tangent_;
 };
 
 double locked_omega_max(const Arm& arm, const Eigen::VectorXd& q) {
@@ -257,7 +271,14 @@ int static_initial_modes(const Arm& arm, ModalRows& rows, const TrackingOptions&
   for (; it < options.static_max_iterations; ++it) {
     rows.set_state(t0, y, false);
     rows.modal_bias();
-    const Eigen::VectorXd next = -rows.force().tail(m).cwiseQuotient(k_modal);
+    Eigen::VectorXd load = rows.force().tail(m);
+    if (arm.exact_geometry()) {  // the exact-curvature force beyond K δ (docs/theory.md §19)
+      Eigen::VectorXd qs = Eigen::VectorXd::Zero(arm.dof()), fc(arm.dof());
+      qs.tail(m) = y.head(m);
+      unchecked::add_curvature_forces(arm, qs, fc);
+      load += fc.tail(m);
+    }
+    const Eigen::VectorXd next = -load.cwiseQuotient(k_modal);
     const double change = (next - y.head(m)).norm(), size = next.norm();
     y.head(m) = next;
     if (change <= options.static_tolerance * size || size == 0.0) break;

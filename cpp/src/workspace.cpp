@@ -23,6 +23,7 @@ Workspace::Workspace(const Arm& arm)
   stiff_pairs.setZero(pairs);
   stiff_gram.setZero(max_modes, max_modes);
   pass_out.setZero(arm.dof());
+  curvature_force.setZero(arm.dof());
   stiff_pass.resize(arm);
   mass.setZero();
   omega.setZero();

@@ -43,18 +43,22 @@ class Arm(_core.Arm):
 
     def with_gravity(self, gravity) -> "Arm":
         """The same arm with another gravity vector [m/s²]."""
-        return Arm(self.links, self.hubs, self.payload, gravity, geometric_stiffening=self.geometric_stiffening)
+        return Arm(self.links, self.hubs, self.payload, gravity, geometry=self.geometry)
 
     def with_geometric_stiffening(self, on: bool = True) -> "Arm":
-        """The same arm with geometric stiffening (docs/theory.md §8) on or off."""
+        """The same arm with geometric stiffening (docs/theory.md §8) on ('stiffened') or off ('linear')."""
         return Arm(self.links, self.hubs, self.payload, tuple(self.gravity), geometric_stiffening=on)
 
+    def with_geometry(self, geometry: str) -> "Arm":
+        """The same arm at another geometric level: 'linear', 'stiffened' or 'exact' (docs/theory.md §19)."""
+        return Arm(self.links, self.hubs, self.payload, tuple(self.gravity), geometry=geometry)
+
     def __reduce__(self):
-        return (Arm, (self.links, self.hubs, self.payload, tuple(self.gravity), self.geometric_stiffening))
+        return (Arm, (self.links, self.hubs, self.payload, tuple(self.gravity), None, self.geometry))
 
     def __repr__(self) -> str:
         modes = ", ".join(str(self.mode_count(i)) for i in range(self.n_links))
         return (
             f"Arm(n_links={self.n_links}, modes=({modes}), dof={self.dof}, "
-            f"gravity=({self.gravity[0]:g}, {self.gravity[1]:g}), geometric_stiffening={self.geometric_stiffening})"
+            f"gravity=({self.gravity[0]:g}, {self.gravity[1]:g}), geometry={self.geometry!r})"
         )

@@ -171,22 +171,24 @@ def _format_option(fn):
 
 
 def _load(model: str):
-    """The model file or preset, with the group's --geometric-stiffening/--linear applied."""
+    """The model file or preset, with the group's --geometry (or --geometric-stiffening/--linear) applied."""
     from .model_file import load_model, model_from_dict
 
     m = load_model(model)
     root = click.get_current_context().find_root()
-    override = (root.obj or {}).get("geometric_stiffening")
-    if override is not None and override != m.arm.geometric_stiffening:
+    override = (root.obj or {}).get("geometry")
+    if override is not None and override != m.arm.geometry:
         data = m.to_dict()
-        data["geometric_stiffening"] = bool(override)
+        data.pop("geometric_stiffening", None)
+        data["geometry"] = override
         m = model_from_dict(data, source=str(m.source), name=m.name)
     return m
 
 
 def _model_kind(arm) -> str:
-    """How the summaries name the model (docs/theory.md §8)."""
-    return "geometric stiffening" if arm.geometric_stiffening else "linear model (no geometric stiffening)"
+    """How the summaries name the model (docs/theory.md §8, §19)."""
+    return {"linear": "linear model (no geometric stiffening)", "stiffened": "geometric stiffening",
+            "exact": "exact geometry (geometric stiffening, exact tip rotation and curvature)"}[arm.geometry]
 
 
 def _echo_table(table, fmt: str, title: str | None = None, quiet: bool = False) -> None:
@@ -370,17 +372,26 @@ def write_figures(traj, arm, directory: Path, fmt: str = "png", quiet: bool = Tr
 
 @click.group(name="flexarm", cls=_Cli, context_settings={"help_option_names": ["-h", "--help"]})
 @click.option("-q", "--quiet", is_flag=True, help="No progress bars or notes, for every command.")
+@click.option("--geometry", type=click.Choice(["linear", "stiffened", "exact"]), default=None,
+              help="Override the model file's geometry for every command: linear (the classical assumed-mode "
+                   "model), stiffened (geometric stiffening, docs/theory.md §8) or exact (exact tip rotation "
+                   "and curvature, docs/theory.md §19).")
 @click.option("--geometric-stiffening/--linear", "stiffening", default=None,
-              help="Override the model file's geometric_stiffening for every command: --linear gives the "
-                   "classical linear assumed-mode model (docs/theory.md §8).")
+              help="The earlier spelling of --geometry stiffened / --geometry linear.")
 @click.version_option(version=__version__, prog_name="flexarm", message="%(prog)s %(version)s")
 @click.pass_context
-def cli(ctx, quiet, stiffening):
+def cli(ctx, quiet, geometry, stiffening):
     """Dynamics of planar robot arms with flexible links.
 
     MODEL is a TOML model file or a preset name (see `flexarm presets`).
     """
-    ctx.obj = {"quiet": quiet, "geometric_stiffening": stiffening}
+    if stiffening is not None:
+        spelled = "stiffened" if stiffening else "linear"
+        if geometry is not None and geometry != spelled:
+            raise click.UsageError(f"--{'geometric-stiffening' if stiffening else 'linear'} contradicts "
+                                   f"--geometry {geometry}: give only --geometry")
+        geometry = spelled
+    ctx.obj = {"quiet": quiet, "geometry": geometry}
 
 
 @cli.command()

@@ -74,8 +74,10 @@ def _parameters(model) -> str:
     return (f"<h3>Links</h3>{_table(links)}<h3>Hubs</h3>{_table(hubs)}"
             f"<p>Payload: {p.mass:g} kg, {p.inertia:g} kg m². Gravity: ({g[0]:g}, {g[1]:g}) m/s². "
             f"Degrees of freedom N = {arm.dof}. Model: "
-            + ("geometric stiffening (inextensible links, docs/theory.md §8)" if arm.geometric_stiffening
-               else "linear assumed modes (geometric_stiffening = false)")
+            + {"linear": "linear assumed modes (geometry = 'linear')",
+               "stiffened": "geometric stiffening (inextensible links, docs/theory.md §8)",
+               "exact": "exact geometry (geometric stiffening with the exact tip rotation and curvature, "
+                        "docs/theory.md §19)"}[arm.geometry]
             + ".</p>")
 
 
@@ -141,7 +143,8 @@ def build_report(model, traj, torque_specs: Sequence[dict], settings: dict[str, 
     fig = lambda f, cap: figure_html(f, cap, figure_format)  # noqa: E731
 
     parts.append(f"<h2>Model</h2><p>{html.escape(model.description or '')} Theory: {_theory('1')}–{_theory('4')}"
-                 f"{', ' + _theory('8') if arm.geometric_stiffening else ''}.</p>"
+                 f"{', ' + _theory('8') if arm.geometric_stiffening else ''}"
+                 f"{', ' + _theory('19') if arm.geometry == 'exact' else ''}.</p>"
                  f"<p class='meta'>Source: {html.escape(str(model.source))}</p>{_parameters(model)}")
 
     parts.append("<h2>Link modes</h2><p>Each link clamped at its joint, with the tip body it sees "

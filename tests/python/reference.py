@@ -301,6 +301,10 @@ class ArmSpec:
     # docs/theory.md §8: the axial coordinate of a point shortens to
     # x − ½ δᵀH(x)δ, H_jk(x) = ∫_0^x φ_j' φ_k' ds (computed here by its own quadrature).
     geometric_stiffening: bool = False
+    # docs/theory.md §19 (the exact level; implies the shortening above): the
+    # next frame and the tip bodies turn by asin(w'(l)), and the bending energy
+    # is ½∫EI w''²/(1 − w'²) dx (by this reference's own quadrature).
+    exact_geometry: bool = False
 
 
 class ArmReference:
@@ -340,6 +344,18 @@ class ArmReference:
                 self.tip_dphi.append(np.zeros(0))
                 self.H.append(np.zeros((points + 1, 0, 0)))
         self.g = np.asarray(spec.gravity, dtype=float)
+        # The exact bending energy: its own rule, 4 panels of 40 Gauss points per link.
+        self.curv = []
+        xc, wc = np.polynomial.legendre.leggauss(40)
+        for i in range(self.n):
+            l, m = spec.lengths[i], spec.modes[i]
+            xs = np.concatenate([l / 4 * (p + 0.5 * (xc + 1.0)) for p in range(4)])
+            ws = np.concatenate([l / 8 * wc] * 4)
+            if m:
+                shape = spec.shapes[i]
+                self.curv.append((xs, ws, np.asarray(shape(xs, 1)).reshape(m, -1), np.asarray(shape(xs, 2)).reshape(m, -1)))
+            else:
+                self.curv.append(None)
 
     @staticmethod
     def _shortening(shape, m, nodes, xg, wg):
@@ -388,7 +404,8 @@ class ArmReference:
             points.append(p)
             c0, s0 = np.cos(a), np.sin(a)
             r_i = r_i + np.stack([c0 * lx - s0 * wl, s0 * lx + c0 * wl], axis=-1)
-            a = a + dwl
+            # the tip turns by w'(l), or by the tangent angle asin(w'(l)) at the exact level (§19)
+            a = a + (np.arcsin(dwl) if self.spec.exact_geometry else dwl)
         r[..., self.n, :] = r_i
         return dict(alpha=alpha, r=r, points=points, payload_angle=a, w_tip=w_tip)
 
@@ -468,14 +485,39 @@ class ArmReference:
         return -(moment @ self.g)
 
     def elastic_energy(self, q):
-        """½ Σ ∫ EI (w_i'')² dx by quadrature of the shapes' second derivatives."""
-        q = np.asarray(q, dtype=float)
+        """½ Σ ∫ EI (w_i'')² dx by quadrature of the shapes' second derivatives;
+        at the exact level ½ Σ ∫ EI w''²/(1 − w'²) dx (docs/theory.md §19). q may be
+        complex (complex step)."""
+        q = np.asarray(q)
+        if not np.iscomplexobj(q):
+            q = q.astype(float)
         U = 0.0
         for i in range(self.n):
-            if self.spec.modes[i]:
-                w2 = q[self.index[i]] @ self.phi2[i]
-                U += 0.5 * self.spec.rigidities[i] * np.sum(self.wq[i] * w2 * w2)
+            if not self.spec.modes[i]:
+                continue
+            d = q[..., self.index[i]]
+            if self.spec.exact_geometry:
+                xs, ws, p1, p2 = self.curv[i]
+                w1, w2 = d @ p1, d @ p2
+                if np.any(np.abs(np.real(w1)) >= 1.0):
+                    raise ValueError("|w'| >= 1")
+                U = U + 0.5 * self.spec.rigidities[i] * np.sum(ws * w2 * w2 / (1.0 - w1 * w1), axis=-1)
+            else:
+                w2 = d @ self.phi2[i]
+                U = U + 0.5 * self.spec.rigidities[i] * np.sum(self.wq[i] * w2 * w2, axis=-1)
         return U
+
+    def stiffness_force(self, q):
+        """∂U_elastic/∂q by complex step of elastic_energy."""
+        q = np.asarray(q, dtype=float)
+        h = COMPLEX_STEP
+        return np.imag(self.elastic_energy(q[None, :] + 1j * h * np.eye(self.N))) / h
+
+    def tangent_stiffness(self, q, rel: float = 1e-3):
+        """∂²U_elastic/∂q², columns by 4th-order central differences of stiffness_force."""
+        q = np.asarray(q, dtype=float)
+        eps = self.coordinate_steps(rel)
+        return np.array([self._central(self.stiffness_force, q, b, eps[b]) for b in range(self.N)]).T
 
     def stiffness_matrix(self):
         """Hessian of the elastic energy: ∫EI φ_j'' φ_k'' dx per link block."""
@@ -486,7 +528,7 @@ class ArmReference:
         return K
 
     def potential_energy(self, q):
-        return self.elastic_energy(q) + float(np.real(self.gravity_energy(np.asarray(q, float))))
+        return float(self.elastic_energy(np.asarray(q, float))) + float(np.real(self.gravity_energy(np.asarray(q, float))))
 
     def gravity_forces(self, q):
         """G = ∂U_g/∂q by complex step."""
@@ -502,6 +544,10 @@ class ArmReference:
         for i in range(self.n):
             if self.spec.modes[i]:
                 eps[self.index[i]] = rel * self.spec.lengths[i] / np.abs(self.tip_phi[i]).clip(min=1e-300)
+                if self.spec.exact_geometry:
+                    # asin(w') and 1/(1 − w'²) vary on the scale of the slope: a modal
+                    # step that changes the largest slope of the link by rel/10
+                    eps[self.index[i]] = 0.1 * rel / np.abs(self.curv[i][2]).max(axis=1)
         return eps
 
     def _central(self, f, q, b, eps):

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "flexarm/exact_curvature.hpp"
 #include "flexarm/link.hpp"
 #include "flexarm/modes.hpp"
 
@@ -29,14 +30,29 @@ struct Payload {
   void validate(const std::string& name = "payload") const;
 };
 
+// The geometric level of the links (docs/theory.md §3, §8, §19):
+// linear: the classical assumed-mode model (material points keep their axial
+//   distance from the joint);
+// stiffened: inextensible to second order (the axial shortening ½δᵀH(x)δ);
+// exact: stiffened, with the exact tip rotation asin(w'(l)) and the exact
+//   curvature w''/√(1 − w'²) in the bending energy.
+enum class Geometry { linear, stiffened, exact };
+constexpr Geometry default_geometry = Geometry::stiffened;
+// "linear", "stiffened", "exact".
+const char* geometry_name(Geometry geometry);
+// The inverse of geometry_name; throws std::invalid_argument naming `field`.
+Geometry parse_geometry(const std::string& name, const std::string& field = "geometry");
+
 class Arm {
  public:
   // One hub per link (hubs[i] drives link i). Throws std::invalid_argument
-  // naming the offending field. geometric_stiffening: links inextensible to
-  // second order (the axial shortening of docs/theory.md §8, the default);
-  // false gives the classical linear assumed-mode model of §3.
+  // naming the offending field. geometry: see Geometry (default_geometry).
   Arm(std::vector<Link> links, std::vector<Hub> hubs, Payload payload = {},
-      Eigen::Vector2d gravity = Eigen::Vector2d::Zero(), bool geometric_stiffening = true);
+      Eigen::Vector2d gravity = Eigen::Vector2d::Zero(), Geometry geometry = default_geometry);
+  // The earlier spelling: geometric_stiffening true is Geometry::stiffened,
+  // false Geometry::linear.
+  Arm(std::vector<Link> links, std::vector<Hub> hubs, Payload payload, Eigen::Vector2d gravity,
+      bool geometric_stiffening);
 
   int n_links() const { return static_cast<int>(links_.size()); }
   // N = n + Σ m_i: q = (θ_0..θ_{n−1}, δ_0*, …, δ_{n−1}*) (docs/theory.md §2, 0-based).
@@ -52,8 +68,14 @@ class Arm {
   const Payload& payload() const { return payload_; }
   const Eigen::Vector2d& gravity() const { return gravity_; }
   bool has_gravity() const { return gravity_.squaredNorm() > 0.0; }
-  // Whether the links shorten as they bend (docs/theory.md §8).
-  bool geometric_stiffening() const { return geometric_stiffening_; }
+  Geometry geometry() const { return geometry_; }
+  // Whether the links shorten as they bend (docs/theory.md §8): the stiffened
+  // and the exact level.
+  bool geometric_stiffening() const { return geometry_ != Geometry::linear; }
+  // Exact tip rotation and curvature (docs/theory.md §19).
+  bool exact_geometry() const { return geometry_ == Geometry::exact; }
+  // The curvature quadrature of link i (exact geometry only; else empty).
+  const CurvatureQuadrature& curvature(int i) const { return curvature_.at(i); }
 
   // Solved modes of link i with the tip body it sees (docs/theory.md §5 defaults,
   // or the link's tip_mass / tip_inertia overrides).
@@ -74,16 +96,19 @@ class Arm {
 
   // Same arm with another gravity vector.
   Arm with_gravity(const Eigen::Vector2d& gravity) const;
-  // Same arm with geometric stiffening on or off.
+  // Same arm with geometric stiffening on (Geometry::stiffened) or off (linear).
   Arm with_geometric_stiffening(bool on) const;
+  // Same arm at another geometric level.
+  Arm with_geometry(Geometry geometry) const;
 
  private:
   std::vector<Link> links_;
   std::vector<Hub> hubs_;
   Payload payload_;
   Eigen::Vector2d gravity_;
-  bool geometric_stiffening_ = true;
+  Geometry geometry_ = default_geometry;
   std::vector<LinkModes> modes_;
+  std::vector<CurvatureQuadrature> curvature_;
   std::vector<int> mode_index_;
   int dof_ = 0;
   Eigen::VectorXd stiffness_, damping_;

@@ -46,6 +46,12 @@ Energy energy(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef
 void joint_reaction_forces(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd,
                            const VectorRef& qdd, Eigen::Ref<Eigen::Matrix2Xd> forces);
 
+// The stiffness force ∂U_b/∂q: K q, plus at the exact level (docs/theory.md
+// §19) the gradient of the exact-curvature correction, by quadrature.
+Eigen::VectorXd stiffness_force(const Arm& arm, const VectorRef& q);
+// Its Jacobian, the tangent stiffness ∂²U_b/∂q² (K below the exact level).
+Eigen::MatrixXd tangent_stiffness(const Arm& arm, const VectorRef& q);
+
 // Allocating conveniences.
 Eigen::MatrixXd mass_matrix(const Arm& arm, const VectorRef& q);
 Eigen::VectorXd forward_dynamics(const Arm& arm, const VectorRef& q, const VectorRef& qd,
@@ -65,6 +71,13 @@ void inertial_forces(const Arm& arm, Workspace& ws, const VectorRef& q, const Ve
 void forward_dynamics(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd,
                       const VectorRef& tau, Eigen::Ref<Eigen::VectorXd> qdd);
 Energy energy(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd);
+// out += K q (+ the exact-curvature force; scratch ws.curvature_force).
+void add_stiffness_force(const Arm& arm, Workspace& ws, const VectorRef& q, Eigen::Ref<Eigen::VectorXd> out);
+// S += K (+ the exact-curvature Hessian).
+void add_tangent_stiffness(const Arm& arm, const VectorRef& q, Eigen::Ref<Eigen::MatrixXd> S);
+// The exact-curvature correction alone: forces into out (overwritten), energy.
+void add_curvature_forces(const Arm& arm, const VectorRef& q, Eigen::Ref<Eigen::VectorXd> out);
+double curvature_energy(const Arm& arm, const VectorRef& q);
 }  // namespace unchecked
 
 }  // namespace flexarm

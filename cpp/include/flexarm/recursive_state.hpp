@@ -39,6 +39,7 @@ struct PassFrame {
   S wl, wld, wldd;                        // w(l) and rates
   S sl, sld, sldd;                        // shortening of the tip s(l) and rates (0: linear)
   S sx, sxd, sxdd;                        // ∫ρ s dx and rates (0: linear)
+  S tip_turn;                             // ∂ψ/∂w'(l) of the tip rotation ψ: 1, or 1/√(1 − w'(l)²) (exact)
 };
 
 template <class S>

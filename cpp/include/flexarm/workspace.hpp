@@ -64,6 +64,8 @@ class Workspace {
   // The generic recursive pass (used by the stiffened model) and its output.
   detail::PassResult<double> stiff_pass;
   Eigen::VectorXd pass_out;
+  // The exact-curvature force (docs/theory.md §19), N entries.
+  Eigen::VectorXd curvature_force;
 };
 
 }  // namespace flexarm

@@ -38,9 +38,33 @@ def _build_link(ld: Mapping, key: str, source: str):
         raise ModelFileError(source, key, str(err)) from err
 
 
-def _arm_keywords(d: Mapping) -> dict:
+GEOMETRIES = ("linear", "stiffened", "exact")
+
+
+def _geometry(d: Mapping, source: str) -> str | None:
+    """The geometric level of a normalised document: `geometry`, or the earlier
+    `geometric_stiffening` (true: 'stiffened', false: 'linear'); None: the default."""
+    geometry = d.get("geometry")
+    stiff = d.get("geometric_stiffening")
+    if geometry is not None and geometry not in GEOMETRIES:
+        raise ModelFileError(source, "geometry", f"got {geometry!r}", "'linear', 'stiffened' or 'exact'")
+    if stiff is None:
+        return geometry
+    spelled = "stiffened" if stiff else "linear"
+    if geometry is not None and geometry != spelled:
+        raise ModelFileError(source, "geometric_stiffening",
+                             f"got {str(bool(stiff)).lower()} beside geometry = {geometry!r}",
+                             "only one of the two keys (geometry = 'linear', 'stiffened' or 'exact')")
+    return spelled
+
+
+def _arm_keywords(d: Mapping, source: str = "<dict>") -> dict:
     """The keyword arguments of Arm(...) from the arm-wide keys of a normalised document."""
-    return {"gravity": tuple(d["gravity"]), "geometric_stiffening": bool(d.get("geometric_stiffening", True))}
+    out = {"gravity": tuple(d["gravity"])}
+    geometry = _geometry(d, source)
+    if geometry is not None:
+        out["geometry"] = geometry
+    return out
 
 
 def _build_arm(d: dict, source: str):
@@ -51,7 +75,7 @@ def _build_arm(d: dict, source: str):
     hubs = [_core.Hub(h["mass"], h["inertia"], h["friction"]) for h in d["hubs"]]
     payload = _core.Payload(d["payload"]["mass"], d["payload"]["inertia"])
     try:
-        return _arm_class()(links, hubs, payload, **_arm_keywords(d))
+        return _arm_class()(links, hubs, payload, **_arm_keywords(d, source))
     except ValueError as err:
         raise ModelFileError(source, "", str(err)) from err
 

@@ -77,8 +77,10 @@ TOP_FIELDS: dict[str, Field] = {
     "name": Field("str"),
     "description": Field("str"),
     "gravity": Field("vector2", "m/s²", default=(0.0, 0.0)),
-    "geometric_stiffening": Field("bool", "", default=True,
-                                  doc="links shorten as they bend (docs/theory.md §8); false: the linear model"),
+    "geometry": Field("str", "", doc="geometric level: 'linear', 'stiffened' (the default) or 'exact' "
+                                     "(docs/theory.md §3, §8, §19)"),
+    "geometric_stiffening": Field("bool", "",
+                                  doc="the earlier spelling of geometry: true is 'stiffened', false 'linear'"),
     "modes": Field("count", "", doc="default mode count for links that do not set `modes`"),
     "links": Field("table", required=True, doc="array of link tables [[links]]"),
     "hubs": Field("table", doc="array of hub tables [[hubs]], one per link"),

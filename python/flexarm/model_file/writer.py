@@ -19,7 +19,7 @@ def _plain(x: Any) -> Any:
 
 def _arm_wide_to_dict(arm) -> dict:
     """The keys that apply to the whole arm (the reader's `arm_wide`)."""
-    return {"gravity": [float(g) for g in arm.gravity], "geometric_stiffening": bool(arm.geometric_stiffening)}
+    return {"gravity": [float(g) for g in arm.gravity], "geometry": str(arm.geometry)}
 
 
 def _link_to_dict(link) -> dict:

@@ -141,6 +141,11 @@ def _set_parameter(doc: dict, key: str, value: Any) -> None:
         for link in doc["links"]:
             link["modes"] = value
         return
+    # The geometric level has two spellings (docs/theory.md §19): setting one replaces the other.
+    if path in (["geometry"], ["geometric_stiffening"]):
+        doc.pop("geometric_stiffening" if path == ["geometry"] else "geometry", None)
+        doc[path[0]] = value
+        return
     node: Any = doc
     where = ""
     for depth, step in enumerate(path):

@@ -271,7 +271,8 @@ def test_flag_round_trips_through_files_dicts_and_pickles(tmp_path):
         assert flexarm.Arm.from_dict(arm.to_dict()).geometric_stiffening is on
         path = tmp_path / f"arm_{on}.toml"
         text = arm.to_toml(path)
-        assert f"geometric_stiffening = {'true' if on else 'false'}" in text
+        # written as the one three-valued setting (docs/theory.md §19); the file reads back the same
+        assert f"geometry = \"{'stiffened' if on else 'linear'}\"" in text
         assert flexarm.Arm.from_toml(path).geometric_stiffening is on
         assert arm.with_gravity((0.0, -9.81)).geometric_stiffening is on
     with pytest.raises(ValueError, match="geometric_stiffening"):

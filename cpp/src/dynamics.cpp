@@ -7,6 +7,7 @@
 // by +90°, so that d/dt R = α̇ S R.
 #include "flexarm/dynamics.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -44,9 +45,14 @@ namespace unchecked {
 // ∂U_c/∂δ of every link into out (zero on the joint rows), exact level.
 void add_curvature_forces(const Arm& arm, const VectorRef& q, Eigen::Ref<Eigen::VectorXd> out) {
   out.setZero();
+  int Q = 0;
+  for (int i = 0; i < arm.n_links(); ++i) Q = std::max(Q, arm.curvature(i).points());
+  // Per-thread scratch of the vectorised quadrature (no allocation once it fits).
+  thread_local Eigen::VectorXd scratch;
+  if (scratch.size() < 4 * Q) scratch.resize(4 * Q);
   for (int i = 0; i < arm.n_links(); ++i) {
     const int m = arm.mode_count(i), k0 = arm.mode_index(i);
-    if (m > 0) arm.curvature(i).add_correction_force(q.segment(k0, m), i, out.segment(k0, m));
+    if (m > 0) arm.curvature(i).add_correction_force(q.segment(k0, m), i, out.segment(k0, m), scratch);
   }
 }
 

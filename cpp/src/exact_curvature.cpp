@@ -83,6 +83,69 @@ CurvatureQuadrature::CurvatureQuadrature(const LinkModes& lm) {
       lm.shapes_at(nodes_[q], 2, v);
       curv_.row(q) = v.transpose();
     }
+  slope_cols_ = slope_;
+  curv_cols_ = curv_;
+}
+
+namespace {
+// The node loop of the vectorised force for m = Fixed modes (column-major
+// tables P1, P2 of Q rows): b, then the two coefficients per node in one
+// loop the compiler vectorises, the reductions over the nodes after it.
+template <int Fixed>
+void curvature_force_fixed(const double* P1, const double* P2, const double* W, int Q, const double* d, double* b,
+                           double* c1, double* c2, double* out) {
+  for (int q = 0; q < Q; ++q) {
+    double bq = 0.0, aq = 0.0;
+    for (int j = 0; j < Fixed; ++j) {
+      bq += P1[j * Q + q] * d[j];
+      aq += P2[j * Q + q] * d[j];
+    }
+    const double bb = bq * bq, g = 1.0 / (1.0 - bb);
+    b[q] = bq;
+    c2[q] = W[q] * aq * bb * g;       // W a (g − 1)
+    c1[q] = W[q] * aq * aq * bq * g * g;  // W a² b g²
+  }
+  for (int j = 0; j < Fixed; ++j) {
+    double v = 0.0;
+    for (int q = 0; q < Q; ++q) v += c2[q] * P2[j * Q + q] + c1[q] * P1[j * Q + q];
+    out[j] += v;
+  }
+}
+}  // namespace
+
+void CurvatureQuadrature::add_correction_force(const Eigen::Ref<const Eigen::VectorXd>& delta, int link,
+                                               Eigen::Ref<Eigen::VectorXd> out,
+                                               Eigen::Ref<Eigen::VectorXd> scratch) const {
+  const int Q = points(), m = modes();
+  if (Q == 0) return;
+  auto b = scratch.segment(0, Q), a = scratch.segment(Q, Q), c1 = scratch.segment(2 * Q, Q),
+       c2 = scratch.segment(3 * Q, Q);
+  if (m <= 4) {
+    // Compute first, check after: the out-of-range slopes are refused below,
+    // before out is used (out is only added to once the check passed).
+    Eigen::Vector4d force = Eigen::Vector4d::Zero();
+    const double *P1 = slope_cols_.data(), *P2 = curv_cols_.data(), *W = weights_.data();
+    switch (m) {
+      case 1: curvature_force_fixed<1>(P1, P2, W, Q, delta.data(), b.data(), c1.data(), c2.data(), force.data()); break;
+      case 2: curvature_force_fixed<2>(P1, P2, W, Q, delta.data(), b.data(), c1.data(), c2.data(), force.data()); break;
+      case 3: curvature_force_fixed<3>(P1, P2, W, Q, delta.data(), b.data(), c1.data(), c2.data(), force.data()); break;
+      default: curvature_force_fixed<4>(P1, P2, W, Q, delta.data(), b.data(), c1.data(), c2.data(), force.data());
+    }
+    Eigen::Index worst = 0;
+    if (!(b.cwiseAbs().maxCoeff(&worst) < 1.0)) throw SlopeError(link, b[worst], nodes_[worst]);
+    out += force.head(m);
+    return;
+  }
+  b.noalias() = slope_cols_ * delta;
+  a.noalias() = curv_cols_ * delta;
+  Eigen::Index worst = 0;
+  if (!(b.cwiseAbs().maxCoeff(&worst) < 1.0)) throw SlopeError(link, b[worst], nodes_[worst]);
+  // g = 1/(1 − b²): c2 = W a (g − 1) = W a b² g, c1 = W a² b g².
+  c1.array() = 1.0 / (1.0 - b.array().square());
+  c2.array() = weights_.array() * a.array() * b.array().square() * c1.array();
+  c1.array() = weights_.array() * a.array().square() * b.array() * c1.array().square();  // coefficient-wise: no aliasing
+  out.noalias() += curv_cols_.transpose() * c2;
+  out.noalias() += slope_cols_.transpose() * c1;
 }
 
 double CurvatureQuadrature::max_abs_slope(const Eigen::Ref<const Eigen::VectorXd>& delta) const {

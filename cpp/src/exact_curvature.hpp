@@ -10,6 +10,7 @@
 #include <complex>
 
 #include "flexarm/exact_curvature.hpp"
+#include "flexarm/link.hpp"
 
 namespace flexarm::detail {
 
@@ -22,15 +23,19 @@ inline double real_value(const S& x) {
 
 // out[j] += ∂U_c/∂δ_j for the link's modal coordinates d (m entries). Throws
 // SlopeError when |w'| >= 1 at a node (the real part, for complex and dual).
-template <class S>
-void add_curvature_force(const CurvatureQuadrature& cq, int link, const S* d, S* out) {
-  const int m = cq.modes(), Q = cq.points();
-  const auto& P1 = cq.slopes();
-  const auto& P2 = cq.curvatures();
-  const auto& W = cq.weights();
+// Fixed > 0: the mode count as a compile-time constant (unrolled loops).
+template <int Fixed, class S>
+void add_curvature_force_n(const CurvatureQuadrature& cq, int link, const S* d, S* out) {
+  constexpr int capacity = Fixed > 0 ? Fixed : max_modes_per_link;
+  const int m = Fixed > 0 ? Fixed : cq.modes(), Q = cq.points();
+  const double* P1 = cq.slopes().data();
+  const double* P2 = cq.curvatures().data();
+  const double* W = cq.weights().data();
+  S acc[capacity];
+  for (int j = 0; j < m; ++j) acc[j] = S(0.0);
   for (int q = 0; q < Q; ++q) {
-    const double* p1 = P1.data() + static_cast<std::ptrdiff_t>(q) * m;
-    const double* p2 = P2.data() + static_cast<std::ptrdiff_t>(q) * m;
+    const double* p1 = P1 + static_cast<std::ptrdiff_t>(q) * m;
+    const double* p2 = P2 + static_cast<std::ptrdiff_t>(q) * m;
     S b = S(0.0), a = S(0.0);
     for (int j = 0; j < m; ++j) {
       b += p1[j] * d[j];
@@ -38,10 +43,23 @@ void add_curvature_force(const CurvatureQuadrature& cq, int link, const S* d, S*
     }
     const double bv = real_value(b);
     if (!(std::abs(bv) < 1.0)) throw SlopeError(link, bv, cq.nodes()[q]);
-    const S g = 1.0 / (1.0 - b * b);
-    const S c2 = W[q] * (a * (g - 1.0));     // coefficient of φ_j''
+    const S bb = b * b;
+    const S g = 1.0 / (1.0 - bb);
+    const S c2 = W[q] * (a * (bb * g));      // coefficient of φ_j'': a (g − 1)
     const S c1 = W[q] * (a * a * b * g * g);  // coefficient of φ_j'
-    for (int j = 0; j < m; ++j) out[j] += c2 * p2[j] + c1 * p1[j];
+    for (int j = 0; j < m; ++j) acc[j] += c2 * p2[j] + c1 * p1[j];
+  }
+  for (int j = 0; j < m; ++j) out[j] += acc[j];
+}
+
+template <class S>
+void add_curvature_force(const CurvatureQuadrature& cq, int link, const S* d, S* out) {
+  switch (cq.modes()) {
+    case 1: return add_curvature_force_n<1>(cq, link, d, out);
+    case 2: return add_curvature_force_n<2>(cq, link, d, out);
+    case 3: return add_curvature_force_n<3>(cq, link, d, out);
+    case 4: return add_curvature_force_n<4>(cq, link, d, out);
+    default: return add_curvature_force_n<0>(cq, link, d, out);
   }
 }
 

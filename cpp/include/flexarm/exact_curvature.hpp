@@ -56,6 +56,10 @@ class CurvatureQuadrature {
   // out += ∂U_c/∂δ.
   void add_correction_force(const Eigen::Ref<const Eigen::VectorXd>& delta, int link,
                             Eigen::Ref<Eigen::VectorXd> out) const;
+  // The same without allocation, vectorised over the nodes: scratch holds at
+  // least 4 × points() entries.
+  void add_correction_force(const Eigen::Ref<const Eigen::VectorXd>& delta, int link, Eigen::Ref<Eigen::VectorXd> out,
+                            Eigen::Ref<Eigen::VectorXd> scratch) const;
   // out += ∂²U_c/∂δ² (m × m).
   void add_correction_hessian(const Eigen::Ref<const Eigen::VectorXd>& delta, int link,
                               Eigen::Ref<Eigen::MatrixXd> out) const;
@@ -65,6 +69,7 @@ class CurvatureQuadrature {
  private:
   Eigen::VectorXd nodes_, weights_;
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> slope_, curv_;
+  Eigen::MatrixXd slope_cols_, curv_cols_;  // the same, column-major (node-contiguous)
 };
 
 }  // namespace flexarm

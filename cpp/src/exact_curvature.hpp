@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <complex>
+#include <type_traits>
 
 #include "flexarm/exact_curvature.hpp"
 #include "flexarm/link.hpp"
@@ -24,8 +25,10 @@ inline double real_value(const S& x) {
 // out[j] += ∂U_c/∂δ_j for the link's modal coordinates d (m entries). Throws
 // SlopeError when |w'| >= 1 at a node (the real part, for complex and dual).
 // Fixed > 0: the mode count as a compile-time constant (unrolled loops).
-template <int Fixed, class S>
-void add_curvature_force_n(const CurvatureQuadrature& cq, int link, const S* d, S* out) {
+// scale: the rigidity scale of the link (its EI relative to the nominal one).
+// For double, the vectorised CurvatureQuadrature::add_correction_force.
+template <int Fixed, class S, class P>
+void add_curvature_force_n(const CurvatureQuadrature& cq, int link, const S* d, S* out, const P& scale) {
   constexpr int capacity = Fixed > 0 ? Fixed : max_modes_per_link;
   const int m = Fixed > 0 ? Fixed : cq.modes(), Q = cq.points();
   const double* P1 = cq.slopes().data();
@@ -49,17 +52,27 @@ void add_curvature_force_n(const CurvatureQuadrature& cq, int link, const S* d, 
     const S c1 = W[q] * (a * a * b * g * g);  // coefficient of φ_j'
     for (int j = 0; j < m; ++j) acc[j] += c2 * p2[j] + c1 * p1[j];
   }
-  for (int j = 0; j < m; ++j) out[j] += acc[j];
+  for (int j = 0; j < m; ++j) out[j] += scale * acc[j];
 }
 
-template <class S>
-void add_curvature_force(const CurvatureQuadrature& cq, int link, const S* d, S* out) {
+template <class S, class P = double>
+void add_curvature_force(const CurvatureQuadrature& cq, int link, const S* d, S* out, const P& scale = 1.0) {
+  if constexpr (std::is_same_v<S, double> && std::is_same_v<P, double>) {
+    thread_local Eigen::VectorXd scratch, force;
+    const int m = cq.modes();
+    if (scratch.size() < 4 * cq.points()) scratch.resize(4 * cq.points());
+    if (force.size() < m) force.resize(m);
+    force.head(m).setZero();
+    cq.add_correction_force(Eigen::Map<const Eigen::VectorXd>(d, m), link, force.head(m), scratch);
+    for (int j = 0; j < m; ++j) out[j] += scale * force[j];
+    return;
+  }
   switch (cq.modes()) {
-    case 1: return add_curvature_force_n<1>(cq, link, d, out);
-    case 2: return add_curvature_force_n<2>(cq, link, d, out);
-    case 3: return add_curvature_force_n<3>(cq, link, d, out);
-    case 4: return add_curvature_force_n<4>(cq, link, d, out);
-    default: return add_curvature_force_n<0>(cq, link, d, out);
+    case 1: return add_curvature_force_n<1>(cq, link, d, out, scale);
+    case 2: return add_curvature_force_n<2>(cq, link, d, out, scale);
+    case 3: return add_curvature_force_n<3>(cq, link, d, out, scale);
+    case 4: return add_curvature_force_n<4>(cq, link, d, out, scale);
+    default: return add_curvature_force_n<0>(cq, link, d, out, scale);
   }
 }
 

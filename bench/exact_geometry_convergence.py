@@ -48,21 +48,23 @@ def errors(sig, ref):
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="modes 2, 4, 6 only")
+    ap.add_argument("--ref-modes", type=int, default=12, help="modes of the reference runs (default 12)")
     args = ap.parse_args()
     mode_list = (2, 4, 6) if args.quick else (2, 4, 6, 8, 10, 12)
-    refs = {g: run(12, g, 1e-11) for g in ("stiffened", "exact")}
+    R = args.ref_modes
+    refs = {g: run(R, g, 1e-11) for g in ("stiffened", "exact")}
     t = refs["exact"][0]
     late = t >= 1.0
-    print("## The levels against each other (12 modes, rtol 1e-11), % of range")
+    print(f"## The levels against each other ({R} modes, rtol 1e-11), % of range")
     print("| signal | exact − stiffened | exact − linear |")
     print("|---|---|---|")
-    lin = run(12, "linear", 1e-11)[1]
+    lin = run(R, "linear", 1e-11)[1]
     d_s = errors(refs["stiffened"][1], refs["exact"][1])
     d_l = errors(lin, refs["exact"][1])
     for k, name in enumerate(SIGNALS):
         print(f"| {name} | {d_s[k]:.3f} | {d_l[k]:.3f} |")
     for g in ("stiffened", "exact"):
-        print(f"\n## {g}: error against 12 modes (rtol 1e-11), % of range; θ1 drift after 1 s [mrad]")
+        print(f"\n## {g}: error against {R} modes (rtol 1e-11), % of range; θ1 drift after 1 s [mrad]")
         print("| modes | " + " | ".join(SIGNALS) + " | θ1(3 s) − ref [mrad] | θ1 drift 1→3 s [mrad] | wall [s] |")
         print("|---" * (len(SIGNALS) + 4) + "|")
         ref = refs[g][1]

@@ -5,6 +5,7 @@
 // evaluated in double with the arm's own parameters π.
 #include "flexarm/dynamics.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -16,6 +17,45 @@
 namespace flexarm {
 
 namespace unchecked {
+
+// ∂U_c/∂δ of every link into out (zero on the joint rows), exact level.
+void add_curvature_forces(const Arm& arm, const VectorRef& q, Eigen::Ref<Eigen::VectorXd> out) {
+  out.setZero();
+  int Q = 0;
+  for (int i = 0; i < arm.n_links(); ++i) Q = std::max(Q, arm.curvature(i).points());
+  // Per-thread scratch of the vectorised quadrature (no allocation once it fits).
+  thread_local Eigen::VectorXd scratch;
+  if (scratch.size() < 4 * Q) scratch.resize(4 * Q);
+  for (int i = 0; i < arm.n_links(); ++i) {
+    const int m = arm.mode_count(i), k0 = arm.mode_index(i);
+    if (m > 0) arm.curvature(i).add_correction_force(q.segment(k0, m), i, out.segment(k0, m), scratch);
+  }
+}
+
+double curvature_energy(const Arm& arm, const VectorRef& q) {
+  double e = 0.0;
+  for (int i = 0; i < arm.n_links(); ++i) {
+    const int m = arm.mode_count(i);
+    if (m > 0) e += arm.curvature(i).correction_energy(q.segment(arm.mode_index(i), m), i);
+  }
+  return e;
+}
+
+void add_stiffness_force(const Arm& arm, Workspace& ws, const VectorRef& q, Eigen::Ref<Eigen::VectorXd> out) {
+  out += arm.stiffness_diagonal().cwiseProduct(q);
+  if (!arm.exact_geometry()) return;
+  add_curvature_forces(arm, q, ws.curvature_force);
+  out += ws.curvature_force;
+}
+
+void add_tangent_stiffness(const Arm& arm, const VectorRef& q, Eigen::Ref<Eigen::MatrixXd> S) {
+  S.diagonal() += arm.stiffness_diagonal();
+  if (!arm.exact_geometry()) return;
+  for (int i = 0; i < arm.n_links(); ++i) {
+    const int m = arm.mode_count(i), k0 = arm.mode_index(i);
+    if (m > 0) arm.curvature(i).add_correction_hessian(q.segment(k0, m), i, S.block(k0, k0, m, m));
+  }
+}
 
 void mass_matrix(const Arm& arm, Workspace& ws, const VectorRef& q, Eigen::Ref<Eigen::MatrixXd> M) {
   detail::mass_matrix(arm, arm.parameters(), ws.pass, q.data(), M);
@@ -53,6 +93,7 @@ Energy energy(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef
   ws.tmp.noalias() = ws.mass * qd;
   e.kinetic = 0.5 * qd.dot(ws.tmp);
   double elastic = 0.5 * q.dot(arm.stiffness_diagonal().cwiseProduct(q));
+  if (arm.exact_geometry()) elastic += curvature_energy(arm, q);
   // Gravity: U_g = −gᵀ(Σ ∫ρ p + Σ_{i≥1} m_h r_i + m_p p_n(l_n)); frames from mass_matrix's pass.
   const auto& tip = ws.pass.tip.r;
   Eigen::Vector2d first = par.payload_mass() * Eigen::Vector2d(tip.x, tip.y);
@@ -109,6 +150,21 @@ void inverse_dynamics(const Arm& arm, Workspace& ws, const VectorRef& q, const V
   unchecked::inertial_forces(arm, ws, q, qd, qdd, true, force);
   detail::stiffness_damping_forces(arm, arm.parameters(), q.data(), qd.data(), ws.rhs.data());
   force += ws.rhs;
+}
+
+Eigen::VectorXd stiffness_force(const Arm& arm, const VectorRef& q) {
+  require_vector("q", q, arm.dof());
+  Workspace ws(arm);
+  Eigen::VectorXd f = Eigen::VectorXd::Zero(arm.dof());
+  unchecked::add_stiffness_force(arm, ws, q, f);
+  return f;
+}
+
+Eigen::MatrixXd tangent_stiffness(const Arm& arm, const VectorRef& q) {
+  require_vector("q", q, arm.dof());
+  Eigen::MatrixXd K = Eigen::MatrixXd::Zero(arm.dof(), arm.dof());
+  unchecked::add_tangent_stiffness(arm, q, K);
+  return K;
 }
 
 void forward_dynamics(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd,

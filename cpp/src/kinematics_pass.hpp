@@ -33,7 +33,7 @@ template <int Fixed, class S, class P>
 void position_kinematics_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>& res, const S* q) {
   res.resize(arm);
   const int n = arm.n_links();
-  const bool stiffening = arm.geometric_stiffening();
+  const bool stiffening = arm.geometric_stiffening(), exact = arm.exact_geometry();
   S alpha = S(0.0);
   V2<S> r{S(0.0), S(0.0)};
   S* g = res.buffer.data();  // H(l)δ of the current link
@@ -64,15 +64,23 @@ void position_kinematics_n(const Arm& arm, const ArmParameters<P>& par, PassResu
     const V2<S> r_next = r + rotate(st.c, st.s, V2<S>{lm.length() - st.sl, st.wl});
     const V2<S> tangent{st.c, st.s}, normal{-st.s, st.c};
     // δ_ij moves everything beyond joint i+1 by R_i [−(H(l)δ)_j, φ_j(l)] and
-    // turns it by φ_j'(l) about r_{i+1}.
+    // turns it by φ_j'(l) ∂ψ/∂w'(l) about r_{i+1}: the tip turns by ψ = w'(l),
+    // or at the exact level by ψ = asin(w'(l)) (docs/theory.md §19).
+    const S ts = dot(lm.tip_slope(), d, m);
+    S turn = S(1.0);
+    if (exact && m > 0) {
+      const double sv = real_value(ts);
+      if (!(std::abs(sv) < 1.0)) throw SlopeError(i, sv, lm.length());
+      turn = 1.0 / sqrt(1.0 - ts * ts);
+    }
     for (int j = 0; j < m; ++j) {
       const int k = k0 + j;
-      res.omega[k] = S(lm.tip_slope()[j]);
+      res.omega[k] = lm.tip_slope()[j] * turn;
       res.translation[k] = S(lm.tip_value()[j]) * normal;
       if (stiff) res.translation[k] = res.translation[k] + (-g[j]) * tangent;
       res.center[k] = r_next;
     }
-    alpha += dot(lm.tip_slope(), d, m);
+    alpha += (exact && m > 0) ? asin(ts) : ts;
     r = r_next;
   }
   res.tip.r = r;

@@ -9,6 +9,7 @@
 // modal integrals c_j = ∫ρφ_j, d_j = ∫ρxφ_j, Mφ = ∫ρφφᵀ.
 #pragma once
 
+#include "exact_curvature.hpp"
 #include "kinematics_pass.hpp"
 
 namespace flexarm::detail {
@@ -153,7 +154,8 @@ void mass_matrix(const Arm& arm, const ArmParameters<P>& par, PassResult<S>& res
 
 // K q + D q̇ (docs/theory.md §4) into out: b_i θ̇_i on the joints,
 // s_EI,i ω_ij² δ_ij + c_ij δ̇_ij on the modes (K from the nominal ω² times the
-// rigidity scale: the basis is fixed).
+// rigidity scale: the basis is fixed). At the exact level the stiffness force
+// gains the exact-curvature force s_EI,i ∂U_c/∂δ (docs/theory.md §19).
 template <class S, class P>
 void stiffness_damping_forces(const Arm& arm, const ArmParameters<P>& par, const S* q, const S* qd, S* out) {
   for (int i = 0; i < arm.n_links(); ++i) {
@@ -164,6 +166,8 @@ void stiffness_damping_forces(const Arm& arm, const ArmParameters<P>& par, const
       const double w = lm.omega()[j];
       out[k] = (se * (w * w)) * q[k] + par.modal_damping(i, j) * qd[k];
     }
+    if (arm.exact_geometry() && lm.count() > 0)
+      add_curvature_force(arm.curvature(i), i, q + arm.mode_index(i), out + arm.mode_index(i), se);
   }
 }
 

@@ -10,6 +10,7 @@ Workspace::Workspace(const Arm& arm)
       pass_out(Eigen::VectorXd::Zero(arm.dof())) {
   for (int i = 0; i < arm.n_links(); ++i) mode_counts.push_back(arm.mode_count(i));
   pass.resize(arm);
+  curvature_force.setZero(arm.dof());
 }
 
 bool Workspace::fits(const Arm& arm) const {

@@ -52,17 +52,26 @@ from .cli_support import (  # noqa: F401  (save_trajectory, write_figures, run_s
 
 @click.group(name="flexarm", cls=_Cli, context_settings={"help_option_names": ["-h", "--help"]})
 @click.option("-q", "--quiet", is_flag=True, help="No progress bars or notes, for every command.")
+@click.option("--geometry", type=click.Choice(["linear", "stiffened", "exact"]), default=None,
+              help="Override the model file's geometry for every command: linear (the classical assumed-mode "
+                   "model), stiffened (geometric stiffening, docs/theory.md §8) or exact (exact tip rotation "
+                   "and curvature, docs/theory.md §19).")
 @click.option("--geometric-stiffening/--linear", "stiffening", default=None,
-              help="Override the model file's geometric_stiffening for every command: --linear gives the "
-                   "classical linear assumed-mode model (docs/theory.md §8).")
+              help="The earlier spelling of --geometry stiffened / --geometry linear.")
 @click.version_option(version=__version__, prog_name="flexarm", message="%(prog)s %(version)s")
 @click.pass_context
-def cli(ctx, quiet, stiffening):
+def cli(ctx, quiet, geometry, stiffening):
     """Dynamics of planar robot arms with flexible links.
 
     MODEL is a TOML model file or a preset name (see `flexarm presets`).
     """
-    ctx.obj = {"quiet": quiet, "geometric_stiffening": stiffening}
+    if stiffening is not None:
+        spelled = "stiffened" if stiffening else "linear"
+        if geometry is not None and geometry != spelled:
+            raise click.UsageError(f"--{'geometric-stiffening' if stiffening else 'linear'} contradicts "
+                                   f"--geometry {geometry}: give only --geometry")
+        geometry = spelled
+    ctx.obj = {"quiet": quiet, "geometry": geometry}
 
 
 @cli.command()

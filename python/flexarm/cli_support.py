@@ -168,22 +168,24 @@ def _format_option(fn):
 
 
 def _load(model: str):
-    """The model file or preset, with the group's --geometric-stiffening/--linear applied."""
+    """The model file or preset, with the group's --geometry (or --geometric-stiffening/--linear) applied."""
     from .model_file import load_model, model_from_dict
 
     m = load_model(model)
     root = click.get_current_context().find_root()
-    override = (root.obj or {}).get("geometric_stiffening")
-    if override is not None and override != m.arm.geometric_stiffening:
+    override = (root.obj or {}).get("geometry")
+    if override is not None and override != m.arm.geometry:
         data = m.to_dict()
-        data["geometric_stiffening"] = bool(override)
+        data.pop("geometric_stiffening", None)
+        data["geometry"] = override
         m = model_from_dict(data, source=str(m.source), name=m.name)
     return m
 
 
 def _model_kind(arm) -> str:
-    """How the summaries name the model (docs/theory.md §8)."""
-    return "geometric stiffening" if arm.geometric_stiffening else "linear model (no geometric stiffening)"
+    """How the summaries name the model (docs/theory.md §8, §19)."""
+    return {"linear": "linear model (no geometric stiffening)", "stiffened": "geometric stiffening",
+            "exact": "exact geometry (geometric stiffening, exact tip rotation and curvature)"}[arm.geometry]
 
 
 def _echo_table(table, fmt: str, title: str | None = None, quiet: bool = False) -> None:

@@ -29,6 +29,8 @@ class Workspace {
 
   Eigen::MatrixXd mass;
   Eigen::VectorXd bias, rhs, tmp, pass_out;
+  // The exact-curvature force (docs/theory.md §19), N entries.
+  Eigen::VectorXd curvature_force;
 };
 
 }  // namespace flexarm

@@ -1,0 +1,190 @@
+// Exact curvature (docs/theory.md §19); see exact_curvature.hpp.
+#include "flexarm/exact_curvature.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <sstream>
+
+#include "exact_curvature.hpp"
+
+namespace flexarm {
+namespace {
+
+constexpr double pi = 3.14159265358979323846;
+
+// Gauss–Legendre nodes and weights on [−1, 1] by Newton on P_n.
+struct Rule {
+  std::array<double, kCurvaturePointsPerPanel> x{}, w{};
+  Rule() {
+    constexpr int n = kCurvaturePointsPerPanel;
+    for (int i = 0; i < (n + 1) / 2; ++i) {
+      double z = std::cos(pi * (i + 0.75) / (n + 0.5)), pp = 1.0;
+      for (int it = 0; it < 100; ++it) {
+        double p1 = 1.0, p2 = 0.0;
+        for (int j = 1; j <= n; ++j) {
+          const double p3 = p2;
+          p2 = p1;
+          p1 = ((2.0 * j - 1.0) * z * p2 - (j - 1.0) * p3) / j;
+        }
+        pp = n * (z * p1 - p2) / (z * z - 1.0);
+        const double z1 = z;
+        z = z1 - p1 / pp;
+        if (std::abs(z - z1) < 1e-16) break;
+      }
+      x[i] = -z;
+      x[n - 1 - i] = z;
+      w[i] = w[n - 1 - i] = 2.0 / ((1.0 - z * z) * pp * pp);
+    }
+  }
+};
+
+const Rule& rule() {
+  static const Rule r;
+  return r;
+}
+
+}  // namespace
+
+namespace {
+std::string slope_message(int link, double slope, double x) {
+  std::ostringstream s;
+  s.precision(6);
+  s << "link " << link << ": the slope w'(x) = " << slope << " at x = " << x
+    << " m reaches |w'| >= 1, where the exact geometry (geometry = 'exact') is undefined; the state is "
+       "outside the model (too large a deflection): check the initial state or the loads, or use a smaller dt";
+  return s.str();
+}
+}  // namespace
+
+SlopeError::SlopeError(int link, double slope, double x)
+    : std::domain_error(slope_message(link, slope, x)), link_(link), slope_(slope), x_(x) {}
+
+CurvatureQuadrature::CurvatureQuadrature(const LinkModes& lm) {
+  const int m = lm.count();
+  const Rule& g = rule();
+  const double l = lm.length();
+  const double lambda_max = m > 0 ? lm.lambda()[m - 1] : 1.0;
+  const int panels = std::max(2, static_cast<int>(std::ceil(lambda_max / 2.0)));
+  const int n = kCurvaturePointsPerPanel, Q = m > 0 ? panels * n : 0;
+  nodes_.resize(Q);
+  weights_.resize(Q);
+  slope_.resize(Q, m);
+  curv_.resize(Q, m);
+  const double h = l / panels;
+  Eigen::VectorXd v(m);
+  for (int p = 0; p < panels && m > 0; ++p)
+    for (int i = 0; i < n; ++i) {
+      const int q = p * n + i;
+      nodes_[q] = h * (p + 0.5 * (g.x[i] + 1.0));
+      weights_[q] = lm.flexural_rigidity() * 0.5 * h * g.w[i];
+      lm.shapes_at(nodes_[q], 1, v);
+      slope_.row(q) = v.transpose();
+      lm.shapes_at(nodes_[q], 2, v);
+      curv_.row(q) = v.transpose();
+    }
+  slope_cols_ = slope_;
+  curv_cols_ = curv_;
+}
+
+namespace {
+// The node loop of the vectorised force for m = Fixed modes (column-major
+// tables P1, P2 of Q rows): b, then the two coefficients per node in one
+// loop the compiler vectorises, the reductions over the nodes after it.
+template <int Fixed>
+void curvature_force_fixed(const double* P1, const double* P2, const double* W, int Q, const double* d, double* b,
+                           double* c1, double* c2, double* out) {
+  for (int q = 0; q < Q; ++q) {
+    double bq = 0.0, aq = 0.0;
+    for (int j = 0; j < Fixed; ++j) {
+      bq += P1[j * Q + q] * d[j];
+      aq += P2[j * Q + q] * d[j];
+    }
+    const double bb = bq * bq, g = 1.0 / (1.0 - bb);
+    b[q] = bq;
+    c2[q] = W[q] * aq * bb * g;       // W a (g − 1)
+    c1[q] = W[q] * aq * aq * bq * g * g;  // W a² b g²
+  }
+  for (int j = 0; j < Fixed; ++j) {
+    double v = 0.0;
+    for (int q = 0; q < Q; ++q) v += c2[q] * P2[j * Q + q] + c1[q] * P1[j * Q + q];
+    out[j] += v;
+  }
+}
+}  // namespace
+
+void CurvatureQuadrature::add_correction_force(const Eigen::Ref<const Eigen::VectorXd>& delta, int link,
+                                               Eigen::Ref<Eigen::VectorXd> out,
+                                               Eigen::Ref<Eigen::VectorXd> scratch) const {
+  const int Q = points(), m = modes();
+  if (Q == 0) return;
+  auto b = scratch.segment(0, Q), a = scratch.segment(Q, Q), c1 = scratch.segment(2 * Q, Q),
+       c2 = scratch.segment(3 * Q, Q);
+  if (m <= 4) {
+    // Compute first, check after: the out-of-range slopes are refused below,
+    // before out is used (out is only added to once the check passed).
+    Eigen::Vector4d force = Eigen::Vector4d::Zero();
+    const double *P1 = slope_cols_.data(), *P2 = curv_cols_.data(), *W = weights_.data();
+    switch (m) {
+      case 1: curvature_force_fixed<1>(P1, P2, W, Q, delta.data(), b.data(), c1.data(), c2.data(), force.data()); break;
+      case 2: curvature_force_fixed<2>(P1, P2, W, Q, delta.data(), b.data(), c1.data(), c2.data(), force.data()); break;
+      case 3: curvature_force_fixed<3>(P1, P2, W, Q, delta.data(), b.data(), c1.data(), c2.data(), force.data()); break;
+      default: curvature_force_fixed<4>(P1, P2, W, Q, delta.data(), b.data(), c1.data(), c2.data(), force.data());
+    }
+    Eigen::Index worst = 0;
+    if (!(b.cwiseAbs().maxCoeff(&worst) < 1.0)) throw SlopeError(link, b[worst], nodes_[worst]);
+    out += force.head(m);
+    return;
+  }
+  b.noalias() = slope_cols_ * delta;
+  a.noalias() = curv_cols_ * delta;
+  Eigen::Index worst = 0;
+  if (!(b.cwiseAbs().maxCoeff(&worst) < 1.0)) throw SlopeError(link, b[worst], nodes_[worst]);
+  // g = 1/(1 − b²): c2 = W a (g − 1) = W a b² g, c1 = W a² b g².
+  c1.array() = 1.0 / (1.0 - b.array().square());
+  c2.array() = weights_.array() * a.array() * b.array().square() * c1.array();
+  c1.array() = weights_.array() * a.array().square() * b.array() * c1.array().square();  // coefficient-wise: no aliasing
+  out.noalias() += curv_cols_.transpose() * c2;
+  out.noalias() += slope_cols_.transpose() * c1;
+}
+
+double CurvatureQuadrature::max_abs_slope(const Eigen::Ref<const Eigen::VectorXd>& delta) const {
+  if (points() == 0) return 0.0;
+  return (slope_ * delta).cwiseAbs().maxCoeff();
+}
+
+double CurvatureQuadrature::correction_energy(const Eigen::Ref<const Eigen::VectorXd>& delta, int link) const {
+  double e = 0.0;
+  for (int q = 0; q < points(); ++q) {
+    const double b = slope_.row(q).dot(delta), a = curv_.row(q).dot(delta);
+    if (!(std::abs(b) < 1.0)) throw SlopeError(link, b, nodes_[q]);
+    e += 0.5 * weights_[q] * a * a * b * b / (1.0 - b * b);
+  }
+  return e;
+}
+
+void CurvatureQuadrature::add_correction_force(const Eigen::Ref<const Eigen::VectorXd>& delta, int link,
+                                               Eigen::Ref<Eigen::VectorXd> out) const {
+  detail::add_curvature_force(*this, link, delta.data(), out.data());
+}
+
+// ∂²U_c/∂δ² = Σ W [(g − 1) φ''φ''ᵀ + 2ab g² (φ''φ'ᵀ + φ'φ''ᵀ) + a² (g² + 4b²g³) φ'φ'ᵀ].
+void CurvatureQuadrature::add_correction_hessian(const Eigen::Ref<const Eigen::VectorXd>& delta, int link,
+                                                 Eigen::Ref<Eigen::MatrixXd> out) const {
+  const int m = modes();
+  for (int q = 0; q < points(); ++q) {
+    const double b = slope_.row(q).dot(delta), a = curv_.row(q).dot(delta);
+    if (!(std::abs(b) < 1.0)) throw SlopeError(link, b, nodes_[q]);
+    const double gg = 1.0 / (1.0 - b * b), w = weights_[q];
+    const double c22 = w * (gg - 1.0), c12 = w * 2.0 * a * b * gg * gg, c11 = w * a * a * (gg * gg + 4.0 * b * b * gg * gg * gg);
+    for (int j = 0; j < m; ++j) {
+      const double p1j = slope_(q, j), p2j = curv_(q, j);
+      for (int k = 0; k < m; ++k) {
+        const double p1k = slope_(q, k), p2k = curv_(q, k);
+        out(j, k) += c22 * p2j * p2k + c12 * (p2j * p1k + p1j * p2k) + c11 * p1j * p1k;
+      }
+    }
+  }
+}
+
+}  // namespace flexarm

@@ -1,0 +1,151 @@
+"""Replay of the recorded model on casadi.SX and the named parameters.
+
+The C++ core records its templated equations once on an operation tape
+(``flexarm._core._record_tape``: op codes, operands, constants, the input and
+output nodes); :func:`replay` turns that straight-line program into an SX
+expression in one loop. See docs/casadi.md.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from .. import _core
+
+# Op codes of the tape (cpp/src/tape.hpp).
+_INPUT, _CONSTANT, _ADD, _SUB, _MUL, _DIV, _NEG, _SIN, _COS, _SQRT, _ASIN = range(11)
+_UNARY = {_NEG: lambda a: -a, _SIN: ca.sin, _COS: ca.cos, _SQRT: ca.sqrt, _ASIN: ca.asin}
+
+
+def record(arm, what: str, with_parameters: bool = False, link: int = 0, x: float = 0.0) -> dict:
+    """The tape of `what` for `arm` (numpy arrays)."""
+    return _core._record_tape(arm, what, with_parameters, link, x)
+
+
+def replay(tape: dict, inputs) -> list:
+    """The tape's outputs as SX scalars, given one SX scalar (or float) per tape input."""
+    ops = tape["op"].tolist()
+    a0 = tape["arg0"].tolist()
+    a1 = tape["arg1"].tolist()
+    values = tape["value"].tolist()
+    if len(inputs) != len(tape["inputs"]):
+        raise ValueError(f"the tape takes {len(tape['inputs'])} inputs, got {len(inputs)}")
+    v: list = [None] * len(ops)
+    for i, op in enumerate(ops):
+        if op == _MUL:
+            v[i] = v[a0[i]] * v[a1[i]]
+        elif op == _ADD:
+            v[i] = v[a0[i]] + v[a1[i]]
+        elif op == _SUB:
+            v[i] = v[a0[i]] - v[a1[i]]
+        elif op == _CONSTANT:
+            v[i] = values[i]
+        elif op == _DIV:
+            v[i] = v[a0[i]] / v[a1[i]]
+        elif op == _INPUT:
+            v[i] = inputs[a0[i]]
+        else:
+            v[i] = _UNARY[op](v[a0[i]])
+    return [v[o] for o in tape["outputs"].tolist()]
+
+
+def column(values) -> ca.SX:
+    """A column SX from a list of SX scalars and floats."""
+    return ca.vertcat(*[ca.SX(e) for e in values]) if values else ca.SX(0, 1)
+
+
+def scalars(sym: ca.SX) -> list:
+    """The entries of an SX column as a list of SX scalars."""
+    return [sym[k] for k in range(sym.numel())]
+
+
+# ---------------------------------------------------------------------------
+# Named physical parameters (docs/casadi.md "Symbolic parameters").
+# ---------------------------------------------------------------------------
+
+# Physical parameters of the fixed-basis model that enter inside the pass;
+# they are not yet inputs of the recorded pass.
+_INSIDE_THE_PASS = ("payload.mass", "payload.inertia", "hub{i}.mass", "hub{i}.inertia", "link{i}.rho")
+
+
+def parameter_slots(arm) -> dict[str, tuple[int, float]]:
+    """Every parameter name → (slot in the tape's parameter block, nominal value).
+
+    The block is gravity (x, y), hub friction b_i, the modal damping
+    coefficients c_ij = 2 ζ_ij ω_ij, and a scale factor s_i of each link's
+    bending stiffness EI (nominal 1).
+    """
+    n, N = arm.n_links, arm.dof
+    g = arm.gravity
+    d = np.diag(arm.damping_matrix())
+    slots: dict[str, tuple[int, float]] = {"gravity_x": (0, float(g[0])), "gravity_y": (1, float(g[1]))}
+    for i in range(n):
+        slots[f"hub{i}.friction"] = (2 + i, float(arm.hubs[i].friction))
+    for i in range(n):
+        for j in range(arm.mode_count(i)):
+            a = arm.mode_index(i) + j
+            slots[f"link{i}.damping{j}"] = (2 + n + (a - n), float(d[a]))
+    for i in range(n):
+        slots[f"link{i}.EI"] = (2 + N + i, 1.0)
+    return slots
+
+
+def block_size(arm) -> int:
+    return 2 + arm.dof + arm.n_links
+
+
+def expand_names(arm, params) -> list[str]:
+    """The parameter names in order ('gravity' stands for gravity_x, gravity_y)."""
+    if isinstance(params, str) or not hasattr(params, "__iter__"):
+        raise ValueError(f"params = {params!r} is invalid: expected a list of parameter names, e.g. ['gravity_y']")
+    slots = parameter_slots(arm)
+    names: list[str] = []
+    unknown: list[str] = []
+    for name in params:
+        if not isinstance(name, str):
+            raise ValueError(f"params entry {name!r} is invalid: expected a parameter name (str)")
+        expanded = ["gravity_x", "gravity_y"] if name == "gravity" else [name]
+        for e in expanded:
+            if e not in slots:
+                unknown.append(e)
+            elif e in names:
+                raise ValueError(f"params names {e!r} twice: give each parameter once")
+            else:
+                names.append(e)
+    if unknown:
+        inside = [u for u in unknown if _inside_pass(u)]
+        hint = (
+            f" ({', '.join(repr(u) for u in inside)} enter inside the dynamics pass and are not yet symbolic)"
+            if inside
+            else ""
+        )
+        raise ValueError(
+            f"params: unknown parameter name(s) {', '.join(repr(u) for u in unknown)}{hint}; "
+            f"known for this arm: {', '.join(['gravity'] + list(slots))}"
+        )
+    return names
+
+
+def _inside_pass(name: str) -> bool:
+    import re
+
+    patterns = [re.escape(p).replace(r"\{i\}", r"\d+") for p in _INSIDE_THE_PASS]
+    return any(re.fullmatch(p, name) for p in patterns)
+
+
+def parameter_block(arm, names: list[str], p: ca.SX) -> list:
+    """The tape's parameter inputs: p's entries in the named slots, nominal values elsewhere."""
+    slots = parameter_slots(arm)
+    block: list = [0.0] * block_size(arm)
+    for _, (slot, nominal) in slots.items():
+        block[slot] = nominal
+    for k, name in enumerate(names):
+        block[slots[name][0]] = p[k]
+    return block
+
+
+def nominal(arm, names: list[str]) -> np.ndarray:
+    """The nominal value of each named parameter (the arm's own)."""
+    slots = parameter_slots(arm)
+    return np.array([slots[n][1] for n in names], dtype=float)

@@ -6,7 +6,8 @@ bench/bench_arms.hpp) this script measures in one run:
 - graph sizes: tape nodes, n_instructions of f(x, u) and of its Jacobian
   ∂ẋ/∂(x, u), and the size of the C source Function.generate writes for both;
 - native time per evaluation: the generated C compiled with the system C
-  compiler (-O3) and timed in a C loop, against flexarm-bench's
+  compiler (-O3) and timed in a C loop (median CPU time of 7 repeats),
+  against flexarm-bench's (median CPU time of 5 repetitions)
   forward_dynamics and forward_dynamics_derivatives for the same arm
   (Google Benchmark, same machine, same run; needs the bench build, see
   bench/README.md);
@@ -41,7 +42,7 @@ HARNESS = r"""
 #include <stdlib.h>
 #include <time.h>
 #include <math.h>
-static double now(void) { struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec + 1e-9 * t.tv_nsec; }
+static double now(void) { struct timespec t; clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t); return t.tv_sec + 1e-9 * t.tv_nsec; }
 #define TIME(NAME, NIN)                                                                         \
   {                                                                                            \
     casadi_int sz_arg, sz_res, sz_iw, sz_w;                                                    \
@@ -52,14 +53,15 @@ static double now(void) { struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t);
     casadi_real* w = malloc(sizeof(casadi_real) * (sz_w + 1));                                 \
     static casadi_real out[4096];                                                              \
     arg[0] = x; arg[1] = u; res[0] = out;                                                      \
-    double best = 1e300;                                                                       \
+    double t[7];                                                                               \
     for (int r = 0; r < 7; ++r) {                                                              \
       double t0 = now();                                                                       \
       for (long k = 0; k < reps; ++k) { x[0] += 1e-12; NAME(arg, res, iw, w, 0); }             \
-      double dt = (now() - t0) / reps;                                                         \
-      if (dt < best) best = dt;                                                                \
+      t[r] = (now() - t0) / reps;                                                              \
     }                                                                                          \
-    printf("%s %.6e %.17g\n", #NAME, best, out[NIN]);                                          \
+    for (int i = 1; i < 7; ++i)                                                                \
+      for (int j = i; j > 0 && t[j] < t[j - 1]; --j) { double s = t[j]; t[j] = t[j - 1]; t[j - 1] = s; } \
+    printf("%s %.6e %.17g\n", #NAME, t[3], out[NIN]);                                          \
   }
 int main(int argc, char** argv) {
   long reps = atol(argv[1]);
@@ -86,7 +88,7 @@ def per_call(fn, number: int) -> float:
 
 
 def flexarm_native(bench: Path, n: int, m: int, stiff: bool) -> dict[str, float]:
-    """flexarm-bench's median real time [s] of forward_dynamics(_derivatives) for the arm."""
+    """flexarm-bench's median CPU time [s] of forward_dynamics(_derivatives) for the arm."""
     name = f"links:{n}/modes:{m}/stiff:{int(stiff)}"
     out = subprocess.run(
         [str(bench), f"--benchmark_filter=^forward_dynamics(_derivatives)?/{name}$", "--benchmark_format=json",
@@ -96,7 +98,7 @@ def flexarm_native(bench: Path, n: int, m: int, stiff: bool) -> dict[str, float]
     for b in json.loads(out)["benchmarks"]:
         if b.get("aggregate_name") == "median":
             scale = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3}[b["time_unit"]]
-            res[b["run_name"].split("/")[0]] = b["real_time"] * scale
+            res[b["run_name"].split("/")[0]] = b["cpu_time"] * scale
     return res
 
 

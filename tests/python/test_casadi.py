@@ -183,7 +183,7 @@ def rebuilt(arm, gravity=None, friction=None, zeta=None, ei_scale=None):
 def test_parameter_jacobian(functions):
     arm = make_arm((2, 0, 3), True)
     N, n = arm.dof, arm.n_links
-    names = ["gravity", "hub1.friction", "link0.damping1", "link2.damping0", "link0.EI", "link2.EI"]
+    names = ["gravity", "hubs[1].friction", "links[0].modal_damping[1]", "links[2].modal_damping[0]", "links[0].rigidity_scale", "links[2].rigidity_scale"]
     f = fc.dynamics(arm, params=names)
     p0 = fc.nominal_parameters(arm, names)
     assert len(p0) == 7 and p0[1] == -9.81 and p0[-1] == 1.0
@@ -241,7 +241,7 @@ def test_parameter_jacobian(functions):
 def test_parameters_in_every_function():
     arm = make_arm((2, 1), False)
     N = arm.dof
-    names = ["gravity_y", "hub0.friction"]
+    names = ["gravity_y", "hubs[0].friction"]
     p0 = fc.nominal_parameters(arm, names)
     q, qd, tau = random_state(arm, np.random.default_rng(2))
     qdd = np.linspace(-1, 1, N)
@@ -281,12 +281,14 @@ def test_bad_input():
     arm = make_arm((2,), True)
     with pytest.raises(ValueError, match="arm"):
         fc.dynamics("not an arm")
-    with pytest.raises(ValueError, match="'payload.mss'"):
+    with pytest.raises(ValueError, match=r"'payload.mss'"):
         fc.dynamics(arm, params=["gravity", "payload.mss"])
-    with pytest.raises(ValueError, match="'hub3.friction'"):
-        fc.energy(arm, params=["hub3.friction"])
+    with pytest.raises(ValueError, match=r"'hubs\[3\].friction'"):
+        fc.energy(arm, params=["hubs[3].friction"])
     with pytest.raises(ValueError, match="params"):
         fc.dynamics(arm, params="gravity")
+    with pytest.raises(ValueError, match="params"):
+        fc.dynamics(arm, params=["gravity_x", "gravity"])  # gravity_x twice
     for dt in (0.0, -1e-3, float("nan"), "0.1"):
         with pytest.raises(ValueError, match="dt"):
             fc.rk4_step(arm, dt)

@@ -66,7 +66,7 @@ def scalars(sym: ca.SX) -> list:
 
 # Physical parameters of the fixed-basis model that enter inside the pass;
 # they are not yet inputs of the recorded pass.
-_INSIDE_THE_PASS = ("payload.mass", "payload.inertia", "hub{i}.mass", "hub{i}.inertia", "link{i}.rho")
+_INSIDE_THE_PASS = ("payload.mass", "payload.inertia", "hubs[{i}].mass", "hubs[{i}].inertia", "links[{i}].density_scale")
 
 
 def parameter_slots(arm) -> dict[str, tuple[int, float]]:
@@ -81,13 +81,13 @@ def parameter_slots(arm) -> dict[str, tuple[int, float]]:
     d = np.diag(arm.damping_matrix())
     slots: dict[str, tuple[int, float]] = {"gravity_x": (0, float(g[0])), "gravity_y": (1, float(g[1]))}
     for i in range(n):
-        slots[f"hub{i}.friction"] = (2 + i, float(arm.hubs[i].friction))
+        slots[f"hubs[{i}].friction"] = (2 + i, float(arm.hubs[i].friction))
     for i in range(n):
         for j in range(arm.mode_count(i)):
             a = arm.mode_index(i) + j
-            slots[f"link{i}.damping{j}"] = (2 + n + (a - n), float(d[a]))
+            slots[f"links[{i}].modal_damping[{j}]"] = (2 + n + (a - n), float(d[a]))
     for i in range(n):
-        slots[f"link{i}.EI"] = (2 + N + i, 1.0)
+        slots[f"links[{i}].rigidity_scale"] = (2 + N + i, 1.0)
     return slots
 
 

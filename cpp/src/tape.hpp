@@ -63,6 +63,8 @@ class Tape {
   }
   // Keeps only the nodes the outputs need, renumbered in order.
   void prune();
+  // The outputs for the given inputs, evaluated in double (for tests).
+  std::vector<double> evaluate(const std::vector<double>& in) const;
 
  private:
   std::int32_t push(TapeOp o, std::int32_t a, std::int32_t b, double v) {
@@ -206,6 +208,30 @@ inline void Tape::prune() {
   for (auto& o : outputs) o = new_id[o];
   constants_.clear();
   for (auto& m : memo_) m.clear();
+}
+
+inline std::vector<double> Tape::evaluate(const std::vector<double>& in) const {
+  if (in.size() != inputs.size()) throw std::invalid_argument("Tape::evaluate: wrong number of inputs");
+  std::vector<double> v(op.size());
+  for (std::size_t k = 0; k < op.size(); ++k) {
+    const double a = arg0[k] >= 0 && op[k] > 1 ? v[arg0[k]] : 0.0, b = arg1[k] >= 0 ? v[arg1[k]] : 0.0;
+    switch (static_cast<TapeOp>(op[k])) {
+      case TapeOp::input: v[k] = in[arg0[k]]; break;
+      case TapeOp::constant: v[k] = value[k]; break;
+      case TapeOp::add: v[k] = a + b; break;
+      case TapeOp::sub: v[k] = a - b; break;
+      case TapeOp::mul: v[k] = a * b; break;
+      case TapeOp::div: v[k] = a / b; break;
+      case TapeOp::neg: v[k] = -a; break;
+      case TapeOp::sin: v[k] = std::sin(a); break;
+      case TapeOp::cos: v[k] = std::cos(a); break;
+      case TapeOp::sqrt: v[k] = std::sqrt(a); break;
+      case TapeOp::asin: v[k] = std::asin(a); break;
+    }
+  }
+  std::vector<double> out(outputs.size());
+  for (std::size_t k = 0; k < outputs.size(); ++k) out[k] = v[outputs[k]];
+  return out;
 }
 
 }  // namespace flexarm::detail

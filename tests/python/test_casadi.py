@@ -320,3 +320,16 @@ def test_the_first_example_of_the_docs_runs():
     text = (ROOT / "docs" / "casadi.md").read_text()
     block = text.split("```python\n", 1)[1].split("```", 1)[0]
     exec(compile(block, "docs/casadi.md", "exec"), {})
+
+
+def test_the_acados_recipe_builds_its_expressions():
+    """acados is not on PyPI: the recipe runs with a stand-in AcadosModel (a plain record)."""
+    text = (ROOT / "docs" / "casadi.md").read_text()
+    recipe = text.split("## acados", 1)[1].split("```\n", 1)[1].split("```", 1)[0]
+    recipe = recipe.replace("from acados_template import AcadosModel", "class AcadosModel:\n    pass")
+    scope = {"arm": make_arm((2, 2), True)}
+    exec(compile(recipe, "docs/casadi.md (acados)", "exec"), scope)
+    model = scope["model"]
+    for expr in (model.f_expl_expr, model.f_impl_expr):
+        assert isinstance(expr, ca.SX) and expr.shape == (12, 1)
+    assert {str(v) for v in ca.symvar(model.f_expl_expr)} >= {str(v) for v in ca.symvar(model.p)}

@@ -178,6 +178,11 @@ inline Rec cos(const Rec& a) { return a.is_constant() ? Rec(std::cos(a.c)) : mak
 inline Rec sqrt(const Rec& a) { return a.is_constant() ? Rec(std::sqrt(a.c)) : make_node(TapeOp::sqrt, a); }
 inline Rec asin(const Rec& a) { return a.is_constant() ? Rec(std::asin(a.c)) : make_node(TapeOp::asin, a); }
 
+// A recorded value has no number at recording time: checks on a value that
+// the double code makes (e.g. a slope below 1 before a square root) are not
+// part of the recorded function, so they see 0.
+inline double real_value(const Rec&) { return 0.0; }
+
 inline void Tape::prune() {
   const std::size_t n = op.size();
   std::vector<char> keep(n, 0);

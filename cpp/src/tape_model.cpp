@@ -101,10 +101,17 @@ struct Pass {
     }
     return M;
   }
+  // The elastic force K q, added to f (a geometric level with a nonlinear
+  // bending energy adds its correction force here, recorded the same way).
+  void add_elastic_force(const Vec& q, Vec& f) const {
+    for (int j = 0; j < arm.dof(); ++j) f[j] += edge.k[j] * q[j];
+  }
   // Inverse dynamics M q̈ + h + K q + D q̇ + G.
   Vec generalized_force(const Vec& q, const Vec& qd, const Vec& qdd) {
     Vec f = run(q, qd, qdd, true);
-    for (int j = 0; j < arm.dof(); ++j) f[j] = f[j] + (edge.k[j] * q[j] + edge.d[j] * qd[j]);
+    Vec e(arm.dof(), Rec(0.0));
+    add_elastic_force(q, e);
+    for (int j = 0; j < arm.dof(); ++j) f[j] = f[j] + (e[j] + edge.d[j] * qd[j]);
     return f;
   }
 };
@@ -144,8 +151,10 @@ Vec forward_dynamics(Pass& pass, const Vec& q, const Vec& qd, const Vec& tau) {
   std::vector<Vec> M = pass.mass_matrix(q);
   const Vec zero(N, Rec(0.0));
   const Vec bias = pass.run(q, qd, zero, true);
+  Vec elastic(N, Rec(0.0));
+  pass.add_elastic_force(q, elastic);
   Vec rhs(N);
-  for (int j = 0; j < N; ++j) rhs[j] = -bias[j] - pass.edge.k[j] * q[j] - pass.edge.d[j] * qd[j];
+  for (int j = 0; j < N; ++j) rhs[j] = -bias[j] - elastic[j] - pass.edge.d[j] * qd[j];
   for (int i = 0; i < n; ++i) rhs[i] += tau[i];
   cholesky_solve(M, rhs);
   return rhs;

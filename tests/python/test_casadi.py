@@ -333,3 +333,25 @@ def test_the_acados_recipe_builds_its_expressions():
     for expr in (model.f_expl_expr, model.f_impl_expr):
         assert isinstance(expr, ca.SX) and expr.shape == (12, 1)
     assert {str(v) for v in ca.symvar(model.f_expl_expr)} >= {str(v) for v in ca.symvar(model.p)}
+
+
+def test_every_geometric_level_of_this_build():
+    """A third level (geometry='exact': exact tip rotation and curvature), where the build has it."""
+    base = make_arm((2, 1), True)
+    try:
+        arm = flexarm.Arm([flexarm.Link(length=l.length, mass_per_length=l.mass_per_length,
+                                        flexural_rigidity=l.flexural_rigidity, modes=l.modes,
+                                        damping_ratio=l.damping_ratio) for l in base.links],
+                          base.hubs, base.payload, gravity=base.gravity, geometry="exact")
+    except TypeError:
+        pytest.skip("this build has the linear and stiffened levels only (both covered above)")
+    N = arm.dof
+    q, qd, tau = random_state(arm, np.random.default_rng(4))
+    assert close(num(fc.dynamics(arm)(np.r_[q, qd], tau)).ravel()[N:], arm.forward_dynamics(q, qd, tau), 1e-12)
+    qdd = np.linspace(-1.0, 1.0, N)
+    assert close(num(fc.inverse_dynamics(arm)(q, qd, qdd)).ravel(), arm.inverse_dynamics(q, qd, qdd), 1e-12)
+    assert close([float(v) for v in fc.energy(arm)(q, qd)], arm.energy(q, qd), 1e-12)
+    x, u = ca.SX.sym("x", 2 * N), ca.SX.sym("u", 2)
+    J = num(ca.Function("J", [x, u], [ca.jacobian(fc.dynamics(arm)(x, u), x)])(np.r_[q, qd], tau))[N:]
+    aq, av, _ = arm.forward_dynamics_derivatives(q, qd, tau)
+    assert close(J, np.hstack([aq, av]), 1e-10)

@@ -1,9 +1,10 @@
 // Records the model on the operation tape (tape_model.hpp). Every quantity
-// goes through the templated recursive pass of arm.forward_dynamics and
-// arm.inverse_dynamics (recursive_pass.hpp); M is assembled from its columns
-// M e_k = pass(q, 0, e_k) (constant folding keeps only what e_k touches,
-// hash-consing shares the frames between the columns), and q̈ comes from an
-// unrolled Cholesky solve in the same operation order as dynamics.cpp.
+// goes through the library's templated implementation, the one behind
+// arm.forward_dynamics (dynamics.cpp): position kinematics, the
+// composite-inertia mass matrix, the recursive pass and K q + D q̇, with the
+// parameters π read as the recording scalar; q̈ comes from a Cholesky
+// factorisation and two triangular solves unrolled in the operation order of
+// cholesky.hpp (which is double-only).
 #include "tape_model.hpp"
 
 #include <Eigen/Core>
@@ -12,6 +13,7 @@
 #include <vector>
 
 #include "flexarm/validation.hpp"
+#include "mass_matrix_pass.hpp"
 #include "recursive_pass.hpp"
 
 namespace flexarm::detail {
@@ -25,93 +27,78 @@ Vec inputs(int count) {
   return v;
 }
 
-// The coefficients at the edge of the pass: gravity, K and D diagonals.
-struct Edge {
+// The parameters: π (the arm's own as constants, or every entry a tape input)
+// and gravity (a constant, or two inputs).
+struct Params {
+  ArmParameters<Rec> pi;
   bool gravity_input = false;
   Rec gx, gy;
-  Vec k, d;  // diagonals of K and D
 };
 
-Edge make_edge(const Arm& arm, bool with_parameters) {
-  const int N = arm.dof(), n = arm.n_links();
-  Edge e;
-  e.k.resize(N);
-  e.d.resize(N);
-  const auto& K = arm.stiffness_diagonal();
-  const auto& D = arm.damping_diagonal();
-  if (!with_parameters) {
-    for (int j = 0; j < N; ++j) {
-      e.k[j] = Rec(K[j]);
-      e.d[j] = Rec(D[j]);
-    }
-    return e;
-  }
-  e.gravity_input = true;
-  e.gx = Rec::input();
-  e.gy = Rec::input();
-  Vec friction = inputs(n), modal = inputs(N - n), scale = inputs(n);
-  for (int i = 0; i < n; ++i) {
-    e.d[i] = friction[i];
-    e.k[i] = Rec(K[i]);  // zero: the joints have no spring
-    for (int j = 0; j < arm.mode_count(i); ++j) {
-      const int a = arm.mode_index(i) + j;
-      e.d[a] = modal[a - n];
-      e.k[a] = scale[i] * K[a];
-    }
-  }
-  return e;
+Params make_params(const Arm& arm, bool with_parameters) {
+  Params p;
+  p.pi = arm.parameters().cast<Rec>();
+  if (!with_parameters) return p;
+  p.gravity_input = true;
+  p.gx = Rec::input();
+  p.gy = Rec::input();
+  for (int k = 0; k < p.pi.size(); ++k) p.pi[k] = Rec::input();
+  return p;
 }
 
-// The pass out = M q̈ + h (+ G): with a gravity input, G = g_x G(e_x) + g_y G(e_y)
-// (the pass is linear in the base acceleration −g).
+// The templated passes of the library on the recording scalar, with π read
+// from Params. With a gravity input, G = g_x G(e_x) + g_y G(e_y) (the pass is
+// linear in the base acceleration −g).
 struct Pass {
   const Arm& arm;
-  const Edge& edge;
+  const Params& par;
   Arm arm_x, arm_y;  // the arm under unit gravity along x and y
   PassResult<Rec> res;
-  Pass(const Arm& a, const Edge& e)
+  Pass(const Arm& a, const Params& p)
       : arm(a),
-        edge(e),
-        arm_x(e.gravity_input ? a.with_gravity({1.0, 0.0}) : a),
-        arm_y(e.gravity_input ? a.with_gravity({0.0, 1.0}) : a) {}
+        par(p),
+        arm_x(p.gravity_input ? a.with_gravity({1.0, 0.0}) : a),
+        arm_y(p.gravity_input ? a.with_gravity({0.0, 1.0}) : a) {}
 
-  Vec run(const Vec& q, const Vec& qd, const Vec& qdd, bool with_gravity) {
+  // M q̈ + h (+ G); frames_ready: res holds the frames of mass_matrix at this q.
+  Vec run(const Vec& q, const Vec& qd, const Vec& qdd, bool with_gravity, bool frames_ready = false) {
     Vec out(arm.dof());
-    recursive_pass(arm, res, q.data(), qd.data(), qdd.data(), with_gravity && !edge.gravity_input, out.data());
-    if (with_gravity && edge.gravity_input) {
+    recursive_pass(arm, par.pi, res, q.data(), qd.data(), qdd.data(), with_gravity && !par.gravity_input, out.data(),
+                   frames_ready);
+    if (with_gravity && par.gravity_input) {
       const Vec zero(arm.dof(), Rec(0.0));
       Vec gx(arm.dof()), gy(arm.dof());
       PassResult<Rec> scratch;
-      recursive_pass(arm_x, scratch, q.data(), zero.data(), zero.data(), true, gx.data());
-      recursive_pass(arm_y, scratch, q.data(), zero.data(), zero.data(), true, gy.data());
-      for (int j = 0; j < arm.dof(); ++j) out[j] = out[j] + (edge.gx * gx[j] + edge.gy * gy[j]);
+      recursive_pass(arm_x, par.pi, scratch, q.data(), zero.data(), zero.data(), true, gx.data());
+      recursive_pass(arm_y, par.pi, scratch, q.data(), zero.data(), zero.data(), true, gy.data());
+      for (int j = 0; j < arm.dof(); ++j) out[j] = out[j] + (par.gx * gx[j] + par.gy * gy[j]);
     }
     return out;
   }
-  // M from its columns, lower triangle mirrored (exactly symmetric).
+  // M(q) from the library's templated composite-inertia routine (fills res's frames).
   std::vector<Vec> mass_matrix(const Vec& q) {
     const int N = arm.dof();
-    const Vec zero(N, Rec(0.0));
+    struct Matrix {
+      std::vector<Vec>& m;
+      Rec& operator()(int i, int j) { return m[i][j]; }
+    };
     std::vector<Vec> M(N, Vec(N));
-    for (int k = 0; k < N; ++k) {
-      Vec e = zero;
-      e[k] = Rec(1.0);
-      const Vec col = run(q, zero, e, false);
-      for (int i = k; i < N; ++i) M[i][k] = M[k][i] = col[i];
-    }
+    Matrix view{M};
+    detail::mass_matrix(arm, par.pi, res, q.data(), view);
     return M;
   }
-  // The elastic force K q, added to f (a geometric level with a nonlinear
-  // bending energy adds its correction force here, recorded the same way).
-  void add_elastic_force(const Vec& q, Vec& f) const {
-    for (int j = 0; j < arm.dof(); ++j) f[j] += edge.k[j] * q[j];
+  // The elastic and dissipative forces K q + D q̇ (a geometric level with a
+  // nonlinear bending energy adds its correction force here, recorded the same way).
+  Vec stiffness_damping(const Vec& q, const Vec& qd) const {
+    Vec out(arm.dof());
+    stiffness_damping_forces(arm, par.pi, q.data(), qd.data(), out.data());
+    return out;
   }
-  // Inverse dynamics M q̈ + h + K q + D q̇ + G.
+  // Inverse dynamics M q̈ + h + K q + D q̇ + G (the order of dynamics.cpp).
   Vec generalized_force(const Vec& q, const Vec& qd, const Vec& qdd) {
     Vec f = run(q, qd, qdd, true);
-    Vec e(arm.dof(), Rec(0.0));
-    add_elastic_force(q, e);
-    for (int j = 0; j < arm.dof(); ++j) f[j] = f[j] + (e[j] + edge.d[j] * qd[j]);
+    const Vec kd = stiffness_damping(q, qd);
+    for (int j = 0; j < arm.dof(); ++j) f[j] += kd[j];
     return f;
   }
 };
@@ -150,50 +137,54 @@ Vec forward_dynamics(Pass& pass, const Vec& q, const Vec& qd, const Vec& tau) {
   const int N = pass.arm.dof(), n = pass.arm.n_links();
   std::vector<Vec> M = pass.mass_matrix(q);
   const Vec zero(N, Rec(0.0));
-  const Vec bias = pass.run(q, qd, zero, true);
-  Vec elastic(N, Rec(0.0));
-  pass.add_elastic_force(q, elastic);
+  const Vec bias = pass.run(q, qd, zero, true, true);  // the frames of M
+  const Vec kd = pass.stiffness_damping(q, qd);
   Vec rhs(N);
-  for (int j = 0; j < N; ++j) rhs[j] = -bias[j] - elastic[j] - pass.edge.d[j] * qd[j];
+  for (int j = 0; j < N; ++j) rhs[j] = -bias[j] - kd[j];
   for (int i = 0; i < n; ++i) rhs[i] += tau[i];
   cholesky_solve(M, rhs);
   return rhs;
 }
 
-// (kinetic, potential): T = ½ q̇ᵀ (M q̇) with M q̇ = pass(q, 0, q̇); the
-// potential as energy() in dynamics.cpp, from the pass's frames.
+// (kinetic, potential) as energy() in dynamics.cpp: T = ½ q̇ᵀ M q̇, the
+// elastic ½ qᵀ K q and the gravity potential from the frames of M.
 Vec energy(Pass& pass, const Vec& q, const Vec& qd) {
   const Arm& arm = pass.arm;
+  const auto& par = pass.par.pi;
   const int N = arm.dof();
-  const Vec zero(N, Rec(0.0));
-  const Vec Mqd = pass.run(q, zero, qd, false);
+  const std::vector<Vec> M = pass.mass_matrix(q);
   Rec kinetic = Rec(0.0);
-  for (int j = 0; j < N; ++j) kinetic += qd[j] * Mqd[j];
+  for (int i = 0; i < N; ++i) {
+    Rec row = Rec(0.0);
+    for (int j = 0; j < N; ++j) row += M[i][j] * qd[j];
+    kinetic += qd[i] * row;
+  }
   kinetic = 0.5 * kinetic;
+  const Vec zero(N, Rec(0.0));
+  const Vec kq = pass.stiffness_damping(q, zero);
   Rec elastic = Rec(0.0);
-  for (int j = 0; j < N; ++j) elastic += q[j] * (pass.edge.k[j] * q[j]);
+  for (int j = 0; j < N; ++j) elastic += q[j] * kq[j];
   elastic = 0.5 * elastic;
-  const auto& res = pass.res;  // frames of the pass just run
-  const double mp = arm.payload().mass;
-  Rec fx = mp * res.tip.r.x, fy = mp * res.tip.r.y;
+  const auto& res = pass.res;
+  Rec fx = par.payload_mass() * res.tip.r.x, fy = par.payload_mass() * res.tip.r.y;
   for (int i = 0; i < arm.n_links(); ++i) {
     const LinkModes& lm = arm.modes(i);
     const auto& st = res.links[i];
-    const double rho = lm.mass_per_length(), l = lm.length(), mh = arm.hub(i).mass;
-    const Rec ux = 0.5 * rho * l * l - st.sx, uy = st.cw;
-    fx += rho * l * st.r.x + (st.c * ux - st.s * uy) + mh * st.r.x;
-    fy += rho * l * st.r.y + (st.s * ux + st.c * uy) + mh * st.r.y;
+    const Rec mass = par.density_scale(i) * (lm.mass_per_length() * lm.length());
+    const Rec S1 = par.density_scale(i) * (0.5 * lm.mass_per_length() * lm.length() * lm.length());
+    const V2<Rec> own = rotate(st.c, st.s, V2<Rec>{S1 - st.sx, st.cw});
+    fx += mass * st.r.x + own.x + par.hub_mass(i) * st.r.x;
+    fy += mass * st.r.y + own.y + par.hub_mass(i) * st.r.y;
   }
-  const Rec gx = pass.edge.gravity_input ? pass.edge.gx : Rec(arm.gravity().x());
-  const Rec gy = pass.edge.gravity_input ? pass.edge.gy : Rec(arm.gravity().y());
+  const Rec gx = pass.par.gravity_input ? pass.par.gx : Rec(arm.gravity().x());
+  const Rec gy = pass.par.gravity_input ? pass.par.gy : Rec(arm.gravity().y());
   return {kinetic, elastic - (gx * fx + gy * fy)};
 }
 
 // Position of the point x of `link`: r + R [x − ½ δᵀH(x)δ, φ(x)ᵀδ] (kinematics.cpp).
 Vec point(Pass& pass, const Vec& q, int link, double x) {
   const Arm& arm = pass.arm;
-  const Vec zero(arm.dof(), Rec(0.0));
-  pass.run(q, zero, zero, false);
+  position_kinematics(arm, pass.par.pi, pass.res, q.data());
   const auto& st = pass.res.links[link];
   const LinkModes& lm = arm.modes(link);
   const int m = lm.count(), k0 = arm.mode_index(link);
@@ -242,8 +233,8 @@ Tape record_model(const Arm& arm, const std::string& what, bool with_parameters,
     invalid("what", "'" + what + "'",
             "one of forward_dynamics, inverse_dynamics, implicit_dynamics, mass_matrix, kinematics, point, energy");
   }
-  const Edge edge = make_edge(arm, with_parameters && !kinematic);
-  Pass pass(arm, edge);
+  const Params par = make_params(arm, with_parameters && !kinematic);
+  Pass pass(arm, par);
   if (what == "forward_dynamics") {
     output(tape, forward_dynamics(pass, q, qd, tau));
   } else if (what == "inverse_dynamics") {
@@ -261,8 +252,7 @@ Tape record_model(const Arm& arm, const std::string& what, bool with_parameters,
   } else if (what == "mass_matrix") {
     for (const Vec& row : pass.mass_matrix(q)) output(tape, row);
   } else if (what == "kinematics") {
-    const Vec zero(N, Rec(0.0));
-    pass.run(q, zero, zero, false);
+    position_kinematics(arm, par.pi, pass.res, q.data());
     Vec out{pass.res.tip.r.x, pass.res.tip.r.y};
     for (int i = 0; i < n; ++i) out.push_back(pass.res.links[i].wl);
     output(tape, out);

@@ -18,10 +18,10 @@ namespace flexarm::detail {
 //   kinematics         q                              → end effector (2), tip deflections (n)
 //   point              q                              → position of the point x of `link` (2)
 //   energy             q, q̇                           → kinetic, potential (2)
-// with_parameters: the parameters at the edge of the pass follow the state
-// inputs as inputs of their own: gravity (2), hub friction b_i (n), modal
-// damping coefficients c_ij = 2ζω (N − n), bending-stiffness scale of each
-// link s_i (n; K of link i becomes s_i K) — for every kind but kinematics/point.
+// with_parameters: gravity (2) and the arm's parameters π (arm.parameters(),
+// parameters.hpp: density and rigidity scales, modal damping, hub masses,
+// inertias and friction, payload mass and inertia) follow the state inputs as
+// inputs of their own, for every kind but kinematics and point.
 Tape record_model(const Arm& arm, const std::string& what, bool with_parameters, int link = 0, double x = 0.0);
 
 }  // namespace flexarm::detail

@@ -166,27 +166,64 @@ def test_rk4_step_equals_arm_step(modes, stiffening):
     assert close(num(two(x0, tau)).ravel(), arm.step(arm.step(x0, tau, dt), tau, dt), 1e-10)
 
 
-def rebuilt(arm, gravity=None, friction=None, zeta=None, ei_scale=None):
-    """The arm with changed edge parameters; the mode shapes stay the same (they depend on none of them)."""
+def pinned(arm, payload=None, hub_values=None, gravity=None, friction=None, zeta=None, ei_scale=None):
+    """The arm with its links' tip bodies pinned (tip_mass/tip_inertia) to the given arm's defaults and
+    changed parameters: the mode shapes then stay the same (they depend only on the tip-body ratios)."""
     links = []
     for i, link in enumerate(arm.links):
+        m_l, j_l = arm.default_tip_body(i) if link.tip_mass is None else (link.tip_mass, link.tip_inertia)
         z = link.damping_ratio if zeta is None else zeta[i]
         ei = link.flexural_rigidity * (1.0 if ei_scale is None else ei_scale[i])
         links.append(flexarm.Link(length=link.length, mass_per_length=link.mass_per_length, flexural_rigidity=ei,
-                                  modes=link.modes, damping_ratio=z))
-    hubs = [flexarm.Hub(mass=h.mass, inertia=h.inertia, friction=h.friction if friction is None else friction[i])
-            for i, h in enumerate(arm.hubs)]
-    return flexarm.Arm(links, hubs, arm.payload, gravity=arm.gravity if gravity is None else gravity,
+                                  modes=link.modes, damping_ratio=z, tip_mass=m_l, tip_inertia=j_l))
+    hubs = []
+    for i, h in enumerate(arm.hubs):
+        mass, inertia = (h.mass, h.inertia) if hub_values is None else hub_values[i]
+        hubs.append(flexarm.Hub(mass=mass, inertia=inertia, friction=h.friction if friction is None else friction[i]))
+    return flexarm.Arm(links, hubs, arm.payload if payload is None else flexarm.Payload(*payload),
+                       gravity=arm.gravity if gravity is None else gravity,
                        geometric_stiffening=arm.geometric_stiffening)
 
 
-def test_parameter_jacobian(functions):
-    arm = make_arm((2, 0, 3), True)
+PARAMS = ["gravity", "hubs[1].friction", "links[0].modal_damping[1]", "links[2].modal_damping[0]",
+          "links[0].rigidity_scale", "links[2].rigidity_scale", "payload.mass", "payload.inertia", "hubs[1].mass",
+          "hubs[2].inertia"]
+
+
+def variant(arm, name, s):
+    """The pinned arm with parameter `name` moved by s (c = 2ζω held while EI moves ω)."""
+    g = np.array(arm.gravity)
+    fr = [h.friction for h in arm.hubs]
+    zeta = [[float(v) for v in np.broadcast_to(link.damping_ratio, link.modes)] for link in arm.links]
+    ei = [1.0] * arm.n_links
+    hv = [[h.mass, h.inertia] for h in arm.hubs]
+    pay = [arm.payload.mass, arm.payload.inertia]
+    if name.startswith("gravity"):
+        g[int(name.endswith("y"))] += s
+    elif name.endswith(".friction"):
+        fr[int(name[5])] += s
+    elif ".modal_damping" in name:
+        link, j = int(name[6]), int(name.split("[")[2][0])
+        zeta[link][j] += s / (2.0 * arm.modes(link).omega[j])
+    elif name.endswith("rigidity_scale"):
+        link = int(name[6])
+        ei[link] += s
+        zeta[link] = [z / np.sqrt(ei[link]) for z in zeta[link]]
+    elif name.startswith("payload"):
+        pay[int(name.endswith("inertia"))] += s
+    else:
+        hv[int(name[5])][int(name.endswith("inertia"))] += s
+    return pinned(arm, payload=pay, hub_values=hv, gravity=g, friction=fr, zeta=zeta, ei_scale=ei)
+
+
+@pytest.mark.parametrize("stiffening", [True, False])
+def test_parameter_jacobian(stiffening):
+    arm = pinned(make_arm((2, 0, 3), stiffening))
     N, n = arm.dof, arm.n_links
-    names = ["gravity", "hubs[1].friction", "links[0].modal_damping[1]", "links[2].modal_damping[0]", "links[0].rigidity_scale", "links[2].rigidity_scale"]
-    f = fc.dynamics(arm, params=names)
-    p0 = fc.nominal_parameters(arm, names)
-    assert len(p0) == 7 and p0[1] == -9.81 and p0[-1] == 1.0
+    f = fc.dynamics(arm, params=PARAMS)
+    p0 = fc.nominal_parameters(arm, PARAMS)
+    names = ["gravity_x", "gravity_y"] + PARAMS[1:]
+    assert len(p0) == len(names) and p0[1] == -9.81 and p0[5] == 1.0
     rng = np.random.default_rng(5)
     q, qd, tau = random_state(arm, rng)
     x0 = np.r_[q, qd]
@@ -194,47 +231,25 @@ def test_parameter_jacobian(functions):
     assert close(num(f(x0, tau, p0)).ravel()[N:], arm.forward_dynamics(q, qd, tau), 1e-12)
     x, u, p = ca.SX.sym("x", 2 * N), ca.SX.sym("u", n), ca.SX.sym("p", len(p0))
     Jp = num(ca.Function("Jp", [x, u, p], [ca.jacobian(f(x, u, p), p)])(x0, tau, p0))[N:]
-    # Closed form: ∂q̈/∂π = −M⁻¹ ∂(M q̈ + h + K q + D q̇ + G)/∂π with the library's M, G, K.
+    # Closed form for the parameters outside the inertia: ∂q̈/∂π = −M⁻¹ ∂(K q + D q̇ + G)/∂π.
     M = arm.mass_matrix(q)
     K = np.diag(arm.stiffness_matrix())
-    dF = np.zeros((N, len(p0)))
+    dF = np.zeros((N, 7))
     dF[:, 0] = arm.with_gravity((1.0, 0.0)).gravity_forces(q)
     dF[:, 1] = arm.with_gravity((0.0, 1.0)).gravity_forces(q)
     dF[1, 2] = qd[1]
     dF[n + 1, 3] = qd[n + 1]
     dF[arm.mode_index(2), 4] = qd[arm.mode_index(2)]
     for col, link in ((5, 0), (6, 2)):
-        k = arm.mode_index(link)
-        m = arm.mode_count(link)
+        k, m = arm.mode_index(link), arm.mode_count(link)
         dF[k : k + m, col] = K[k : k + m] * q[k : k + m]
-    assert close(Jp, -np.linalg.solve(M, dF), 1e-10)
-    # Central differences of rebuilt arms.
+    assert close(Jp[:, :7], -np.linalg.solve(M, dF), 1e-10)
+    # Central differences of rebuilt arms (tip bodies pinned: the same basis), every parameter.
     fd = np.zeros_like(Jp)
-    omega = [arm.modes(i).omega for i in range(n)]
-
-    def variant(k, s):
-        g = np.array(arm.gravity)
-        fr = [h.friction for h in arm.hubs]
-        zeta = [list(np.broadcast_to(link.damping_ratio, link.modes)) if link.modes else [] for link in arm.links]
-        zeta = [[float(v) for v in z] for z in zeta]
-        ei = [1.0] * n
-        if k < 2:
-            g[k] += s
-        elif k == 2:
-            fr[1] += s
-        elif k in (3, 4):
-            link, j = (0, 1) if k == 3 else (2, 0)
-            zeta[link][j] += s / (2.0 * omega[link][j])
-        else:
-            link = 0 if k == 5 else 2
-            ei[link] += s
-            # Hold c = 2ζω (its own parameter) while ω grows with √EI.
-            zeta[link] = [z / np.sqrt(ei[link]) for z in zeta[link]]
-        return rebuilt(arm, gravity=g, friction=fr, zeta=zeta, ei_scale=ei)
-
-    for k in range(len(p0)):
-        h = 1e-4 * max(1.0, abs(p0[k]))
-        fd[:, k] = (variant(k, h).forward_dynamics(q, qd, tau) - variant(k, -h).forward_dynamics(q, qd, tau)) / (2 * h)
+    for k, name in enumerate(names):
+        h = 1e-5 * max(abs(p0[k]), 1e-2)
+        fd[:, k] = (variant(arm, name, h).forward_dynamics(q, qd, tau)
+                    - variant(arm, name, -h).forward_dynamics(q, qd, tau)) / (2 * h)
     assert close(Jp, fd, 1e-6)
 
 

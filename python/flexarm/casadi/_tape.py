@@ -64,35 +64,23 @@ def scalars(sym: ca.SX) -> list:
 # Named physical parameters (docs/casadi.md "Symbolic parameters").
 # ---------------------------------------------------------------------------
 
-# Physical parameters of the fixed-basis model that enter inside the pass;
-# they are not yet inputs of the recorded pass.
-_INSIDE_THE_PASS = ("payload.mass", "payload.inertia", "hubs[{i}].mass", "hubs[{i}].inertia", "links[{i}].density_scale")
-
-
 def parameter_slots(arm) -> dict[str, tuple[int, float]]:
     """Every parameter name → (slot in the tape's parameter block, nominal value).
 
-    The block is gravity (x, y), hub friction b_i, the modal damping
-    coefficients c_ij = 2 ζ_ij ω_ij, and a scale factor s_i of each link's
-    bending stiffness EI (nominal 1).
+    The block is gravity (x, y), then the arm's parameters π in the order of
+    ``arm.parameter_names()``: per link its density scale, rigidity scale and
+    modal damping coefficients c_ij = 2 ζ_ij ω_ij; per hub its mass, inertia
+    and friction; the payload's mass and inertia.
     """
-    n, N = arm.n_links, arm.dof
     g = arm.gravity
-    d = np.diag(arm.damping_matrix())
     slots: dict[str, tuple[int, float]] = {"gravity_x": (0, float(g[0])), "gravity_y": (1, float(g[1]))}
-    for i in range(n):
-        slots[f"hubs[{i}].friction"] = (2 + i, float(arm.hubs[i].friction))
-    for i in range(n):
-        for j in range(arm.mode_count(i)):
-            a = arm.mode_index(i) + j
-            slots[f"links[{i}].modal_damping[{j}]"] = (2 + n + (a - n), float(d[a]))
-    for i in range(n):
-        slots[f"links[{i}].rigidity_scale"] = (2 + N + i, 1.0)
+    for k, (name, value) in enumerate(zip(arm.parameter_names(), arm.parameters())):
+        slots[name] = (2 + k, float(value))
     return slots
 
 
 def block_size(arm) -> int:
-    return 2 + arm.dof + arm.n_links
+    return 2 + len(arm.parameter_names())
 
 
 def expand_names(arm, params) -> list[str]:
@@ -114,24 +102,11 @@ def expand_names(arm, params) -> list[str]:
             else:
                 names.append(e)
     if unknown:
-        inside = [u for u in unknown if _inside_pass(u)]
-        hint = (
-            f" ({', '.join(repr(u) for u in inside)} enter inside the dynamics pass and are not yet symbolic)"
-            if inside
-            else ""
-        )
         raise ValueError(
-            f"params: unknown parameter name(s) {', '.join(repr(u) for u in unknown)}{hint}; "
+            f"params: unknown parameter name(s) {', '.join(repr(u) for u in unknown)}; "
             f"known for this arm: {', '.join(['gravity'] + list(slots))}"
         )
     return names
-
-
-def _inside_pass(name: str) -> bool:
-    import re
-
-    patterns = [re.escape(p).replace(r"\{i\}", r"\d+") for p in _INSIDE_THE_PASS]
-    return any(re.fullmatch(p, name) for p in patterns)
 
 
 def parameter_block(arm, names: list[str], p: ca.SX) -> list:

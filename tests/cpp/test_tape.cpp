@@ -13,6 +13,8 @@
 
 #include "flexarm/arm.hpp"
 #include "flexarm/dynamics.hpp"
+#include "dual.hpp"
+#include "mass_matrix_pass.hpp"
 #include "recursive_pass.hpp"
 #include "tape_model.hpp"
 
@@ -88,6 +90,60 @@ TEST_P(TapeTest, ForwardDynamicsIsTheLibrarys) {
     const Eigen::VectorXd ref = flexarm::forward_dynamics(arm, q, qd, tau);
     const double scale = ref.cwiseAbs().maxCoeff();
     for (int k = 0; k < N; ++k) EXPECT_NEAR(out[k], ref[k], 1e-11 * scale) << "row " << k;
+  }
+}
+
+// With parameters, π and gravity are inputs: the tape at any other π and g is
+// the templated pass with that π (on an arm with that gravity), and the tape's
+// derivative with respect to each π_k (a difference: the equations are linear
+// in π) equals the dual-number derivative through the templated pass.
+TEST_P(TapeTest, ParametersAreInputs) {
+  const auto& [modes, stiff] = GetParam();
+  const flexarm::Arm arm = make_arm(modes, stiff);
+  const int N = arm.dof();
+  const Tape tape = flexarm::detail::record_model(arm, "inverse_dynamics", true);
+  const int P = arm.parameters().size();
+  ASSERT_EQ(static_cast<int>(tape.inputs.size()), 3 * N + 2 + P);
+  std::mt19937 gen(3);
+  const Eigen::VectorXd q = random_vector(gen, N, 1.0), qd = random_vector(gen, N, 2.0),
+                        qdd = random_vector(gen, N, 3.0);
+  std::uniform_real_distribution<double> u(0.5, 1.5);
+  flexarm::ArmParameters<double> pi = arm.parameters();
+  for (int k = 0; k < P; ++k) pi[k] = pi[k] * u(gen) + 0.01 * u(gen);  // another arm of the same basis
+  const Eigen::Vector2d g(0.3, -7.0);
+  std::vector<double> in(3 * N + 2 + P);
+  for (int k = 0; k < N; ++k) in[k] = q[k], in[N + k] = qd[k], in[2 * N + k] = qdd[k];
+  in[3 * N] = g.x();
+  in[3 * N + 1] = g.y();
+  for (int k = 0; k < P; ++k) in[3 * N + 2 + k] = pi[k];
+  const std::vector<double> out = tape.evaluate(in);
+  const flexarm::Arm arm_g = arm.with_gravity(g);
+  flexarm::detail::PassResult<double> res;
+  std::vector<double> ref(N), kd(N);
+  flexarm::detail::recursive_pass(arm_g, pi, res, q.data(), qd.data(), qdd.data(), true, ref.data());
+  flexarm::detail::stiffness_damping_forces(arm_g, pi, q.data(), qd.data(), kd.data());
+  double scale = 0.0;
+  for (int k = 0; k < N; ++k) scale = std::max(scale, std::abs(ref[k]));
+  for (int k = 0; k < N; ++k) EXPECT_NEAR(out[k], ref[k] + kd[k], 1e-13 * scale) << "row " << k;
+  // ∂/∂π_k by dual numbers through the pass, at the arm's own π.
+  using D = flexarm::detail::Dual<1>;
+  std::vector<D> qD(q.data(), q.data() + N), qdD(qd.data(), qd.data() + N), qddD(qdd.data(), qdd.data() + N);
+  std::vector<D> outD(N), kdD(N);
+  flexarm::detail::PassResult<D> resD;
+  for (int k = 0; k < P; ++k) {
+    flexarm::ArmParameters<D> piD = arm.parameters().cast<D>();
+    piD[k].d[0] = 1.0;
+    flexarm::detail::recursive_pass(arm, piD, resD, qD.data(), qdD.data(), qddD.data(), true, outD.data());
+    flexarm::detail::stiffness_damping_forces(arm, piD, qD.data(), qdD.data(), kdD.data());
+    std::vector<double> lo = in, hi = in;
+    lo[3 * N] = hi[3 * N] = arm.gravity().x();
+    lo[3 * N + 1] = hi[3 * N + 1] = arm.gravity().y();
+    for (int j = 0; j < P; ++j) lo[3 * N + 2 + j] = hi[3 * N + 2 + j] = arm.parameters()[j];
+    hi[3 * N + 2 + k] += 1.0;  // linear in π: the difference is the derivative
+    const std::vector<double> a = tape.evaluate(lo), b = tape.evaluate(hi);
+    for (int r = 0; r < N; ++r)
+      EXPECT_NEAR(b[r] - a[r], outD[r].d[0] + kdD[r].d[0], 1e-12 * (scale + std::abs(a[r])))
+          << arm.parameter_names()[k] << ", row " << r;
   }
 }
 

@@ -16,9 +16,10 @@ flexarm. x = (q, q̇) (2N), u = the joint torques τ (n).
     energy(arm)              (q, q̇) → (kinetic, potential)
     rk4_step(arm, dt, substeps=1)  (x, u) → x⁺, the map of arm.step(x, u, dt) (substeps times dt/substeps)
 
-``params=[...]`` adds an input p of named physical parameters (see
-:func:`parameter_names`); at p = :func:`nominal_parameters` the function is
-the arm, away from it the fixed-basis model.
+``params=[...]`` adds an input p of named physical parameters (gravity and
+the arm's parameters π, see :func:`parameter_names`); at p =
+:func:`nominal_parameters` the function is the arm, away from it the
+fixed-basis model (the nominal mode shapes, docs/casadi.md).
 """
 
 from __future__ import annotations
@@ -102,8 +103,8 @@ def _build(arm, what, state_syms, state_names, out_names, out_split, params, nam
 def dynamics(arm, params=None) -> ca.Function:
     """f(x, u[, p]) → ẋ = (q̇, q̈): the forward dynamics of arm.forward_dynamics.
 
-    q̈ = M⁻¹(Bτ − h − K q − D q̇ − G) with M from the columns of the recursive
-    pass and an unrolled Cholesky solve in the graph (no inverse, no SX solve).
+    q̈ = M⁻¹(Bτ − h − K q − D q̇ − G) with M from the templated composite-inertia
+    routine and an unrolled Cholesky solve in the graph (no inverse, no SX solve).
     """
     _check_arm(arm)
     N, n = arm.dof, arm.n_links

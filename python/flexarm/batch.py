@@ -21,6 +21,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from . import _core
+from .settings import DEFAULT, simulation_settings
 from .simulation import Trajectory
 
 __all__ = ["simulate_batch", "SimulationError"]
@@ -127,14 +128,14 @@ def simulate_batch(
     dt: float,
     q0=None,
     qd0=None,
-    method: str = "rk4",
-    record_every: int = 1,
-    rtol: float = 1e-8,
-    atol: float = 1e-10,
+    method: str = DEFAULT,
+    record_every: int = DEFAULT,
+    rtol: float = DEFAULT,
+    atol: float = DEFAULT,
     threads: int | None = None,
     errors: str = "raise",
-    check_stability: bool = True,
-    rho_inf: float = 0.8,
+    check_stability: bool = DEFAULT,
+    rho_inf: float = DEFAULT,
 ) -> list:
     """Run many independent simulations in parallel (same arguments as :func:`flexarm.simulate`).
 
@@ -158,6 +159,10 @@ def simulate_batch(
     (or :class:`SimulationError` for failed cases with errors="return"), in case
     order, each identical to ``simulate`` of that case alone.
     """
+    s = simulation_settings(method=method, record_every=record_every, rtol=rtol, atol=atol,
+                            check_stability=check_stability, rho_inf=rho_inf)
+    method, record_every, rtol, atol = s["method"], s["record_every"], s["rtol"], s["atol"]
+    check_stability, rho_inf = s["check_stability"], s["rho_inf"]
     if errors not in ("raise", "return"):
         raise ValueError(f"errors = {errors!r} is invalid: expected 'raise' or 'return'")
     if threads is None:
@@ -169,21 +174,13 @@ def simulate_batch(
     if threads < 0:
         raise ValueError(f"threads = {threads} is invalid: expected a whole number >= 1, or None (0 also means "
                          "one per hardware thread)")
-    try:
-        record_every = operator.index(record_every)
-    except TypeError:
-        raise ValueError(f"record_every = {record_every!r} is invalid: expected a whole number >= 1") from None
-    if not isinstance(method, str):
-        raise ValueError(f"method = {method!r} is invalid: expected 'rk4', 'semi_implicit_euler', 'dopri5' or "
-                         "'generalized_alpha'")
     values = {}
-    for name, v in (("t_end", t_end), ("dt", dt), ("rtol", rtol), ("atol", atol), ("rho_inf", rho_inf)):
+    for name, v in (("t_end", t_end), ("dt", dt)):
         try:
             values[name] = float(v)
         except (TypeError, ValueError):
             raise ValueError(f"{name} = {v!r} is invalid: expected a number") from None
-    t_end, dt, rtol, atol = values["t_end"], values["dt"], values["rtol"], values["atol"]
-    rho_inf = values["rho_inf"]
+    t_end, dt = values["t_end"], values["dt"]
     _core.generalized_alpha_parameters(rho_inf)  # checks rho_inf once for all cases
     times = np.asarray(_core.output_times(t_end, dt, record_every))  # checks t_end, dt, record_every
 

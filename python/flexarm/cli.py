@@ -784,6 +784,49 @@ def shape(model, move_text, kind, kp_text, kd_text, with_lqr, duration, settle_b
         table.to_csv(out_dir / "shape.csv", index=False)
         _note(quiet, f"wrote {out_dir / 'shape.png'} and {out_dir / 'shape.csv'}")
 
+@cli.command()
+@click.argument("model")
+@click.argument("data", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--params", "params_text", required=True, metavar="NAME[,NAME...]",
+              help="Parameters to fit, names of Arm.parameter_names(), e.g. links[0].rigidity_scale,payload.mass.")
+@click.option("--method", type=click.Choice(["auto", "linear", "output-error"]), default="auto", show_default=True,
+              help="Least squares on the regressor, output error, or the first as the second's start.")
+@click.option("--noise", "noise_text", metavar="SIGNAL=SIGMA[,...]",
+              help="Noise levels (standard deviations) of the signals, overriding the file's '# noise:' line.")
+@click.option("--out", "out_path", required=True, type=click.Path(dir_okay=False, path_type=Path),
+              help="Fitted model file (.toml); the report (.md, .csv, .png) goes beside it.")
+@_quiet_option
+@_input_errors
+def identify(model, data, params_text, method, noise_text, out_path, quiet):
+    """Fit model parameters to measured data (DATA.csv: t, tau[i] and signals; docs/identification.md)."""
+    from .identification import identify as fit, read_csv
+    from .identification.report import write_report
+
+    quiet = _is_quiet(quiet)
+    m = _load(model)
+    noise = {}
+    for item in (noise_text or "").split(","):
+        if item.strip():
+            k, _, v = item.partition("=")
+            try:
+                noise[k.strip()] = float(v)
+            except ValueError:
+                raise InputError(f"--noise item {item!r} is invalid: expected SIGNAL=SIGMA") from None
+    measurements = read_csv(data, noise)
+    names = [p.strip() for p in params_text.split(",") if p.strip()]
+    with _Progress(quiet, "identifying"):
+        result = fit(m.arm, measurements, names, method=method)
+    from .model_file.writer import _write_text, dumps_toml
+
+    fitted = m.to_dict()
+    fitted.update(result.arm.to_dict())
+    fitted["description"] = (f"{m.description} " if m.description else "") + f"Fitted to {data.name}: {', '.join(names)}."
+    _write_text(dumps_toml(fitted), out_path)
+    report = out_path.with_name(out_path.stem + "-report.md")
+    write_report(result, measurements, report, out_path.with_name(out_path.stem + "-signals.png"), m.name)
+    click.echo(result.summary())
+    _note(quiet, f"wrote {out_path}, {report} (table also as .csv) and {out_path.stem}-signals.png")
+
 
 def main(argv: list[str] | None = None) -> None:
     """Console script entry point ``flexarm``."""

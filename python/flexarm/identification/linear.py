@@ -1,0 +1,113 @@
+"""Linear least squares on the regressor (docs/theory.md §17), with filtered derivatives.
+
+Usable when every generalised coordinate is observable from the sensors: every joint angle
+measured and, for every flexible link, at least as many independent linear sensors (tip
+deflections, strains) as it has modes. The modal coordinates are then the weighted
+least-squares solution of the sensor equations for the arm's current basis; q̇ and q̈ are
+Savitzky–Golay derivatives of q, and the torques get the same smoothing (the two sides of
+Y π = B τ filtered alike). The unknowns solve
+    Y_free π_free = B τ − Y_fixed π_fixed
+over the (decimated) samples, each row weighted by the inverse residual scatter of its
+coordinate (two passes). The standard deviations assume independent rows: the filtering
+correlates neighbouring samples, so they are indicative; output error gives the final ones.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .data import Measurements, _linear_rows, _parse_signal
+
+__all__ = ["observable_coordinates", "reconstruct_coordinates", "linear_fit"]
+
+
+def observable_coordinates(arm, data: Measurements) -> str | None:
+    """None when q can be reconstructed from the linear sensors, else the reason why not."""
+    for i in range(arm.n_links):
+        if f"theta[{i}]" not in data.signals:
+            return f"joint angle theta[{i}] is not measured"
+    for i in range(arm.n_links):
+        m = arm.mode_count(i)
+        if m == 0:
+            continue
+        rows = [_linear_rows(arm, s)[1] for s in data.signals
+                if _parse_signal(s)[0] in ("tip", "strain") and _parse_signal(s)[1] == i]
+        if len(rows) < m or np.linalg.matrix_rank(np.array(rows), tol=1e-8 * max(np.abs(rows).max(), 1e-300)) < m:
+            return (f"link {i} has {m} modes but {len(rows)} independent deflection/strain sensors "
+                    f"(need {m} to observe its modal coordinates)")
+    return None
+
+
+def reconstruct_coordinates(arm, data: Measurements) -> np.ndarray:
+    """q (K+1, N) from the sensors: θ measured, δ of each link by weighted least squares."""
+    N, n = arm.dof, arm.n_links
+    q = np.zeros((data.times.size, N))
+    for i in range(n):
+        q[:, i] = data.signals[f"theta[{i}]"]
+        m = arm.mode_count(i)
+        if m == 0:
+            continue
+        names = [s for s in data.signals if _parse_signal(s)[0] in ("tip", "strain") and _parse_signal(s)[1] == i]
+        C = np.array([_linear_rows(arm, s)[1] / data.noise[s] for s in names])
+        Yv = np.column_stack([data.signals[s] / data.noise[s] for s in names])
+        k0 = arm.mode_index(i)
+        q[:, k0:k0 + m] = np.linalg.lstsq(C, Yv.T, rcond=None)[0].T
+    return q
+
+
+def _window(arm, dt: float, window: float | None) -> int:
+    """Savitzky–Golay window [samples], odd: by default a third of the period of the highest mode."""
+    if window is None:
+        window = (2 * np.pi / max(arm.max_angular_frequency, 1e-12)) / 3
+    w = max(7, int(round(window / dt)) | 1)
+    return w
+
+
+def linear_fit(arm, data: Measurements, index: list[int], window: float | None = None, max_rows: int = 4000):
+    """One weighted least-squares solve at the arm's basis.
+
+    index: positions in π of the unknowns. Returns (values, covariance, info) with values in π
+    units relative to `arm` (scales relative to its ρ, EI).
+    """
+    from scipy.signal import savgol_filter
+
+    N, n = arm.dof, arm.n_links
+    dt = data.dt
+    q = reconstruct_coordinates(arm, data)
+    w = _window(arm, dt, window)
+    if w >= q.shape[0]:
+        raise ValueError(f"the experiment has {q.shape[0]} samples, fewer than the derivative filter's window {w}")
+    qf = savgol_filter(q, w, 4, deriv=0, axis=0)
+    qd = savgol_filter(q, w, 4, deriv=1, delta=dt, axis=0)
+    qdd = savgol_filter(q, w, 4, deriv=2, delta=dt, axis=0)
+    # torque row k acts over [t_k, t_k+1): at t_k the smoothed mean of neighbouring rows.
+    tau = savgol_filter(data.torques, w, 4, deriv=0, axis=0)
+    keep = np.arange(w, q.shape[0] - w)
+    step = max(1, keep.size // max(1, max_rows // N))
+    keep = keep[::step]
+    pi = np.asarray(arm.parameters(), dtype=float)
+    fixed = np.ones(pi.size, bool)
+    fixed[index] = False
+    A_rows, b_rows = [], []
+    for k in keep:
+        Y = arm.regressor(qf[k], qd[k], qdd[k])[0]
+        rhs = np.zeros(N)
+        rhs[:n] = tau[k]
+        A_rows.append(Y[:, index])
+        b_rows.append(rhs - Y[:, fixed] @ pi[fixed])
+    A = np.vstack(A_rows)
+    b = np.concatenate(b_rows)
+    coord = np.tile(np.arange(N), keep.size)
+    weight = np.ones(A.shape[0])
+    for _ in range(2):
+        sol = np.linalg.lstsq(A * weight[:, None], b * weight, rcond=None)[0]
+        r = b - A @ sol
+        for c in range(N):
+            s = np.sqrt(np.mean(r[coord == c] ** 2))
+            weight[coord == c] = 1.0 / max(s, 1e-300)
+    Aw = A * weight[:, None]
+    rw = (b - A @ sol) * weight
+    dof = max(1, A.shape[0] - len(index))
+    s2 = float(rw @ rw) / dof
+    cov = s2 * np.linalg.pinv(Aw.T @ Aw)
+    return sol, cov, {"rows": A.shape[0], "window": w, "reduced_chi2": s2, "regressor": Aw}

@@ -13,6 +13,7 @@
 #include "flexarm/link.hpp"
 #include "flexarm/modes.hpp"
 #include "flexarm/input_shaper.hpp"
+#include "flexarm/regressor.hpp"
 #include "flexarm/simulate.hpp"
 #include "flexarm/state_feedback.hpp"
 #include "flexarm/torque_inputs.hpp"

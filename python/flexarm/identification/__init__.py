@@ -60,23 +60,30 @@ def _relative_to(arm_k, names, values_abs, rel):
     return out
 
 
-def _linear_stage(arm, data, names, index, start, window, max_iterations, stages):
+def _linear_stage(arm, data, names, index, start, lower, cutoff, max_iterations, stages):
+    """Linear least squares at the arm's basis, the basis recomputed from the result, repeated until
+    π changes less than its σ. Returns (values, covariance, problem): problem is None, or the reason
+    the values cannot be used (non-physical: noise in the regressor biases the equation error)."""
     values = np.array(start, dtype=float)
     cov = None
     for it in range(max_iterations):
         arm_k = arm_with_parameters(arm, dict(zip(names, values)))
-        rel, cov_rel, info = linear_fit(arm_k, data, index, window)
+        rel, cov_rel, info = linear_fit(arm_k, data, index, cutoff)
         new = _relative_to(arm_k, names, values, rel)
         J = np.diag([values[a] if n.endswith("_scale") else 1.0 for a, n in enumerate(names)])
         cov = J @ cov_rel @ J
         std = np.sqrt(np.diag(cov))
+        stages.append({"stage": "linear", "iteration": it, "values": new.copy(), "std": std.copy(),
+                       "rows": info["rows"], "cutoff_hz": info["cutoff_hz"]})
+        bad = [f"{n} = {v:.4g}" for n, v, lo in zip(names, new, lower) if not (np.isfinite(v) and v >= lo)]
+        if bad:
+            return values, cov, ("the linear (equation-error) fit gave non-physical values " + ", ".join(bad) +
+                                 ": the regressor is too noisy (see docs/identification.md)")
         change = np.abs(new - values)
         values = new
-        stages.append({"stage": "linear", "iteration": it, "values": values.copy(), "std": std.copy(),
-                       "rows": info["rows"], "window_samples": info["window"]})
         if np.all(change < std):
             break
-    return values, cov
+    return values, cov, None
 
 
 def _warnings(names, values, std, corr, threshold: float = 0.99):
@@ -108,7 +115,7 @@ def _fit_quality(data, predicted, dof_fitted):
     return fit
 
 
-def identify(arm, data: Measurements, params, method: str = "auto", start=None, window: float | None = None,
+def identify(arm, data: Measurements, params, method: str = "auto", start=None, cutoff: float | None = None,
              substeps: int | None = None, max_iterations: int = 8, max_nfev: int = 30) -> IdentificationResult:
     """Fit the π entries `params` of `arm` to the measured `data` (docs/identification.md).
 
@@ -120,8 +127,8 @@ def identify(arm, data: Measurements, params, method: str = "auto", start=None, 
     modes; the basis is recomputed and the solve repeated until π changes less than its σ),
     'output-error' (simulate and compare, nonlinear least squares, modes recomputed at every
     iterate) or 'auto' (the linear fit, when possible, as the output error's start).
-    start: starting values (default the arm's own); window: derivative filter length [s] of the
-    linear method (default a third of the highest modal period); substeps: RK4 steps per sample
+    start: starting values (default the arm's own); cutoff: low-pass cutoff [Hz] of the linear
+    method's derivatives (default just above the band the torques excite); substeps: RK4 steps per sample
     interval of the output error (default: ω_max·h ≤ 0.5 for the starting arm).
     Raises ValueError naming bad data, unknown names or a parameter the data cannot see; issues
     IdentifiabilityWarning for parameters the data cannot separate.
@@ -149,8 +156,14 @@ def identify(arm, data: Measurements, params, method: str = "auto", start=None, 
         raise ValueError(f"method 'linear' needs every coordinate observable, but {why_not}; use 'output-error'")
     values, cov = start, None
     if method in ("auto", "linear") and not why_not:
-        values, cov = _linear_stage(arm, data, names, index, start, window, max_iterations, stages)
-        values = np.maximum(values, lower)
+        lin_values, lin_cov, problem = _linear_stage(arm, data, names, index, start, lower, cutoff, max_iterations,
+                                                     stages)
+        if problem is None:
+            values, cov = lin_values, lin_cov
+        elif method == "linear":
+            raise ValueError(problem + "; use method 'output-error'")
+        else:
+            stages[-1]["rejected"] = problem
     exp = Experiment(arm, data, names, substeps)
     J = None
     offsets = None
@@ -197,14 +210,19 @@ def identify(arm, data: Measurements, params, method: str = "auto", start=None, 
 def simulate_measurements(arm, times, torques, signals, noise, seed=None, substeps: int | None = None,
                           initial=None) -> Measurements:
     """Synthetic data: simulate `arm` under torques (K+1, n) held over each sample interval, record the
-    signals, add Gaussian noise of standard deviation noise[name] (seeded by `seed`)."""
+    signals, add Gaussian noise of standard deviation noise[name] (seeded by `seed`; 0 gives the
+    noise-free signal, e.g. to set noise levels from the signals' ranges — such data need noise
+    levels > 0 before they can be fitted)."""
     times = np.asarray(times, dtype=float)
     torques = np.atleast_2d(np.asarray(torques, dtype=float))
     if torques.shape[0] != times.size and torques.shape[1] == times.size:
         torques = torques.T
     dt = float(times[1] - times[0])
+    for s in signals:
+        if s not in noise or not (np.isfinite(noise[s]) and noise[s] >= 0):
+            raise ValueError(f"noise[{s!r}] = {noise.get(s)!r} is invalid: expected a standard deviation >= 0")
     clean = Measurements(times, torques, {s: np.zeros(times.size) for s in signals},
-                         {s: noise[s] for s in signals}, initial_state=initial)
+                         {s: 1.0 for s in signals}, initial_state=initial)
     clean.validate(arm)
     x0 = initial_state(arm, None, np.zeros(arm.n_links)) if initial is None else np.asarray(initial, dtype=float)
     states = arm.rollout(x0, torques[:-1], dt, method="rk4",
@@ -212,6 +230,6 @@ def simulate_measurements(arm, times, torques, signals, noise, seed=None, subste
                          sensitivities=False)
     pred = predict_signals(arm, states, torques, signals)
     rng = np.random.default_rng(seed)
-    noisy = {s: pred[s] + rng.normal(0.0, noise[s], times.size) for s in signals}
+    noisy = {s: pred[s] + (rng.normal(0.0, noise[s], times.size) if noise[s] > 0 else 0.0) for s in signals}
     return Measurements(times, torques, noisy, dict(noise), initial_state=initial,
                         meta={"true_states": states})

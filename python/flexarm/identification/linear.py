@@ -4,8 +4,8 @@ Usable when every generalised coordinate is observable from the sensors: every j
 measured and, for every flexible link, at least as many independent linear sensors (tip
 deflections, strains) as it has modes. The modal coordinates are then the weighted
 least-squares solution of the sensor equations for the arm's current basis; q̇ and q̈ are
-Savitzky–Golay derivatives of q, and the torques get the same smoothing (the two sides of
-Y π = B τ filtered alike). The unknowns solve
+derivatives of q low-passed by a zero-phase Butterworth filter (cutoff just above the band the
+torques excite), and the torques get the same filter (the two sides of Y π = B τ filtered alike). The unknowns solve
     Y_free π_free = B τ − Y_fixed π_fixed
 over the (decimated) samples, each row weighted by the inverse residual scatter of its
 coordinate (two passes). The standard deviations assume independent rows: the filtering
@@ -55,33 +55,49 @@ def reconstruct_coordinates(arm, data: Measurements) -> np.ndarray:
     return q
 
 
-def _window(arm, dt: float, window: float | None) -> int:
-    """Savitzky–Golay window [samples], odd: by default a third of the period of the highest mode."""
-    if window is None:
-        window = (2 * np.pi / max(arm.max_angular_frequency, 1e-12)) / 3
-    w = max(7, int(round(window / dt)) | 1)
-    return w
+def _cutoff(arm, data: Measurements, cutoff: float | None) -> float:
+    """Low-pass cutoff [Hz]: given, or 1.5 times the highest natural frequency of the arm (joints
+    free, straight) inside the band the torques excite (99.9 % of their power), or that band's top
+    when no mode lies in it. Above the excited modes the response falls off and the filtered
+    derivatives would be mostly noise, which biases the equation error (errors in variables)."""
+    fs = 1.0 / data.dt
+    if cutoff is None:
+        tau = data.torques - data.torques.mean(axis=0)
+        P = np.sum(np.abs(np.fft.rfft(tau, axis=0)) ** 2, axis=1)
+        f = np.fft.rfftfreq(tau.shape[0], data.dt)
+        c = np.cumsum(P) / max(P.sum(), 1e-300)
+        top = float(f[min(np.searchsorted(c, 0.999), f.size - 1)])
+        modes = np.asarray(arm.natural_frequencies(joints="free")) if arm.dof > arm.n_links else np.zeros(0)
+        inside = modes[(modes > 0) & (modes <= top)]
+        cutoff = 1.5 * float(inside.max()) if inside.size else top
+    if not (np.isfinite(cutoff) and 0 < cutoff < 0.5 * fs):
+        raise ValueError(f"cutoff = {cutoff!r} Hz is invalid: expected 0 < cutoff < half the sample rate ({0.5 * fs:g} Hz)")
+    return min(cutoff, 0.4 * fs)
 
 
-def linear_fit(arm, data: Measurements, index: list[int], window: float | None = None, max_rows: int = 4000):
+def linear_fit(arm, data: Measurements, index: list[int], cutoff: float | None = None, max_rows: int = 4000):
     """One weighted least-squares solve at the arm's basis.
 
     index: positions in π of the unknowns. Returns (values, covariance, info) with values in π
     units relative to `arm` (scales relative to its ρ, EI).
     """
-    from scipy.signal import savgol_filter
+    from scipy.signal import butter, sosfiltfilt
 
     N, n = arm.dof, arm.n_links
     dt = data.dt
     q = reconstruct_coordinates(arm, data)
-    w = _window(arm, dt, window)
-    if w >= q.shape[0]:
-        raise ValueError(f"the experiment has {q.shape[0]} samples, fewer than the derivative filter's window {w}")
-    qf = savgol_filter(q, w, 4, deriv=0, axis=0)
-    qd = savgol_filter(q, w, 4, deriv=1, delta=dt, axis=0)
-    qdd = savgol_filter(q, w, 4, deriv=2, delta=dt, axis=0)
-    # torque row k acts over [t_k, t_k+1): at t_k the smoothed mean of neighbouring rows.
-    tau = savgol_filter(data.torques, w, 4, deriv=0, axis=0)
+    fc = _cutoff(arm, data, cutoff)
+    sos = butter(4, fc, fs=1.0 / dt, output="sos")
+    pad = min(q.shape[0] - 1, int(3 / (fc * dt)))
+    qf = sosfiltfilt(sos, q, axis=0, padlen=pad)
+    qd = np.gradient(qf, dt, axis=0, edge_order=2)
+    qdd = np.gradient(qd, dt, axis=0, edge_order=2)
+    # torque row k acts over [t_k, t_k+1), so the held signal's samples sit half an interval late:
+    # at t_k it is the mean of rows k−1 and k; then the same low-pass as q (both sides alike).
+    tau = data.torques.copy()
+    tau[1:] = 0.5 * (data.torques[1:] + data.torques[:-1])
+    tau = sosfiltfilt(sos, tau, axis=0, padlen=pad)
+    w = max(2, int(round(1.0 / (fc * dt))))  # edge samples left out (filter transients)
     keep = np.arange(w, q.shape[0] - w)
     step = max(1, keep.size // max(1, max_rows // N))
     keep = keep[::step]
@@ -110,4 +126,4 @@ def linear_fit(arm, data: Measurements, index: list[int], window: float | None =
     dof = max(1, A.shape[0] - len(index))
     s2 = float(rw @ rw) / dof
     cov = s2 * np.linalg.pinv(Aw.T @ Aw)
-    return sol, cov, {"rows": A.shape[0], "window": w, "reduced_chi2": s2, "regressor": Aw}
+    return sol, cov, {"rows": A.shape[0], "cutoff_hz": fc, "reduced_chi2": s2, "regressor": Aw}

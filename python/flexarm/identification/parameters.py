@@ -25,7 +25,7 @@ __all__ = [
 ]
 
 _NAME = re.compile(
-    r"^(links\[(\d+)\]\.(density_scale|rigidity_scale|modal_damping\[(\d+)\])"
+    r"^(?:(links)\[(\d+)\]\.(density_scale|rigidity_scale|modal_damping\[(\d+)\])"
     r"|hubs\[(\d+)\]\.(mass|inertia|friction)|payload\.(mass|inertia))$")
 
 

@@ -123,7 +123,7 @@ def mismatch():
     print("   " + res.summary().replace("\n", "\n   "))
     f8 = [fine.modes(i).frequency_hz[0] for i in range(2)]
     f2 = [res.arm.modes(i).frequency_hz[0] for i in range(2)]
-    print(f"   first link frequencies [Hz]: 8-mode truth {f8[0]:.4f}, {f8[1]:.4f}; fitted 2-mode {f2[0]:.4f}, {f2[1]:.4f}")
+    print(f"   first mode of links 0, 1 [Hz]: 8-mode truth {f8[0]:.4f}, {f8[1]:.4f}; fitted 2-mode {f2[0]:.4f}, {f2[1]:.4f}")
     fa_true = fine.natural_frequencies(joints="free")[:4]
     fa_fit = res.arm.natural_frequencies(joints="free")[:4]
     print(f"   arm frequencies, joints free [Hz]: truth {np.round(fa_true, 4)}, fitted {np.round(fa_fit, 4)}")

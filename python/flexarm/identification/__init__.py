@@ -169,9 +169,9 @@ def identify(arm, data: Measurements, params, method: str = "auto", start=None, 
     offsets = None
     if method in ("auto", "output-error"):
         theta_scale = max([data.noise.get(f"theta[{i}]", 1e-3) for i in range(arm.n_links)])
-        full = np.concatenate([values, np.zeros(exp.extra)])
         full_scales = np.concatenate([scales, np.full(exp.extra, theta_scale)])
         full_lower = np.concatenate([lower, np.full(exp.extra, -np.inf)])
+        full = exp.start(np.concatenate([values, np.zeros(exp.extra)]), full_scales, full_lower)
         J0 = exp.jacobian(full, full_scales)[:, :len(names)]
         seen = np.linalg.norm(J0, axis=0) * scales
         blind = [names[a] for a in range(len(names)) if not seen[a] > 1.0]

@@ -71,6 +71,8 @@ class Experiment:
         self.weights = np.repeat(1.0 / self.sigma, data.times.size)
         self.substeps = substeps if substeps is not None else choose_substeps(arm, data.dt)
         self.evaluations = 0
+        self._last = (None, None)  # (values, residuals) of the last evaluation
+        self._jac = None  # (values, Jacobian) of the last Jacobian
         self.p = len(self.names)
         self.extra = 0 if data.initial_state is not None else arm.n_links
         self.theta0 = None
@@ -94,16 +96,24 @@ class Experiment:
         return predict_signals(arm, states, self.data.torques, self.signals)
 
     def residuals(self, values) -> np.ndarray:
-        """(simulated − measured)/σ, every signal's samples in turn."""
+        """(simulated − measured)/σ, every signal's samples in turn (the last one is remembered)."""
+        values = np.asarray(values, dtype=float)
+        if self._last[0] is not None and np.array_equal(self._last[0], values):
+            return self._last[1]
         try:
-            pred = self.simulate(self.arm(values), np.asarray(values[self.p:]))
+            pred = self.simulate(self.arm(values), values[self.p:])
+            r = (np.concatenate([pred[s] for s in self.signals]) - self.measured) * self.weights
         except FloatingPointError:
-            return np.full(self.measured.size, 1e6)
-        return (np.concatenate([pred[s] for s in self.signals]) - self.measured) * self.weights
+            r = np.full(self.measured.size, 1e6)
+        self._last = (values.copy(), r)
+        return r
 
     def jacobian(self, values, scales) -> np.ndarray:
         """∂residuals/∂values by central differences of the whole simulation (modes recomputed)."""
         values = np.asarray(values, dtype=float)
+        if self._jac is not None and np.array_equal(self._jac[0], values):
+            return self._jac[1]
+        base = self._last
         cols = []
         for k in range(values.size):
             h = 1e-5 * scales[k]
@@ -116,12 +126,18 @@ class Experiment:
                 cols.append((-3 * self.residuals(values) + 4 * self.residuals(up) - self.residuals(up2)) / (2 * h))
             else:
                 cols.append((self.residuals(up) - self.residuals(dn)) / (2 * h))
-        return np.column_stack(cols)
+        self._last = base
+        self._jac = (values.copy(), np.column_stack(cols))
+        return self._jac[1]
+
+    def start(self, start, scales, lower) -> np.ndarray:
+        """The starting point inside the bounds (as least_squares needs it)."""
+        return np.maximum(np.asarray(start, dtype=float), lower + 1e-12 * scales)
 
     def fit(self, start, scales, lower, max_nfev: int = 30):
         from scipy.optimize import least_squares
 
-        start = np.maximum(np.asarray(start, dtype=float), lower + 1e-12 * scales)
+        start = self.start(start, scales, lower)
         sol = least_squares(self.residuals, start, jac=lambda v: self.jacobian(v, scales), bounds=(lower, np.inf),
-                            x_scale=scales, method="trf", max_nfev=max_nfev, xtol=1e-10, ftol=1e-12, gtol=1e-10)
+                            x_scale=scales, method="trf", max_nfev=max_nfev, xtol=1e-8, ftol=1e-10, gtol=1e-10)
         return sol

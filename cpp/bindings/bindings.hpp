@@ -29,4 +29,5 @@ void bind_settings(pybind11::module_& m);
 // (defined in settings.cpp; method by any name of method_names()).
 SimulationOptions simulation_options(double t_end, double dt, const std::string& method, int record_every,
                                      double rtol, double atol, bool check_stability, double rho_inf);
+void bind_regressor(pybind11::module_& m);
 }  // namespace flexarm::python

@@ -12,4 +12,5 @@ PYBIND11_MODULE(_core, m) {
   flexarm::python::bind_derivatives(m);
   flexarm::python::bind_tape(m);
   flexarm::python::bind_settings(m);
+  flexarm::python::bind_regressor(m);
 }

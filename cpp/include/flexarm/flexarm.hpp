@@ -14,6 +14,7 @@
 #include "flexarm/modes.hpp"
 #include "flexarm/parameters.hpp"
 #include "flexarm/input_shaper.hpp"
+#include "flexarm/regressor.hpp"
 #include "flexarm/simulate.hpp"
 #include "flexarm/stability.hpp"
 #include "flexarm/state_feedback.hpp"

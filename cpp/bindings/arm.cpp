@@ -1,4 +1,6 @@
 #include <pybind11/eigen.h>
+#include <cmath>
+#include <limits>
 #include <pybind11/stl.h>
 
 #include "arm_binding.hpp"
@@ -41,6 +43,14 @@ Link link_from_state(const py::tuple& t) {
   return l;
 }
 
+// (mass, inertia, friction[, torque_limit]): pickles written before the limit have three entries.
+Hub hub_from_state(const py::tuple& t) {
+  if (t.size() != 3 && t.size() != 4) throw std::runtime_error("invalid Hub state");
+  Hub h{t[0].cast<double>(), t[1].cast<double>(), t[2].cast<double>()};
+  if (t.size() == 4) h.torque_limit = t[3].cast<double>();
+  return h;
+}
+
 }  // namespace
 
 void bind_arm(py::module_& m) {
@@ -49,22 +59,28 @@ void bind_arm(py::module_& m) {
   link_class.def(py::pickle([](const Link& l) { return link_state(l); },
                             [](const py::tuple& t) { return link_from_state(t); }));
 
-  py::class_<Hub>(m, "Hub", "Actuator at a joint: mass [kg], rotary inertia [kg m²], viscous friction [N m s/rad].")
-      .def(py::init([](double mass, double inertia, double friction) {
-             Hub h{mass, inertia, friction};
+  py::class_<Hub>(m, "Hub", R"(Actuator at a joint: mass [kg], rotary inertia [kg m²], viscous friction [N m s/rad],
+and torque_limit [N m] (> 0, inf: none), the largest |τ| its motor gives. The limit is data for
+planners, controllers and the learning environments; simulate never clips by itself.)")
+      .def(py::init([](double mass, double inertia, double friction, double torque_limit) {
+             Hub h{mass, inertia, friction, torque_limit};
              h.validate("hub");
              return h;
            }),
-           py::arg("mass") = 0.0, py::arg("inertia") = 0.0, py::arg("friction") = 0.0)
+           py::arg("mass") = 0.0, py::arg("inertia") = 0.0, py::arg("friction") = 0.0,
+           py::arg("torque_limit") = std::numeric_limits<double>::infinity())
       .def_readonly("mass", &Hub::mass)
       .def_readonly("inertia", &Hub::inertia)
       .def_readonly("friction", &Hub::friction)
+      .def_readonly("torque_limit", &Hub::torque_limit, "largest |τ| of the motor [N m] (inf: no limit)")
       .def("__repr__", [](const Hub& h) {
-        return "Hub(mass=" + std::to_string(h.mass) + ", inertia=" + std::to_string(h.inertia) +
-               ", friction=" + std::to_string(h.friction) + ")";
+        std::string s = "Hub(mass=" + std::to_string(h.mass) + ", inertia=" + std::to_string(h.inertia) +
+                        ", friction=" + std::to_string(h.friction);
+        if (std::isfinite(h.torque_limit)) s += ", torque_limit=" + std::to_string(h.torque_limit);
+        return s + ")";
       })
-      .def(py::pickle([](const Hub& h) { return py::make_tuple(h.mass, h.inertia, h.friction); },
-                      [](const py::tuple& t) { return Hub{t[0].cast<double>(), t[1].cast<double>(), t[2].cast<double>()}; }));
+      .def(py::pickle([](const Hub& h) { return py::make_tuple(h.mass, h.inertia, h.friction, h.torque_limit); },
+                      [](const py::tuple& t) { return hub_from_state(t); }));
 
   py::class_<Payload>(m, "Payload", "Point mass [kg] with rotary inertia [kg m²] at the tip of the last link.")
       .def(py::init([](double mass, double inertia) {
@@ -106,6 +122,8 @@ assumed-mode model. Immutable after construction.)")
       .def_property_readonly("links", [](const BoundArm& a) { return a.model.links(); })
       .def_property_readonly("hubs", [](const BoundArm& a) { return a.model.hubs(); })
       .def_property_readonly("payload", [](const BoundArm& a) { return a.model.payload(); })
+      .def_property_readonly("torque_limits", [](const BoundArm& a) { return a.model.torque_limits(); },
+                             "per-joint motor torque limits [N m], shape (n_links,) (inf: none; hubs[i].torque_limit)")
       .def_property_readonly("gravity", [](const BoundArm& a) { return Eigen::Vector2d(a.model.gravity()); },
                              "gravity vector in the plane [m/s²], shape (2,)")
       .def_property_readonly("max_angular_frequency", [](const BoundArm& a) { return a.model.max_angular_frequency(); },
@@ -258,7 +276,7 @@ With spin, 'free' drops the n roots of smallest magnitude; a negative value −s
             py::list links;
             for (const Link& l : a.model.links()) links.append(link_state(l));
             py::list hubs;
-            for (const Hub& h : a.model.hubs()) hubs.append(py::make_tuple(h.mass, h.inertia, h.friction));
+            for (const Hub& h : a.model.hubs()) hubs.append(py::make_tuple(h.mass, h.inertia, h.friction, h.torque_limit));
             return py::make_tuple(links, hubs, py::make_tuple(a.model.payload().mass, a.model.payload().inertia),
                                   Eigen::Vector2d(a.model.gravity()), a.model.geometric_stiffening());
           },
@@ -267,8 +285,7 @@ With spin, 'free' drops the n roots of smallest magnitude; a negative value −s
             for (auto item : t[0].cast<py::list>()) links.push_back(link_from_state(item.cast<py::tuple>()));
             std::vector<Hub> hubs;
             for (auto item : t[1].cast<py::list>()) {
-              auto h = item.cast<py::tuple>();
-              hubs.push_back(Hub{h[0].cast<double>(), h[1].cast<double>(), h[2].cast<double>()});
+              hubs.push_back(hub_from_state(item.cast<py::tuple>()));
             }
             auto p = t[2].cast<py::tuple>();
             const bool stiff = t.size() > 4 ? t[4].cast<bool>() : true;

@@ -21,4 +21,5 @@ void bind_control(pybind11::module_& m);
 TorqueProfile to_profile(const pybind11::handle& h, const std::string& name);
 bool is_number(const pybind11::handle& h);
 void bind_derivatives(pybind11::module_& m);
+void bind_vector_stepper(pybind11::module_& m);
 }  // namespace flexarm::python

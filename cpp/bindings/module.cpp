@@ -9,4 +9,5 @@ PYBIND11_MODULE(_core, m) {
   flexarm::python::bind_batch(m);
   flexarm::python::bind_control(m);
   flexarm::python::bind_derivatives(m);
+  flexarm::python::bind_vector_stepper(m);
 }

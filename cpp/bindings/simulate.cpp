@@ -300,19 +300,30 @@ switch_time − start_time = end_time − switch_time gives a rest-to-rest pulse
 
   auto table = profile_class<Table>(
       m, "Table",
-      R"(Table(times, values): piecewise linear through the points (times strictly increasing [s],
-values [N m]); held at the first value before times[0] and at the last after times[-1].)",
-      [](const Table& p) { return py::make_tuple(p.times, p.values); },
-      [](const py::tuple& s) { return Table{s[0].cast<std::vector<double>>(), s[1].cast<std::vector<double>>()}; });
-  table.def(py::init([](const Array& times, const Array& values) {
+      R"(Table(times, values, hold=False): piecewise linear through the points (times strictly increasing
+[s], values [N m]); held at the first value before times[0] and at the last after times[-1].
+hold=True: a zero-order hold (piecewise constant) instead: values[k] on [times[k], times[k+1]), the
+last value from times[-1] on (for sampled controllers and optimiser grids; every time is a breakpoint,
+so the integrators stop on each switch).)",
+      [](const Table& p) { return py::make_tuple(p.times, p.values, p.hold); },
+      [](const py::tuple& s) {
+        return Table{s[0].cast<std::vector<double>>(), s[1].cast<std::vector<double>>(),
+                     s.size() > 2 ? s[2].cast<bool>() : false};
+      });
+  table.def(py::init([](const Array& times, const Array& values, const py::object& hold) {
               if (times.ndim() != 1) throw py::value_error("Table.times must be a 1-D array of times");
               if (values.ndim() != 1) throw py::value_error("Table.values must be a 1-D array of torques");
-              Table t{{times.data(), times.data() + times.size()}, {values.data(), values.data() + values.size()}};
+              if (!py::isinstance<py::bool_>(hold))
+                throw py::value_error("Table.hold = " + std::string(py::repr(hold)) +
+                                      " is invalid: expected True (zero-order hold) or False (linear)");
+              Table t{{times.data(), times.data() + times.size()}, {values.data(), values.data() + values.size()},
+                      hold.cast<bool>()};
               return checked(std::move(t), "Table");
             }),
-            py::arg("times"), py::arg("values"))
+            py::arg("times"), py::arg("values"), py::arg("hold") = false)
       .def_property_readonly("times", [](const Table& t) { return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(t.times.data(), t.times.size())); })
-      .def_property_readonly("values", [](const Table& t) { return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(t.values.data(), t.values.size())); });
+      .def_property_readonly("values", [](const Table& t) { return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(t.values.data(), t.values.size())); })
+      .def_readonly("hold", &Table::hold, "True: zero-order hold (piecewise constant); False: linear");
   add_call(table);
 
   auto shaped = profile_class<Shaped>(

@@ -13,6 +13,15 @@ void Hub::validate(const std::string& name) const {
   require_non_negative(name + ".mass", mass);
   require_non_negative(name + ".inertia", inertia);
   require_non_negative(name + ".friction", friction);
+  if (!(torque_limit > 0.0))  // also refuses NaN; +inf means no limit
+    invalid(name + ".torque_limit", detail::format_value(torque_limit),
+            "a torque > 0 [N m] (inf for no limit)");
+}
+
+Eigen::VectorXd Arm::torque_limits() const {
+  Eigen::VectorXd out(n_links());
+  for (int i = 0; i < n_links(); ++i) out[i] = hubs_[i].torque_limit;
+  return out;
 }
 
 void Payload::validate(const std::string& name) const {

@@ -24,10 +24,11 @@ overloaded(Ts...) -> overloaded<Ts...>;
 double table_value(const Table& table, double t) {
   const auto& ts = table.times;
   const auto& vs = table.values;
-  if (t <= ts.front()) return vs.front();
+  if (t < ts.front()) return vs.front();
   if (t >= ts.back()) return vs.back();
   // First time > t; 1 <= k <= size − 1 here.
   const auto k = static_cast<std::size_t>(std::upper_bound(ts.begin(), ts.end(), t) - ts.begin());
+  if (table.hold) return vs[k - 1];  // zero-order hold: the value of the segment's start
   const double s = (t - ts[k - 1]) / (ts[k] - ts[k - 1]);
   return vs[k - 1] + s * (vs[k] - vs[k - 1]);
 }
@@ -60,7 +61,7 @@ struct ProfileValue {
 double table_rate(const Table& table, double t) {
   const auto& ts = table.times;
   const auto& vs = table.values;
-  if (ts.size() < 2 || t < ts.front() || t >= ts.back()) return 0.0;
+  if (table.hold || ts.size() < 2 || t < ts.front() || t >= ts.back()) return 0.0;
   const auto k = static_cast<std::size_t>(std::upper_bound(ts.begin(), ts.end(), t) - ts.begin());
   return (vs[k] - vs[k - 1]) / (ts[k] - ts[k - 1]);
 }
@@ -200,7 +201,9 @@ std::string describe_profile(const TorqueProfile& p) {
                    return "Sine(amplitude=" + g(s.amplitude) + ", frequency_hz=" + g(s.frequency_hz) +
                           ", phase=" + g(s.phase) + ", offset=" + g(s.offset) + ")";
                  },
-                 [](const Table& t) { return "Table(" + std::to_string(t.times.size()) + " points)"; },
+                 [](const Table& t) {
+                   return "Table(" + std::to_string(t.times.size()) + " points" + (t.hold ? ", hold" : "") + ")";
+                 },
                  [](const Shaped& sh) {
                    const double span = sh.times.empty() ? 0.0 : sh.times.back() - sh.times.front();
                    return "Shaped(" + (sh.base ? describe_profile(sh.base->profile) : std::string("?")) + ", " +
@@ -336,7 +339,7 @@ JointTorques::JointTorques(std::shared_ptr<const StateFeedback> feedback) : feed
 }
 
 JointTorques JointTorques::sampled(const std::vector<double>& times,
-                                   const Eigen::Ref<const Eigen::MatrixXd>& values) {
+                                   const Eigen::Ref<const Eigen::MatrixXd>& values, bool hold) {
   if (static_cast<Eigen::Index>(times.size()) != values.rows())
     invalid("torques", "an array with " + std::to_string(values.rows()) + " rows",
             "one row per output time (" + std::to_string(times.size()) + " rows, shape (K, n_links))");
@@ -344,6 +347,7 @@ JointTorques JointTorques::sampled(const std::vector<double>& times,
   for (Eigen::Index j = 0; j < values.cols(); ++j) {
     Table table;
     table.times = times;
+    table.hold = hold;
     table.values.resize(times.size());
     for (Eigen::Index k = 0; k < values.rows(); ++k) table.values[k] = values(k, j);
     inputs.emplace_back(std::move(table));

@@ -49,6 +49,26 @@ class Arm(_core.Arm):
         """The same arm with geometric stiffening (docs/theory.md §8) on or off."""
         return Arm(self.links, self.hubs, self.payload, tuple(self.gravity), geometric_stiffening=on)
 
+    def with_torque_limits(self, limits) -> "Arm":
+        """The same arm with per-joint motor torque limits [N m] (one value per joint, > 0;
+        ``inf`` or None for no limit), stored on the hubs (``hubs[i].torque_limit``).
+
+        The limits are data for planners, controllers and :mod:`flexarm.envs`;
+        :func:`flexarm.simulate` never clips a torque by itself.
+        """
+        import math
+
+        if limits is None:
+            limits = [math.inf] * self.n_links
+        try:
+            values = [math.inf if v is None else float(v) for v in limits]
+        except TypeError:
+            values = [float(limits)] * self.n_links  # one number for every joint
+        if len(values) != self.n_links:
+            raise ValueError(f"limits has {len(values)} entries, expected one per joint ({self.n_links})")
+        hubs = [_core.Hub(h.mass, h.inertia, h.friction, v) for h, v in zip(self.hubs, values)]
+        return Arm(self.links, hubs, self.payload, tuple(self.gravity), geometric_stiffening=self.geometric_stiffening)
+
     def __reduce__(self):
         return (Arm, (self.links, self.hubs, self.payload, tuple(self.gravity), self.geometric_stiffening))
 

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -14,11 +15,15 @@ namespace flexarm {
 
 // Actuator at a joint: mass m_h (never moves for hub 0, which sits on the
 // base), rotary inertia J_h (rotates with the link it drives), viscous joint
-// friction b.
+// friction b, and the largest torque its motor gives, |τ| <= torque_limit
+// (+inf: no limit). The limit is data for planners, controllers and the
+// learning environments (which clip their actions to it): simulate() never
+// clips a torque by itself.
 struct Hub {
   double mass = 0.0;      // [kg]
   double inertia = 0.0;   // [kg m^2]
   double friction = 0.0;  // [N m s/rad]
+  double torque_limit = std::numeric_limits<double>::infinity();  // [N m], > 0
   void validate(const std::string& name = "hub") const;
 };
 
@@ -50,6 +55,8 @@ class Arm {
   const Link& link(int i) const { return links_.at(i); }
   const Hub& hub(int i) const { return hubs_.at(i); }
   const Payload& payload() const { return payload_; }
+  // |τ_i| <= torque_limits()[i] (hubs[i].torque_limit; +inf where unlimited).
+  Eigen::VectorXd torque_limits() const;
   const Eigen::Vector2d& gravity() const { return gravity_; }
   bool has_gravity() const { return gravity_.squaredNorm() > 0.0; }
   // Whether the links shorten as they bend (docs/theory.md §8).

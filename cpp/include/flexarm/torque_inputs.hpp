@@ -54,9 +54,14 @@ struct Sine {
 // Piecewise linear through (times[k], values[k]); held at the first value
 // before times[0] and at the last after times.back(). Times strictly
 // increasing, at least one point.
+// hold = true: a zero-order hold instead (piecewise constant, for sampled
+// controllers and optimiser grids): values[k] on [times[k], times[k+1]),
+// values[0] before times[0], the last value from times.back() on; right-
+// continuous like the other profiles, with a breakpoint at every time.
 struct Table {
   std::vector<double> times;   // [s]
   std::vector<double> values;  // [N m]
+  bool hold = false;           // zero-order hold instead of linear interpolation
 };
 
 struct ShapedBase;
@@ -102,7 +107,8 @@ using TorqueInput = std::variant<Constant, Step, BangBang, Sine, Table, Shaped, 
 double profile_value(const TorqueProfile& profile, double t);
 // Time derivative of a profile at t (right derivative at a breakpoint):
 // 0 for Constant, Step and BangBang (the jumps are not differentiated), the
-// segment slope for Table (0 outside its times), exact for Sine and Shaped.
+// segment slope for Table (0 outside its times; 0 for a hold table), exact
+// for Sine and Shaped.
 double profile_rate(const TorqueProfile& profile, double t);
 // Breakpoints of a profile (see breakpoints() below).
 std::vector<double> profile_breakpoints(const TorqueProfile& profile);
@@ -144,8 +150,10 @@ class JointTorques {
   // A whole-arm state feedback (state_feedback.hpp); shared, immutable.
   explicit JointTorques(std::shared_ptr<const StateFeedback> feedback);
   // Torques sampled at `times` (strictly increasing, K entries): values is
-  // K × n, linear in between, held outside (one Table per joint).
-  static JointTorques sampled(const std::vector<double>& times, const Eigen::Ref<const Eigen::MatrixXd>& values);
+  // K × n, linear in between (hold: piecewise constant, values row k on
+  // [times[k], times[k+1])), held outside (one Table per joint).
+  static JointTorques sampled(const std::vector<double>& times, const Eigen::Ref<const Eigen::MatrixXd>& values,
+                              bool hold = false);
 
   int size() const { return n_joints_; }
   bool is_function() const { return static_cast<bool>(function_); }

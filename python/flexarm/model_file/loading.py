@@ -48,7 +48,7 @@ def _build_arm(d: dict, source: str):
     from .. import _core
 
     links = [_build_link(ld, f"links[{i}]", source) for i, ld in enumerate(d["links"])]
-    hubs = [_core.Hub(h["mass"], h["inertia"], h["friction"]) for h in d["hubs"]]
+    hubs = [_core.Hub(h["mass"], h["inertia"], h["friction"], h.get("torque_limit", float("inf"))) for h in d["hubs"]]
     payload = _core.Payload(d["payload"]["mass"], d["payload"]["inertia"])
     try:
         return _arm_class()(links, hubs, payload, **_arm_keywords(d))

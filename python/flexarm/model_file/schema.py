@@ -57,6 +57,8 @@ HUB_FIELDS: dict[str, Field] = {
     "mass": Field("non_negative", "kg", default=0.0),
     "inertia": Field("non_negative", "kg m²", default=0.0),
     "friction": Field("non_negative", "N m s/rad", default=0.0),
+    "torque_limit": Field("positive", "N m", doc="largest |τ| of the joint's motor (absent: no limit); "
+                          "used by planners, controllers and flexarm.envs, never clipped by simulate"),
 }
 PAYLOAD_FIELDS: dict[str, Field] = {
     "mass": Field("non_negative", "kg", default=0.0),
@@ -113,7 +115,9 @@ TORQUE_TYPES: dict[str, tuple[str, dict[str, Field]]] = {
                       "phase": Field("number", "rad", default=0.0),
                       "offset": Field("number", "N m", default=0.0)}),
     "table": ("Table", {"times": Field("float_list", "s", required=True),
-                        "values": Field("float_list", "N m", required=True)}),
+                        "values": Field("float_list", "N m", required=True),
+                        "hold": Field("bool", "", default=False,
+                                      doc="true: zero-order hold (piecewise constant), false: linear")}),
     "joint-pd": ("JointPD", {"kp": Field("non_negative", "N m/rad", required=True),
                              "kd": Field("non_negative", "N m s/rad", default=0.0),
                              "target": Field("number", "rad", default=0.0),

@@ -39,7 +39,10 @@ def _link_to_dict(link) -> dict:
 
 
 def _hub_to_dict(hub) -> dict:
-    return {"mass": _plain(hub.mass), "inertia": _plain(hub.inertia), "friction": _plain(hub.friction)}
+    d = {"mass": _plain(hub.mass), "inertia": _plain(hub.inertia), "friction": _plain(hub.friction)}
+    if math.isfinite(hub.torque_limit):  # absent means no limit
+        d["torque_limit"] = _plain(hub.torque_limit)
+    return d
 
 
 def _payload_to_dict(payload) -> dict:

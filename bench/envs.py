@@ -1,0 +1,120 @@
+"""Steps per second of the learning environments (flexarm.envs).
+
+The De Luca & Siciliano preset (2 links × 2 modes), RestToRest, 10 ms control
+step, RK4 substeps chosen from the arm's stable step, random actions drawn
+before timing. Measured in one run, one after the other:
+
+- one environment from ``gymnasium.make`` (with Gymnasium's wrappers), and the
+  raw class (``env.unwrapped``);
+- a plain Python loop over 64 single environments (the baseline);
+- the vector environment (``gymnasium.make_vec``, vector entry point) with
+  64 and 256 copies on 1 thread and on every hardware thread.
+
+Goals (issue): >= 20,000 steps/s for one environment, >= 200,000 copy-steps/s
+vectorised. Times are the best of ``--repeats`` repetitions (least disturbed
+by other load); the load average is printed with the figures.
+
+    PYTHONPATH=build/dev/python python bench/envs.py [--steps 2000] [--repeats 3] [--json out.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import flexarm.envs  # noqa: F401  (registers the environments)
+
+ENV_ID = "flexarm/RestToRest-v0"
+MODEL = "deluca-siciliano-1991"
+
+
+def best(fn, repeats: int) -> float:
+    fn()  # warm-up
+    return min(fn() for _ in range(repeats))
+
+
+def time_single(env, actions) -> float:
+    env.reset(seed=0)
+    t0 = time.perf_counter()
+    for a in actions:
+        _, _, term, trunc, _ = env.step(a)
+        if term or trunc:
+            env.reset()
+    return time.perf_counter() - t0
+
+
+def time_loop(envs, actions) -> float:
+    for k, e in enumerate(envs):
+        e.reset(seed=k)
+    t0 = time.perf_counter()
+    for a in actions:
+        for k, e in enumerate(envs):
+            _, _, term, trunc, _ = e.step(a[k])
+            if term or trunc:
+                e.reset()
+    return time.perf_counter() - t0
+
+
+def time_vector(venv, actions) -> float:
+    venv.reset(seed=0)
+    t0 = time.perf_counter()
+    for a in actions:
+        venv.step(a)
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--steps", type=int, default=2000, help="steps per timed run (single env)")
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--json", help="write the figures to this file")
+    args = p.parse_args()
+    rng = np.random.default_rng(0)
+    results: dict[str, float] = {}
+
+    env = gym.make(ENV_ID, model=MODEL)
+    lim = env.action_space.high
+    single_actions = [rng.uniform(-lim, lim).astype(np.float32) for _ in range(args.steps)]
+    t = best(lambda: time_single(env, single_actions), args.repeats)
+    results["single (gymnasium.make)"] = args.steps / t
+    t = best(lambda: time_single(env.unwrapped, single_actions), args.repeats)
+    results["single (unwrapped)"] = args.steps / t
+    m = env.unwrapped.engine.stepper.substeps(0)
+    substep = env.unwrapped.substep
+
+    C = 64
+    loop_steps = max(20, args.steps // C)
+    envs = [gym.make(ENV_ID, model=MODEL) for _ in range(C)]
+    loop_actions = [rng.uniform(-lim, lim, size=(C, len(lim))).astype(np.float32) for _ in range(loop_steps)]
+    t = best(lambda: time_loop(envs, loop_actions), args.repeats)
+    results[f"Python loop over {C} single envs"] = C * loop_steps / t
+
+    for C in (64, 256):
+        vsteps = max(20, (20 * args.steps) // C)
+        actions = [rng.uniform(-lim, lim, size=(C, len(lim))).astype(np.float32) for _ in range(vsteps)]
+        for threads in (1, 0):
+            venv = gym.make_vec(ENV_ID, num_envs=C, vectorization_mode="vector_entry_point", model=MODEL,
+                                threads=threads)
+            t = best(lambda: time_vector(venv, actions), args.repeats)
+            label = "1 thread" if threads == 1 else f"{os.cpu_count()} threads"
+            results[f"vector env, {C} copies, {label}"] = C * vsteps / t
+
+    load = os.getloadavg()
+    print(f"{ENV_ID}, model {MODEL}, control step 10 ms, RK4 {m} substeps of {substep * 1e3:.3f} ms; "
+          f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}, {os.cpu_count()} CPUs")
+    base = results[f"Python loop over 64 single envs"]
+    print(f"{'case':45s} {'(copy-)steps/s':>15s} {'vs loop':>8s}")
+    for name, rate in results.items():
+        print(f"{name:45s} {rate:15,.0f} {rate / base:8.2f}")
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as f:
+            json.dump({"results": results, "substeps": m, "substep": substep, "load": load}, f, indent=2)
+
+
+if __name__ == "__main__":
+    main()

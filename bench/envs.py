@@ -12,7 +12,9 @@ before timing. Measured in one run, one after the other:
 
 Goals (issue): >= 20,000 steps/s for one environment, >= 200,000 copy-steps/s
 vectorised. Times are the best of ``--repeats`` repetitions (least disturbed
-by other load); the load average is printed with the figures.
+by other load); the load average is printed with the figures. Each rate is
+given per wall-clock second (the figure asked for) and per CPU second of the
+process (all its threads), which a busy machine disturbs much less.
 
     PYTHONPATH=build/dev/python python bench/envs.py [--steps 2000] [--repeats 3] [--json out.json]
 """
@@ -33,9 +35,15 @@ ENV_ID = "flexarm/RestToRest-v0"
 MODEL = "deluca-siciliano-1991"
 
 
-def best(fn, repeats: int) -> float:
+def best(fn, repeats: int) -> tuple[float, float]:
+    """(wall, CPU) seconds of the fastest of `repeats` runs (CPU: all threads of the process)."""
     fn()  # warm-up
-    return min(fn() for _ in range(repeats))
+    runs = []
+    for _ in range(repeats):
+        c0 = time.process_time()
+        wall = fn()
+        runs.append((wall, time.process_time() - c0))
+    return min(runs)
 
 
 def time_single(env, actions) -> float:
@@ -75,24 +83,26 @@ def main() -> None:
     p.add_argument("--json", help="write the figures to this file")
     args = p.parse_args()
     rng = np.random.default_rng(0)
-    results: dict[str, float] = {}
+    results: dict[str, tuple[float, float]] = {}  # case -> (steps per wall second, per CPU second)
+
+    def rate(count: int, times: tuple[float, float]) -> tuple[float, float]:
+        return count / times[0], count / times[1]
 
     env = gym.make(ENV_ID, model=MODEL)
     lim = env.action_space.high
     single_actions = [rng.uniform(-lim, lim).astype(np.float32) for _ in range(args.steps)]
-    t = best(lambda: time_single(env, single_actions), args.repeats)
-    results["single (gymnasium.make)"] = args.steps / t
-    t = best(lambda: time_single(env.unwrapped, single_actions), args.repeats)
-    results["single (unwrapped)"] = args.steps / t
-    m = env.unwrapped.engine.stepper.substeps(0)
+    results["single (gymnasium.make)"] = rate(args.steps, best(lambda: time_single(env, single_actions), args.repeats))
+    results["single (unwrapped)"] = rate(args.steps, best(lambda: time_single(env.unwrapped, single_actions),
+                                                          args.repeats))
+    m = env.unwrapped.engine.core.substeps(0)
     substep = env.unwrapped.substep
 
     C = 64
     loop_steps = max(20, args.steps // C)
     envs = [gym.make(ENV_ID, model=MODEL) for _ in range(C)]
     loop_actions = [rng.uniform(-lim, lim, size=(C, len(lim))).astype(np.float32) for _ in range(loop_steps)]
-    t = best(lambda: time_loop(envs, loop_actions), args.repeats)
-    results[f"Python loop over {C} single envs"] = C * loop_steps / t
+    results[f"Python loop over {C} single envs"] = rate(C * loop_steps, best(lambda: time_loop(envs, loop_actions),
+                                                                            args.repeats))
 
     for C in (64, 256):
         vsteps = max(20, (20 * args.steps) // C)
@@ -100,17 +110,25 @@ def main() -> None:
         for threads in (1, 0):
             venv = gym.make_vec(ENV_ID, num_envs=C, vectorization_mode="vector_entry_point", model=MODEL,
                                 threads=threads)
-            t = best(lambda: time_vector(venv, actions), args.repeats)
             label = "1 thread" if threads == 1 else f"{os.cpu_count()} threads"
-            results[f"vector env, {C} copies, {label}"] = C * vsteps / t
+            results[f"vector env, {C} copies, {label}"] = rate(C * vsteps, best(lambda: time_vector(venv, actions),
+                                                                                args.repeats))
+
+    # the same, with the cheaper substep choice (2 substeps of 5 ms instead of 3; docs/environments.md)
+    C = 256
+    vsteps = max(20, (20 * args.steps) // C)
+    actions = [rng.uniform(-lim, lim, size=(C, len(lim))).astype(np.float32) for _ in range(vsteps)]
+    venv = gym.make_vec(ENV_ID, num_envs=C, vectorization_mode="vector_entry_point", model=MODEL, substep_safety=0.5)
+    results[f"vector env, {C} copies, {os.cpu_count()} threads, substep_safety=0.5"] = rate(
+        C * vsteps, best(lambda: time_vector(venv, actions), args.repeats))
 
     load = os.getloadavg()
     print(f"{ENV_ID}, model {MODEL}, control step 10 ms, RK4 {m} substeps of {substep * 1e3:.3f} ms; "
           f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}, {os.cpu_count()} CPUs")
-    base = results[f"Python loop over 64 single envs"]
-    print(f"{'case':45s} {'(copy-)steps/s':>15s} {'vs loop':>8s}")
-    for name, rate in results.items():
-        print(f"{name:45s} {rate:15,.0f} {rate / base:8.2f}")
+    base = results["Python loop over 64 single envs"][0]
+    print(f"{'case':62s} {'(copy-)steps/s':>15s} {'vs loop':>8s} {'per CPU s':>12s}")
+    for name, (wall, cpu) in results.items():
+        print(f"{name:62s} {wall:15,.0f} {wall / base:8.2f} {cpu:12,.0f}")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
             json.dump({"results": results, "substeps": m, "substep": substep, "load": load}, f, indent=2)

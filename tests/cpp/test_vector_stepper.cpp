@@ -1,0 +1,128 @@
+// VectorStepper and EnvBatch (the engine of flexarm.envs) against simulate()
+// with the same torques as a zero-order-hold Table, and their bookkeeping:
+// clipping, action delay, divergence, thread independence.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+
+#include "flexarm/env_batch.hpp"
+#include "flexarm/simulate.hpp"
+#include "flexarm/vector_stepper.hpp"
+
+using namespace flexarm;
+
+namespace {
+
+Arm two_link(double ei = 1.0) {
+  Link a{0.5, 0.2, ei, 2};
+  return Arm({a, a}, {Hub{0.0, 0.1, 0.0, 0.5}, Hub{1.0, 0.1, 0.0, 0.5}}, Payload{0.1, 0.0005});
+}
+
+double torque_at(int step, int joint) { return 0.3 * std::sin(0.7 * step + joint) ; }
+
+}  // namespace
+
+TEST(VectorStepper, EqualsSimulateWithAHoldTableToRoundOff) {
+  const Arm arm = two_link();
+  VectorStepperOptions o;
+  o.control_dt = 0.01;
+  VectorStepper v(arm, 2, o);
+  Eigen::VectorXd q0 = Eigen::VectorXd::Zero(arm.dof()), qd0 = q0;
+  q0[0] = 0.3;
+  v.reset(0, std::make_shared<const Arm>(arm), q0, qd0);
+  v.reset(1, std::make_shared<const Arm>(two_link(2.0)), q0, qd0);
+  const int K = 25, m = v.substeps(0);
+  EXPECT_GT(v.substeps(1), m);  // the stiffer copy chose its own, smaller substep
+  std::vector<double> times;
+  std::vector<std::vector<double>> values(2);
+  RowMatrix tau(2, 2);
+  std::vector<Eigen::VectorXd> states;
+  for (int k = 0; k < K; ++k) {
+    for (int j = 0; j < 2; ++j) tau(0, j) = tau(1, j) = torque_at(k, j);
+    times.push_back(static_cast<double>(k * m) * v.substep(0));
+    for (int j = 0; j < 2; ++j) values[j].push_back(tau(0, j));
+    v.step(tau);
+    states.push_back(v.state(0));
+  }
+  Table t0{times, values[0], true}, t1{times, values[1], true};
+  SimulationOptions so;
+  so.dt = v.substep(0);
+  so.t_end = K * m * so.dt;
+  so.record_every = m;
+  so.q0 = q0;
+  const Trajectory tr = simulate(arm, JointTorques({t0, t1}), so);
+  ASSERT_EQ(tr.t.size(), K + 1);
+  for (int k = 0; k < K; ++k)
+    for (int i = 0; i < arm.dof(); ++i) {
+      EXPECT_NEAR(tr.q(k + 1, i), states[k][i], 1e-12 * (1.0 + std::abs(states[k][i])));
+      EXPECT_NEAR(tr.qd(k + 1, i), states[k][arm.dof() + i], 1e-11 * (1.0 + std::abs(states[k][arm.dof() + i])));
+    }
+}
+
+TEST(VectorStepper, ThreadsDoNotChangeABit) {
+  RowMatrix out[2];
+  for (int threads : {1, 2}) {
+    VectorStepperOptions o;
+    o.threads = threads;
+    VectorStepper v(two_link(), 4, o);
+    for (int k = 0; k < 4; ++k) {
+      Eigen::VectorXd q = Eigen::VectorXd::Zero(6);
+      q[0] = 0.1 * k;
+      v.reset(k, std::make_shared<const Arm>(two_link(1.0 + k)), q, Eigen::VectorXd::Zero(6));
+    }
+    RowMatrix tau = RowMatrix::Constant(4, 2, 0.2);
+    for (int s = 0; s < 10; ++s) v.step(tau);
+    out[threads - 1] = v.outputs();
+  }
+  EXPECT_TRUE(out[0] == out[1]);
+}
+
+TEST(VectorStepper, DivergenceStopsOnlyThatCopyWithTheReason) {
+  VectorStepperOptions o;
+  o.control_dt = 0.05;
+  VectorStepper v(two_link(), 2, o);
+  const Eigen::VectorXd z = Eigen::VectorXd::Zero(6);
+  v.reset(0, std::make_shared<const Arm>(two_link()), z, z, 1);  // 1 substep: 3x the stable step
+  v.reset(1, std::make_shared<const Arm>(two_link()), z, z);
+  RowMatrix tau = RowMatrix::Constant(2, 2, 0.5);
+  for (int s = 0; s < 100 && v.status(0) == VectorStepper::ok; ++s) v.step(tau);
+  EXPECT_EQ(v.status(0), VectorStepper::diverged);
+  EXPECT_NE(v.error(0).find("diverged"), std::string::npos);
+  EXPECT_EQ(v.status(1), VectorStepper::ok);
+  EXPECT_TRUE(v.state(1).allFinite());
+  RowMatrix bad = tau;
+  bad(1, 0) = std::nan("");
+  EXPECT_THROW(v.step(bad), std::invalid_argument);
+}
+
+TEST(EnvBatch, ClipsAndDelaysTheActions) {
+  const Arm arm = two_link();
+  VectorStepperOptions o;
+  EnvSpec spec;
+  spec.torque_limits = Eigen::Vector2d(0.5, 0.5);
+  spec.action_delay = 2;
+  spec.obs_columns = {0, 1};
+  EnvBatch e(arm, 1, o, spec);
+  const Eigen::VectorXd z = Eigen::VectorXd::Zero(6);
+  e.reset(0, std::make_shared<const Arm>(arm), z, z, Eigen::Vector2d(0.1, 0.2), 7);
+  RowMatrix a(1, 2);
+  const double cmds[3][2] = {{2.0, -3.0}, {0.1, 0.2}, {-0.3, 0.4}};
+  const int tau_col = 2 * arm.dof();
+  for (int s = 0; s < 3; ++s) {
+    a << cmds[s][0], cmds[s][1];
+    e.step(a);
+    const auto row = e.stepper().outputs().row(0);
+    if (s < 2) {  // the first two steps apply the zeros in the delay line
+      EXPECT_EQ(row[tau_col], 0.0);
+      EXPECT_EQ(row[tau_col + 1], 0.0);
+    } else {  // then the first command, clipped to the limits
+      EXPECT_EQ(row[tau_col], 0.5);
+      EXPECT_EQ(row[tau_col + 1], -0.5);
+    }
+  }
+  EXPECT_EQ(e.steps(0), 3);
+  RowMatrix wrong(1, 3);
+  wrong.setZero();
+  EXPECT_THROW(e.step(wrong), std::invalid_argument);
+}

@@ -129,6 +129,15 @@ def test_vector_copies_equal_single_envs(task, extra):
     assert len({venv.engine.arms[k].payload.mass for k in range(C)}) == C
 
 
+def test_vector_reset_takes_one_seed_per_copy():
+    venv = FlexArmVectorEnv(2, "TipReach", model=PRESET)
+    obs, _ = venv.reset(seed=[5, 9])
+    single = FlexArmEnv("TipReach", model=PRESET)
+    assert np.array_equal(obs[1], single.reset(seed=9)[0])
+    with pytest.raises(ValueError, match="one per copy"):
+        venv.reset(seed=[1, 2, 3])
+
+
 def test_vector_results_do_not_depend_on_threads():
     out = []
     for threads in (1, 2):

@@ -44,7 +44,7 @@ class FlexArmVectorEnv(VectorEnv):
         self._started = False
 
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
-        super().reset(seed=seed)
+        super().reset(seed=int(seed) if isinstance(seed, (int, np.integer)) else None)
         C = self.num_envs
         if seed is None:
             seeds = [None] * C

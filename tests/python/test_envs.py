@@ -59,6 +59,25 @@ def test_check_env_passes(env_id):
     assert (frame != 255).any(axis=2).sum() > 200  # the arm is drawn
 
 
+@pytest.mark.parametrize("options", [
+    dict(action_type="torque_rate", randomize={"payload_mass": (0.05, 0.2)}, observation_noise=1e-3, action_delay=1),
+    dict(method="dopri5", sensors=("strain", "torques", "modal"), strain_points=[(0, 0.1, 0.01)],
+         geometric_stiffening=False),
+])
+def test_check_env_passes_with_options(options):
+    from gymnasium.utils.env_checker import check_env
+
+    check_env(gym.make("flexarm/RestToRest-v0", model=PRESET, **options).unwrapped)
+
+
+def test_model_given_as_a_file_path_or_an_arm(tmp_path):
+    path = tmp_path / "arm.toml"
+    flexarm.load_model(PRESET).to_toml(path)
+    by_path = FlexArmEnv("TipReach", model=str(path))
+    by_arm = FlexArmEnv("TipReach", model=flexarm.load_model(PRESET).arm)
+    assert np.array_equal(by_path.reset(seed=2)[0], by_arm.reset(seed=2)[0])
+
+
 def test_make_vec_uses_the_vector_entry_point():
     envs = gym.make_vec("flexarm/RestToRest-v0", num_envs=3, vectorization_mode="vector_entry_point", model=PRESET)
     assert isinstance(envs.unwrapped, FlexArmVectorEnv)

@@ -126,3 +126,32 @@ TEST(EnvBatch, ClipsAndDelaysTheActions) {
   wrong.setZero();
   EXPECT_THROW(e.step(wrong), std::invalid_argument);
 }
+
+TEST(TorqueInputs, HoldTableIsPiecewiseConstantAndSwitchesOnItsTimes) {
+  const Table t{{0.0, 0.5, 1.0}, {1.0, -2.0, 3.0}, true};
+  EXPECT_EQ(profile_value(t, -1.0), 1.0);
+  EXPECT_EQ(profile_value(t, 0.0), 1.0);
+  EXPECT_EQ(profile_value(t, std::nextafter(0.5, 0.0)), 1.0);  // left of a switch: the old value
+  EXPECT_EQ(profile_value(t, 0.5), -2.0);                       // right-continuous
+  EXPECT_EQ(profile_value(t, 0.99), -2.0);
+  EXPECT_EQ(profile_value(t, 7.0), 3.0);
+  EXPECT_EQ(profile_rate(t, 0.7), 0.0);
+  EXPECT_EQ(profile_breakpoints(t), (std::vector<double>{0.0, 0.5, 1.0}));
+  const Table linear{{0.0, 1.0}, {0.0, 2.0}};
+  EXPECT_DOUBLE_EQ(profile_value(linear, 0.25), 0.5);  // the default still interpolates
+}
+
+TEST(Arm, TorqueLimitsAreValidatedAndReported) {
+  const Arm arm = two_link();
+  EXPECT_EQ(arm.torque_limits(), Eigen::Vector2d(0.5, 0.5));
+  EXPECT_TRUE(std::isinf(Hub{}.torque_limit));
+  for (double bad : {0.0, -1.0, std::nan("")}) {
+    Hub h{0.0, 0.1, 0.0, bad};
+    try {
+      h.validate("hubs[0]");
+      ADD_FAILURE() << "accepted torque_limit " << bad;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("hubs[0].torque_limit"), std::string::npos);
+    }
+  }
+}

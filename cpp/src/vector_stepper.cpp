@@ -202,7 +202,8 @@ void VectorStepper::record(Copy& c, Eigen::Index row) {
   const auto q = c.x.head(N), qd = c.x.tail(N);
   unchecked::position_kinematics(arm, *c.ws, q);
   Eigen::Index col = 2 * N + n;
-  out.segment(col, 2) = c.ws->tip.transpose();
+  out[col] = c.ws->pass.tip.r.x;  // the position pass leaves the end effector here
+  out[col + 1] = c.ws->pass.tip.r.y;
   col += 2;
   for (int i = 0; i < n; ++i) {
     const int m = arm.mode_count(i), j0 = arm.mode_index(i);

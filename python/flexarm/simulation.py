@@ -15,7 +15,6 @@ loads from ``.npz`` and ``.csv`` files.
 from __future__ import annotations
 
 import json
-import operator
 from os import PathLike
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -23,6 +22,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from . import _core
+from .settings import DEFAULT, simulation_settings
 
 __all__ = ["simulate", "Trajectory"]
 
@@ -37,12 +37,12 @@ def simulate(
     dt: float,
     q0=None,
     qd0=None,
-    method: str = "rk4",
-    record_every: int = 1,
-    rtol: float = 1e-8,
-    atol: float = 1e-10,
-    check_stability: bool = True,
-    rho_inf: float = 0.8,
+    method: str = DEFAULT,
+    record_every: int = DEFAULT,
+    rtol: float = DEFAULT,
+    atol: float = DEFAULT,
+    check_stability: bool = DEFAULT,
+    rho_inf: float = DEFAULT,
 ) -> "Trajectory":
     """Simulate the arm from t = 0 to t_end under joint torques (docs/theory.md §4).
 
@@ -76,22 +76,15 @@ def simulate(
         stability limit of the arm's highest mode with the JointPD gains
         (:func:`flexarm.stable_step`); False integrates anyway.
 
+    Settings left out (``DEFAULT``) take the defaults of :class:`flexarm.SimulationOptions`.
+
     Returns a :class:`Trajectory` with K samples. Raises ValueError naming the
     argument for bad input, and when the state diverges (with the time).
     """
-    try:
-        record_every = operator.index(record_every)
-    except TypeError:
-        raise ValueError(f"record_every = {record_every!r} is invalid: expected a whole number >= 1") from None
-    if not isinstance(method, str):
-        raise ValueError(f"method = {method!r} is invalid: expected 'rk4', 'semi_implicit_euler', 'dopri5' or "
-                         "'generalized_alpha'")
-    try:
-        rho_inf = float(rho_inf)
-    except (TypeError, ValueError):
-        raise ValueError(f"rho_inf = {rho_inf!r} is invalid: expected a spectral radius in [0, 1]") from None
-    run = _core.simulate(arm, torques, float(t_end), float(dt), q0, qd0, method, record_every,
-                         float(rtol), float(atol), bool(check_stability), rho_inf)
+    s = simulation_settings(method=method, record_every=record_every, rtol=rtol, atol=atol,
+                            check_stability=check_stability, rho_inf=rho_inf)
+    run = _core.simulate(arm, torques, float(t_end), float(dt), q0, qd0, s["method"], s["record_every"],
+                         s["rtol"], s["atol"], s["check_stability"], s["rho_inf"])
     metadata = {key: run[key] for key in ("method", "dt", "t_end", "record_every", "rtol", "atol", "steps",
                                           "rejected_steps", "evaluations", "torques")}
     if run["method"] == "generalized_alpha":

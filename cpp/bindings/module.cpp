@@ -11,6 +11,7 @@ PYBIND11_MODULE(_core, m) {
   flexarm::python::bind_control(m);
   flexarm::python::bind_derivatives(m);
   flexarm::python::bind_tape(m);
+  flexarm::python::bind_vector_stepper(m);
   flexarm::python::bind_settings(m);
   flexarm::python::bind_regressor(m);
 }

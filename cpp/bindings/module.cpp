@@ -10,4 +10,5 @@ PYBIND11_MODULE(_core, m) {
   flexarm::python::bind_control(m);
   flexarm::python::bind_derivatives(m);
   flexarm::python::bind_tape(m);
+  flexarm::python::bind_vector_stepper(m);
 }

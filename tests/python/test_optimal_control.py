@@ -1,0 +1,131 @@
+"""plan_move (and NMPC): every result re-simulated with flexarm.simulate (DOPRI5, tight tolerances),
+not judged by the optimiser's own model; analytic truth where there is one (the bang-bang double
+integrator, the rigid bound)."""
+
+import math
+
+import numpy as np
+import pytest
+
+ca = pytest.importorskip("casadi")
+
+import flexarm as fa
+from flexarm.optimal_control._common import rk4_stable_step
+
+
+def one_link(modes=1):
+    link = fa.Link(length=1.0, mass_per_length=0.5, flexural_rigidity=5.0, modes=modes)
+    return fa.Arm([link], [fa.Hub(0.0, 0.1)], fa.Payload(0.1, 1e-3))
+
+
+def rigid_inertia(arm):
+    """J_tot about the joint of a one-link arm: hub + ρ l³/3 + payload (M l² + J)."""
+    link, hub, p = arm.links[0], arm.hubs[0], arm.payload
+    return hub.inertia + link.mass_per_length * link.length**3 / 3 + p.mass * link.length**2 + p.inertia
+
+
+@pytest.fixture(scope="module")
+def flexible_min_time():
+    arm = one_link()
+    r = fa.plan_move(arm, [1.0], torque_limit=1.0, intervals=20, max_step=0.025 * rk4_stable_step(arm))
+    return arm, r
+
+
+def test_rigid_link_minimum_time_is_the_bang_bang_double_integrator():
+    arm = one_link(modes=0)
+    J = rigid_inertia(arm)
+    assert np.isclose(arm.mass_matrix(np.zeros(1))[0, 0], J)
+    r = fa.plan_move(arm, [0.8], torque_limit=0.7, intervals=10)
+    T_bb = 2.0 * math.sqrt(J * 0.8 / 0.7)
+    assert abs(r.duration - T_bb) < 1e-3
+    assert r.minimum_time and r.stats["status"] == "Solve_Succeeded"
+    # the torque is +τ_max then −τ_max
+    assert np.allclose(r.u[:5, 0], 0.7, atol=1e-4) and np.allclose(r.u[5:, 0], -0.7, atol=1e-4)
+
+
+def test_flexible_minimum_time_rests_at_the_goal_when_re_simulated(flexible_min_time):
+    arm, r = flexible_min_time
+    J = rigid_inertia(arm)
+    assert r.duration >= 2.0 * math.sqrt(J * 1.0 / 1.0)  # the rigid bound
+    tr = r.simulate(arm, t_end=2 * r.duration, dt=1e-3)
+    assert r.residual_vibration(tr) <= 1e-6
+    after = tr.t >= r.duration
+    assert np.max(np.abs(tr.hub_angles[after, 0] - 1.0)) < 1e-6
+    assert np.max(np.abs(tr.qd[after])) < 1e-5
+    # torque limits at the nodes and on a 1 ms grid of the returned torques (and of the run)
+    assert np.max(np.abs(r.u)) <= 1.0 + 1e-6
+    grid = np.arange(0.0, r.duration + 1e-3, 1e-3)
+    assert np.max(np.abs(r.torque_at(grid))) <= 1.0 + 1e-6
+    assert np.max(np.abs(tr.tau)) <= 1.0 + 1e-6
+    # the torque tables are zero-order holds of the nodes
+    assert np.allclose(np.array([r.torques[0](t) for t in r.times[:-1] + 0.5 * r.h]), r.u[:, 0])
+
+
+def test_shorter_than_minimum_time_is_reported_infeasible(flexible_min_time):
+    arm, r = flexible_min_time
+    with pytest.raises(fa.PlanningError) as err:
+        fa.plan_move(arm, [1.0], duration=0.99 * r.duration, torque_limit=1.0, intervals=20, max_iter=300)
+    assert err.value.status is not None and err.value.status in str(err.value)
+
+
+def test_fixed_duration_minimum_effort(flexible_min_time):
+    arm, rmin = flexible_min_time
+    T = 1.5 * rmin.duration
+    r = fa.plan_move(arm, [1.0], duration=T, torque_limit=1.0, intervals=20, max_step=0.025 * rk4_stable_step(arm))
+    assert r.duration == T and not r.minimum_time
+    tr = r.simulate(arm, t_end=2 * T, dt=1e-3)
+    assert r.residual_vibration(tr) <= 1e-6
+    assert np.max(np.abs(r.u)) <= 1.0 + 1e-6
+    # less effort than the minimum-time move scaled to the same grid
+    assert r.stats["objective"] < T / 20 * np.sum(rmin.u**2)
+
+
+def test_rate_and_deflection_limits(flexible_min_time):
+    arm, rmin = flexible_min_time
+    rate, defl = 10.0, 0.6 * np.max(np.abs(rmin.simulate(arm, dt=1e-3).tip_deflections))
+    r = fa.plan_move(arm, [1.0], torque_limit=1.0, rate_limit=rate, deflection_limit=defl, intervals=20,
+                     max_step=0.025 * rk4_stable_step(arm))
+    assert r.duration > rmin.duration
+    u = np.concatenate([r.u_start[None, :], r.u, r.u_goal[None, :]])
+    assert np.max(np.abs(np.diff(u, axis=0))) <= rate * r.h + 1e-6
+    tr = r.simulate(arm, dt=1e-3)
+    assert r.residual_vibration(tr) <= 1e-6
+    # the limit is imposed at the nodes; between them the re-simulated tip may exceed it slightly
+    assert np.max(np.abs(tr.tip_deflections)) <= defl * 1.05
+
+
+def test_gravity_static_states():
+    arm = one_link().with_gravity((0.0, -9.81))
+    r = fa.plan_move(arm, [0.5], q_start=[-0.5], duration=2.0, torque_limit=5.0, intervals=16,
+                     max_step=0.025 * rk4_stable_step(arm))
+    # holding torques are the static gravity torques; the static deflection is nonzero
+    g = arm.inverse_dynamics(r.x_goal[:2], np.zeros(2), np.zeros(2))
+    assert abs(g[1]) < 1e-9 and np.isclose(g[0], r.u_goal[0]) and abs(r.x_goal[1]) > 1e-4
+    tr = r.simulate(arm, dt=1e-3)
+    assert r.residual_vibration(tr) <= 1e-6
+
+
+def test_bad_input():
+    arm = one_link()
+    with pytest.raises(ValueError, match="q_goal"):
+        fa.plan_move(arm, [1.0, 2.0], torque_limit=1.0)
+    with pytest.raises(ValueError, match="q_goal"):
+        fa.plan_move(arm, [float("nan")], torque_limit=1.0)
+    with pytest.raises(ValueError, match="torque_limit"):
+        fa.plan_move(arm, [1.0])  # no limits on the arm: minimum time needs them
+    with pytest.raises(ValueError, match="torque_limit"):
+        fa.plan_move(arm, [1.0], torque_limit=-1.0)
+    with pytest.raises(ValueError, match="duration"):
+        fa.plan_move(arm, [1.0], duration=0.0, torque_limit=1.0)
+    with pytest.raises(ValueError, match="intervals"):
+        fa.plan_move(arm, [1.0], torque_limit=1.0, intervals=1)
+    with pytest.raises(ValueError, match="max_step"):
+        fa.plan_move(arm, [1.0], torque_limit=1.0, max_step=10.0)
+    with pytest.raises(fa.PlanningError, match="cannot be held"):
+        fa.plan_move(arm.with_gravity((0.0, -9.81)), [0.0], torque_limit=0.01, duration=1.0)
+
+
+def test_arm_torque_limits_are_the_default():
+    arm = one_link().with_torque_limits([0.7])
+    r = fa.plan_move(arm, [0.3], intervals=10)
+    assert np.allclose(r.torque_limit, 0.7) and np.max(np.abs(r.u)) <= 0.7 + 1e-9

@@ -23,7 +23,7 @@ from .study import StudyResult, study
 from .labelled import sweep_to_xarray
 from .control import design_shaper, joint_pd_gain, lqr, vibration_modes
 from .analysis import sensor_matrix
-from .optimal_control import MoveResult, PlanningError, plan_move
+from .optimal_control import NMPC, MoveResult, PlanningError, closed_loop, plan_move
 
 __version__ = "0.1.0"
 
@@ -72,5 +72,5 @@ __all__ = [
     "two_link_ik_motion", "TaskPath", "joint_trajectory_from_path", "line", "out_and_back", "piecewise_linear", "spin_up",
     "TrackingResult", "track", "tracking_step_limit", "StudyResult", "study", "sweep_to_xarray",
     "InputShaper", "Shaped", "StateFeedback", "design_shaper", "joint_pd_gain", "lqr", "vibration_modes",
-    "sensor_matrix", "MoveResult", "PlanningError", "plan_move",
+    "sensor_matrix", "MoveResult", "PlanningError", "plan_move", "NMPC", "closed_loop",
 ]

@@ -129,3 +129,56 @@ def test_arm_torque_limits_are_the_default():
     arm = one_link().with_torque_limits([0.7])
     r = fa.plan_move(arm, [0.3], intervals=10)
     assert np.allclose(r.torque_limit, 0.7) and np.max(np.abs(r.u)) <= 0.7 + 1e-9
+
+
+# --- NMPC -------------------------------------------------------------------------------------------
+
+def test_nmpc_near_the_goal_is_the_discrete_lqr():
+    """With the terminal weight the Riccati solution, the finite-horizon optimum of the linear
+    problem is the infinite-horizon LQR: u = u_ref − K δx (limits inactive for a small δx)."""
+    import scipy.linalg
+
+    arm = one_link(modes=2)
+    N = arm.dof
+    Q, R = np.diag([10.0, 100.0, 100.0, 1.0, 1.0, 1.0]), np.array([[1.0]])
+    ctl = fa.NMPC(arm, horizon=0.4, dt=0.05, Q=Q, R=R, goal=[0.3], torque_limit=100.0, mode="nlp")
+    x_ref = np.zeros(2 * N)
+    x_ref[0] = 0.3
+    _, A, B = arm.rollout(x_ref, np.zeros((1, 1)), 0.05, "rk4", ctl.m, True, False)
+    P = scipy.linalg.solve_discrete_are(A, B, Q, R)
+    K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+    dx = 1e-5 * np.array([1.0, 0.5, -0.3, 0.2, 0.1, -0.4])
+    u = ctl.control(0.0, x_ref + dx)
+    assert np.allclose(u, -K @ dx, rtol=1e-4, atol=1e-12)
+    assert len(ctl.solve_times) == 1
+
+
+def test_nmpc_closed_loop_on_a_heavier_plant():
+    arm = one_link()
+    plant = fa.Arm(arm.links, arm.hubs, fa.Payload(1.2 * arm.payload.mass, 1.2 * arm.payload.inertia))
+    Q = np.diag([10.0, 1000.0, 1.0, 10.0])
+    ctl = fa.NMPC(arm, horizon=0.6, dt=0.05, Q=Q, R=[1.0], goal=[0.5], torque_limit=0.5)
+    cl = fa.closed_loop(ctl, plant, 6.0)
+    assert np.max(np.abs(cl.u)) <= 0.5 + 1e-9  # the torque limits hold
+    assert np.max(np.abs(cl.u)) > 0.45  # and are used
+    late = cl.t >= 4.0
+    assert np.max(np.abs(cl.hub_angles[late, 0] - 0.5)) < 0.01 * 0.5
+    assert np.max(np.abs(cl.tip[late])) < 0.02 * np.max(np.abs(cl.tip))
+    assert len(cl.solve_times) == len(cl.u) == 120 and np.all(cl.solve_times > 0)
+
+
+def test_nmpc_bad_input():
+    arm = one_link()
+    with pytest.raises(ValueError, match="Q"):
+        fa.NMPC(arm, 0.5, 0.05, Q=np.ones(3), R=[1.0], goal=[0.5], torque_limit=1.0)
+    with pytest.raises(ValueError, match="R"):
+        fa.NMPC(arm, 0.5, 0.05, Q=np.ones(4), R=[-1.0], goal=[0.5], torque_limit=1.0)
+    with pytest.raises(ValueError, match="goal"):
+        fa.NMPC(arm, 0.5, 0.05, Q=np.ones(4), R=[1.0], goal=[0.5, 1.0], torque_limit=1.0)
+    with pytest.raises(ValueError, match="dt"):
+        fa.NMPC(arm, 0.5, -0.05, Q=np.ones(4), R=[1.0], goal=[0.5], torque_limit=1.0)
+    with pytest.raises(ValueError, match="mode"):
+        fa.NMPC(arm, 0.5, 0.05, Q=np.ones(4), R=[1.0], goal=[0.5], torque_limit=1.0, mode="sqp")
+    ctl = fa.NMPC(arm, 0.5, 0.05, Q=np.ones(4), R=[1.0], goal=[0.5], torque_limit=1.0)
+    with pytest.raises(ValueError, match="x has shape"):
+        ctl.control(0.0, np.zeros(3))

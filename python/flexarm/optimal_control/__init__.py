@@ -6,5 +6,6 @@ Needs CasADi (``pip install 'flexarm[casadi]'``, which ships IPOPT); importing t
 
 from ._common import PlanningError
 from ._plan import MoveResult, plan_move
+from ._nmpc import NMPC, ClosedLoop, closed_loop
 
-__all__ = ["PlanningError", "MoveResult", "plan_move"]
+__all__ = ["PlanningError", "MoveResult", "plan_move", "NMPC", "ClosedLoop", "closed_loop"]

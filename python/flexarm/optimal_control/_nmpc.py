@@ -1,0 +1,167 @@
+"""NMPC: receding-horizon control of the arm by real-time-iteration SQP (docs/optimal_control.md).
+
+Each sample linearises the multiple-shooting problem at the previous solution shifted by one
+interval (exact sensitivities of the C++ RK4 rollout, docs/theory.md §14), condenses the state
+deviations out (δx_{k+1} = A_k δx_k + B_k δu_k + d_k, d_k the shooting defects, δx_0 = the measured
+state − the predicted one) and solves one box-constrained QP in the torques (qpOASES, shipped in
+the CasADi wheel). mode="nlp" instead iterates the same SQP step to convergence every sample.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg
+
+from ._common import (casadi_modules, check_arm, hub_angles, per_joint, positive_float, positive_int,
+                      rk4_stable_step, static_state, tip_deflections)
+
+
+class NMPC:
+    """Receding-horizon controller: minimise Σ_k |x_k − x_ref|²_Q + |u_k − u_ref|²_R + |x_K − x_ref|²_P over
+    `horizon` [s] of ZOH intervals of `dt` [s], |u| ≤ torque_limit, from the measured state.
+
+    goal: the n hub angles of the reference (x_ref the static state there, u_ref its holding torque).
+    Q: (2N, 2N) or 2N diagonal weights; R: (n, n) or n. P: terminal weight (default the discrete
+    Riccati solution of the linearisation at the goal). torque_limit: default the arm's limits.
+    mode: "rti" (one QP per sample) or "nlp" (SQP iterated to convergence, at most max_sqp).
+    ``.control(t, x)`` → u (n); ``.solve_times`` lists the wall time of every call [s].
+    """
+
+    def __init__(self, arm, horizon: float, dt: float, Q, R, goal, P=None, torque_limit=None, mode: str = "rti",
+                 substeps: int | None = None, max_sqp: int = 10, qp_solver: str = "qrqp"):
+        ca, _ = casadi_modules()
+        check_arm(arm)
+        self.arm, self.n, self.N = arm, arm.n_links, arm.dof
+        nx, n = 2 * self.N, self.n
+        self.dt = positive_float("dt", dt)
+        self.K = positive_int("horizon / dt", int(round(positive_float("horizon", horizon) / self.dt)), 2)
+        if mode not in ("rti", "nlp"):
+            raise ValueError(f"mode = {mode!r} is invalid: expected 'rti' or 'nlp'")
+        self.mode, self.max_sqp = mode, positive_int("max_sqp", max_sqp)
+        self.Q, self.R = _weight("Q", Q, nx), _weight("R", R, n)
+        lim = np.asarray(arm.torque_limits, dtype=float) if torque_limit is None else torque_limit
+        self.tau = per_joint("torque_limit", lim, n, "N m", allow_inf=True)
+        stable = rk4_stable_step(arm)
+        self.m = int(math.ceil(self.dt / (0.5 * stable))) if substeps is None else positive_int("substeps", substeps)
+        if self.dt / self.m > stable:
+            raise ValueError(f"substeps = {substeps!r} is invalid: dt/substeps above RK4's stable step {stable:.4g} s")
+        self.x_ref, self.u_ref = static_state(arm, hub_angles("goal", goal, n))
+        A, B = self._step(self.x_ref, self.u_ref)[1:]
+        self.P = scipy.linalg.solve_discrete_are(A, B, self.Q, self.R) if P is None else _weight("P", P, nx)
+        self.U = np.tile(self.u_ref, (self.K, 1))
+        self.X = None
+        self.solve_times: list[float] = []
+        self.qp_iterations: list[int] = []
+        Hs = ca.Sparsity.dense(n * self.K, n * self.K)
+        self._qp = ca.conic("flexarm_nmpc_qp", qp_solver, {"h": Hs, "a": ca.Sparsity(0, n * self.K)},
+                            {"printLevel": "none"} if qp_solver == "qpoases" else
+                            {"print_iter": False, "print_header": False, "print_info": False} if qp_solver == "qrqp" else {})
+
+    def _step(self, x, u):
+        states, A, B = self.arm.rollout(x, u[None, :], self.dt, "rk4", self.m, True, False)
+        return states[-1], A, B
+
+    def _sqp_step(self, x):
+        """One condensed QP about (self.X, self.U) from the measured x; updates both."""
+        K, n, nx = self.K, self.n, 2 * self.N
+        if self.X is None:
+            self.X = np.vstack([x] + [self._step(x, self.U[0])[0]] * K)
+        G = np.zeros((K, nx, K * n))   # ∂δx_{k+1}/∂δU
+        c = np.zeros((K, nx))          # δx_{k+1} at δU = 0
+        dx, P = x - self.X[0], np.zeros((nx, K * n))
+        for k in range(K):
+            xn, A, B = self._step(self.X[k], self.U[k])
+            dx = A @ dx + (xn - self.X[k + 1])
+            P = A @ P
+            P[:, k * n:(k + 1) * n] += B
+            G[k], c[k] = P, dx
+        W = [self.Q] * (K - 1) + [self.P]
+        H = np.kron(np.eye(K), self.R)
+        g = H @ (self.U - self.u_ref).ravel()
+        for k in range(K):
+            e = self.X[k + 1] + c[k] - self.x_ref
+            H += G[k].T @ W[k] @ G[k]
+            g += G[k].T @ W[k] @ e
+        lb = (np.clip(-self.tau - self.U, -1e20, 1e20)).ravel()
+        ub = (np.clip(self.tau - self.U, -1e20, 1e20)).ravel()
+        sol = self._qp(h=0.5 * (H + H.T), g=g, lbx=lb, ubx=ub)
+        du = np.asarray(sol["x"]).ravel()
+        self.U = np.clip(self.U + du.reshape(K, n), -self.tau, self.tau)
+        self.X = np.vstack([x] + [self.X[k + 1] + c[k] + G[k] @ du for k in range(K)])
+        self.qp_iterations.append(int(self._qp.stats().get("iter_count", -1) or -1))
+        return float(np.max(np.abs(du)))
+
+    def control(self, t: float, x) -> np.ndarray:
+        """The torque to hold over the next dt from the measured state x (2N) at time t."""
+        x = np.asarray(x, dtype=float).ravel()
+        if x.shape != (2 * self.N,) or not np.all(np.isfinite(x)):
+            raise ValueError(f"x has shape {x.shape} or is not finite: expected 2N = {2 * self.N} finite values")
+        t0 = time.perf_counter()
+        if self.mode == "rti":
+            self._sqp_step(x)
+        else:
+            for _ in range(self.max_sqp):
+                if self._sqp_step(x) < 1e-8 * (1 + np.max(np.abs(self.U))):
+                    break
+        u = self.U[0].copy()
+        # warm start of the next sample: the solution shifted by one interval
+        self.U = np.vstack([self.U[1:], self.U[-1:]])
+        self.X = np.vstack([self.X[1:], self._step(self.X[-1], self.U[-1])[0][None, :]])
+        self.solve_times.append(time.perf_counter() - t0)
+        return u
+
+
+def _weight(name, W, size):
+    msg = f"{name} is invalid: expected {size} weights >= 0 or a ({size}, {size}) positive semidefinite matrix"
+    try:
+        W = np.asarray(W, dtype=float)
+        if W.ndim <= 1:
+            W = np.diag(np.broadcast_to(W, (size,)))
+    except (TypeError, ValueError):
+        raise ValueError(msg) from None
+    if W.shape != (size, size) or not np.all(np.isfinite(W)) or np.min(np.linalg.eigvalsh(0.5 * (W + W.T))) < -1e-12:
+        raise ValueError(msg)
+    return 0.5 * (W + W.T)
+
+
+@dataclass
+class ClosedLoop:
+    """A closed-loop run: t (S+1,), x (S+1, 2N), u (S, n) held over [t_k, t_k + dt), tip (S+1, n)
+    deflections [m], solve_times (S,) [s]."""
+
+    t: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    tip: np.ndarray
+    solve_times: np.ndarray = field(repr=False)
+    hub_angles: np.ndarray = field(default=None, repr=False)
+
+
+def closed_loop(controller, plant, t_end: float, x0=None, max_step: float | None = None) -> ClosedLoop:
+    """Run `controller` (anything with .dt and .control(t, x)) against `plant` (a flexarm.Arm, possibly
+    not the controller's model) for t_end [s]: every dt the controller sees the plant's state and its
+    torque is held (zero-order hold) while the plant is integrated with RK4 at a step ≤ max_step
+    (default a quarter of the plant's stable step)."""
+    check_arm(plant)
+    dt = controller.dt
+    S = int(round(positive_float("t_end", t_end) / dt))
+    N = plant.dof
+    x = np.zeros(2 * N) if x0 is None else np.asarray(x0, dtype=float).ravel()
+    h = 0.25 * rk4_stable_step(plant) if max_step is None else positive_float("max_step", max_step)
+    m = int(math.ceil(dt / h))
+    xs, us, times = [x], [], []
+    for k in range(S):
+        t0 = time.perf_counter()
+        u = np.asarray(controller.control(k * dt, x), dtype=float)
+        times.append(time.perf_counter() - t0)
+        x = plant.rollout(x, u[None, :], dt, "rk4", m, False, True)[-1]
+        xs.append(x)
+        us.append(u)
+    X = np.array(xs)
+    tip = np.array([tip_deflections(plant, xx[:N]) for xx in X])
+    return ClosedLoop(t=dt * np.arange(S + 1), x=X, u=np.array(us), tip=tip, solve_times=np.array(times),
+                      hub_angles=X[:, :plant.n_links])

@@ -785,6 +785,11 @@ def shape(model, move_text, kind, kp_text, kd_text, with_lqr, duration, settle_b
         _note(quiet, f"wrote {out_dir / 'shape.png'} and {out_dir / 'shape.csv'}")
 
 
+from .cli_plan import plan as _plan_command  # noqa: E402 (uses the helpers above)
+
+cli.add_command(_plan_command)
+
+
 def main(argv: list[str] | None = None) -> None:
     """Console script entry point ``flexarm``."""
     cli.main(args=argv, prog_name="flexarm")

@@ -182,3 +182,28 @@ def test_nmpc_bad_input():
     ctl = fa.NMPC(arm, 0.5, 0.05, Q=np.ones(4), R=[1.0], goal=[0.5], torque_limit=1.0)
     with pytest.raises(ValueError, match="x has shape"):
         ctl.control(0.0, np.zeros(3))
+
+
+# --- CLI --------------------------------------------------------------------------------------------
+
+def test_cli_plan_writes_torques_figure_and_table(tmp_path):
+    from click.testing import CliRunner
+
+    from flexarm.cli import cli
+
+    model = tmp_path / "one.toml"
+    model.write_text('name = "one"\ngravity = [0.0, 0.0]\n[[links]]\nlength = 1.0\nmass_per_length = 0.5\n'
+                     'flexural_rigidity = 2.0\nmodes = 1\n[[hubs]]\ninertia = 0.1\ntorque_limit = 1.0\n'
+                     '[payload]\nmass = 0.5\ninertia = 0.001\n')
+    out = tmp_path / "out"
+    res = CliRunner().invoke(cli, ["plan", str(model), "--move", "1.0", "--intervals", "10", "--simulated", "4",
+                                   "--out", str(out), "-q"])
+    assert res.exit_code == 0, res.output
+    import pandas as pd
+
+    torques = pd.read_csv(out / "plan.csv")
+    assert torques.shape == (11, 2) and np.max(np.abs(torques.iloc[:, 1])) <= 1.0 + 1e-9
+    table = pd.read_csv(out / "plan_table.csv")
+    assert "plan" in set(table["case"]) and (out / "plan.png").stat().st_size > 0
+    bad = CliRunner().invoke(cli, ["plan", str(model), "--move", "1.0", "--torque-limit", "-1"])
+    assert bad.exit_code != 0 and "--torque-limit" in bad.output

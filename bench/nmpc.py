@@ -1,0 +1,57 @@
+"""NMPC on the De Luca–Siciliano arm (docs/optimal_control.md): the closed-loop check of the move
+(0.5, −0.3) rad against a plant with +20 % payload, torque limits equal to the ZVD case's peak
+torques, compared with the ZVD-shaped joint PD of docs/control.md on the same plant, and the
+per-step solve time (median, max) of the real-time iteration, 50 intervals of 20 ms.
+
+    python bench/nmpc.py
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+import flexarm as fa
+from flexarm.control import compare_moves
+
+
+def main():
+    arm = fa.Arm.from_toml("deluca-siciliano-1991")
+    p = arm.payload
+    plant = fa.Arm(arm.links, arm.hubs, fa.Payload(1.2 * p.mass, 1.2 * p.inertia), tuple(arm.gravity))
+    move = np.array([0.5, -0.3])
+    kp, kd = np.array([2.0, 0.5]), np.array([0.8, 0.1])
+    table, _, shaper = compare_moves(arm, move, "zvd", kp, kd)
+    zvd = table[table["case"] == "zvd"].iloc[0]
+    limits = np.array([zvd["peak |tau[0]| [N m]"], zvd["peak |tau[1]| [N m]"]])
+    move_time_zvd = float(zvd["move time [s]"])
+    # the nominal ZVD-shaped PD run on the +20 % plant
+    torques = [fa.JointPD(float(kp[i]), float(kd[i]), target=shaper.shape(fa.Step(float(move[i])))) for i in range(2)]
+    tr = fa.simulate(plant, torques, 20.0, 0.5 * fa.stable_step(plant))
+    zvd_res = np.abs(tr.tip_deflections[tr.t >= 15.0]).max(0)
+    N = arm.dof
+    Q = np.r_[[10.0] * 2, [3000.0] * (N - 2), [10.0] * 2, [30.0] * (N - 2)]
+    ctl = fa.NMPC(arm, horizon=1.0, dt=0.02, Q=Q, R=[10.0, 10.0], goal=move, torque_limit=limits)
+    t0 = time.perf_counter()
+    cl = fa.closed_loop(ctl, plant, 20.0)
+    wall = time.perf_counter() - t0
+    err = np.abs(cl.hub_angles - move)
+    outside = np.nonzero(np.any(err > 0.02 * np.abs(move).max(), axis=1))[0]
+    move_time = float(cl.t[min(outside[-1] + 1, len(cl.t) - 1)]) if outside.size else 0.0
+    within = np.all(err[cl.t >= move_time_zvd] <= 0.02 * np.abs(move)[None, :])
+    res = np.abs(cl.tip[cl.t >= 15.0]).max(0)
+    st = np.array(ctl.solve_times)
+    print(f"torque limits (ZVD peaks) [N m]: {limits.round(4).tolist()}, ZVD move time {move_time_zvd:.2f} s")
+    print("| case (plant +20 % payload) | move time [s] | peak |tau| [N m] | residual |tip| 15-20 s [mm] |")
+    print("|---|---|---|---|")
+    print(f"| ZVD-shaped joint PD | {'-':s} | {np.abs(tr.tau).max(0).round(3).tolist()} | {(1e3 * zvd_res).round(5).tolist()} |")
+    print(f"| NMPC (RTI, 1 s, 20 ms) | {move_time:.2f} | {np.abs(cl.u).max(0).round(3).tolist()} | {(1e3 * res).round(5).tolist()} |")
+    print(f"hub angles within 2 % of the move per joint from {move_time_zvd:.2f} s on: {bool(within)}")
+    print(f"NMPC residual below ZVD's: {bool(np.all(res < zvd_res))}")
+    print(f"per-step solve time: median {1e3 * np.median(st):.2f} ms, max {1e3 * st.max():.2f} ms "
+          f"({ctl.K} intervals, {ctl.m} RK4 substeps each; closed loop {wall:.1f} s wall)")
+
+
+if __name__ == "__main__":
+    main()

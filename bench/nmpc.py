@@ -42,6 +42,13 @@ def main():
     within = np.all(err[cl.t >= move_time_zvd] <= 0.02 * np.abs(move)[None, :])
     res = np.abs(cl.tip[cl.t >= 15.0]).max(0)
     st = np.array(ctl.solve_times)
+    # baseline in the same run: the linearisation alone (K rollouts with sensitivities on the horizon)
+    lin = []
+    for _ in range(20):
+        t1 = time.perf_counter()
+        for k in range(ctl.K):
+            arm.rollout(cl.x[0], limits[None, :] * 0.5, ctl.dt, "rk4", ctl.m, True, False)
+        lin.append(time.perf_counter() - t1)
     print(f"torque limits (ZVD peaks) [N m]: {limits.round(4).tolist()}, ZVD move time {move_time_zvd:.2f} s")
     print("| case (plant +20 % payload) | move time [s] | peak |tau| [N m] | residual |tip| 15-20 s [mm] |")
     print("|---|---|---|---|")
@@ -51,6 +58,8 @@ def main():
     print(f"NMPC residual below ZVD's: {bool(np.all(res < zvd_res))}")
     print(f"per-step solve time: median {1e3 * np.median(st):.2f} ms, max {1e3 * st.max():.2f} ms "
           f"({ctl.K} intervals, {ctl.m} RK4 substeps each; closed loop {wall:.1f} s wall)")
+    print(f"linearisation alone ({ctl.K} rollouts with sensitivities): median {1e3 * np.median(lin):.2f} ms, "
+          f"ratio step / linearisation {np.median(st) / np.median(lin):.2f}")
 
 
 if __name__ == "__main__":

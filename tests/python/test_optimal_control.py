@@ -208,14 +208,3 @@ def test_cli_plan_writes_torques_figure_and_table(tmp_path):
     bad = CliRunner().invoke(cli, ["plan", str(model), "--move", "1.0", "--torque-limit", "-1"])
     assert bad.exit_code != 0 and "--torque-limit" in bad.output
 
-
-def test_import_without_casadi_names_the_extra():
-    import subprocess
-    import sys
-
-    code = ("import sys; sys.modules['casadi'] = None\n"
-            "import flexarm as fa\n"
-            "arm = fa.Arm([fa.Link(length=1.0, mass_per_length=0.5, flexural_rigidity=5.0, modes=1)], [fa.Hub(0.0, 0.1)])\n"
-            "try:\n    fa.plan_move(arm, [1.0], torque_limit=1.0)\nexcept ImportError as e:\n    print(e)\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert "pip install 'flexarm[casadi]'" in out

@@ -123,7 +123,7 @@ def plan_move(arm, q_goal, q_start=None, duration=None, torque_limit=None, rate_
     deflection − 0| ≤ limit [m] per link at every RK4 substep point. intervals: K shooting intervals.
     max_step: the longest RK4 substep [s] (default a tenth of RK4's stable step; the error of the plan against the exact dynamics falls as max_step⁴; the substeps per
     interval follow). max_duration: the upper bound of T for minimum time (default 2 × the rigid
-    bang-bang time, doubled while the solution reaches it). regularization: weight of the effort term added to T in minimum time.
+    bang-bang time, doubled once if the solution reaches it). regularization: weight of the effort term added to T in minimum time.
 
     Raises PlanningError (with ``.status``) when the request is infeasible or IPOPT fails; ValueError
     for bad input.
@@ -209,37 +209,11 @@ def plan_move(arm, q_goal, q_start=None, duration=None, torque_limit=None, rate_
         lbw.append([1e-3 * T_guess])
         ubw.append([T_hi])
     w0 = [Xg.ravel(), Ug_guess.ravel()] + ([[T_guess]] if T_fixed is None else [])
-    opts = {"ipopt.print_level": 5 if verbose else 0, "print_time": bool(verbose), "ipopt.tol": tol,
-            "ipopt.max_iter": positive_int("max_iter", max_iter), "ipopt.sb": "yes",
-            "ipopt.constr_viol_tol": 1e-10, "ipopt.bound_relax_factor": 0.0,
-            "ipopt.hessian_approximation": "limited-memory", "ipopt.limited_memory_max_history": 20}
-    solver = ca.nlpsol("flexarm_plan_move", "ipopt", nlp, opts)
-    t0 = time.perf_counter()
-    sol = solver(x0=np.concatenate([np.ravel(a) for a in w0]), lbx=np.concatenate([np.ravel(a) for a in lbw]),
-                 ubx=np.concatenate([np.ravel(a) for a in ubw]), lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
-    wall = time.perf_counter() - t0
-    st = solver.stats()
-    stats = {"status": st.get("return_status"), "success": bool(st.get("success")), "iterations": st.get("iter_count"),
-             "wall_time": wall, "objective": float(sol["f"]), "substeps": m, "intervals": K}
     what = (f"the minimum-time move to {theta_g.tolist()} rad" if T_fixed is None
             else f"the move to {theta_g.tolist()} rad in {T_fixed:g} s")
-    if not stats["success"]:
-        hint = ""
-        if stats["status"] in ("Infeasible_Problem_Detected", "Restoration_Failed", "Maximum_Iterations_Exceeded",
-                               "Local_Infeasibility", "Error_In_Step_Computation"):
-            hint = (" (the duration may be shorter than the minimum time under these limits, or the limits "
-                    "contradict each other)" if T_fixed is not None else
-                    " (the limits may contradict each other, or max_duration / intervals are too small)")
-        raise PlanningError(f"IPOPT found no solution for {what}: status {stats['status']}{hint}",
-                            stats["status"], stats)
-    wv = np.asarray(sol["x"]).ravel()
+    wv, stats = _solve(ca, nlp, w0, lbw, ubw, lbg, ubg, tol, max_iter, verbose, what, T_fixed is not None)
+    stats.update(substeps=m, intervals=K)
     Xs, Us_, T = shoot.split(wv)
-    gv = np.asarray(sol["g"]).ravel()
-    viol = float(np.max(np.maximum(np.concatenate(lbg) - gv, gv - np.concatenate(ubg)), initial=0.0))
-    stats["constraint_violation"] = viol
-    if viol > 1e-6:
-        raise PlanningError(f"IPOPT reported {stats['status']} for {what} but the constraints are violated by "
-                            f"{viol:.3g}", stats["status"], stats)
     if T_fixed is None and T > 0.999 * T_hi:
         if max_duration is None and T_hi < 16.0 * T_rigid:  # the bound was a guess: widen it
             return plan_move(arm, q_goal, q_start, duration, torque_limit, rate_limit, deflection_limit, intervals,
@@ -249,3 +223,37 @@ def plan_move(arm, q_goal, q_start=None, duration=None, torque_limit=None, rate_
     return MoveResult(times=np.linspace(0.0, T, K + 1), u=Us_, x=Xs, duration=T, h=T / K, substeps=m, x_start=x0,
                       x_goal=xg, u_start=u0, u_goal=ug, torque_limit=tau, stats=stats, minimum_time=T_fixed is None,
                       static_tip=tip_deflections(arm, xg[:N]))
+
+
+def _solve(ca, nlp, w0, lbw, ubw, lbg, ubg, tol, max_iter, verbose, what, fixed):
+    """IPOPT on the NLP; (solution vector, stats) or PlanningError naming the status. Success is
+    checked again on the constraint violation (> 1e-6 is an error)."""
+    opts = {"ipopt.print_level": 5 if verbose else 0, "print_time": bool(verbose), "ipopt.tol": tol,
+            "ipopt.max_iter": positive_int("max_iter", max_iter), "ipopt.sb": "yes",
+            "ipopt.constr_viol_tol": 1e-10, "ipopt.bound_relax_factor": 0.0,
+            "ipopt.hessian_approximation": "limited-memory", "ipopt.limited_memory_max_history": 20}
+    solver = ca.nlpsol("flexarm_plan_move", "ipopt", nlp, opts)
+    lbg, ubg = np.concatenate(lbg), np.concatenate(ubg)
+    t0 = time.perf_counter()
+    sol = solver(x0=np.concatenate([np.ravel(a) for a in w0]), lbx=np.concatenate([np.ravel(a) for a in lbw]),
+                 ubx=np.concatenate([np.ravel(a) for a in ubw]), lbg=lbg, ubg=ubg)
+    wall = time.perf_counter() - t0
+    st = solver.stats()
+    stats = {"status": st.get("return_status"), "success": bool(st.get("success")), "iterations": st.get("iter_count"),
+             "wall_time": wall, "objective": float(sol["f"])}
+    if not stats["success"]:
+        hint = ""
+        if stats["status"] in ("Infeasible_Problem_Detected", "Restoration_Failed", "Maximum_Iterations_Exceeded",
+                               "Local_Infeasibility", "Error_In_Step_Computation"):
+            hint = (" (the duration may be shorter than the minimum time under these limits, or the limits "
+                    "contradict each other)" if fixed else
+                    " (the limits may contradict each other, or max_duration / intervals are too small)")
+        raise PlanningError(f"IPOPT found no solution for {what}: status {stats['status']}{hint}",
+                            stats["status"], stats)
+    gv = np.asarray(sol["g"]).ravel()
+    viol = float(np.max(np.maximum(lbg - gv, gv - ubg), initial=0.0))
+    stats["constraint_violation"] = viol
+    if viol > 1e-6:
+        raise PlanningError(f"IPOPT reported {stats['status']} for {what} but the constraints are violated by "
+                            f"{viol:.3g}", stats["status"], stats)
+    return np.asarray(sol["x"]).ravel(), stats

@@ -520,6 +520,11 @@ def identify(model, data, params_text, method, noise_text, out_path, quiet):
     _note(quiet, f"wrote {out_path}, {report} (table also as .csv) and {out_path.stem}-signals.png")
 
 
+from .cli_plan import plan as _plan_command  # noqa: E402 (uses the helpers above)
+
+cli.add_command(_plan_command)
+
+
 def main(argv: list[str] | None = None) -> None:
     """Console script entry point ``flexarm``."""
     cli.main(args=argv, prog_name="flexarm")

@@ -146,6 +146,36 @@ Vec forward_dynamics(Pass& pass, const Vec& q, const Vec& qd, const Vec& tau) {
   return rhs;
 }
 
+// The exact level's bending energy beyond ½ qᵀ K q (docs/theory.md §19):
+// U_c = Σ_i s_EI,i Σ_q ½ W_q a² b² / (1 − b²) (a = w'', b = w' at the Gauss
+// nodes, the quadrature of CurvatureQuadrature::correction_energy). kq holds
+// K q plus the correction force, so ½ qᵀ kq counted ½ qᵀ F_c, removed here.
+Rec exact_curvature_correction(const Arm& arm, const ArmParameters<Rec>& par, const Vec& q, const Vec& kq) {
+  Rec e = Rec(0.0);
+  for (int i = 0; i < arm.n_links(); ++i) {
+    const int m = arm.mode_count(i), k0 = arm.mode_index(i);
+    if (m == 0) continue;
+    const CurvatureQuadrature& cq = arm.curvature(i);
+    const double* P1 = cq.slopes().data();
+    const double* P2 = cq.curvatures().data();
+    const double* W = cq.weights().data();
+    Rec link_energy = Rec(0.0), force_work = Rec(0.0);
+    for (int p = 0; p < cq.points(); ++p) {
+      Rec b = Rec(0.0), a = Rec(0.0);
+      for (int j = 0; j < m; ++j) {
+        b += P1[static_cast<std::ptrdiff_t>(p) * m + j] * q[k0 + j];
+        a += P2[static_cast<std::ptrdiff_t>(p) * m + j] * q[k0 + j];
+      }
+      const Rec bb = b * b;
+      link_energy += (0.5 * W[p]) * (a * a * bb / (1.0 - bb));
+    }
+    const auto& K = arm.stiffness_diagonal();
+    for (int j = 0; j < m; ++j) force_work += q[k0 + j] * (kq[k0 + j] - par.rigidity_scale(i) * (K[k0 + j] * q[k0 + j]));
+    e += par.rigidity_scale(i) * link_energy - 0.5 * force_work;
+  }
+  return e;
+}
+
 // (kinetic, potential) as energy() in dynamics.cpp: T = ½ q̇ᵀ M q̇, the
 // elastic ½ qᵀ K q and the gravity potential from the frames of M.
 Vec energy(Pass& pass, const Vec& q, const Vec& qd) {
@@ -165,6 +195,7 @@ Vec energy(Pass& pass, const Vec& q, const Vec& qd) {
   Rec elastic = Rec(0.0);
   for (int j = 0; j < N; ++j) elastic += q[j] * kq[j];
   elastic = 0.5 * elastic;
+  if (arm.exact_geometry()) elastic += exact_curvature_correction(arm, par, q, kq);
   const auto& res = pass.res;
   Rec fx = par.payload_mass() * res.tip.r.x, fy = par.payload_mass() * res.tip.r.y;
   for (int i = 0; i < arm.n_links(); ++i) {

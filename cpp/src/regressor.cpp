@@ -115,6 +115,9 @@ void energy_regressor(const Arm& arm, Workspace& ws, const Eigen::Ref<const Eige
     // Elastic: ½ Σ_j ω_ij² δ_ij² per unit rigidity scale.
     double elastic = 0.0;
     for (int j = 0, k = arm.mode_index(i); j < lm.count(); ++j, ++k) elastic += 0.5 * lm.omega()[j] * lm.omega()[j] * q[k] * q[k];
+    // The exact level's bending energy beyond ½ qᵀ K q (docs/theory.md §19) scales with EI too.
+    if (arm.exact_geometry() && lm.count() > 0)
+      elastic += arm.curvature(i).correction_energy(q.segment(arm.mode_index(i), lm.count()), i);
     potential[par.rigidity_scale_index(i)] = elastic;
     // Gravity: −gᵀ ∫ρ p dx of the nominal link per unit density scale, −gᵀ r_i per unit hub mass.
     const double mass = lm.mass_per_length() * lm.length();

@@ -100,6 +100,25 @@ def test_energy_regressor_matches_energy(stiff):
         assert u @ pi == pytest.approx(U, rel=1e-12, abs=1e-14)
 
 
+@pytest.mark.parametrize("n", [1, 2, 3])
+def test_regressor_and_energy_form_at_the_exact_level(n):
+    """The third geometric level (docs/theory.md §19): its exact-curvature force and energy scale
+    with EI, so Y π is still the whole generalised force and u·π the potential energy."""
+    rng = np.random.default_rng(40 + n)
+    for _ in range(3):
+        arm = random_arm(rng, n, True).with_geometry("exact")
+        N = arm.dof
+        q, qd, qdd = rng.normal(0, 0.5, N), rng.normal(0, 1.0, N), rng.normal(0, 2.0, N)
+        q[n:] *= 0.02
+        Y, _ = arm.regressor(q, qd, qdd)
+        f = arm.inverse_dynamics(q, qd, qdd)
+        assert np.max(np.abs(Y @ arm.parameters() - f)) <= 1e-12 * max(1.0, np.max(np.abs(f)))
+        t, u = arm.energy_regressor(q, qd)
+        T, U = arm.energy(q, qd)
+        assert t @ arm.parameters() == pytest.approx(T, rel=1e-12, abs=1e-14)
+        assert u @ arm.parameters() == pytest.approx(U, rel=1e-12, abs=1e-14)
+
+
 def test_regressor_columns_are_the_parameter_derivatives():
     """Y's column of a payload mass equals the change of the inverse dynamics per kg at a fixed basis
     (the tip bodies of the modes pinned, so that the basis does not move)."""

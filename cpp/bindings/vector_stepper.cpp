@@ -38,6 +38,20 @@ std::vector<StrainPoint> to_strain(const py::object& points) {
   return out;
 }
 
+// The stepper settings both bound classes take.
+VectorStepperOptions stepper_options(double control_dt, const std::string& method, double safety, double rtol,
+                                     double atol, const py::object& strain, int threads) {
+  VectorStepperOptions o;
+  o.control_dt = control_dt;
+  o.method = method_from_name(method);
+  o.safety = safety;
+  o.rtol = rtol;
+  o.atol = atol;
+  o.strain = to_strain(strain);
+  o.threads = threads;
+  return o;
+}
+
 py::array_t<int> statuses(const VectorStepper& v) {
   py::array_t<int> out(v.copies());
   for (int k = 0; k < v.copies(); ++k) out.mutable_at(k) = static_cast<int>(v.status(k));
@@ -89,15 +103,8 @@ flexarm.envs and cpp/include/flexarm/vector_stepper.hpp; the output row of a cop
 q, qd, tau, end effector (x, y), tip deflections, their rates, strains.)")
       .def(py::init([](const BoundArm& arm, int copies, double control_dt, const std::string& method, double safety,
                        double rtol, double atol, bool clip, const py::object& strain, int threads) {
-             VectorStepperOptions o;
-             o.control_dt = control_dt;
-             o.method = method_from_name(method);
-             o.safety = safety;
-             o.rtol = rtol;
-             o.atol = atol;
+             VectorStepperOptions o = stepper_options(control_dt, method, safety, rtol, atol, strain, threads);
              o.clip_torques = clip;
-             o.strain = to_strain(strain);
-             o.threads = threads;
              return VectorStepper(arm.model, copies, std::move(o));
            }),
            py::arg("arm"), py::arg("copies"), py::arg("control_dt"), py::arg("method") = "rk4",
@@ -161,14 +168,7 @@ action_delay=0, max_episode_steps=300, noise=None, reward={}, moving_target=Fals
                        const std::string& method, double safety, double rtol, double atol, const py::object& strain,
                        int threads, bool rate_action, const py::object& rate_limits, int delay, long max_steps,
                        const py::object& noise, const py::dict& reward, bool moving) {
-             VectorStepperOptions o;
-             o.control_dt = control_dt;
-             o.method = method_from_name(method);
-             o.safety = safety;
-             o.rtol = rtol;
-             o.atol = atol;
-             o.strain = to_strain(strain);
-             o.threads = threads;
+             VectorStepperOptions o = stepper_options(control_dt, method, safety, rtol, atol, strain, threads);
              EnvSpec spec;
              if (task == "rest_to_rest") spec.task = EnvTask::rest_to_rest;
              else if (task == "tip_reach") spec.task = EnvTask::tip_reach;

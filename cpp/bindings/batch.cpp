@@ -41,11 +41,13 @@ struct Interrupted {};
 
 py::list run_batch(const py::sequence& arms, const py::sequence& torques, double t_end, double dt,
                    const py::sequence& q0, const py::sequence& qd0, const std::string& method, int record_every,
-                   double rtol, double atol, bool check_stability, int threads, double rho_inf) {
+                   double rtol, double atol, bool check_stability, int threads, double rho_inf, double tolerance,
+                   double output_dt) {
   const std::size_t count = py::len(arms);
   if (py::len(torques) != count || py::len(q0) != count || py::len(qd0) != count)
     throw py::value_error("arms, torques, q0 and qd0 must have one entry per case (" + std::to_string(count) + ")");
-  const Method m = method_from_name(method);
+  const bool auto_method = method == "auto";
+  const Method m = auto_method ? Method::rk4 : method_from_name(method);
   batch_threads(threads, count);  // checks threads
 
   std::vector<BatchCase> cases;
@@ -85,6 +87,9 @@ py::list run_batch(const py::sequence& arms, const py::sequence& torques, double
     o.atol = atol;
     o.rho_inf = rho_inf;
     o.check_stability = check_stability;
+    o.tolerance = tolerance;
+    o.output_dt = output_dt;
+    o.auto_method = auto_method;
     // Sizes are checked per case by simulate()'s validation (so that a
     // mismatch fails that case only); here only the conversion.
     auto vector_of = [](const py::handle& h, const std::string& name) -> Eigen::VectorXd {
@@ -141,7 +146,7 @@ void bind_batch(py::module_& m) {
   m.def("simulate_batch", &run_batch, py::arg("arms"), py::arg("torques"), py::arg("t_end"), py::arg("dt"),
         py::arg("q0"), py::arg("qd0"), py::arg("method") = "rk4", py::arg("record_every") = 1,
         py::arg("rtol") = 1e-8, py::arg("atol") = 1e-10, py::arg("check_stability") = true,
-        py::arg("threads") = 0, py::arg("rho_inf") = 0.8,
+        py::arg("threads") = 0, py::arg("rho_inf") = 0.8, py::arg("tolerance") = 0.0, py::arg("output_dt") = 0.0,
         "Low-level batch: one entry per case in arms, torques (lists of torque inputs), q0, qd0 "
         "(None or arrays); returns per case the dict of _core.simulate or the error message "
         "(use flexarm.simulate_batch).");

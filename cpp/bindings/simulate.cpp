@@ -17,6 +17,7 @@
 #include "flexarm/joint_trajectory.hpp"
 #include "flexarm/simulate.hpp"
 #include "flexarm/state_feedback.hpp"
+#include "flexarm/tolerance.hpp"
 #include "flexarm/torque_inputs.hpp"
 
 namespace py = pybind11;
@@ -142,13 +143,27 @@ JointTorques::Function wrap_callable(py::function f, int n) {
 
 py::dict run(const BoundArm& arm, const py::object& torques, double t_end, double dt, const py::object& q0,
              const py::object& qd0, const std::string& method, int record_every, double rtol, double atol,
-             bool check_stability, double rho_inf, const std::string& jacobian_update) {
+             bool check_stability, double rho_inf, const std::string& jacobian_update, double tolerance,
+             double output_dt, double angle_floor, double length_floor, double torque_floor, long monitor_interval,
+             long max_steps) {
   const Arm& model = arm.model;
   const int n = model.n_links();
   SimulationOptions o;
   o.t_end = t_end;
   o.dt = dt;
-  o.method = method_from_name(method);
+  o.tolerance = tolerance;
+  o.output_dt = output_dt;
+  o.angle_floor = angle_floor;
+  o.length_floor = length_floor;
+  o.torque_floor = torque_floor;
+  o.monitor_interval = monitor_interval;
+  o.max_steps = max_steps;
+  o.auto_method = method == "auto";
+  o.method = o.auto_method ? Method::rk4 : method_from_name(method);
+  if (tolerance != 0.0) {  // the output times of the tolerance mode (sampled torque arrays)
+    dt = output_spacing(t_end, output_dt);
+    record_every = 1;
+  }
   o.record_every = record_every;
   o.rtol = rtol;
   o.atol = atol;
@@ -424,6 +439,11 @@ High gains stiffen the system: keep kd·dt/J and dt·sqrt(kp/J) small for fixed 
         R"(The times [s] at which simulate() records the state: every record_every-th step of the
 grid k·dt (k = 0 … round(t_end/dt)) and t_end itself. Torque arrays are sampled at these times.)");
 
+  m.def("output_spacing", &output_spacing, py::arg("t_end"), py::arg("output_dt") = 0.0,
+        "Output spacing [s] of the tolerance mode: output_dt (0: 1 ms, or t_end/100 below 0.1 s) made "
+        "slightly smaller when needed so that t_end is a whole number of spacings.");
+  m.attr("minimum_tolerance") = minimum_tolerance;
+
   m.def("stable_step", [](const BoundArm& arm, const std::string& method, const py::object& torques) {
           const Method mm = method_from_name(method);
           const int n = arm.model.n_links();
@@ -467,6 +487,9 @@ stiffness and the configuration dependence left out; a callable's gains are not 
         py::arg("q0") = py::none(), py::arg("qd0") = py::none(), py::arg("method") = "rk4",
         py::arg("record_every") = 1, py::arg("rtol") = 1e-8, py::arg("atol") = 1e-10,
         py::arg("check_stability") = true, py::arg("rho_inf") = 0.8, py::arg("jacobian_update") = "when_slow",
+        py::arg("tolerance") = 0.0, py::arg("output_dt") = 0.0, py::arg("angle_floor") = 1e-6,
+        py::arg("length_floor") = 1e-6, py::arg("torque_floor") = 1e-6, py::arg("monitor_interval") = 256,
+        py::arg("max_steps") = 20000000L,
         "Low-level simulate: returns a dict of arrays and run information (use flexarm.simulate).");
 }
 

@@ -49,6 +49,24 @@ inline pybind11::dict trajectory_dict(Trajectory&& tr, double t_end, const pybin
   d["newton_iterations"] = tr.newton_iterations;
   d["factorizations"] = tr.factorizations;
   d["torques"] = torques;
+  if (tr.tolerance > 0.0) {
+    d["tolerance"] = tr.tolerance;
+    d["output_dt"] = tr.output_dt;
+    d["error_estimator"] = tr.error_estimator;
+    pybind11::dict est, at, scale;
+    for (std::size_t s = 0; s < tr.error_signals.size(); ++s) {
+      const auto i = static_cast<Eigen::Index>(s);
+      est[pybind11::str(tr.error_signals[s])] = tr.error_estimate[i];
+      at[pybind11::str(tr.error_signals[s])] = tr.error_time[i];
+      scale[pybind11::str(tr.error_signals[s])] = tr.signal_scale[i];
+    }
+    d["error_estimate"] = est;
+    d["error_time"] = at;
+    d["signal_scale"] = scale;
+    d["run_steps"] = tr.run_steps;
+    d["total_steps"] = tr.total_steps;
+    d["total_evaluations"] = tr.total_evaluations;
+  }
   return d;
 }
 

@@ -6,10 +6,13 @@
 #include <cmath>
 #include <complex>
 #include <limits>
+#include <memory>
 #include <sstream>
 #include <stdexcept>
 
 #include "flexarm/dynamics.hpp"
+#include "flexarm/stability_monitor.hpp"
+#include "flexarm/tolerance.hpp"
 #include "flexarm/validation.hpp"
 
 namespace flexarm {
@@ -123,11 +126,15 @@ long march_fixed_grid(const SimulationOptions& o, const std::vector<double>& bre
 
 template <class Stepper>
 void run_fixed(Stepper& stepper, ArmSystem& system, Recorder& record, const SimulationOptions& o,
-               const std::vector<double>& breaks, Eigen::VectorXd& x, double omega_max, Trajectory& traj) {
+               const std::vector<double>& breaks, Eigen::VectorXd& x, double omega_max, Trajectory& traj,
+               StabilityMonitor* monitor) {
+  long k = 0;
+  if (monitor) monitor->check(0.0, x, std::min(o.dt, o.t_end));  // at the start, then every monitor_interval steps
   traj.steps = march_fixed_grid(
       o, breaks, record, x, [&](double s, double t1, bool left) { stepper.step(system, s, t1 - s, x, left); },
       [&](double tb) {
         if (!x.allFinite()) diverged(tb, o, omega_max, system.failure);
+        if (monitor && ++k % o.monitor_interval == 0) monitor->check(tb, x, std::min(o.dt, o.t_end));
       });
 }
 
@@ -257,22 +264,6 @@ Eigen::VectorXcd linearized_eigenvalues(const Arm& arm, const JointTorques& torq
   return Eigen::EigenSolver<Eigen::MatrixXd>(A, false).eigenvalues();
 }
 
-// Radius of RK4's stability region |1 + z + z²/2 + z³/6 + z⁴/24| <= 1 along
-// the direction of z (2√2 on the imaginary axis, 2.785 on the negative real
-// axis, about 2.62 at 120°).
-double rk4_region_radius(std::complex<double> direction) {
-  const auto unstable = [&](double r) {
-    const std::complex<double> z = r * direction;
-    return std::abs(1.0 + z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)))) > 1.0 + 1e-12;
-  };
-  double lo = 0.0, hi = 0.01;
-  while (!unstable(hi) && hi < 10.0) lo = hi, hi += 0.01;
-  for (int k = 0; k < 50; ++k) {
-    const double mid = 0.5 * (lo + hi);
-    (unstable(mid) ? hi : lo) = mid;
-  }
-  return lo;
-}
 }  // namespace
 
 double max_angular_frequency(const Arm& arm, const JointTorques& torques) {
@@ -332,6 +323,8 @@ void validate(const Arm& arm, const JointTorques& torques, const SimulationOptio
   if (o.q0.size() != 0) require_vector("q0", o.q0, arm.dof());
   if (o.qd0.size() != 0) require_vector("qd0", o.qd0, arm.dof());
   if (o.poll_interval < 1) invalid("poll_interval", std::to_string(o.poll_interval), "a whole number >= 1");
+  if (o.monitor_interval < 0)
+    invalid("monitor_interval", std::to_string(o.monitor_interval), "a whole number >= 0 (0 turns the monitor off)");
   torques.validate(arm.n_links(), "torques", arm.dof());
 
   const double step = std::min(o.dt, o.t_end);
@@ -362,6 +355,7 @@ void validate(const Arm& arm, const JointTorques& torques, const SimulationOptio
 }
 
 Trajectory simulate(const Arm& arm, Workspace& ws, const JointTorques& torques, const SimulationOptions& o) {
+  if (o.tolerance != 0.0) return simulate_to_tolerance(arm, ws, torques, o);  // NaN and < 0 are refused there
   validate(arm, torques, o);
   if (!ws.fits(arm))
     invalid("workspace", "a workspace for " + std::to_string(ws.dof()) + " coordinates",
@@ -395,15 +389,21 @@ Trajectory simulate(const Arm& arm, Workspace& ws, const JointTorques& torques, 
   const double omega_max = o.method == Method::generalized_alpha || o.method == Method::dopri5
                                ? arm.max_angular_frequency()
                                : max_angular_frequency(arm, torques);
+  // The run-time stability monitor of the explicit fixed-step methods
+  // (stability_monitor.hpp); a Python callable's gains are not seen by it.
+  std::unique_ptr<StabilityMonitor> monitor;
+  if (o.check_stability && o.monitor_interval > 0 &&
+      (o.method == Method::rk4 || o.method == Method::semi_implicit_euler))
+    monitor = std::make_unique<StabilityMonitor>(arm, torques, o.method);
   switch (o.method) {
     case Method::rk4: {
       Rk4 stepper(N);
-      run_fixed(stepper, system, record, o, breaks, x, omega_max, traj);
+      run_fixed(stepper, system, record, o, breaks, x, omega_max, traj, monitor.get());
       break;
     }
     case Method::semi_implicit_euler: {
       SemiImplicitEuler stepper(N);
-      run_fixed(stepper, system, record, o, breaks, x, omega_max, traj);
+      run_fixed(stepper, system, record, o, breaks, x, omega_max, traj, monitor.get());
       break;
     }
     case Method::dopri5: run_adaptive(system, record, o, breaks, times, x, omega_max, traj); break;

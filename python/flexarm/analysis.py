@@ -671,6 +671,18 @@ def to_control(ss: Mapping[str, np.ndarray]):
 # ---------------------------------------------------------------------------
 
 
+def accuracy_line(traj) -> str | None:
+    """One line on a tolerance-driven run's accuracy: the estimate, the method and the steps."""
+    est = getattr(traj, "error_estimate", None)
+    if not est:
+        return None
+    worst = max(est, key=est.get)
+    meta = traj.metadata
+    return (f"# accuracy: estimated error at most {est[worst]:.2g} of the range ({worst}; tolerance "
+            f"{meta['tolerance']:g}), {meta['method']} at dt = {meta['dt']:.3g} s, {meta['steps']} steps "
+            f"({meta['total_steps']} over {len(meta['run_steps'])} runs with the {meta['error_estimator']} estimate)")
+
+
 def summary_statistics(traj, arm=None, signals: Sequence[str] | None = None) -> pd.DataFrame:
     """min / max / mean / RMS / final value of each signal of a trajectory.
 
@@ -690,7 +702,16 @@ def summary_statistics(traj, arm=None, signals: Sequence[str] | None = None) -> 
         y, label, unit = get_signal(tr, s, arm)
         rows.append({"signal": s, "unit": unit, "min": float(np.min(y)), "max": float(np.max(y)),
                      "mean": float(np.mean(y)), "rms": float(np.sqrt(np.mean(y * y))), "final": float(y[-1])})
-    return pd.DataFrame(rows, columns=["signal", "unit", "min", "max", "mean", "rms", "final"])
+    columns = ["signal", "unit", "min", "max", "mean", "rms", "final"]
+    estimate = getattr(traj, "error_estimate", None)
+    if estimate:  # a tolerance-driven run: its estimated error per signal (relative to the range)
+        names = {"tip": "tip_deflection", "ee_x": "end_effector_x", "ee_y": "end_effector_y"}
+        for row in rows:
+            base, _, index = row["signal"].partition("[")
+            key = names.get(base, base) + ("[" + index if index else "")
+            row["error_estimate"] = float(estimate.get(key, np.nan))
+        columns.append("error_estimate")
+    return pd.DataFrame(rows, columns=columns)
 
 
 def _fmt(v: Any, digits: int) -> str:

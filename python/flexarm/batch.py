@@ -21,7 +21,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from . import _core
-from .simulation import Trajectory
+from .simulation import Trajectory, _tolerance_arguments, _trajectory_from_run
 
 __all__ = ["simulate_batch", "SimulationError"]
 
@@ -124,10 +124,10 @@ def simulate_batch(
     arms,
     torques,
     t_end: float,
-    dt: float,
+    dt: float | None = None,
     q0=None,
     qd0=None,
-    method: str = "rk4",
+    method: str | None = None,
     record_every: int = 1,
     rtol: float = 1e-8,
     atol: float = 1e-10,
@@ -135,6 +135,9 @@ def simulate_batch(
     errors: str = "raise",
     check_stability: bool = True,
     rho_inf: float = 0.8,
+    *,
+    tolerance: float | None = None,
+    output_dt: float | None = None,
 ) -> list:
     """Run many independent simulations in parallel (same arguments as :func:`flexarm.simulate`).
 
@@ -144,8 +147,9 @@ def simulate_batch(
         A list whose entries are all lists, tuples or 2-D arrays is read as one set
         per case; a sampled per-joint torque must therefore be a 1-D NumPy array.
         Python callables are refused (ValueError).
-    t_end, dt, method, record_every, rtol, atol, check_stability, rho_inf: as for ``simulate``,
-        the same for every case.
+    t_end, dt, method, record_every, rtol, atol, check_stability, rho_inf, tolerance, output_dt: as
+        for ``simulate``, the same for every case (neither dt nor tolerance: the tolerance mode with
+        tolerance 1e-3; each case chooses its own step).
     q0, qd0: None (zero), one vector for every case, or a list (or 2-D array) with
         one vector (or None) per case.
     threads: worker threads (None or 0: one per hardware thread; never more than
@@ -173,9 +177,14 @@ def simulate_batch(
         record_every = operator.index(record_every)
     except TypeError:
         raise ValueError(f"record_every = {record_every!r} is invalid: expected a whole number >= 1") from None
-    if not isinstance(method, str):
+    if method is not None and not isinstance(method, str):
         raise ValueError(f"method = {method!r} is invalid: expected 'rk4', 'semi_implicit_euler', 'dopri5' or "
                          "'generalized_alpha'")
+    tol_value, out_dt = _tolerance_arguments(dt, tolerance, output_dt, record_every)
+    if tol_value != 0.0:
+        method = method or "auto"
+        dt = _core.output_spacing(float(t_end), out_dt)  # the output times (sampled torques), checks t_end
+    method = method or "rk4"
     values = {}
     for name, v in (("t_end", t_end), ("dt", dt), ("rtol", rtol), ("atol", atol), ("rho_inf", rho_inf)):
         try:
@@ -221,22 +230,13 @@ def simulate_batch(
     qd0s = _initial_states(qd0, count, "qd0")
 
     runs = _core.simulate_batch(arm_list, converted, t_end, dt, q0s, qd0s, method, record_every, rtol, atol,
-                                bool(check_stability), threads, rho_inf)
+                                bool(check_stability), threads, rho_inf, tol_value, out_dt)
     results: list = []
     for k, run in enumerate(runs):
         if isinstance(run, str):
             results.append(SimulationError(k, run))
             continue
-        arm = arm_list[k]
-        metadata = {key: run[key] for key in ("method", "dt", "t_end", "record_every", "rtol", "atol", "steps",
-                                              "rejected_steps", "evaluations", "torques")}
-        if run["method"] == "generalized_alpha":
-            metadata.update({key: run[key] for key in ("rho_inf", "newton_iterations", "factorizations")})
-        metadata["n_links"] = int(arm.n_links)
-        metadata["dof"] = int(arm.dof)
-        metadata["mode_counts"] = [int(arm.mode_count(i)) for i in range(arm.n_links)]
-        results.append(Trajectory(run["t"], run["q"], run["qd"], run["tau"], run["energy"], run["end_effector"],
-                                  run["tip_deflections"], metadata, arm=arm))
+        results.append(_trajectory_from_run(run, arm_list[k]))
     if errors == "raise":
         failed = [r for r in results if isinstance(r, SimulationError)]
         if failed:

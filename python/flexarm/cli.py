@@ -258,28 +258,45 @@ def _torques_for(model, torque_options: tuple[str, ...], quiet: bool):
     return specs, make_torques(specs, "<default>")
 
 
-def run_simulation(model, torques, t_end=None, dt=None, method=None, record_every=None, quiet=True, rho_inf=None):
+def run_simulation(model, torques, t_end=None, dt=None, method=None, record_every=None, quiet=True, rho_inf=None,
+                   tolerance=None, output_dt=None):
     """flexarm.simulate with the model's [simulation] settings overridden by the given ones
-    (rho_inf, generalized_alpha's spectral radius, is passed on but not part of the settings)."""
+    (rho_inf, generalized_alpha's spectral radius, is passed on but not part of the settings).
+
+    A step (--dt or [simulation] dt) runs the fixed-step mode; otherwise the tolerance-driven mode
+    (--tolerance or [simulation] tolerance, default 1e-3). A --dt given on the command line
+    overrides a model's tolerance, and a --tolerance a model's dt."""
     import flexarm
 
     if not hasattr(flexarm, "simulate"):
         raise CommandError("flexarm.simulate is not available in this build")
     settings = dict(model.simulation)
-    for key, value in (("t_end", t_end), ("dt", dt), ("method", method), ("record_every", record_every)):
+    if dt is not None and tolerance is not None:
+        raise InputError("--dt and --tolerance are both given: give --dt for a fixed step or --tolerance for an "
+                         "accuracy target, not both")
+    if dt is not None:
+        for key in ("tolerance", "output_dt"):
+            settings.pop(key, None)
+    if tolerance is not None:
+        for key in ("dt", "record_every"):
+            settings.pop(key, None)
+    for key, value in (("t_end", t_end), ("dt", dt), ("method", method), ("record_every", record_every),
+                       ("tolerance", tolerance), ("output_dt", output_dt)):
         if value is not None:
             settings[key] = value
-    settings.setdefault("method", "rk4")
+    if "dt" in settings and "tolerance" in settings:
+        raise InputError("the model's [simulation] gives both dt and tolerance: keep one (dt: a fixed step; "
+                         "tolerance: an accuracy target, the step chosen)")
     if "t_end" not in settings:
         settings["t_end"] = DEFAULT_T_END
         _note(quiet, f"note: no --t-end and no [simulation] t_end in the model: t_end = {DEFAULT_T_END:g} s")
     if "dt" not in settings:
-        # Half the stability limit of the fastest mode (with JointPD gains), at most 1 ms
-        # (output spacing for dopri5; generalized_alpha has no limit).
-        gains = torques if isinstance(torques, (list, tuple)) else None
-        limit = float(flexarm.stable_step(model.arm, settings["method"], gains))
-        settings["dt"] = float(min(1e-3, 0.5 * limit))
-        _note(quiet, f"note: no --dt and no [simulation] dt in the model: dt = {settings['dt']:.3g} s")
+        if "tolerance" not in settings:
+            settings["tolerance"] = 1e-3
+            _note(quiet, "note: no --dt/--tolerance and no [simulation] dt/tolerance in the model: "
+                         "tolerance = 1e-3 of each signal's range")
+    else:
+        settings.setdefault("method", "rk4")
     params = inspect.signature(flexarm.simulate).parameters
     kwargs = {k: v for k, v in settings.items() if k in params}
     if rho_inf is not None:
@@ -290,6 +307,14 @@ def run_simulation(model, torques, t_end=None, dt=None, method=None, record_ever
     with _Progress(quiet, "simulating"):
         traj = flexarm.simulate(model.arm, torques, **kwargs)
     return traj, settings
+
+
+def _echo_accuracy(traj, quiet: bool, fmt: str = "text") -> None:
+    from .analysis import accuracy_line
+
+    line = accuracy_line(traj)
+    if line is not None and not quiet:
+        click.echo(line, err=fmt != "text")  # keeps csv/markdown/... output parseable
 
 
 def save_trajectory(traj, arm, path: Path, model_toml: str | None = None) -> Path:
@@ -471,7 +496,11 @@ torque_help = ("Torque of one joint, once per joint in order: TYPE[:key=value,..
 @click.argument("model")
 @click.option("--torque", "torque_options", multiple=True, metavar="SPEC", help=torque_help)
 @click.option("--t-end", type=float, help="End time [s] (default: the model's [simulation] t_end).")
-@click.option("--dt", type=float, help="Time step [s] (output spacing for dopri5).")
+@click.option("--dt", type=float, help="Fixed time step [s] (output spacing for dopri5).")
+@click.option("--tolerance", type=float,
+              help="Accuracy target: the step is chosen so that every signal's estimated error is at most this "
+                   "fraction of its range (default 1e-3 when neither --dt nor the model gives a step).")
+@click.option("--output-dt", type=float, help="Output spacing [s] of the tolerance mode (default 1 ms).")
 @click.option("--method", type=click.Choice(["rk4", "semi_implicit_euler", "euler", "dopri5", "rk45", "generalized_alpha", "genalpha",
                                                 "generalized-alpha"]),
               help="Integrator (default: the model's, else rk4).")
@@ -489,8 +518,8 @@ torque_help = ("Torque of one joint, once per joint in order: TYPE[:key=value,..
 @_format_option
 @_quiet_option
 @_input_errors
-def simulate(model, torque_options, t_end, dt, method, rho_inf, record_every, out_path, plot_path, figures_dir,
-             anim_path, fmt, quiet):
+def simulate(model, torque_options, t_end, dt, tolerance, output_dt, method, rho_inf, record_every, out_path,
+             plot_path, figures_dir, anim_path, fmt, quiet):
     """Simulate the arm under joint torques and print summary statistics."""
     from .analysis import summary_statistics
     from .model_file import dumps_toml
@@ -498,8 +527,10 @@ def simulate(model, torque_options, t_end, dt, method, rho_inf, record_every, ou
     quiet = _is_quiet(quiet)
     m = _load(model)
     specs, torques = _torques_for(m, torque_options, quiet)
-    traj, settings = run_simulation(m, torques, t_end, dt, method, record_every, quiet, rho_inf=rho_inf)
+    traj, settings = run_simulation(m, torques, t_end, dt, method, record_every, quiet, rho_inf=rho_inf,
+                                    tolerance=tolerance, output_dt=output_dt)
     _echo_table(summary_statistics(traj, m.arm), fmt, f"# {m.name}: simulation summary ({_model_kind(m.arm)})", quiet)
+    _echo_accuracy(traj, quiet, fmt)
     if out_path is not None:
         data = m.to_dict()
         data["torques"] = specs
@@ -699,7 +730,8 @@ def _extra_keywords(args: list[str]) -> dict[str, Any]:
               help="The HTML file to write.")
 @click.option("--torque", "torque_options", multiple=True, metavar="SPEC", help=torque_help)
 @click.option("--t-end", type=float, help="End time [s].")
-@click.option("--dt", type=float, help="Time step [s].")
+@click.option("--dt", type=float, help="Fixed time step [s].")
+@click.option("--tolerance", type=float, help="Accuracy target (fraction of each signal's range; default 1e-3).")
 @click.option("--method", type=click.Choice(["rk4", "semi_implicit_euler", "euler", "dopri5", "rk45", "generalized_alpha", "genalpha",
                                                 "generalized-alpha"]))
 @click.option("--rho-inf", type=float, default=None,
@@ -710,7 +742,7 @@ def _extra_keywords(args: list[str]) -> dict[str, Any]:
 @click.option("--svg", is_flag=True, help="Embed SVG figures instead of PNG.")
 @_quiet_option
 @_input_errors
-def report(model, out_path, torque_options, t_end, dt, method, rho_inf, signal, convergence, svg, quiet):
+def report(model, out_path, torque_options, t_end, dt, tolerance, method, rho_inf, signal, convergence, svg, quiet):
     """A self-contained HTML report: modes, frequencies, bang-bang response, PSD."""
     from .report import build_report
 
@@ -719,7 +751,7 @@ def report(model, out_path, torque_options, t_end, dt, method, rho_inf, signal, 
         raise InputError(f"-o {out_path}: expected a file name ending in .html")
     m = _load(model)
     specs, torques = _torques_for(m, torque_options, quiet)
-    traj, settings = run_simulation(m, torques, t_end, dt, method, None, quiet, rho_inf=rho_inf)
+    traj, settings = run_simulation(m, torques, t_end, dt, method, None, quiet, rho_inf=rho_inf, tolerance=tolerance)
     html = build_report(m, traj, specs, settings, signal=signal, convergence=convergence,
                         figure_format="svg" if svg else "png", quiet=quiet)
     out_path.parent.mkdir(parents=True, exist_ok=True)

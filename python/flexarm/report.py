@@ -158,6 +158,10 @@ def build_report(model, traj, torque_specs: Sequence[dict], settings: dict[str, 
     parts.append(f"<h2>Response</h2><p>Torques:</p>{_torque_text(torque_specs)}"
                  f"<p>Simulation: {html.escape(_simulation_text(traj, settings))}; t = 0 … {t_end:g} s "
                  f"({_theory('11')}).</p>")
+    accuracy = an.accuracy_line(traj)
+    if accuracy is not None:
+        parts.append(f"<p>Accuracy ({_theory('11.1')}): {html.escape(accuracy.lstrip('# ').removeprefix('accuracy: '))}."
+                     " The summary statistics give the estimate of every signal.</p>")
     parts.append(fig(plots.plot_response(traj, arm), "Hub angles, tip deflections, torques and end-effector path."))
     parts.append(fig(plots.plot_energy(traj, arm), "Kinetic, potential and total energy."))
     parts.append(fig(plots.plot_snapshots(traj, arm), "The deformed arm at evenly spaced times."))

@@ -30,21 +30,53 @@ _FORMAT = "flexarm-trajectory"
 _FORMAT_VERSION = 1
 
 
+_TOLERANCE_KEYS = ("tolerance", "output_dt", "error_estimator", "error_estimate", "error_time", "signal_scale",
+                   "run_steps", "total_steps", "total_evaluations")
+
+
 def simulate(
     arm,
     torques: Sequence[Any] | np.ndarray | Callable[[float, np.ndarray, np.ndarray], Any],
     t_end: float,
-    dt: float,
+    dt: float | None = None,
     q0=None,
     qd0=None,
-    method: str = "rk4",
+    method: str | None = None,
     record_every: int = 1,
     rtol: float = 1e-8,
     atol: float = 1e-10,
     check_stability: bool = True,
     rho_inf: float = 0.8,
+    *,
+    tolerance: float | None = None,
+    output_dt: float | None = None,
+    angle_floor: float = 1e-6,
+    length_floor: float = 1e-6,
+    torque_floor: float = 1e-6,
+    monitor_interval: int = 256,
+    max_steps: int = 20_000_000,
 ) -> "Trajectory":
     """Simulate the arm from t = 0 to t_end under joint torques (docs/theory.md §4).
+
+    Two modes:
+
+    - **tolerance-driven** (``tolerance=...``, and the default when neither ``dt``
+      nor ``tolerance`` is given, with ``tolerance=1e-3``; docs/theory.md §11.1):
+      the method and the step are chosen so that every recorded signal (hub
+      angles, tip deflections, end-effector coordinates, torques) has an
+      estimated global error of at most ``tolerance`` of its range over the run
+      (the range floored at ``angle_floor`` [rad] for angles, ``length_floor``
+      [m] for deflections and positions, ``torque_floor`` [N m] for torques).
+      The result carries the estimate per signal (:attr:`Trajectory.error_estimate`)
+      and the steps used. Output every ``output_dt`` seconds (default 1 ms, or
+      t_end/100 below 0.1 s; made slightly smaller when t_end is not a whole
+      number of spacings). ``method`` may be None (chosen: rk4 with Richardson
+      error control), ``"rk4"`` or ``"generalized_alpha"``. ``max_steps``: the most
+      steps one run may take (a target needing more is an error naming the signal).
+    - **fixed step** (``dt=...``, exactly as before): dt is the fixed step of
+      ``"rk4"`` (default), ``"semi_implicit_euler"`` and ``"generalized_alpha"``;
+      for ``"dopri5"`` (adaptive Dormand–Prince 5(4) with tolerances rtol, atol)
+      only the spacing of the output times. No error estimate.
 
     arm: a :class:`flexarm.Arm`.
     torques: one entry per joint, each a profile (:class:`Constant`, :class:`Step`,
@@ -56,46 +88,105 @@ def simulate(
         times, a :class:`StateFeedback` (whole-arm law τ = τ_ff − K (x − x_ref),
         in C++), or a Python callable ``f(t, q, qd) -> tau`` (n_links values) —
         the slow path, called from the integration loop.
-    t_end: duration [s] (> 0). dt: the fixed step [s] (> 0) of ``"rk4"``,
-        ``"semi_implicit_euler"`` and ``"generalized_alpha"``; for ``"dopri5"``
-        (adaptive Dormand–Prince 5(4) with tolerances rtol, atol) only the
-        spacing of the output times.
-    method: ``"rk4"`` (default), ``"semi_implicit_euler"`` (``"euler"``),
+    t_end: duration [s] (> 0).
+    method: ``"rk4"`` (default with dt), ``"semi_implicit_euler"`` (``"euler"``),
         ``"dopri5"`` (``"rk45"``) or ``"generalized_alpha"`` (``"genalpha"``,
         ``"generalized-alpha"``): the implicit Chung–Hulbert method, order 2,
-        without a stability limit, so dt is set by the accuracy wanted rather
-        than by the highest mode. Its Newton matrix includes M, K, D and the
+        without a stability limit. Its Newton matrix includes M, K, D and the
         JointPD gains; a Python callable contributes no derivatives (it still
         works, converging more slowly if it is stiff).
     rho_inf: generalized_alpha's spectral radius at infinite frequency, in
         [0, 1] (default 0.8): 1 adds no numerical damping (energy conserved to
         second order), lower values damp the unresolved high modes faster.
     q0, qd0: initial q and q̇ (arm.dof entries each; default zero).
-    record_every: record every record_every-th step (t_end is always recorded).
+    record_every: record every record_every-th step (t_end is always recorded); fixed step only.
     check_stability: refuse a fixed dt of rk4 or semi_implicit_euler above the
         stability limit of the arm's highest mode with the JointPD gains
-        (:func:`flexarm.stable_step`); False integrates anyway.
+        (:func:`flexarm.stable_step`), and stop a run whose step becomes
+        unstable along the motion (checked every ``monitor_interval`` steps
+        against the linearised equations, 0: never); False integrates anyway.
 
     Returns a :class:`Trajectory` with K samples. Raises ValueError naming the
-    argument for bad input, and when the state diverges (with the time).
+    argument for bad input, and when the state diverges, the step becomes
+    unstable or a tolerance cannot be reached (with the signal and the time).
     """
     try:
         record_every = operator.index(record_every)
     except TypeError:
         raise ValueError(f"record_every = {record_every!r} is invalid: expected a whole number >= 1") from None
-    if not isinstance(method, str):
+    if method is not None and not isinstance(method, str):
         raise ValueError(f"method = {method!r} is invalid: expected 'rk4', 'semi_implicit_euler', 'dopri5' or "
                          "'generalized_alpha'")
     try:
         rho_inf = float(rho_inf)
     except (TypeError, ValueError):
         raise ValueError(f"rho_inf = {rho_inf!r} is invalid: expected a spectral radius in [0, 1]") from None
-    run = _core.simulate(arm, torques, float(t_end), float(dt), q0, qd0, method, record_every,
-                         float(rtol), float(atol), bool(check_stability), rho_inf)
+    tol_value, out_dt = _tolerance_arguments(dt, tolerance, output_dt, record_every)
+    if tol_value == 0.0:
+        dt_value, method = float(dt), (method or "rk4")
+    else:
+        dt_value, method = 0.0, (method or "auto")
+    run = _core.simulate(arm, torques, float(t_end), dt_value, q0, qd0, method, record_every,
+                         float(rtol), float(atol), bool(check_stability), rho_inf, "when_slow", tol_value, out_dt,
+                         _positive("angle_floor", angle_floor), _positive("length_floor", length_floor),
+                         _positive("torque_floor", torque_floor), _whole("monitor_interval", monitor_interval),
+                         max(1, _whole("max_steps", max_steps)))
+    return _trajectory_from_run(run, arm)
+
+
+def _positive(name: str, value) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        v = float("nan")
+    if not v > 0.0:
+        raise ValueError(f"{name} = {value!r} is invalid: expected a number > 0")
+    return v
+
+
+def _whole(name: str, value) -> int:
+    try:
+        v = operator.index(value)
+    except TypeError:
+        v = -1
+    if v < 0:
+        raise ValueError(f"{name} = {value!r} is invalid: expected a whole number >= 0")
+    return v
+
+
+def _tolerance_arguments(dt, tolerance, output_dt, record_every) -> tuple[float, float]:
+    """(tolerance, output_dt) for _core.simulate: (0, 0) in the fixed-step mode."""
+    if dt is not None and tolerance is not None:
+        raise ValueError(f"dt = {dt!r} and tolerance = {tolerance!r} are both given: pass dt for a fixed step "
+                         "or tolerance for an accuracy target (the step is then chosen), not both")
+    if dt is not None:
+        if output_dt is not None:
+            raise ValueError(f"output_dt = {output_dt!r} is only used with a tolerance: with a fixed dt the "
+                             "output spacing is record_every * dt")
+        return 0.0, 0.0
+    if record_every != 1:
+        raise ValueError(f"record_every = {record_every!r} is only used with a fixed dt: with a tolerance the "
+                         "output spacing is output_dt")
+    tol = 1e-3 if tolerance is None else tolerance
+    try:
+        tol = float(tol)
+    except (TypeError, ValueError):
+        tol = float("nan")
+    if not (tol > 0.0):
+        raise ValueError(f"tolerance = {tolerance!r} is invalid: expected a relative accuracy in "
+                         f"[{_core.minimum_tolerance:g}, 1), e.g. 1e-3 (0.1 % of each signal's range)")
+    out = 0.0 if output_dt is None else _positive("output_dt", output_dt)
+    return tol, out
+
+
+def _trajectory_from_run(run: dict, arm) -> "Trajectory":
     metadata = {key: run[key] for key in ("method", "dt", "t_end", "record_every", "rtol", "atol", "steps",
                                           "rejected_steps", "evaluations", "torques")}
     if run["method"] == "generalized_alpha":
         metadata.update({key: run[key] for key in ("rho_inf", "newton_iterations", "factorizations")})
+    if "tolerance" in run:
+        metadata.update({key: run[key] for key in _TOLERANCE_KEYS})
+        metadata["run_steps"] = [float(h) for h in run["run_steps"]]
     metadata["n_links"] = int(arm.n_links)
     metadata["dof"] = int(arm.dof)
     metadata["mode_counts"] = [int(arm.mode_count(i)) for i in range(arm.n_links)]
@@ -112,8 +203,11 @@ class Trajectory:
     [m], w_i(l_i) of each link. ``metadata``: method, dt, t_end, record_every,
     rtol, atol, steps, rejected_steps, evaluations, torques (descriptions),
     n_links, dof, mode_counts (modes of each link), for generalized_alpha
-    rho_inf, newton_iterations and factorizations, and, once saved or loaded,
-    the arm's model dictionary.
+    rho_inf, newton_iterations and factorizations, for a tolerance-driven run
+    tolerance, output_dt, error_estimator, error_estimate, error_time,
+    signal_scale (per signal), run_steps (the step of every run made),
+    total_steps and total_evaluations (all runs, the estimate's cost
+    included), and, once saved or loaded, the arm's model dictionary.
 
     :meth:`to_xarray` and :meth:`to_pandas` give labelled copies (dimensions
     time, joint, link, mode; see :mod:`flexarm.labelled`).
@@ -168,6 +262,30 @@ class Trajectory:
     @property
     def dt(self) -> float | None:
         return self.metadata.get("dt")
+
+    @property
+    def tolerance(self) -> float | None:
+        """The accuracy target of a tolerance-driven run (None for a fixed step)."""
+        return self.metadata.get("tolerance")
+
+    @property
+    def error_estimate(self) -> dict[str, float] | None:
+        """A tolerance-driven run's a-posteriori estimate of its global error, per signal
+        (theta[i], tip_deflection[i], end_effector_x, end_effector_y, tau[i]): the largest
+        |error| over the run relative to max(range, floor) (docs/theory.md §11.1). None for a
+        fixed step."""
+        return self.metadata.get("error_estimate")
+
+    @property
+    def error_time(self) -> dict[str, float] | None:
+        """Per signal, the time [s] of the largest estimated error (tolerance-driven runs)."""
+        return self.metadata.get("error_time")
+
+    @property
+    def max_error_estimate(self) -> float | None:
+        """The largest entry of :attr:`error_estimate` (None for a fixed step)."""
+        est = self.error_estimate
+        return max(est.values()) if est else None
 
     @property
     def arm(self):

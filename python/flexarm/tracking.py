@@ -9,6 +9,7 @@ in :class:`TrackingResult` and writes it to files.
 from __future__ import annotations
 
 import csv
+import math
 from dataclasses import dataclass, field
 from os import PathLike
 from typing import Any
@@ -179,9 +180,10 @@ def tracking_step_limit(arm, joint_trajectory=None) -> float:
     return _core.tracking_step_limit(arm, joint_trajectory)
 
 
-def track(arm, joint_trajectory, dt: float, *, record_every: int = 1, t_end: float | None = None,
+def track(arm, joint_trajectory, dt: float | None = None, *, record_every: int = 1, t_end: float | None = None,
           initial_modes: str = "static", check_stability: bool = True, elbow: str = "down",
-          method: str = "rk4", rho_inf: float = 0.8) -> TrackingResult:
+          method: str = "rk4", rho_inf: float = 0.8, tolerance: float | None = None,
+          output_dt: float | None = None) -> TrackingResult:
     """Joint torques that make `arm` follow a commanded motion (flexible inverse dynamics).
 
     joint_trajectory: a :class:`JointTrajectory` (θ(t) prescribed), or a
@@ -198,8 +200,21 @@ def track(arm, joint_trajectory, dt: float, *, record_every: int = 1, t_end: flo
     modal rows, second order, no stability limit (dt set by accuracy), with
     spectral radius rho_inf in [0, 1] (default 0.8).
 
+    tolerance: instead of dt, an accuracy target (the default, 1e-3, when dt is not given;
+    docs/theory.md §11.1): the step is chosen so that the torques, the tip deflections and the end
+    effector each have an estimated global error of at most this fraction of their range (floors
+    1e-6 N m, 1e-6 m); output every output_dt seconds (default 1 ms). The result's metadata holds
+    ``error_estimate`` (per signal), ``error_time``, ``run_steps`` and ``total_steps``.
+
     Rigid links (0 modes) give exactly the rigid-arm inverse dynamics.
     """
+    if dt is None:
+        return _track_to_tolerance(arm, joint_trajectory, 1e-3 if tolerance is None else tolerance, output_dt,
+                                   dict(t_end=t_end, initial_modes=initial_modes, check_stability=check_stability,
+                                        elbow=elbow, method=method, rho_inf=rho_inf), record_every)
+    if tolerance is not None or output_dt is not None:
+        raise ValueError(f"dt = {dt!r} and tolerance/output_dt are both given: pass dt for a fixed step or "
+                         "tolerance (and output_dt) for an accuracy target, not both")
     if isinstance(record_every, bool) or not isinstance(record_every, (int, np.integer)) or record_every < 1:
         raise ValueError(f"record_every = {record_every!r} is invalid: expected a whole number >= 1")
     try:
@@ -236,6 +251,56 @@ def track(arm, joint_trajectory, dt: float, *, record_every: int = 1, t_end: flo
         dt=d["dt"], record_every=d["record_every"], steps=d["steps"], stable_step=d["stable_step"],
         static_iterations=d["static_iterations"], metadata={**metadata, "method": d["method"], "rho_inf": d["rho_inf"]},
     )
+
+
+def _track_to_tolerance(arm, joint_trajectory, tolerance, output_dt, options: dict, record_every) -> TrackingResult:
+    """track() in the tolerance mode: Richardson pairs of fixed-step runs (flexarm._richardson)."""
+    from . import _richardson
+
+    tol = _richardson.check_tolerance(tolerance)
+    if record_every != 1:
+        raise ValueError(f"record_every = {record_every!r} is only used with a fixed dt: with a tolerance the "
+                         "output spacing is output_dt")
+    if isinstance(joint_trajectory, TaskPath):
+        start, end = 0.0, float(joint_trajectory_from_path(joint_trajectory, arm, 1e-3, options["elbow"]).end_time)
+    elif isinstance(joint_trajectory, JointTrajectory):
+        start, end = float(joint_trajectory.start_time), float(joint_trajectory.end_time)
+    else:
+        raise ValueError(f"joint_trajectory = {joint_trajectory!r} is invalid: expected a JointTrajectory or a TaskPath")
+    if options["t_end"] is not None:
+        end = float(options["t_end"])
+    span = end - start
+    if not span > 0:
+        raise ValueError(f"t_end = {options['t_end']!r} is invalid: expected a time after the trajectory's start")
+    H = _core.output_spacing(span, 0.0 if output_dt is None else float(output_dt))
+    intervals = round(span / H)
+    method = options["method"]
+    order = {"rk4": 4}.get(method, 2)
+    k0 = 1
+    if order == 4:
+        limit = tracking_step_limit(arm, joint_trajectory if isinstance(joint_trajectory, JointTrajectory) else None)
+        if math.isfinite(limit):
+            k0 = max(1, math.ceil(H / limit - 1e-9))
+    n = arm.n_links
+    floors = {**{f"tau[{i}]": 1e-6 for i in range(n)}, **{f"tip_deflection[{i}]": 1e-6 for i in range(n)},
+              "end_effector_x": 1e-6, "end_effector_y": 1e-6}
+
+    def run(k: int):
+        r = track(arm, joint_trajectory, H / k, record_every=k, **options)
+        signals = {**{f"tau[{i}]": r.tau[:, i] for i in range(n)},
+                   **{f"tip_deflection[{i}]": r.tip_deflections[:, i] for i in range(n)},
+                   "end_effector_x": r.end_effector[:, 0], "end_effector_y": r.end_effector[:, 1]}
+        return r, signals, r.t
+
+    result, est, ks = _richardson.drive(run, k0, intervals, tol, order, floors, f"track ({method})")
+    result.metadata.update({
+        "tolerance": tol, "output_dt": H, "error_estimator": "richardson",
+        "error_estimate": {name: v[0] for name, v in est["signals"].items()},
+        "error_time": {name: v[1] for name, v in est["signals"].items()},
+        "signal_scale": {name: v[2] for name, v in est["signals"].items()},
+        "run_steps": [H / k for k in ks], "total_steps": int(sum(k * intervals for k in ks)),
+    })
+    return result
 
 
 __all__ = ["TrackingResult", "track", "tracking_step_limit"]

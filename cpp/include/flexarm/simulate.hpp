@@ -57,6 +57,29 @@ struct SimulationOptions {
   // (stable_step(arm, torques, method): the arm's highest mode with the
   // JointPD gains); never refuses generalized_alpha.
   bool check_stability = true;
+  // Tolerance-driven mode (tolerance > 0; docs/theory.md §11.1, tolerance.hpp):
+  // the method and the step are chosen so that every recorded signal's
+  // global error is at most `tolerance` of its range (floored at
+  // angle_floor [rad] for the hub angles, length_floor [m] for deflections
+  // and positions, torque_floor [N m] for the torques); dt and
+  // record_every are then not used; output_dt is the output spacing (0: the
+  // default of default_output_spacing(t_end)). auto_method: choose the base
+  // method; false: use `method` (rk4 or generalized_alpha) as given.
+  double tolerance = 0.0;
+  double output_dt = 0.0;
+  double angle_floor = 1e-6;
+  double length_floor = 1e-6;
+  double torque_floor = 1e-6;
+  bool auto_method = true;
+  long max_steps = 20'000'000;  // tolerance mode: the most steps one run may take
+  // Run-time stability monitor of the explicit fixed-step methods (rk4,
+  // semi_implicit_euler; stability_monitor.hpp): about every
+  // monitor_interval steps the step is checked against the eigenvalues of
+  // the linearised equations at the current state, feedback gains included;
+  // a step outside the method's stability region stops the run
+  // (std::domain_error with the time and the limit). 0 turns it off;
+  // check_stability = false turns it off too.
+  long monitor_interval = 256;
   Eigen::VectorXd q0;   // initial q (N entries); empty means zero
   Eigen::VectorXd qd0;  // initial q̇ (N entries); empty means zero
   // Called about every poll_interval steps (e.g. to let Python handle
@@ -83,6 +106,17 @@ struct Trajectory {
   double rho_inf = 0.0;     // generalized_alpha only
   long newton_iterations = 0;  // generalized_alpha: linear solves
   long factorizations = 0;     // generalized_alpha: iteration matrices built and factorised
+  // Tolerance-driven runs only (empty / zero otherwise; docs/theory.md §11.1):
+  double tolerance = 0.0;                  // the target
+  double output_dt = 0.0;                  // the output spacing used [s]
+  std::string error_estimator;             // how error_estimate was obtained ("richardson")
+  std::vector<std::string> error_signals;  // theta[i], tip_deflection[i], end_effector_x/_y, tau[i]
+  Eigen::VectorXd error_estimate;          // per signal: estimated max |error| / max(range, floor)
+  Eigen::VectorXd error_time;              // per signal: time [s] of the largest estimated error
+  Eigen::VectorXd signal_scale;            // per signal: max(range, floor) it is relative to
+  std::vector<double> run_steps;           // the fixed step of every run made, in order [s]
+  long total_steps = 0;                    // steps of all those runs (the cost of the estimate included)
+  long total_evaluations = 0;              // evaluations of all those runs
 };
 
 // The arm's equations as a residual for the implicit integrator (docs/theory.md §4):

@@ -100,7 +100,14 @@ class _Reader(_Checker):
         return [self.torque(f"torques[{i}]", t) for i, t in enumerate(tq)]
 
     def simulation(self, raw: Any) -> dict:
-        return self.fields("simulation", self.table("simulation", raw), SIMULATION_FIELDS)
+        d = self.fields("simulation", self.table("simulation", raw), SIMULATION_FIELDS)
+        if "dt" in d and "tolerance" in d:
+            self.fail("simulation.tolerance", "given together with simulation.dt",
+                      "one of them: dt for a fixed step, tolerance for an accuracy target (the step chosen)")
+        if "tolerance" in d and not d["tolerance"] < 1.0:
+            self.fail("simulation.tolerance", f"= {d['tolerance']!r}",
+                      "a fraction of each signal's range below 1, e.g. 1e-3")
+        return d
 
     # -- one torque table ----------------------------------------------------
 

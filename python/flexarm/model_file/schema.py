@@ -64,7 +64,11 @@ PAYLOAD_FIELDS: dict[str, Field] = {
 }
 SIMULATION_FIELDS: dict[str, Field] = {
     "t_end": Field("positive", "s", doc="end time"),
-    "dt": Field("positive", "s", doc="time step (fixed-step methods) or output interval"),
+    "dt": Field("positive", "s", doc="fixed time step (fixed-step methods) or output interval of dopri5; "
+                "leave out for the tolerance mode"),
+    "tolerance": Field("positive", "", doc="accuracy target of the tolerance mode: every signal's estimated "
+                       "error at most this fraction of its range (docs/theory.md §11.1); not with dt"),
+    "output_dt": Field("positive", "s", doc="output spacing of the tolerance mode (default 1 ms)"),
     "method": Field("str", "", doc="integrator name, as flexarm.simulate's `method`"),
     "q0": Field("float_list", "", doc="initial q, length arm.dof"),
     "qd0": Field("float_list", "", doc="initial q̇, length arm.dof"),

@@ -77,8 +77,9 @@ def _simulate_group(arms, torques_list, settings: Mapping, threads) -> list:
     import flexarm
 
     simulate_batch = getattr(flexarm, "simulate_batch", None)
-    common = dict(t_end=settings["t_end"], dt=settings["dt"], q0=settings.get("q0"), qd0=settings.get("qd0"),
-                  method=settings.get("method", "rk4"), record_every=settings.get("record_every", 1),
+    common = dict(t_end=settings["t_end"], dt=settings.get("dt"), q0=settings.get("q0"), qd0=settings.get("qd0"),
+                  method=settings.get("method"), record_every=settings.get("record_every", 1),
+                  tolerance=settings.get("tolerance"), output_dt=settings.get("output_dt"),
                   rtol=settings.get("rtol", 1e-8), atol=settings.get("atol", 1e-10),
                   rho_inf=settings.get("rho_inf", 0.8))
     if simulate_batch is not None:
@@ -115,9 +116,10 @@ def _track_one(arm, spec: Mapping, settings: Mapping):
 
     jt = _build_trajectory(spec)
     implicit = settings.get("method", "rk4") in ("generalized_alpha", "genalpha", "generalized-alpha")
-    result = track(arm, jt, settings["dt"], record_every=int(settings.get("record_every", 1)),
+    result = track(arm, jt, settings.get("dt"), record_every=int(settings.get("record_every", 1)),
                    t_end=settings.get("t_end"), initial_modes=spec.get("initial_modes", "static"),
-                   method="generalized_alpha" if implicit else "rk4", rho_inf=settings.get("rho_inf", 0.8))
+                   method="generalized_alpha" if implicit else "rk4", rho_inf=settings.get("rho_inf", 0.8),
+                   tolerance=settings.get("tolerance"), output_dt=settings.get("output_dt"))
     return result, jt.end_time
 
 

@@ -54,6 +54,8 @@ def sweep(
     rtol: float | None = None,
     atol: float | None = None,
     rho_inf: float | None = None,
+    tolerance: float | None = None,
+    output_dt: float | None = None,
     input_end: float | None = None,
     settling_tolerance: float | None = None,
     settling_fraction: float = 0.02,
@@ -80,7 +82,9 @@ def sweep(
     torques: one torque input per joint (profiles, numbers, torque table dicts
         ``{"type": "bang-bang", "amplitude": ...}``, arrays at the output
         times); not a Python callable.
-    t_end, dt [s]: duration and step of each run (as :func:`flexarm.simulate`);
+    t_end, dt [s]: duration and step of each run (as :func:`flexarm.simulate`); tolerance,
+        output_dt: the tolerance mode instead of dt (the default when neither the arguments nor the
+        model give a dt: tolerance 1e-3, docs/theory.md §11.1);
         q0, qd0, method, record_every, rtol, atol, rho_inf likewise (method
         ``"generalized_alpha"`` also applies to tracking sweeps; any other
         method tracks with RK4).
@@ -111,7 +115,7 @@ def sweep(
     ``name[k]``), ``error`` (None, or why that variant failed) and ``case_id``.
     """
     explicit = {"t_end": t_end, "dt": dt, "q0": q0, "qd0": qd0, "method": method, "record_every": record_every,
-                "rtol": rtol, "atol": atol}
+                "rtol": rtol, "atol": atol, "tolerance": tolerance, "output_dt": output_dt}
     doc0 = _base_document(base)
     sim0 = _run_settings(doc0, explicit)
     metric_items = _normalise_metrics(metrics, len(doc0["links"]))

@@ -76,6 +76,11 @@ def _base_document(base) -> dict:
 def _run_settings(doc0: Mapping, explicit: Mapping[str, Any]) -> dict:
     """The base's [simulation] table overridden by the settings given to sweep() (None: not given)."""
     sim0 = dict(doc0.get("simulation") or {})
+    if explicit.get("dt") is not None:  # a fixed step given replaces the model's accuracy target
+        sim0.pop("tolerance", None)
+        sim0.pop("output_dt", None)
+    if explicit.get("tolerance") is not None:  # and an accuracy target the model's step
+        sim0.pop("dt", None)
     for k, v in explicit.items():
         if v is not None:
             sim0[k] = _plain_value(np.asarray(v, dtype=float)) if k in ("q0", "qd0") else _plain_value(v)
@@ -131,7 +136,8 @@ def _case(doc0: Mapping, variant: Mapping[str, Any], mode: str) -> tuple[str, di
     if mode == "none":
         doc.pop("simulation", None)
     else:
-        for k in ("dt",) if mode == "track" else ("t_end", "dt"):
+        # no dt: the tolerance mode (tolerance 1e-3 unless given)
+        for k in () if mode == "track" else ("t_end",):
             if (doc.get("simulation") or {}).get(k) is None:
                 raise ValueError(f"{k} is missing: give {k}= (or vary it, or use a model file with "
                                  f"[simulation] {k})")

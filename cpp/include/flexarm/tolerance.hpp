@@ -1,0 +1,55 @@
+// Tolerance-driven simulation (docs/theory.md §11.1): simulate() called with
+// SimulationOptions::tolerance > 0 chooses the method and the step itself
+// and returns a trajectory whose every recorded signal (hub angles, tip
+// deflections, end-effector coordinates, torques) has an estimated global
+// error of at most `tolerance` relative to max(range of the signal, floor).
+//
+// Method: fixed-step runs of a base method (rk4, order 4, by default;
+// generalized_alpha, order 2, when asked for) on steps h = H/k that divide
+// the output spacing H, compared pairwise on the output times. Two runs at
+// k_c < k_f (ratio r = k_f/k_c between 1.5 and 2.5) give Richardson's
+// estimate of the finer run's global error, signal by signal,
+//     e_f(t) ≈ (y_f(t) − y_c(t)) / (r^p − 1),
+// valid once both runs are in the asymptotic range (coarse error small;
+// a coarse run more than 5 % off is not trusted). Starting from the
+// stability limit (rk4) or one step per output interval (generalized_alpha),
+// each pair predicts the k that meets half the tolerance, until the
+// estimate meets it. The finer run of the last pair is returned with the
+// estimate (its cost included in Trajectory::total_steps).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "flexarm/simulate.hpp"
+
+namespace flexarm {
+
+// Smallest tolerance accepted: below it the round-off of a long run is of
+// the same size as the target and the estimate is no longer meaningful.
+constexpr double minimum_tolerance = 1e-8;
+
+// Output spacing of the tolerance mode when none is given: 1 ms, or t_end/100
+// when t_end < 0.1 s.
+double default_output_spacing(double t_end);
+// The spacing used: output_dt (0: the default) made slightly smaller, when
+// needed, so that t_end is a whole number of spacings.
+double output_spacing(double t_end, double output_dt);
+
+// Names of the signals whose error is estimated, in the order of
+// Trajectory::error_estimate: theta[i], tip_deflection[i], end_effector_x,
+// end_effector_y, tau[i].
+std::vector<std::string> error_signal_names(int n_links);
+// Those signals of a trajectory, (K, 3n + 2).
+RowMatrix error_signals(const Trajectory& traj);
+// Floor of each signal's scale (angle_floor, length_floor, torque_floor).
+Eigen::VectorXd error_signal_floors(int n_links, const SimulationOptions& options);
+
+// The tolerance mode (simulate() calls it when options.tolerance > 0).
+// std::invalid_argument for a tolerance <= 0, NaN, below minimum_tolerance or
+// >= 1; std::domain_error naming the signal, the time and the step when the
+// target cannot be reached within options.max_steps steps per run.
+Trajectory simulate_to_tolerance(const Arm& arm, Workspace& ws, const JointTorques& torques,
+                                 const SimulationOptions& options);
+
+}  // namespace flexarm

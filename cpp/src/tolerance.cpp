@@ -1,0 +1,282 @@
+#include "flexarm/tolerance.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include "flexarm/validation.hpp"
+
+namespace flexarm {
+
+double default_output_spacing(double t_end) { return t_end < 0.1 ? t_end / 100.0 : 1e-3; }
+
+double output_spacing(double t_end, double output_dt) {
+  require_positive("t_end", t_end);
+  if (!(output_dt >= 0.0) || !std::isfinite(output_dt))
+    invalid("output_dt", detail::format_value(output_dt), "an output spacing > 0 [s] (or none for the default)");
+  const double h = output_dt > 0.0 ? output_dt : default_output_spacing(t_end);
+  if (h > t_end)
+    invalid("output_dt", detail::format_value(output_dt), "an output spacing <= t_end = " + detail::format_value(t_end));
+  return t_end / static_cast<double>(step_count(t_end, h));
+}
+
+std::vector<std::string> error_signal_names(int n) {
+  std::vector<std::string> names;
+  for (int i = 0; i < n; ++i) names.push_back("theta[" + std::to_string(i) + "]");
+  for (int i = 0; i < n; ++i) names.push_back("tip_deflection[" + std::to_string(i) + "]");
+  names.emplace_back("end_effector_x");
+  names.emplace_back("end_effector_y");
+  for (int i = 0; i < n; ++i) names.push_back("tau[" + std::to_string(i) + "]");
+  return names;
+}
+
+RowMatrix error_signals(const Trajectory& tr) {
+  const auto n = tr.tau.cols(), K = tr.t.size();
+  RowMatrix y(K, 3 * n + 2);
+  y.leftCols(n) = tr.q.leftCols(n);
+  y.middleCols(n, n) = tr.tip_deflections;
+  y.middleCols(2 * n, 2) = tr.end_effector;
+  y.rightCols(n) = tr.tau;
+  return y;
+}
+
+Eigen::VectorXd error_signal_floors(int n, const SimulationOptions& o) {
+  Eigen::VectorXd f(3 * n + 2);
+  f.head(n).setConstant(o.angle_floor);
+  f.segment(n, n + 2).setConstant(o.length_floor);
+  f.tail(n).setConstant(o.torque_floor);
+  return f;
+}
+
+namespace {
+
+int method_order(Method m) {
+  switch (m) {
+    case Method::rk4: return 4;
+    case Method::generalized_alpha: return 2;
+    case Method::semi_implicit_euler: return 1;
+    default: return 0;
+  }
+}
+
+struct Run {
+  long k = 0;  // steps per output interval
+  Trajectory traj;
+  RowMatrix y;  // error_signals(traj)
+};
+
+// Richardson's estimate of the finest run's global error from the last three
+// runs cc, c, f (k_cc < k_c < k_f), signal by signal: with e(k) ≈ C k^−p,
+//   D_1 = max|y_c − y_cc| ≈ C (k_cc^−p − k_c^−p),  D_2 = max|y_f − y_c| ≈ C (k_c^−p − k_f^−p);
+// the observed order p_obs solves D_1/D_2 = (k_cc^−p − k_c^−p)/(k_c^−p − k_f^−p) and the
+// estimate is D_2 / ((k_f/k_c)^p_e − 1) with p_e = p_obs clamped to [0.5, p]: a
+// run still outside the asymptotic range (slower convergence than the method's
+// order, e.g. a fast mode whose damping by the method saturates) gives a larger,
+// conservative estimate and a smaller predicted step.
+struct Estimate {
+  Eigen::VectorXd relative, time, scale, order;
+  double worst = 0.0;       // largest relative estimate
+  Eigen::Index signal = 0;  // its signal
+  double coarse = 0.0;      // largest relative difference of the last pair (about the coarser run's error)
+  double order_used = 0.0;  // p_e of the worst signal
+};
+
+double difference_ratio(double p, double kcc, double kc, double kf) {
+  return (std::pow(kcc, -p) - std::pow(kc, -p)) / (std::pow(kc, -p) - std::pow(kf, -p));
+}
+
+// p_e of one signal (see above); p when D_2 is at round-off level.
+double effective_order(double d1, double d2, double scale, int p, double kcc, double kc, double kf) {
+  if (!(d2 > 1e-13 * scale)) return p;
+  const double observed = d1 / d2;
+  if (!(observed > difference_ratio(0.5, kcc, kc, kf))) return 0.5;
+  if (observed >= difference_ratio(p, kcc, kc, kf)) return p;
+  double lo = 0.5, hi = p;  // the ratio rises with the order
+  for (int i = 0; i < 40; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (difference_ratio(mid, kcc, kc, kf) < observed ? lo : hi) = mid;
+  }
+  return lo;
+}
+
+Estimate estimate(const Run& cc, const Run& c, const Run& f, int p, const Eigen::VectorXd& floors) {
+  const double kcc = static_cast<double>(cc.k), kc = static_cast<double>(c.k), kf = static_cast<double>(f.k);
+  const auto S = f.y.cols();
+  Estimate e;
+  e.relative.resize(S);
+  e.time.resize(S);
+  e.scale.resize(S);
+  e.order.resize(S);
+  for (Eigen::Index s = 0; s < S; ++s) {
+    const auto col = f.y.col(s);
+    e.scale[s] = std::max(col.maxCoeff() - col.minCoeff(), floors[s]);
+    Eigen::Index at = 0;
+    const double d2 = (f.y.col(s) - c.y.col(s)).cwiseAbs().maxCoeff(&at);
+    const double d1 = (c.y.col(s) - cc.y.col(s)).cwiseAbs().maxCoeff();
+    e.order[s] = effective_order(d1, d2, e.scale[s], p, kcc, kc, kf);
+    e.relative[s] = d2 / (std::pow(kf / kc, e.order[s]) - 1.0) / e.scale[s];
+    e.time[s] = f.traj.t[at];
+    e.coarse = std::max(e.coarse, d2 / e.scale[s]);
+    if (!(e.relative[s] <= e.worst)) e.worst = e.relative[s], e.signal = s, e.order_used = e.order[s];  // NaN: worst
+  }
+  return e;
+}
+
+class Driver {
+ public:
+  Driver(const Arm& arm, Workspace& ws, const JointTorques& torques, const SimulationOptions& o, Method m, double H)
+      : arm_(arm), ws_(ws), torques_(torques), o_(o), method_(m), H_(H),
+        intervals_(step_count(o.t_end, H)), names_(error_signal_names(arm.n_links())),
+        floors_(error_signal_floors(arm.n_links(), o)) {}
+
+  // A fixed-step run at h = H/k; a run that fails (divergence, the stability
+  // monitor, Newton) is repeated at 1.5 k, up to four times.
+  Run run(long k) {
+    for (int attempt = 0;; ++attempt) {
+      check_budget(k);
+      SimulationOptions o = o_;
+      o.tolerance = 0.0;
+      o.method = method_;
+      o.dt = H_ / static_cast<double>(k);
+      o.record_every = static_cast<int>(k);
+      try {
+        Run r{k, simulate(arm_, ws_, torques_, o), {}};
+        exact_output_times(r.traj);
+        r.y = error_signals(r.traj);
+        steps_.push_back(o.dt);
+        total_steps_ += r.traj.steps;
+        total_evaluations_ += r.traj.evaluations;
+        return r;
+      } catch (const std::domain_error& e) {
+        if (attempt == 3) throw;
+        failed_ = e.what();
+        k = static_cast<long>(std::ceil(1.5 * static_cast<double>(k)));
+      }
+    }
+  }
+
+  // The output times j H of every run are the same numbers (k·(H/k) rounds
+  // differently for different k), and the torques are evaluated there: a
+  // torque that jumps at an output time is then on the same side of the
+  // jump in every run.
+  void exact_output_times(Trajectory& tr) const {
+    const int N = arm_.dof();
+    Eigen::VectorXd tau(arm_.n_links());
+    const auto K = tr.t.size();
+    for (Eigen::Index j = 0; j < K; ++j) {
+      const double t = j + 1 == K ? o_.t_end : static_cast<double>(j) * H_;
+      tr.t[j] = t;
+      const Eigen::VectorXd q = tr.q.row(j).transpose(), qd = tr.qd.row(j).transpose();
+      torques_.evaluate(t, q.head(N), qd.head(N), tau);
+      tr.tau.row(j) = tau.transpose();
+    }
+  }
+
+  void check_budget(long k) const {
+    if (static_cast<double>(k) * static_cast<double>(intervals_) <= static_cast<double>(o_.max_steps)) return;
+    std::ostringstream s;
+    s.precision(4);
+    s << "tolerance = " << o_.tolerance << " cannot be reached with " << method_name(method_) << ": ";
+    if (have_estimate_)
+      s << "the error estimate of " << names_[last_.signal] << " is " << last_.worst << " of its range at t = "
+        << last_.time[last_.signal] << " s with dt = " << steps_.back() << " s, and ";
+    s << "the step needed, about " << H_ / static_cast<double>(k) << " s, would take more than " << o_.max_steps
+      << " steps. Use a larger tolerance, a shorter t_end, or a fixed dt";
+    if (!failed_.empty()) s << " (an earlier run failed: " << failed_ << ")";
+    throw std::domain_error(s.str());
+  }
+
+  Trajectory solve() {
+    const int p = method_order(method_);
+    long k0 = 1;
+    if (method_ == Method::rk4 || method_ == Method::semi_implicit_euler) {
+      const double limit = stable_step(arm_, torques_, method_);
+      if (std::isfinite(limit)) k0 = std::max(1L, static_cast<long>(std::ceil(H_ / limit - 1e-9)));
+    }
+    const auto next = [](long k) { return std::max(k + 1, static_cast<long>(std::ceil(1.5 * static_cast<double>(k)))); };
+    Run cc = run(k0);
+    Run coarse = run(next(cc.k));
+    Run fine = run(next(coarse.k));
+    for (;;) {
+      last_ = estimate(cc, coarse, fine, p, floors_);
+      have_estimate_ = true;
+      const bool trusted = last_.coarse <= 0.05;
+      if (trusted && last_.worst <= o_.tolerance) break;
+      // The next finest run: the k that meets half the tolerance at the
+      // method's order (the estimate itself used the observed order).
+      long target = 2 * fine.k;
+      if (std::isfinite(last_.worst) && last_.worst > 0.5 * o_.tolerance)
+        target = std::max(fine.k + 1, static_cast<long>(std::ceil(static_cast<double>(fine.k) *
+                                                      std::pow(last_.worst / (0.5 * o_.tolerance), 1.0 / p))));
+      // At most 3× finer per refinement: a low observed order predicts badly.
+      target = std::min(target, 3 * fine.k);
+      check_budget(target);
+      if (static_cast<double>(target) <= 2.5 * static_cast<double>(fine.k)) {
+        cc = std::move(coarse);
+        coarse = std::move(fine);
+        fine = run(target);
+      } else {  // a new triple ending on target
+        const long kc = std::max(fine.k + 1, static_cast<long>(std::ceil(static_cast<double>(target) / 1.5)));
+        const long kcc = std::max(fine.k, static_cast<long>(std::ceil(static_cast<double>(kc) / 1.5)));
+        cc = kcc == fine.k ? std::move(fine) : run(kcc);
+        coarse = run(std::max(kc, cc.k + 1));
+        fine = run(next(coarse.k) > target ? next(coarse.k) : target);
+      }
+    }
+    Trajectory tr = std::move(fine.traj);
+    tr.tolerance = o_.tolerance;
+    tr.output_dt = H_;
+    tr.error_estimator = "richardson";
+    tr.error_signals = names_;
+    tr.error_estimate = last_.relative;
+    tr.error_time = last_.time;
+    tr.signal_scale = last_.scale;
+    tr.run_steps = steps_;
+    tr.total_steps = total_steps_;
+    tr.total_evaluations = total_evaluations_;
+    return tr;
+  }
+
+ private:
+  const Arm& arm_;
+  Workspace& ws_;
+  const JointTorques& torques_;
+  const SimulationOptions& o_;
+  Method method_;
+  double H_;
+  long intervals_;
+  std::vector<std::string> names_;
+  Eigen::VectorXd floors_;
+  std::vector<double> steps_;
+  long total_steps_ = 0, total_evaluations_ = 0;
+  Estimate last_;
+  bool have_estimate_ = false;
+  std::string failed_;
+};
+
+}  // namespace
+
+Trajectory simulate_to_tolerance(const Arm& arm, Workspace& ws, const JointTorques& torques,
+                                 const SimulationOptions& o) {
+  if (!(o.tolerance >= minimum_tolerance && o.tolerance < 1.0))
+    invalid("tolerance", detail::format_value(o.tolerance),
+            "a relative accuracy in [1e-8, 1), e.g. 1e-3 (0.1 % of each signal's range); below 1e-8 the "
+            "round-off of a long run is as large as the target");
+  require_positive("angle_floor", o.angle_floor);
+  require_positive("length_floor", o.length_floor);
+  require_positive("torque_floor", o.torque_floor);
+  if (o.max_steps < 1) invalid("max_steps", std::to_string(o.max_steps), "a whole number >= 1");
+  const double H = output_spacing(o.t_end, o.output_dt);
+  Method m = Method::rk4;
+  if (!o.auto_method) {
+    if (method_order(o.method) == 0)
+      invalid("method", method_name(o.method) + " with a tolerance",
+              "'rk4' or 'generalized_alpha' (or none: chosen for the tolerance); dopri5 takes rtol and atol "
+              "with a dt instead of a tolerance");
+    m = o.method;
+  }
+  return Driver(arm, ws, torques, o, m, H).solve();
+}
+
+}  // namespace flexarm

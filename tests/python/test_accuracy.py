@@ -1,0 +1,174 @@
+"""The tolerance mode of simulate / simulate_batch / track and the run-time stability monitor
+(docs/theory.md §11.1, §11.2).
+
+Truth: converged references of an independent method (DOPRI5 at rtol 1e-12, its own error the
+difference to rtol 1e-11) stored in tests/python/data/accuracy/ by bench/accuracy_references.py;
+for track, a fine fixed-step run compared by Richardson's rule on a third step. The error of a
+signal is max |s − r| over the run relative to max(range(r), floor) (floor 1e-6 m, rad, N m).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import flexarm
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "bench"))
+import accuracy_cases as ac  # noqa: E402
+
+DATA = Path(__file__).resolve().parent / "data" / "accuracy"
+TOL = 1e-3
+
+
+def load_reference(path: Path):
+    with np.load(path, allow_pickle=False) as f:
+        sig = {k[len("signal:"):]: f[k] for k in f.files if k.startswith("signal:")}
+        return f["t"], sig, json.loads(str(f["reference_error"])), json.loads(str(f["case"]))
+
+
+REFERENCES = sorted(DATA.glob("*.npz"))
+
+
+def test_every_case_has_a_reference():
+    names = {json.loads(str(np.load(p)["case"]))["name"] for p in REFERENCES}
+    for preset in flexarm.presets.names() if hasattr(flexarm.presets, "names") else []:
+        assert preset in names
+    assert {"arm-b-2", "arm-b-6", "deluca-siciliano-1991", "steel-two-link", "three-link-aluminium"} <= names
+
+
+@pytest.mark.parametrize("path", REFERENCES, ids=lambda p: p.stem)
+def test_tolerance_mode_meets_the_target_and_estimates_its_error(path):
+    t_ref, ref, ref_err, meta = load_reference(path)
+    arm, torques, t_end = ac.case(meta["name"], meta["t_end"])
+    tr = flexarm.simulate(arm, torques, t_end, tolerance=TOL)
+    np.testing.assert_allclose(tr.t, t_ref, rtol=0, atol=1e-12)
+    true = ac.relative_errors(ac.signals(tr), ref)
+    est = tr.error_estimate
+    assert set(est) == set(true)
+    for name, e in true.items():
+        assert ref_err[name] < 0.1 * TOL, f"{name}: the reference is not converged ({ref_err[name]:.2g})"
+        assert e <= TOL, f"{name}: true error {e:.3g} above the tolerance"
+        assert est[name] >= e / 3 - ref_err[name], f"{name}: estimate {est[name]:.3g} below a third of {e:.3g}"
+        if e >= max(10 * ref_err[name], 0.1 * TOL):
+            assert est[name] <= 3 * e, f"{name}: estimate {est[name]:.3g} above 3x the true error {e:.3g}"
+    assert tr.max_error_estimate <= TOL
+    assert tr.metadata["method"] == "rk4" and tr.metadata["error_estimator"] == "richardson"
+    assert tr.metadata["total_steps"] > tr.metadata["steps"] > 0
+    assert tr.metadata["run_steps"][-1] == pytest.approx(tr.dt)
+
+
+def test_default_is_the_tolerance_mode_and_dt_keeps_the_fixed_step():
+    arm, torques, _ = ac.case("arm-b-2")
+    default = flexarm.simulate(arm, torques, 0.3)
+    explicit = flexarm.simulate(arm, torques, 0.3, tolerance=1e-3)
+    np.testing.assert_array_equal(default.q, explicit.q)
+    assert default.tolerance == 1e-3 and default.error_estimate
+    fixed = flexarm.simulate(arm, torques, 0.3, 1e-3)  # the old positional call: a fixed step
+    assert fixed.tolerance is None and fixed.error_estimate is None
+    assert fixed.metadata["steps"] == 300 and fixed.dt == 1e-3 and len(fixed) == 301
+    spaced = flexarm.simulate(arm, torques, 0.3, output_dt=0.01)
+    np.testing.assert_allclose(np.diff(spaced.t), 0.01, rtol=1e-9)
+
+
+def test_output_spacing_is_made_to_divide_t_end():
+    assert flexarm._core.output_spacing(1.0, 0.3) == pytest.approx(0.25)
+    assert flexarm._core.output_spacing(3.0) == pytest.approx(1e-3)
+    assert flexarm._core.output_spacing(0.05) == pytest.approx(5e-4)
+
+
+def test_a_tighter_tolerance_is_met_too():
+    arm, torques, _ = ac.case("arm-b-2")
+    loose = flexarm.simulate(arm, torques, 1.5, tolerance=1e-3)
+    tight = flexarm.simulate(arm, torques, 1.5, tolerance=1e-7)
+    assert tight.max_error_estimate <= 1e-7 and tight.dt < loose.dt
+    # the tight run as truth for the loose one: the estimate holds
+    true = ac.relative_errors(ac.signals(loose), ac.signals(tight))
+    for name, e in true.items():
+        assert loose.error_estimate[name] >= e / 3
+
+
+@pytest.mark.parametrize("tolerance", [0.0, -1e-3, float("nan"), 1e-12, 1.5])
+def test_unreachable_tolerances_are_refused(tolerance):
+    arm, torques, _ = ac.case("arm-b-2")
+    with pytest.raises(ValueError, match="tolerance"):
+        flexarm.simulate(arm, torques, 0.1, tolerance=tolerance)
+
+
+def test_dt_and_tolerance_together_are_refused():
+    arm, torques, _ = ac.case("arm-b-2")
+    with pytest.raises(ValueError, match="both given"):
+        flexarm.simulate(arm, torques, 0.1, 1e-3, tolerance=1e-3)
+    with pytest.raises(ValueError, match="record_every"):
+        flexarm.simulate(arm, torques, 0.1, record_every=2)
+    with pytest.raises(ValueError, match="method"):
+        flexarm.simulate(arm, torques, 0.1, method="dopri5")
+
+
+def test_an_estimate_that_cannot_be_met_names_the_signal_and_the_time():
+    # 1e-8 of the range on the steel preset needs far more than a budget of 20 000 steps
+    arm, torques, _ = ac.case("steel-two-link")
+    with pytest.raises(ValueError, match=r"cannot be reached.*error estimate of \S+ is .* at t = [0-9.]+ s"):
+        flexarm.simulate(arm, torques, 0.1, tolerance=1e-8, max_steps=20_000)
+
+
+def test_generalized_alpha_base_method_and_the_batch():
+    arm, torques, _ = ac.case("arm-b-2")
+    ga = flexarm.simulate(arm, torques, 0.5, tolerance=1e-3, method="generalized_alpha", rho_inf=1.0)
+    rk = flexarm.simulate(arm, torques, 0.5, tolerance=1e-3)
+    assert ga.method == "generalized_alpha" and ga.max_error_estimate <= 1e-3
+    true = ac.relative_errors(ac.signals(ga), ac.signals(rk))
+    for name, e in true.items():
+        assert e <= 1e-3 + rk.error_estimate[name]
+    batch = flexarm.simulate_batch([arm, arm], torques, 0.5, tolerance=1e-3, threads=1)
+    for b in batch:
+        np.testing.assert_array_equal(b.q, rk.q)
+        assert b.error_estimate == rk.error_estimate
+
+
+def test_track_tolerance_mode_meets_the_target_on_its_torques():
+    arm = ac.arm_b(2)
+    jt = flexarm.JointTrajectory.rest_to_rest([0.0, 0.0], [0.6, -0.4], 0.4)
+    tr = flexarm.track(arm, jt, tolerance=1e-3)
+    est = tr.metadata["error_estimate"]
+    assert max(est.values()) <= 1e-3 and {"tau[0]", "tau[1]", "tip_deflection[0]"} <= set(est)
+    # truth: a run at a quarter of the chosen step (RK4: its error is 1/256 of the chosen run's)
+    k = round(tr.metadata["output_dt"] / tr.dt)
+    fine = flexarm.track(arm, jt, tr.dt / 4, record_every=4 * k)
+    for name, a, b in [("tau[0]", tr.tau[:, 0], fine.tau[:, 0]), ("tau[1]", tr.tau[:, 1], fine.tau[:, 1]),
+                       ("tip_deflection[1]", tr.tip_deflections[:, 1], fine.tip_deflections[:, 1])]:
+        e = np.max(np.abs(a - b)) / max(np.ptp(b), 1e-6)
+        assert e <= 1e-3 and est[name] >= e / 3, name
+
+
+def test_stability_monitor_stops_a_step_that_becomes_unstable():
+    # A StateFeedback's gain is not part of the stable step checked before the run (that check
+    # sees JointPD gains only); the monitor linearises with it and stops the run with the time
+    # and the limit. Without the monitor the same run diverges (the state becomes non-finite).
+    arm = ac.arm_b(2)
+    h = 0.9 * flexarm.stable_step(arm, "rk4")
+    q0 = np.zeros(arm.dof)
+    q0[0] = 0.1
+    K = np.zeros((2, 2 * arm.dof))
+    K[0, 0] = 3000.0  # closed-loop joint rate above 2.83/h
+    with pytest.raises(ValueError, match=r"became unstable at t = 0 s.* needs dt <= [0-9.e-]+ s"):
+        flexarm.simulate(arm, flexarm.StateFeedback(K), 1.0, h, q0=q0)
+    with pytest.raises(ValueError, match="non-finite"):
+        flexarm.simulate(arm, flexarm.StateFeedback(K), 1.0, h, q0=q0, monitor_interval=0)
+    # a gain just below the limit passes: the run is stable and the monitor silent
+    K[0, 0] = 30.0
+    run = flexarm.simulate(arm, flexarm.StateFeedback(K), 1.0, h, q0=q0)
+    assert np.all(np.isfinite(run.q)) and np.max(np.abs(run.q[:, 0])) <= 0.1 + 1e-9
+
+
+def test_stability_monitor_leaves_a_stable_run_unchanged():
+    arm, torques, _ = ac.case("arm-b-2")
+    h = 0.5 * flexarm.stable_step(arm, "rk4")
+    a = flexarm.simulate(arm, torques, 0.5, h)
+    b = flexarm.simulate(arm, torques, 0.5, h, monitor_interval=0)
+    np.testing.assert_array_equal(a.q, b.q)

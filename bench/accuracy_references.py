@@ -13,7 +13,7 @@ limit/2^(k+1), the finer run stored, its error (y_f − y_c)/15.
 Written as compressed .npz files (t and the signals of bench/accuracy_cases.py,
 the reference's error per signal in `reference_error`, how it was made in
 `method`): the short test cases into tests/python/data/accuracy/, the long
-benchmark cases into bench/data/ (not part of the test command).
+benchmark cases into the data folder beside the benchmark scripts (not part of the test command).
 
 Usage: PYTHONPATH=build/dev/python python bench/accuracy_references.py [--cases NAME ...] [--bench]
 """
@@ -87,7 +87,7 @@ def load(path: Path):
 
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--bench", action="store_true", help="the long benchmark cases (bench/data/)")
+    p.add_argument("--bench", action="store_true", help="the long benchmark cases (the data folder beside the benchmark scripts)")
     p.add_argument("--cases", nargs="*", help="only these case names")
     p.add_argument("--method", choices=["dopri5", "rk4"], default=None,
                    help="reference method (default: dopri5, rk4 halving for 12 modes)")

@@ -70,8 +70,8 @@ def simulate(
       The result carries the estimate per signal (:attr:`Trajectory.error_estimate`)
       and the steps used. Output every ``output_dt`` seconds (default 1 ms, or
       t_end/100 below 0.1 s; made slightly smaller when t_end is not a whole
-      number of spacings). ``method`` may be None (chosen: rk4 with Richardson
-      error control), ``"rk4"`` or ``"generalized_alpha"``. ``max_steps``: the most
+      number of spacings). ``method`` may be None (chosen: rk4 at steps H/k with
+      the global estimate of docs/theory.md §11.1), ``"rk4"`` or ``"generalized_alpha"``. ``max_steps``: the most
       steps one run may take (a target needing more is an error naming the signal).
     - **fixed step** (``dt=...``, exactly as before): dt is the fixed step of
       ``"rk4"`` (default), ``"semi_implicit_euler"`` and ``"generalized_alpha"``;

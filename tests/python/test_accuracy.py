@@ -84,8 +84,8 @@ def test_output_spacing_is_made_to_divide_t_end():
 
 def test_a_tighter_tolerance_is_met_too():
     arm, torques, _ = ac.case("arm-b-2")
-    loose = flexarm.simulate(arm, torques, 1.5, tolerance=1e-3)
-    tight = flexarm.simulate(arm, torques, 1.5, tolerance=1e-7)
+    loose = flexarm.simulate(arm, torques, 1.5, tolerance=1e-3, method="rk4")
+    tight = flexarm.simulate(arm, torques, 1.5, tolerance=1e-7, method="rk4")
     assert tight.max_error_estimate <= 1e-7 and tight.dt < loose.dt
     # the tight run as truth for the loose one: the estimate holds
     true = ac.relative_errors(ac.signals(loose), ac.signals(tight))
@@ -114,18 +114,18 @@ def test_an_estimate_that_cannot_be_met_names_the_signal_and_the_time():
     # 1e-8 of the range on the steel preset needs far more than a budget of 20 000 steps
     arm, torques, _ = ac.case("steel-two-link")
     with pytest.raises(ValueError, match=r"cannot be reached.*error estimate of \S+ is .* at t = [0-9.]+ s"):
-        flexarm.simulate(arm, torques, 0.1, tolerance=1e-8, max_steps=20_000)
+        flexarm.simulate(arm, torques, 0.1, tolerance=1e-8, max_steps=20_000, method="rk4")
 
 
 def test_generalized_alpha_base_method_and_the_batch():
     arm, torques, _ = ac.case("arm-b-2")
     ga = flexarm.simulate(arm, torques, 0.5, tolerance=1e-3, method="generalized_alpha", rho_inf=1.0)
-    rk = flexarm.simulate(arm, torques, 0.5, tolerance=1e-3)
+    rk = flexarm.simulate(arm, torques, 0.5, tolerance=1e-3, method="rk4")
     assert ga.method == "generalized_alpha" and ga.max_error_estimate <= 1e-3
     true = ac.relative_errors(ac.signals(ga), ac.signals(rk))
     for name, e in true.items():
         assert e <= 1e-3 + rk.error_estimate[name]
-    batch = flexarm.simulate_batch([arm, arm], torques, 0.5, tolerance=1e-3, threads=1)
+    batch = flexarm.simulate_batch([arm, arm], torques, 0.5, tolerance=1e-3, threads=1, method="rk4")
     for b in batch:
         np.testing.assert_array_equal(b.q, rk.q)
         assert b.error_estimate == rk.error_estimate

@@ -133,6 +133,13 @@ def _case(doc0: Mapping, variant: Mapping[str, Any], mode: str) -> tuple[str, di
     doc = copy.deepcopy(doc0)
     for key, value in variant.items():
         _set_parameter(doc, key, value)
+    sim = doc.get("simulation")
+    if isinstance(sim, dict):  # a varied step replaces the model's accuracy target, and the reverse
+        if any(k in ("dt", "simulation.dt") for k in variant):
+            sim.pop("tolerance", None)
+            sim.pop("output_dt", None)
+        elif any(k == "simulation.tolerance" for k in variant):
+            sim.pop("dt", None)
     if mode == "none":
         doc.pop("simulation", None)
     else:

@@ -1,0 +1,115 @@
+#!/usr/bin/env python3
+"""Cost at equal accuracy (docs/theory.md §11.1): the tolerance mode against fixed-step RK4,
+DOPRI5 and generalized-α, on the benchmark cases of bench/accuracy_cases.py, against the
+converged references of bench/accuracy_references.py (the data folder beside the benchmark scripts, written with --bench).
+
+For each case, in one process:
+- the tolerance mode at 1e-3: wall time (the estimate's runs included), true error (largest over
+  the signals of max |s − r| / max(range(r), floor)), its estimate, the steps of every run;
+- RK4 at its stable step (on the output grid: the largest limit/k dividing 1 ms) and at
+  limit/2^k until it meets 1e-3 (the largest such step);
+- with --dopri: DOPRI5 at rtol 1e-3, 1e-4, … until one meets 1e-3 (the loosest that does);
+- with --genalpha: generalized-α with ρ∞ = 1 at 1, 0.5, 0.25 ms (Newton failures reported).
+Ratios are wall-time ratios within this run.
+
+Usage: PYTHONPATH=build/dev/python python bench/accuracy.py [--cases NAME ...] [--dopri] [--genalpha]
+       [--short] [--json out.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import accuracy_cases as ac  # noqa: E402
+import accuracy_references as refs  # noqa: E402
+
+import flexarm  # noqa: E402
+
+TOL = 1e-3
+
+
+def timed(fn):
+    t0 = time.perf_counter()
+    try:
+        out = fn()
+    except ValueError as err:
+        return None, time.perf_counter() - t0, str(err)[:120]
+    return out, time.perf_counter() - t0, None
+
+
+def worst(errors: dict) -> tuple[str, float]:
+    k = max(errors, key=errors.get)
+    return k, errors[k]
+
+
+def measure(name: str, t_end: float, dopri: bool, genalpha: bool, short: bool = False) -> dict:
+    path = (refs.TEST_DIR if short else refs.BENCH_DIR) / f"{name}-{t_end:g}s.npz"
+    _, ref, ref_err, how = refs.load(path)
+    arm, torques, t_end = ac.case(name, t_end)
+    rows = []
+
+    def row(label, tr, seconds, failure=None, extra=None):
+        if tr is None:
+            rows.append({"run": label, "seconds": seconds, "failed": failure})
+            print(f"  {label:38s} {seconds:9.2f} s  failed: {failure}", flush=True)
+            return None
+        sig, err = worst(ac.relative_errors(ac.signals(tr), ref))
+        r = {"run": label, "seconds": seconds, "error": err, "worst_signal": sig, **(extra or {})}
+        rows.append(r)
+        print(f"  {label:38s} {seconds:9.2f} s  error {err:9.2e} ({sig})" +
+              (f"  estimate {extra['estimate']:.2e}" if extra and "estimate" in extra else ""), flush=True)
+        return err
+
+    print(f"{name}, {t_end:g} s (reference: {how}, its error {max(ref_err.values()):.1e})", flush=True)
+    tr, s, fail = timed(lambda: flexarm.simulate(arm, torques, t_end, tolerance=TOL))
+    row("tolerance 1e-3", tr, s, fail, None if tr is None else {
+        "estimate": tr.max_error_estimate, "dt": tr.dt, "run_steps": tr.metadata["run_steps"],
+        "total_steps": tr.metadata["total_steps"]})
+    limit = flexarm.stable_step(arm, "rk4", torques)
+    k0 = math.ceil(ac.OUTPUT_DT / limit)
+    for j in range(0, 8):
+        k = k0 * 2 ** j
+        tr, s, fail = timed(lambda: flexarm.simulate(arm, torques, t_end, ac.OUTPUT_DT / k, record_every=k))
+        err = row(f"rk4 dt = 1 ms/{k} (limit/{2 ** j})", tr, s, fail, {"dt": ac.OUTPUT_DT / k})
+        if err is not None and err <= TOL:
+            break
+    if genalpha:
+        for dt in (1e-3, 5e-4, 2.5e-4):
+            k = round(ac.OUTPUT_DT / dt)
+            tr, s, fail = timed(lambda: flexarm.simulate(arm, torques, t_end, dt, record_every=k,
+                                                         method="generalized_alpha", rho_inf=1.0))
+            row(f"generalized-alpha rho 1, dt = {dt:g}", tr, s, fail, {"dt": dt})
+    if dopri:
+        for e in range(3, 13):
+            rtol = 10.0 ** -e
+            tr, s, fail = timed(lambda: flexarm.simulate(arm, torques, t_end, ac.OUTPUT_DT, method="dopri5",
+                                                         rtol=rtol, atol=rtol * 1e-3))
+            err = row(f"dopri5 rtol 1e-{e}", tr, s, fail, {"rtol": rtol})
+            if err is not None and err <= TOL:
+                break
+    return {"case": name, "t_end": t_end, "reference": how, "rows": rows}
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--cases", nargs="*")
+    p.add_argument("--dopri", action="store_true")
+    p.add_argument("--genalpha", action="store_true")
+    p.add_argument("--short", action="store_true",
+                   help="the short cases of the tests (references in tests/python/data/accuracy/)")
+    p.add_argument("--json")
+    a = p.parse_args(argv)
+    cases = refs.TEST_CASES if a.short else refs.BENCH_CASES
+    out = [measure(n, t, a.dopri, a.genalpha, a.short) for n, t in cases if not a.cases or n in a.cases]
+    if a.json:
+        Path(a.json).write_text(json.dumps(out, indent=1))
+
+
+if __name__ == "__main__":
+    main()

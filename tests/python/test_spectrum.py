@@ -100,7 +100,7 @@ def deluca(tmp_path_factory):
     path.write_text("geometric_stiffening = false\n" + text)
     model = flexarm.load_model(path)
     assert not model.arm.geometric_stiffening
-    run = flexarm.simulate(model.arm, model.make_torques(), **model.simulation)  # 6 s, dt = 1 ms
+    run = flexarm.simulate(model.arm, model.make_torques(), **model.simulation)  # 6 s, tolerance 1e-3, 1 ms output
     return model, run
 
 
@@ -120,7 +120,8 @@ def test_deluca_tip0_peaks_are_the_real_resonances(deluca):
     model, run = deluca
     res = an.resonance_table(run, model.arm, "tip[0]")
     free = model.arm.natural_frequencies(run.q[-1], "free")
-    assert res["resolution"] == pytest.approx(1.0 / (run.t[-1] - run.t[0] + run.dt))
+    spacing = run.t[1] - run.t[0]  # the output spacing (in the tolerance mode run.dt is the step)
+    assert res["resolution"] == pytest.approx(1.0 / (run.t[-1] - run.t[0] + spacing))
     assert res["tolerance"] == pytest.approx(2 * res["resolution"])
     peaks = res["peaks"]
     # the fundamental and the fourth free mode (1.42 and 29.3 Hz), nothing else anywhere

@@ -5,17 +5,17 @@
 // error of at most `tolerance` relative to max(range of the signal, floor).
 //
 // Method: fixed-step runs of a base method (rk4, order 4, by default;
-// generalized_alpha, order 2, when asked for) on steps h = H/k that divide
-// the output spacing H, compared pairwise on the output times. Two runs at
-// k_c < k_f (ratio r = k_f/k_c between 1.5 and 2.5) give Richardson's
-// estimate of the finer run's global error, signal by signal,
-//     e_f(t) ≈ (y_f(t) − y_c(t)) / (r^p − 1),
-// valid once both runs are in the asymptotic range (coarse error small;
-// a coarse run more than 5 % off is not trusted). Starting from the
-// stability limit (rk4) or one step per output interval (generalized_alpha),
-// each pair predicts the k that meets half the tolerance, until the
-// estimate meets it. The finer run of the last pair is returned with the
-// estimate (its cost included in Trajectory::total_steps).
+// generalized_alpha, order 2, or semi_implicit_euler, order 1, when asked
+// for) on steps h = H/k that divide the output spacing H, compared on the
+// output times. The last three runs k_cc < k_c < k_f give, signal by signal,
+// the observed order p_obs (clamped to [0.5, p]) and Richardson's estimate of
+// the finest run's global error D_2 / ((k_f/k_c)^p_e − 1), D_2 = max|y_f − y_c|:
+// conservative outside the asymptotic range; a pair more than 5 % apart is not
+// trusted. Starting from the stability limit (rk4) or one step per output
+// interval, k grows by 1.5 and then jumps to the k predicted to meet half the
+// tolerance (at most 3× per refinement) until the estimate meets it. The
+// finest run is returned with the estimate (the cost of every run in
+// Trajectory::total_steps, their steps in run_steps).
 #pragma once
 
 #include <string>

@@ -16,17 +16,6 @@ std::complex<double> rk4_amplification(std::complex<double> z) {
 }
 }  // namespace
 
-double rk4_region_radius(std::complex<double> direction) {
-  const auto unstable = [&](double r) { return std::abs(rk4_amplification(r * direction)) > 1.0 + 1e-12; };
-  double lo = 0.0, hi = 0.01;
-  while (!unstable(hi) && hi < 10.0) lo = hi, hi += 0.01;
-  for (int k = 0; k < 50; ++k) {
-    const double mid = 0.5 * (lo + hi);
-    (unstable(mid) ? hi : lo) = mid;
-  }
-  return lo;
-}
-
 StabilityMonitor::StabilityMonitor(const Arm& arm, const JointTorques& torques, Method method)
     : arm_(arm), torques_(torques), method_(method), dws_(std::make_unique<DerivativeWorkspace>(arm)),
       tau_(arm.n_links()), qdd_(arm.dof()), aq_(arm.dof(), arm.dof()), aqd_(arm.dof(), arm.dof()),

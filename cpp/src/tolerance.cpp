@@ -263,10 +263,7 @@ Trajectory simulate_to_tolerance(const Arm& arm, Workspace& ws, const JointTorqu
     invalid("tolerance", detail::format_value(o.tolerance),
             "a relative accuracy in [1e-8, 1), e.g. 1e-3 (0.1 % of each signal's range); below 1e-8 the "
             "round-off of a long run is as large as the target");
-  require_positive("angle_floor", o.angle_floor);
-  require_positive("length_floor", o.length_floor);
-  require_positive("torque_floor", o.torque_floor);
-  if (o.max_steps < 1) invalid("max_steps", std::to_string(o.max_steps), "a whole number >= 1");
+  o.check();  // the floors, max_steps, output_dt, ... (the settings object's own checks)
   const double H = output_spacing(o.t_end, o.output_dt);
   Method m = Method::rk4;
   if (!o.auto_method) {

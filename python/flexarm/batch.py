@@ -21,7 +21,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from . import _core
-from .simulation import Trajectory, _tolerance_arguments, _trajectory_from_run
+from .settings import DEFAULT, simulation_settings
+from .simulation import Trajectory, _trajectory_from_run
 
 __all__ = ["simulate_batch", "SimulationError"]
 
@@ -127,17 +128,17 @@ def simulate_batch(
     dt: float | None = None,
     q0=None,
     qd0=None,
-    method: str | None = None,
-    record_every: int = 1,
-    rtol: float = 1e-8,
-    atol: float = 1e-10,
+    method: str = DEFAULT,
+    record_every: int = DEFAULT,
+    rtol: float = DEFAULT,
+    atol: float = DEFAULT,
     threads: int | None = None,
     errors: str = "raise",
-    check_stability: bool = True,
-    rho_inf: float = 0.8,
+    check_stability: bool = DEFAULT,
+    rho_inf: float = DEFAULT,
     *,
-    tolerance: float | None = None,
-    output_dt: float | None = None,
+    tolerance: float = DEFAULT,
+    output_dt: float = DEFAULT,
 ) -> list:
     """Run many independent simulations in parallel (same arguments as :func:`flexarm.simulate`).
 
@@ -162,6 +163,11 @@ def simulate_batch(
     (or :class:`SimulationError` for failed cases with errors="return"), in case
     order, each identical to ``simulate`` of that case alone.
     """
+    s = simulation_settings(dt=dt, method=method, record_every=record_every, rtol=rtol, atol=atol,
+                            check_stability=check_stability, rho_inf=rho_inf, tolerance=tolerance,
+                            output_dt=output_dt)
+    method, record_every, rtol, atol = s["method"], s["record_every"], s["rtol"], s["atol"]
+    check_stability, rho_inf, tol_value, out_dt = s["check_stability"], s["rho_inf"], s["tolerance"], s["output_dt"]
     if errors not in ("raise", "return"):
         raise ValueError(f"errors = {errors!r} is invalid: expected 'raise' or 'return'")
     if threads is None:
@@ -173,26 +179,18 @@ def simulate_batch(
     if threads < 0:
         raise ValueError(f"threads = {threads} is invalid: expected a whole number >= 1, or None (0 also means "
                          "one per hardware thread)")
-    try:
-        record_every = operator.index(record_every)
-    except TypeError:
-        raise ValueError(f"record_every = {record_every!r} is invalid: expected a whole number >= 1") from None
-    if method is not None and not isinstance(method, str):
-        raise ValueError(f"method = {method!r} is invalid: expected 'rk4', 'semi_implicit_euler', 'dopri5' or "
-                         "'generalized_alpha'")
-    tol_value, out_dt = _tolerance_arguments(dt, tolerance, output_dt, record_every)
     if tol_value != 0.0:
-        method = method or "auto"
-        dt = _core.output_spacing(float(t_end), out_dt)  # the output times (sampled torques), checks t_end
-    method = method or "rk4"
+        try:
+            dt = _core.output_spacing(float(t_end), out_dt)  # the output times (sampled torques), checks t_end
+        except (TypeError, ValueError):
+            raise ValueError(f"t_end = {t_end!r} is invalid: expected a number") from None
     values = {}
-    for name, v in (("t_end", t_end), ("dt", dt), ("rtol", rtol), ("atol", atol), ("rho_inf", rho_inf)):
+    for name, v in (("t_end", t_end), ("dt", dt)):
         try:
             values[name] = float(v)
         except (TypeError, ValueError):
             raise ValueError(f"{name} = {v!r} is invalid: expected a number") from None
-    t_end, dt, rtol, atol = values["t_end"], values["dt"], values["rtol"], values["atol"]
-    rho_inf = values["rho_inf"]
+    t_end, dt = values["t_end"], values["dt"]
     _core.generalized_alpha_parameters(rho_inf)  # checks rho_inf once for all cases
     times = np.asarray(_core.output_times(t_end, dt, record_every))  # checks t_end, dt, record_every
 

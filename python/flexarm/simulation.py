@@ -15,7 +15,6 @@ loads from ``.npz`` and ``.csv`` files.
 from __future__ import annotations
 
 import json
-import operator
 from os import PathLike
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -23,6 +22,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from . import _core
+from .settings import DEFAULT, simulation_settings
 
 __all__ = ["simulate", "Trajectory"]
 
@@ -41,20 +41,20 @@ def simulate(
     dt: float | None = None,
     q0=None,
     qd0=None,
-    method: str | None = None,
-    record_every: int = 1,
-    rtol: float = 1e-8,
-    atol: float = 1e-10,
-    check_stability: bool = True,
-    rho_inf: float = 0.8,
+    method: str = DEFAULT,
+    record_every: int = DEFAULT,
+    rtol: float = DEFAULT,
+    atol: float = DEFAULT,
+    check_stability: bool = DEFAULT,
+    rho_inf: float = DEFAULT,
     *,
-    tolerance: float | None = None,
-    output_dt: float | None = None,
-    angle_floor: float = 1e-6,
-    length_floor: float = 1e-6,
-    torque_floor: float = 1e-6,
-    monitor_interval: int = 256,
-    max_steps: int = 20_000_000,
+    tolerance: float = DEFAULT,
+    output_dt: float = DEFAULT,
+    angle_floor: float = DEFAULT,
+    length_floor: float = DEFAULT,
+    torque_floor: float = DEFAULT,
+    monitor_interval: int = DEFAULT,
+    max_steps: int = DEFAULT,
 ) -> "Trajectory":
     """Simulate the arm from t = 0 to t_end under joint torques (docs/theory.md §4).
 
@@ -106,77 +106,22 @@ def simulate(
         unstable along the motion (checked every ``monitor_interval`` steps
         against the linearised equations, 0: never); False integrates anyway.
 
+    Settings left out (``DEFAULT``) take the defaults of :class:`flexarm.SimulationOptions`.
+
     Returns a :class:`Trajectory` with K samples. Raises ValueError naming the
     argument for bad input, and when the state diverges, the step becomes
     unstable or a tolerance cannot be reached (with the signal and the time).
     """
-    try:
-        record_every = operator.index(record_every)
-    except TypeError:
-        raise ValueError(f"record_every = {record_every!r} is invalid: expected a whole number >= 1") from None
-    if method is not None and not isinstance(method, str):
-        raise ValueError(f"method = {method!r} is invalid: expected 'rk4', 'semi_implicit_euler', 'dopri5' or "
-                         "'generalized_alpha'")
-    try:
-        rho_inf = float(rho_inf)
-    except (TypeError, ValueError):
-        raise ValueError(f"rho_inf = {rho_inf!r} is invalid: expected a spectral radius in [0, 1]") from None
-    tol_value, out_dt = _tolerance_arguments(dt, tolerance, output_dt, record_every)
-    if tol_value == 0.0:
-        dt_value, method = float(dt), (method or "rk4")
-    else:
-        dt_value, method = 0.0, (method or "auto")
-    run = _core.simulate(arm, torques, float(t_end), dt_value, q0, qd0, method, record_every,
-                         float(rtol), float(atol), bool(check_stability), rho_inf, "when_slow", tol_value, out_dt,
-                         _positive("angle_floor", angle_floor), _positive("length_floor", length_floor),
-                         _positive("torque_floor", torque_floor), _whole("monitor_interval", monitor_interval),
-                         max(1, _whole("max_steps", max_steps)))
+    st = simulation_settings(dt=dt, method=method, record_every=record_every, rtol=rtol, atol=atol,
+                             check_stability=check_stability, rho_inf=rho_inf, tolerance=tolerance,
+                             output_dt=output_dt, angle_floor=angle_floor, length_floor=length_floor,
+                             torque_floor=torque_floor, monitor_interval=monitor_interval, max_steps=max_steps)
+    dt_value = float(dt) if st["tolerance"] == 0.0 else 0.0
+    run = _core.simulate(arm, torques, float(t_end), dt_value, q0, qd0, st["method"], st["record_every"],
+                         st["rtol"], st["atol"], st["check_stability"], st["rho_inf"], "when_slow", st["tolerance"],
+                         st["output_dt"], st["angle_floor"], st["length_floor"], st["torque_floor"],
+                         st["monitor_interval"], max(1, st["max_steps"]))
     return _trajectory_from_run(run, arm)
-
-
-def _positive(name: str, value) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        v = float("nan")
-    if not v > 0.0:
-        raise ValueError(f"{name} = {value!r} is invalid: expected a number > 0")
-    return v
-
-
-def _whole(name: str, value) -> int:
-    try:
-        v = operator.index(value)
-    except TypeError:
-        v = -1
-    if v < 0:
-        raise ValueError(f"{name} = {value!r} is invalid: expected a whole number >= 0")
-    return v
-
-
-def _tolerance_arguments(dt, tolerance, output_dt, record_every) -> tuple[float, float]:
-    """(tolerance, output_dt) for _core.simulate: (0, 0) in the fixed-step mode."""
-    if dt is not None and tolerance is not None:
-        raise ValueError(f"dt = {dt!r} and tolerance = {tolerance!r} are both given: pass dt for a fixed step "
-                         "or tolerance for an accuracy target (the step is then chosen), not both")
-    if dt is not None:
-        if output_dt is not None:
-            raise ValueError(f"output_dt = {output_dt!r} is only used with a tolerance: with a fixed dt the "
-                             "output spacing is record_every * dt")
-        return 0.0, 0.0
-    if record_every != 1:
-        raise ValueError(f"record_every = {record_every!r} is only used with a fixed dt: with a tolerance the "
-                         "output spacing is output_dt")
-    tol = 1e-3 if tolerance is None else tolerance
-    try:
-        tol = float(tol)
-    except (TypeError, ValueError):
-        tol = float("nan")
-    if not (tol > 0.0):
-        raise ValueError(f"tolerance = {tolerance!r} is invalid: expected a relative accuracy in "
-                         f"[{_core.minimum_tolerance:g}, 1), e.g. 1e-3 (0.1 % of each signal's range)")
-    out = 0.0 if output_dt is None else _positive("output_dt", output_dt)
-    return tol, out
 
 
 def _trajectory_from_run(run: dict, arm) -> "Trajectory":

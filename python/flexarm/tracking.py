@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from . import _core
+from .settings import DEFAULT, method_names, resolve
 from ._core import JointTrajectory
 from .trajectories import TaskPath, joint_trajectory_from_path
 
@@ -180,10 +181,10 @@ def tracking_step_limit(arm, joint_trajectory=None) -> float:
     return _core.tracking_step_limit(arm, joint_trajectory)
 
 
-def track(arm, joint_trajectory, dt: float | None = None, *, record_every: int = 1, t_end: float | None = None,
-          initial_modes: str = "static", check_stability: bool = True, elbow: str = "down",
-          method: str = "rk4", rho_inf: float = 0.8, tolerance: float | None = None,
-          output_dt: float | None = None) -> TrackingResult:
+def track(arm, joint_trajectory, dt: float | None = None, *, record_every: int = DEFAULT, t_end: float | None = None,
+          initial_modes: str = "static", check_stability: bool = DEFAULT, elbow: str = "down",
+          method: str = DEFAULT, rho_inf: float = DEFAULT, tolerance: float = DEFAULT,
+          output_dt: float = DEFAULT) -> TrackingResult:
     """Joint torques that make `arm` follow a commanded motion (flexible inverse dynamics).
 
     joint_trajectory: a :class:`JointTrajectory` (θ(t) prescribed), or a
@@ -198,7 +199,8 @@ def track(arm, joint_trajectory, dt: float | None = None, *, record_every: int =
     method: "rk4" (default; dt at most :func:`tracking_step_limit`) or
     "generalized_alpha" ("genalpha"): the implicit Chung–Hulbert method on the
     modal rows, second order, no stability limit (dt set by accuracy), with
-    spectral radius rho_inf in [0, 1] (default 0.8).
+    spectral radius rho_inf in [0, 1]. Settings left out (``DEFAULT``) take the
+    defaults of :class:`flexarm.SimulationOptions`.
 
     tolerance: instead of dt, an accuracy target (the default, 1e-3, when dt is not given;
     docs/theory.md §11.1): the step is chosen so that the torques, the tip deflections and the end
@@ -208,11 +210,17 @@ def track(arm, joint_trajectory, dt: float | None = None, *, record_every: int =
 
     Rigid links (0 modes) give exactly the rigid-arm inverse dynamics.
     """
+    given_tolerance = tolerance is not DEFAULT and tolerance is not None
+    given_output_dt = output_dt is not DEFAULT and output_dt is not None
+    s = resolve(record_every=record_every, check_stability=check_stability, method=method, rho_inf=rho_inf)
+    record_every, check_stability, method, rho_inf = (s["record_every"], s["check_stability"], s["method"],
+                                                      s["rho_inf"])
     if dt is None:
-        return _track_to_tolerance(arm, joint_trajectory, 1e-3 if tolerance is None else tolerance, output_dt,
+        return _track_to_tolerance(arm, joint_trajectory, tolerance if given_tolerance else _core.default_tolerance,
+                                   output_dt if given_output_dt else None,
                                    dict(t_end=t_end, initial_modes=initial_modes, check_stability=check_stability,
                                         elbow=elbow, method=method, rho_inf=rho_inf), record_every)
-    if tolerance is not None or output_dt is not None:
+    if given_tolerance or given_output_dt:
         raise ValueError(f"dt = {dt!r} and tolerance/output_dt are both given: pass dt for a fixed step or "
                          "tolerance (and output_dt) for an accuracy target, not both")
     if isinstance(record_every, bool) or not isinstance(record_every, (int, np.integer)) or record_every < 1:
@@ -275,7 +283,7 @@ def _track_to_tolerance(arm, joint_trajectory, tolerance, output_dt, options: di
     H = _core.output_spacing(span, 0.0 if output_dt is None else float(output_dt))
     intervals = round(span / H)
     method = options["method"]
-    order = {"rk4": 4}.get(method, 2)
+    order = {"rk4": 4}.get(method_names().get(method, method) if isinstance(method, str) else method, 2)
     k0 = 1
     if order == 4:
         limit = tracking_step_limit(arm, joint_trajectory if isinstance(joint_trajectory, JointTrajectory) else None)

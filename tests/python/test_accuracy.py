@@ -147,23 +147,24 @@ def test_track_tolerance_mode_meets_the_target_on_its_torques():
 
 
 def test_stability_monitor_stops_a_step_that_becomes_unstable():
-    # A StateFeedback's gain is not part of the stable step checked before the run (that check
-    # sees JointPD gains only); the monitor linearises with it and stops the run with the time
-    # and the limit. Without the monitor the same run diverges (the state becomes non-finite).
+    # The stable step checked before the run is that of the arm at rest (feedback gains included);
+    # a hub spinning at 40 rad/s stiffens the links (geometric stiffening under centrifugal load),
+    # which raises the highest frequency above what 0.9x the rest limit can integrate. The monitor
+    # linearises at the current state and stops the run with the time and the limit. Without the
+    # monitor the same run diverges (the state becomes non-finite).
     arm = ac.arm_b(2)
+    assert arm.geometric_stiffening
     h = 0.9 * flexarm.stable_step(arm, "rk4")
-    q0 = np.zeros(arm.dof)
-    q0[0] = 0.1
-    K = np.zeros((2, 2 * arm.dof))
-    K[0, 0] = 3000.0  # closed-loop joint rate above 2.83/h
+    qd0 = np.zeros(arm.dof)
+    qd0[0] = 40.0
     with pytest.raises(ValueError, match=r"became unstable at t = 0 s.* needs dt <= [0-9.e-]+ s"):
-        flexarm.simulate(arm, flexarm.StateFeedback(K), 1.0, h, q0=q0)
+        flexarm.simulate(arm, [0.0, 0.0], 1.0, h, qd0=qd0)
     with pytest.raises(ValueError, match="non-finite"):
-        flexarm.simulate(arm, flexarm.StateFeedback(K), 1.0, h, q0=q0, monitor_interval=0)
-    # a gain just below the limit passes: the run is stable and the monitor silent
-    K[0, 0] = 30.0
-    run = flexarm.simulate(arm, flexarm.StateFeedback(K), 1.0, h, q0=q0)
-    assert np.all(np.isfinite(run.q)) and np.max(np.abs(run.q[:, 0])) <= 0.1 + 1e-9
+        flexarm.simulate(arm, [0.0, 0.0], 1.0, h, qd0=qd0, monitor_interval=0)
+    # a slow spin passes: the run is stable and the monitor silent
+    qd0[0] = 2.0
+    run = flexarm.simulate(arm, [0.0, 0.0], 1.0, h, qd0=qd0)
+    assert np.all(np.isfinite(run.q)) and abs(run.q[-1, 0] - 2.0) <= 1e-6
 
 
 def test_stability_monitor_leaves_a_stable_run_unchanged():

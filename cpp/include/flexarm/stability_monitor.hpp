@@ -20,14 +20,10 @@
 
 #include "flexarm/arm.hpp"
 #include "flexarm/integrators.hpp"
+#include "flexarm/stability.hpp"
 #include "flexarm/torque_inputs.hpp"
 
 namespace flexarm {
-
-// Radius of RK4's stability region |1 + z + z²/2 + z³/6 + z⁴/24| <= 1 along
-// the unit direction `direction` (2√2 on the imaginary axis, 2.785 on the
-// negative real axis).
-double rk4_region_radius(std::complex<double> direction);
 
 class DerivativeWorkspace;
 

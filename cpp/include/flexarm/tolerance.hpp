@@ -28,6 +28,9 @@ namespace flexarm {
 // Smallest tolerance accepted: below it the round-off of a long run is of
 // the same size as the target and the estimate is no longer meaningful.
 constexpr double minimum_tolerance = 1e-8;
+// The tolerance of a run that names neither a fixed dt nor a tolerance (the
+// Python entry points, the model file and the CLI): 0.1 % of each signal's range.
+constexpr double default_tolerance = 1e-3;
 
 // Output spacing of the tolerance mode when none is given: 1 ms, or t_end/100
 // when t_end < 0.1 s.

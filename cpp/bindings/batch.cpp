@@ -41,11 +41,12 @@ struct Interrupted {};
 
 py::list run_batch(const py::sequence& arms, const py::sequence& torques, double t_end, double dt,
                    const py::sequence& q0, const py::sequence& qd0, const std::string& method, int record_every,
-                   double rtol, double atol, bool check_stability, int threads, double rho_inf) {
+                   double rtol, double atol, bool check_stability, int threads, double rho_inf, double tolerance,
+                   double output_dt) {
   const std::size_t count = py::len(arms);
   if (py::len(torques) != count || py::len(q0) != count || py::len(qd0) != count)
     throw py::value_error("arms, torques, q0 and qd0 must have one entry per case (" + std::to_string(count) + ")");
-  method_from_name(method);  // checks the name once, before any case
+  if (method != "auto") method_from_name(method);  // checks the name once, before any case ("auto": tolerance mode)
   batch_threads(threads, count);  // checks threads
 
   std::vector<BatchCase> cases;
@@ -76,7 +77,8 @@ py::list run_batch(const py::sequence& arms, const py::sequence& torques, double
       sources = std::make_unique<JointTorques>(std::move(inputs));
     }
 
-    SimulationOptions o = simulation_options(t_end, dt, method, record_every, rtol, atol, check_stability, rho_inf);
+    SimulationOptions o = simulation_options(t_end, dt, method, record_every, rtol, atol, check_stability, rho_inf,
+                                             tolerance, output_dt);
     // Sizes are checked per case by simulate()'s validation (so that a
     // mismatch fails that case only); here only the conversion.
     auto vector_of = [](const py::handle& h, const std::string& name) -> Eigen::VectorXd {
@@ -135,7 +137,8 @@ void bind_batch(py::module_& m) {
         py::arg("q0"), py::arg("qd0"), py::arg("method") = method_name(defaults.method),
         py::arg("record_every") = defaults.record_every, py::arg("rtol") = defaults.rtol,
         py::arg("atol") = defaults.atol, py::arg("check_stability") = defaults.check_stability,
-        py::arg("threads") = 0, py::arg("rho_inf") = defaults.rho_inf,
+        py::arg("threads") = 0, py::arg("rho_inf") = defaults.rho_inf, py::arg("tolerance") = defaults.tolerance,
+        py::arg("output_dt") = defaults.output_dt,
         "Low-level batch: one entry per case in arms, torques (lists of torque inputs), q0, qd0 "
         "(None or arrays); returns per case the dict of _core.simulate or the error message "
         "(use flexarm.simulate_batch).");

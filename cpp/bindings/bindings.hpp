@@ -27,8 +27,10 @@ void bind_vector_stepper(pybind11::module_& m);
 void bind_settings(pybind11::module_& m);
 
 // The settings a binding receives as arguments, as the one settings object
-// (defined in settings.cpp; method by any name of method_names()).
+// (defined in settings.cpp; method by any name of method_names(), or "auto":
+// chosen by the tolerance mode).
 SimulationOptions simulation_options(double t_end, double dt, const std::string& method, int record_every,
-                                     double rtol, double atol, bool check_stability, double rho_inf);
+                                     double rtol, double atol, bool check_stability, double rho_inf,
+                                     double tolerance, double output_dt);
 void bind_regressor(pybind11::module_& m);
 }  // namespace flexarm::python

@@ -12,11 +12,15 @@ namespace py = pybind11;
 namespace flexarm::python {
 
 SimulationOptions simulation_options(double t_end, double dt, const std::string& method, int record_every,
-                                     double rtol, double atol, bool check_stability, double rho_inf) {
+                                     double rtol, double atol, bool check_stability, double rho_inf,
+                                     double tolerance, double output_dt) {
   SimulationOptions o;
   o.t_end = t_end;
   o.dt = dt;
-  o.method = method_from_name(method);
+  o.auto_method = method == "auto";  // the tolerance mode chooses the method
+  o.method = o.auto_method ? Method::rk4 : method_from_name(method);
+  o.tolerance = tolerance;
+  o.output_dt = output_dt;
   o.record_every = record_every;
   o.rtol = rtol;
   o.atol = atol;
@@ -47,10 +51,26 @@ the field for a bad value; .fields() lists the settings' names; .to_dict() gives
                      "generalized_alpha Newton tolerance, relative, in (0, 1)")
       .def_readwrite("check_stability", &SimulationOptions::check_stability,
                      "refuse a fixed step of an explicit method above its stability limit")
+      .def_readwrite("tolerance", &SimulationOptions::tolerance,
+                     "accuracy target of the tolerance mode (fraction of each signal's range), 0: fixed dt")
+      .def_readwrite("output_dt", &SimulationOptions::output_dt,
+                     "tolerance mode: output spacing [s] (0: the default, flexarm._core.output_spacing)")
+      .def_readwrite("angle_floor", &SimulationOptions::angle_floor,
+                     "tolerance mode: smallest range [rad] a hub angle's error is relative to, > 0")
+      .def_readwrite("length_floor", &SimulationOptions::length_floor,
+                     "tolerance mode: smallest range [m] a deflection's or position's error is relative to, > 0")
+      .def_readwrite("torque_floor", &SimulationOptions::torque_floor,
+                     "tolerance mode: smallest range [N m] a torque's error is relative to, > 0")
+      .def_readwrite("auto_method", &SimulationOptions::auto_method,
+                     "tolerance mode: choose the base method (False: use `method`, rk4 or generalized_alpha)")
+      .def_readwrite("max_steps", &SimulationOptions::max_steps, "tolerance mode: the most steps one run may take, >= 1")
+      .def_readwrite("monitor_interval", &SimulationOptions::monitor_interval,
+                     "run-time stability monitor of rk4/semi_implicit_euler: steps between checks, 0: off")
       .def("check", &SimulationOptions::check, "ValueError naming the field for a bad value.")
       .def_static("fields", [] {
         return std::vector<std::string>{"t_end", "dt", "method", "record_every", "rtol", "atol", "rho_inf",
-                                        "newton_tolerance", "check_stability"};
+                                        "newton_tolerance", "check_stability", "tolerance", "output_dt", "angle_floor",
+                                        "length_floor", "torque_floor", "auto_method", "max_steps", "monitor_interval"};
       }, "Names of the settings, in order.")
       .def("to_dict", [](const SimulationOptions& o) {
         py::dict d;

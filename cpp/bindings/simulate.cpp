@@ -17,6 +17,7 @@
 #include "flexarm/joint_trajectory.hpp"
 #include "flexarm/simulate.hpp"
 #include "flexarm/state_feedback.hpp"
+#include "flexarm/tolerance.hpp"
 #include "flexarm/torque_inputs.hpp"
 
 namespace py = pybind11;
@@ -142,10 +143,22 @@ JointTorques::Function wrap_callable(py::function f, int n) {
 
 py::dict run(const BoundArm& arm, const py::object& torques, double t_end, double dt, const py::object& q0,
              const py::object& qd0, const std::string& method, int record_every, double rtol, double atol,
-             bool check_stability, double rho_inf, const std::string& jacobian_update) {
+             bool check_stability, double rho_inf, const std::string& jacobian_update, double tolerance,
+             double output_dt, double angle_floor, double length_floor, double torque_floor, long monitor_interval,
+             long max_steps) {
   const Arm& model = arm.model;
   const int n = model.n_links();
-  SimulationOptions o = simulation_options(t_end, dt, method, record_every, rtol, atol, check_stability, rho_inf);
+  if (tolerance != 0.0) {  // the output times of the tolerance mode (sampled torque arrays)
+    dt = output_spacing(t_end, output_dt);
+    record_every = 1;
+  }
+  SimulationOptions o =
+      simulation_options(t_end, dt, method, record_every, rtol, atol, check_stability, rho_inf, tolerance, output_dt);
+  o.angle_floor = angle_floor;
+  o.length_floor = length_floor;
+  o.torque_floor = torque_floor;
+  o.monitor_interval = monitor_interval;
+  o.max_steps = max_steps;
   if (jacobian_update == "every_step") o.jacobian_update = JacobianUpdate::every_step;
   else if (jacobian_update == "when_slow") o.jacobian_update = JacobianUpdate::when_slow;
   else throw py::value_error("jacobian_update = '" + jacobian_update + "' is invalid: expected 'when_slow' or 'every_step'");
@@ -427,6 +440,12 @@ High gains stiffen the system: keep kd·dt/J and dt·sqrt(kp/J) small for fixed 
         R"(The times [s] at which simulate() records the state: every record_every-th step of the
 grid k·dt (k = 0 … round(t_end/dt)) and t_end itself. Torque arrays are sampled at these times.)");
 
+  m.def("output_spacing", &output_spacing, py::arg("t_end"), py::arg("output_dt") = 0.0,
+        "Output spacing [s] of the tolerance mode: output_dt (0: 1 ms, or t_end/100 below 0.1 s) made "
+        "slightly smaller when needed so that t_end is a whole number of spacings.");
+  m.attr("minimum_tolerance") = minimum_tolerance;
+  m.attr("default_tolerance") = default_tolerance;
+
   m.def("stable_step", [](const BoundArm& arm, const std::string& method, const py::object& torques) {
           const Method mm = method_from_name(method);
           const int n = arm.model.n_links();
@@ -480,6 +499,10 @@ limit that changes along the motion, and a Python callable's gains, are not seen
         py::arg("record_every") = defaults.record_every, py::arg("rtol") = defaults.rtol,
         py::arg("atol") = defaults.atol, py::arg("check_stability") = defaults.check_stability,
         py::arg("rho_inf") = defaults.rho_inf, py::arg("jacobian_update") = "when_slow",
+        py::arg("tolerance") = defaults.tolerance, py::arg("output_dt") = defaults.output_dt,
+        py::arg("angle_floor") = defaults.angle_floor, py::arg("length_floor") = defaults.length_floor,
+        py::arg("torque_floor") = defaults.torque_floor, py::arg("monitor_interval") = defaults.monitor_interval,
+        py::arg("max_steps") = defaults.max_steps,
         "Low-level simulate: returns a dict of arrays and run information (use flexarm.simulate).");
 }
 

@@ -6,10 +6,13 @@
 #include <cmath>
 #include <complex>
 #include <limits>
+#include <memory>
 #include <sstream>
 #include <stdexcept>
 
 #include "flexarm/dynamics.hpp"
+#include "flexarm/stability_monitor.hpp"
+#include "flexarm/tolerance.hpp"
 #include "flexarm/validation.hpp"
 
 namespace flexarm {
@@ -126,11 +129,15 @@ long march_fixed_grid(const SimulationOptions& o, const std::vector<double>& bre
 
 template <class Stepper>
 void run_fixed(Stepper& stepper, ArmSystem& system, Recorder& record, const SimulationOptions& o,
-               const std::vector<double>& breaks, Eigen::VectorXd& x, double omega_max, Trajectory& traj) {
+               const std::vector<double>& breaks, Eigen::VectorXd& x, double omega_max, Trajectory& traj,
+               StabilityMonitor* monitor) {
+  long k = 0;
+  if (monitor) monitor->check(0.0, x, std::min(o.dt, o.t_end));  // at the start, then every monitor_interval steps
   traj.steps = march_fixed_grid(
       o, breaks, record, x, [&](double s, double t1, bool left) { stepper.step(system, s, t1 - s, x, left); },
       [&](double tb) {
         if (!x.allFinite()) diverged(tb, o, omega_max, system.failure);
+        if (monitor && ++k % o.monitor_interval == 0) monitor->check(tb, x, std::min(o.dt, o.t_end));
       });
 }
 
@@ -271,6 +278,18 @@ void SimulationOptions::check() const {
   if (!(newton_tolerance > 0.0 && newton_tolerance < 1.0))
     invalid("newton_tolerance", detail::format_value(newton_tolerance), "a relative tolerance in (0, 1), e.g. 1e-9");
   if (poll_interval < 1) invalid("poll_interval", std::to_string(poll_interval), "a whole number >= 1");
+  if (tolerance != 0.0 && !(tolerance >= minimum_tolerance && tolerance < 1.0))  // NaN and < 0 too
+    invalid("tolerance", detail::format_value(tolerance),
+            "a relative accuracy in [1e-8, 1), e.g. 1e-3 (0.1 % of each signal's range), or 0 for a fixed dt; "
+            "below 1e-8 the round-off of a long run is as large as the target");
+  if (!(output_dt >= 0.0 && std::isfinite(output_dt)))
+    invalid("output_dt", detail::format_value(output_dt), "an output spacing > 0 [s] (or 0 for the default)");
+  require_positive("angle_floor", angle_floor);
+  require_positive("length_floor", length_floor);
+  require_positive("torque_floor", torque_floor);
+  if (max_steps < 1) invalid("max_steps", std::to_string(max_steps), "a whole number >= 1");
+  if (monitor_interval < 0)
+    invalid("monitor_interval", std::to_string(monitor_interval), "a whole number >= 0 (0 turns the monitor off)");
 }
 
 void validate(const Arm& arm, const JointTorques& torques, const SimulationOptions& o) {
@@ -309,6 +328,7 @@ void validate(const Arm& arm, const JointTorques& torques, const SimulationOptio
 }
 
 Trajectory simulate(const Arm& arm, Workspace& ws, const JointTorques& torques, const SimulationOptions& o) {
+  if (o.tolerance != 0.0) return simulate_to_tolerance(arm, ws, torques, o);  // NaN and < 0 are refused there
   validate(arm, torques, o);
   if (!ws.fits(arm))
     invalid("workspace", "a workspace for " + std::to_string(ws.dof()) + " coordinates",
@@ -342,15 +362,21 @@ Trajectory simulate(const Arm& arm, Workspace& ws, const JointTorques& torques, 
   const double omega_max = o.method == Method::generalized_alpha || o.method == Method::dopri5
                                ? arm.max_angular_frequency()
                                : max_angular_frequency(arm, torques);
+  // The run-time stability monitor of the explicit fixed-step methods
+  // (stability_monitor.hpp); a Python callable's gains are not seen by it.
+  std::unique_ptr<StabilityMonitor> monitor;
+  if (o.check_stability && o.monitor_interval > 0 &&
+      (o.method == Method::rk4 || o.method == Method::semi_implicit_euler))
+    monitor = std::make_unique<StabilityMonitor>(arm, torques, o.method);
   switch (o.method) {
     case Method::rk4: {
       Rk4 stepper(N);
-      run_fixed(stepper, system, record, o, breaks, x, omega_max, traj);
+      run_fixed(stepper, system, record, o, breaks, x, omega_max, traj, monitor.get());
       break;
     }
     case Method::semi_implicit_euler: {
       SemiImplicitEuler stepper(N);
-      run_fixed(stepper, system, record, o, breaks, x, omega_max, traj);
+      run_fixed(stepper, system, record, o, breaks, x, omega_max, traj, monitor.get());
       break;
     }
     case Method::dopri5: run_adaptive(system, record, o, breaks, times, x, omega_max, traj); break;

@@ -23,6 +23,8 @@ bool has_feedback(const JointTorques& torques) {
   });
 }
 
+}  // namespace
+
 // Radius of RK4's stability region |1 + z + z²/2 + z³/6 + z⁴/24| <= 1 along
 // the direction of z in the closed left half-plane (2√2 on the imaginary axis,
 // 2.785 on the negative real axis, about 2.62 at 120°).
@@ -39,8 +41,6 @@ double rk4_region_radius(std::complex<double> direction) {
   }
   return lo;
 }
-
-}  // namespace
 
 double rk4_step_margin() { return rk4_stability_factor / (2.0 * std::sqrt(2.0)); }
 

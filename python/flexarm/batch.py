@@ -22,7 +22,7 @@ import numpy as np
 
 from . import _core
 from .settings import DEFAULT, simulation_settings
-from .simulation import Trajectory
+from .simulation import Trajectory, _trajectory_from_run
 
 __all__ = ["simulate_batch", "SimulationError"]
 
@@ -125,7 +125,7 @@ def simulate_batch(
     arms,
     torques,
     t_end: float,
-    dt: float,
+    dt: float | None = None,
     q0=None,
     qd0=None,
     method: str = DEFAULT,
@@ -136,6 +136,9 @@ def simulate_batch(
     errors: str = "raise",
     check_stability: bool = DEFAULT,
     rho_inf: float = DEFAULT,
+    *,
+    tolerance: float = DEFAULT,
+    output_dt: float = DEFAULT,
 ) -> list:
     """Run many independent simulations in parallel (same arguments as :func:`flexarm.simulate`).
 
@@ -145,8 +148,9 @@ def simulate_batch(
         A list whose entries are all lists, tuples or 2-D arrays is read as one set
         per case; a sampled per-joint torque must therefore be a 1-D NumPy array.
         Python callables are refused (ValueError).
-    t_end, dt, method, record_every, rtol, atol, check_stability, rho_inf: as for ``simulate``,
-        the same for every case.
+    t_end, dt, method, record_every, rtol, atol, check_stability, rho_inf, tolerance, output_dt: as
+        for ``simulate``, the same for every case (neither dt nor tolerance: the tolerance mode with
+        tolerance 1e-3; each case chooses its own step).
     q0, qd0: None (zero), one vector for every case, or a list (or 2-D array) with
         one vector (or None) per case.
     threads: worker threads (None or 0: one per hardware thread; never more than
@@ -159,10 +163,11 @@ def simulate_batch(
     (or :class:`SimulationError` for failed cases with errors="return"), in case
     order, each identical to ``simulate`` of that case alone.
     """
-    s = simulation_settings(method=method, record_every=record_every, rtol=rtol, atol=atol,
-                            check_stability=check_stability, rho_inf=rho_inf)
+    s = simulation_settings(dt=dt, method=method, record_every=record_every, rtol=rtol, atol=atol,
+                            check_stability=check_stability, rho_inf=rho_inf, tolerance=tolerance,
+                            output_dt=output_dt)
     method, record_every, rtol, atol = s["method"], s["record_every"], s["rtol"], s["atol"]
-    check_stability, rho_inf = s["check_stability"], s["rho_inf"]
+    check_stability, rho_inf, tol_value, out_dt = s["check_stability"], s["rho_inf"], s["tolerance"], s["output_dt"]
     if errors not in ("raise", "return"):
         raise ValueError(f"errors = {errors!r} is invalid: expected 'raise' or 'return'")
     if threads is None:
@@ -174,6 +179,11 @@ def simulate_batch(
     if threads < 0:
         raise ValueError(f"threads = {threads} is invalid: expected a whole number >= 1, or None (0 also means "
                          "one per hardware thread)")
+    if tol_value != 0.0:
+        try:
+            dt = _core.output_spacing(float(t_end), out_dt)  # the output times (sampled torques), checks t_end
+        except (TypeError, ValueError):
+            raise ValueError(f"t_end = {t_end!r} is invalid: expected a number") from None
     values = {}
     for name, v in (("t_end", t_end), ("dt", dt)):
         try:
@@ -218,22 +228,13 @@ def simulate_batch(
     qd0s = _initial_states(qd0, count, "qd0")
 
     runs = _core.simulate_batch(arm_list, converted, t_end, dt, q0s, qd0s, method, record_every, rtol, atol,
-                                bool(check_stability), threads, rho_inf)
+                                bool(check_stability), threads, rho_inf, tol_value, out_dt)
     results: list = []
     for k, run in enumerate(runs):
         if isinstance(run, str):
             results.append(SimulationError(k, run))
             continue
-        arm = arm_list[k]
-        metadata = {key: run[key] for key in ("method", "dt", "t_end", "record_every", "rtol", "atol", "steps",
-                                              "rejected_steps", "evaluations", "torques")}
-        if run["method"] == "generalized_alpha":
-            metadata.update({key: run[key] for key in ("rho_inf", "newton_iterations", "factorizations")})
-        metadata["n_links"] = int(arm.n_links)
-        metadata["dof"] = int(arm.dof)
-        metadata["mode_counts"] = [int(arm.mode_count(i)) for i in range(arm.n_links)]
-        results.append(Trajectory(run["t"], run["q"], run["qd"], run["tau"], run["energy"], run["end_effector"],
-                                  run["tip_deflections"], metadata, arm=arm))
+        results.append(_trajectory_from_run(run, arm_list[k]))
     if errors == "raise":
         failed = [r for r in results if isinstance(r, SimulationError)]
         if failed:

@@ -28,6 +28,7 @@ from .cli_support import (  # noqa: F401  (save_trajectory, write_figures, run_s
     OutputPath,
     _Cli,
     _Progress,
+    _echo_accuracy,
     _echo_table,
     _figure_suffixes,
     _format_option,
@@ -162,7 +163,11 @@ torque_help = ("Torque of one joint, once per joint in order: TYPE[:key=value,..
 @click.argument("model")
 @click.option("--torque", "torque_options", multiple=True, metavar="SPEC", help=torque_help)
 @click.option("--t-end", type=float, help="End time [s] (default: the model's [simulation] t_end).")
-@click.option("--dt", type=float, help="Time step [s] (output spacing for dopri5).")
+@click.option("--dt", type=float, help="Fixed time step [s] (output spacing for dopri5).")
+@click.option("--tolerance", type=float,
+              help="Accuracy target: the step is chosen so that every signal's estimated error is at most this "
+                   "fraction of its range (default 1e-3 when neither --dt nor the model gives a step).")
+@click.option("--output-dt", type=float, help="Output spacing [s] of the tolerance mode (default 1 ms).")
 @click.option("--method", type=click.Choice(METHOD_NAMES),
               help="Integrator (default: the model's, else rk4).")
 @click.option("--rho-inf", type=float, default=None,
@@ -180,8 +185,8 @@ torque_help = ("Torque of one joint, once per joint in order: TYPE[:key=value,..
 @_format_option
 @_quiet_option
 @_input_errors
-def simulate(model, torque_options, t_end, dt, method, rho_inf, record_every, out_path, plot_path, figures_dir,
-             anim_path, fmt, quiet):
+def simulate(model, torque_options, t_end, dt, tolerance, output_dt, method, rho_inf, record_every, out_path,
+             plot_path, figures_dir, anim_path, fmt, quiet):
     """Simulate the arm under joint torques and print summary statistics."""
     from .analysis import summary_statistics
     from .model_file import dumps_toml
@@ -189,8 +194,10 @@ def simulate(model, torque_options, t_end, dt, method, rho_inf, record_every, ou
     quiet = _is_quiet(quiet)
     m = _load(model)
     specs, torques = _torques_for(m, torque_options, quiet)
-    traj, settings = run_simulation(m, torques, t_end, dt, method, record_every, quiet, rho_inf=rho_inf)
+    traj, settings = run_simulation(m, torques, t_end, dt, method, record_every, quiet, rho_inf=rho_inf,
+                                    tolerance=tolerance, output_dt=output_dt)
     _echo_table(summary_statistics(traj, m.arm), fmt, f"# {m.name}: simulation summary ({_model_kind(m.arm)})", quiet)
+    _echo_accuracy(traj, quiet, fmt)
     if out_path is not None:
         data = m.to_dict()
         data["torques"] = specs
@@ -390,7 +397,8 @@ def _extra_keywords(args: list[str]) -> dict[str, Any]:
               help="The HTML file to write.")
 @click.option("--torque", "torque_options", multiple=True, metavar="SPEC", help=torque_help)
 @click.option("--t-end", type=float, help="End time [s].")
-@click.option("--dt", type=float, help="Time step [s].")
+@click.option("--dt", type=float, help="Fixed time step [s].")
+@click.option("--tolerance", type=float, help="Accuracy target (fraction of each signal's range; default 1e-3).")
 @click.option("--method", type=click.Choice(METHOD_NAMES))
 @click.option("--rho-inf", type=float, default=None,
               help="generalized_alpha's spectral radius at infinite frequency, in [0, 1] "
@@ -401,7 +409,7 @@ def _extra_keywords(args: list[str]) -> dict[str, Any]:
 @click.option("--svg", is_flag=True, help="Embed SVG figures instead of PNG.")
 @_quiet_option
 @_input_errors
-def report(model, out_path, torque_options, t_end, dt, method, rho_inf, signal, convergence, svg, quiet):
+def report(model, out_path, torque_options, t_end, dt, tolerance, method, rho_inf, signal, convergence, svg, quiet):
     """A self-contained HTML report: modes, frequencies, bang-bang response, PSD."""
     from .report import build_report
 
@@ -410,7 +418,7 @@ def report(model, out_path, torque_options, t_end, dt, method, rho_inf, signal, 
         raise InputError(f"-o {out_path}: expected a file name ending in .html")
     m = _load(model)
     specs, torques = _torques_for(m, torque_options, quiet)
-    traj, settings = run_simulation(m, torques, t_end, dt, method, None, quiet, rho_inf=rho_inf)
+    traj, settings = run_simulation(m, torques, t_end, dt, method, None, quiet, rho_inf=rho_inf, tolerance=tolerance)
     html = build_report(m, traj, specs, settings, signal=signal, convergence=convergence,
                         figure_format="svg" if svg else "png", quiet=quiet)
     out_path.parent.mkdir(parents=True, exist_ok=True)

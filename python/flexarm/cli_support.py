@@ -257,8 +257,13 @@ def _torques_for(model, torque_options: tuple[str, ...], quiet: bool):
     return specs, make_torques(specs, "<default>")
 
 
-def run_simulation(model, torques, t_end=None, dt=None, method=None, record_every=None, quiet=True, rho_inf=None):
+def run_simulation(model, torques, t_end=None, dt=None, method=None, record_every=None, quiet=True, rho_inf=None,
+                   tolerance=None, output_dt=None):
     """flexarm.simulate with the model's [simulation] settings overridden by the given ones.
+
+    A step (--dt or [simulation] dt) runs the fixed-step mode; otherwise the tolerance-driven mode
+    (--tolerance or [simulation] tolerance, default ``flexarm._core.default_tolerance``). A --dt given
+    on the command line overrides a model's tolerance, and a --tolerance a model's dt.
 
     Returns the trajectory and the settings of the run (everything given, so that a model
     file's [simulation] table written from them reproduces the run)."""
@@ -267,21 +272,32 @@ def run_simulation(model, torques, t_end=None, dt=None, method=None, record_ever
     if not hasattr(flexarm, "simulate"):
         raise CommandError("flexarm.simulate is not available in this build")
     settings = dict(model.simulation)
+    if dt is not None and tolerance is not None:
+        raise InputError("--dt and --tolerance are both given: give --dt for a fixed step or --tolerance for an "
+                         "accuracy target, not both")
+    if dt is not None:
+        for key in ("tolerance", "output_dt"):
+            settings.pop(key, None)
+    if tolerance is not None:
+        for key in ("dt", "record_every"):
+            settings.pop(key, None)
     for key, value in (("t_end", t_end), ("dt", dt), ("method", method), ("record_every", record_every),
-                       ("rho_inf", rho_inf)):
+                       ("rho_inf", rho_inf), ("tolerance", tolerance), ("output_dt", output_dt)):
         if value is not None:
             settings[key] = value
-    settings.setdefault("method", settings_default("method"))
+    if "dt" in settings and "tolerance" in settings:
+        raise InputError("the model's [simulation] gives both dt and tolerance: keep one (dt: a fixed step; "
+                         "tolerance: an accuracy target, the step chosen)")
     if "t_end" not in settings:
         settings["t_end"] = DEFAULT_T_END
         _note(quiet, f"note: no --t-end and no [simulation] t_end in the model: t_end = {DEFAULT_T_END:g} s")
     if "dt" not in settings:
-        # Half the stability limit of the fastest mode (with JointPD gains), at most 1 ms
-        # (output spacing for dopri5; generalized_alpha has no limit).
-        gains = torques if isinstance(torques, (list, tuple)) else None
-        limit = float(flexarm.stable_step(model.arm, settings["method"], gains))
-        settings["dt"] = float(min(1e-3, 0.5 * limit))
-        _note(quiet, f"note: no --dt and no [simulation] dt in the model: dt = {settings['dt']:.3g} s")
+        if "tolerance" not in settings:
+            settings["tolerance"] = flexarm._core.default_tolerance
+            _note(quiet, "note: no --dt/--tolerance and no [simulation] dt/tolerance in the model: "
+                         f"tolerance = {settings['tolerance']:g} of each signal's range")
+    else:
+        settings.setdefault("method", settings_default("method"))
     params = inspect.signature(flexarm.simulate).parameters
     kwargs = {k: v for k, v in settings.items() if k in params}
     for k in ("q0", "qd0"):
@@ -290,6 +306,15 @@ def run_simulation(model, torques, t_end=None, dt=None, method=None, record_ever
     with _Progress(quiet, "simulating"):
         traj = flexarm.simulate(model.arm, torques, **kwargs)
     return traj, settings
+
+
+def _echo_accuracy(traj, quiet: bool, fmt: str = "text") -> None:
+    """The ``# accuracy: ...`` line of a tolerance-driven run (stderr unless the table is text)."""
+    from .analysis import accuracy_line
+
+    line = accuracy_line(traj)
+    if line is not None and not quiet:
+        click.echo(line, err=fmt != "text")  # keeps csv/markdown/... output parseable
 
 
 def save_trajectory(traj, arm, path: Path, model_toml: str | None = None) -> Path:

@@ -55,7 +55,19 @@ def simulation_settings(**given) -> dict:
     """:func:`resolve` for the run settings of simulate and simulate_batch, converted to the
     types the core takes (ValueError naming the setting otherwise): record_every a whole number,
     method a name, rtol, atol, rho_inf numbers, check_stability a bool. The range checks are the
-    settings object's own (done in C++)."""
+    settings object's own (done in C++).
+
+    With ``tolerance`` among the settings (and ``dt`` the fixed step or None), the mode is chosen
+    too: a dt is the fixed-step mode (tolerance 0; output_dt refused); no dt is the tolerance mode
+    (tolerance :data:`flexarm._core.default_tolerance` unless given; record_every refused;
+    method ``"auto"`` unless given). dt and tolerance together are refused. ``dt`` is not returned."""
+    for name in ("method", "tolerance", "output_dt"):
+        if name in given and given[name] is None:
+            given[name] = DEFAULT
+    mode = "tolerance" in given
+    if mode:
+        dt = given.pop("dt", None)
+        raw = dict(given)
     s = resolve(**given)
     if "record_every" in s:
         try:
@@ -72,4 +84,62 @@ def simulation_settings(**given) -> dict:
                 raise ValueError(f"{name} = {s[name]!r} is invalid: expected a number") from None
     if "check_stability" in s:
         s["check_stability"] = bool(s["check_stability"])
+    for name in ("angle_floor", "length_floor", "torque_floor"):
+        if name in s:
+            s[name] = _positive(name, s[name])
+    for name in ("monitor_interval", "max_steps"):
+        if name in s:
+            s[name] = _whole(name, s[name])
+    if mode:
+        _tolerance_mode(s, raw, dt)
     return s
+
+
+def _tolerance_mode(s: dict, raw: dict, dt) -> None:
+    """Sets s["tolerance"], s["output_dt"] (0, 0 in the fixed-step mode) and, in the tolerance mode
+    without a method, s["method"] = "auto"; raw holds the settings as given (DEFAULT: left out)."""
+    tolerance, output_dt = raw["tolerance"], raw.get("output_dt", DEFAULT)
+    if dt is not None and tolerance is not DEFAULT:
+        raise ValueError(f"dt = {dt!r} and tolerance = {tolerance!r} are both given: pass dt for a fixed step "
+                         "or tolerance for an accuracy target (the step is then chosen), not both")
+    if dt is not None:
+        if output_dt is not DEFAULT:
+            raise ValueError(f"output_dt = {output_dt!r} is only used with a tolerance: with a fixed dt the "
+                             "output spacing is record_every * dt")
+        s["tolerance"], s["output_dt"] = 0.0, 0.0
+        return
+    if s.get("record_every", 1) != 1:
+        raise ValueError(f"record_every = {s['record_every']!r} is only used with a fixed dt: with a tolerance the "
+                         "output spacing is output_dt")
+    tol = _core.default_tolerance if tolerance is DEFAULT else tolerance
+    try:
+        tol = float(tol)
+    except (TypeError, ValueError):
+        tol = float("nan")
+    if not tol > 0.0:
+        raise ValueError(f"tolerance = {tolerance!r} is invalid: expected a relative accuracy in "
+                         f"[{_core.minimum_tolerance:g}, 1), e.g. 1e-3 (0.1 % of each signal's range)")
+    s["tolerance"] = tol
+    s["output_dt"] = 0.0 if output_dt is DEFAULT else _positive("output_dt", output_dt)
+    if raw.get("method", DEFAULT) is DEFAULT:
+        s["method"] = "auto"
+
+
+def _positive(name: str, value) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        v = float("nan")
+    if not v > 0.0:
+        raise ValueError(f"{name} = {value!r} is invalid: expected a number > 0")
+    return v
+
+
+def _whole(name: str, value) -> int:
+    try:
+        v = operator.index(value)
+    except TypeError:
+        v = -1
+    if v < 0:
+        raise ValueError(f"{name} = {value!r} is invalid: expected a whole number >= 0")
+    return v

@@ -30,11 +30,15 @@ _FORMAT = "flexarm-trajectory"
 _FORMAT_VERSION = 1
 
 
+_TOLERANCE_KEYS = ("tolerance", "output_dt", "error_estimator", "error_estimate", "error_time", "signal_scale",
+                   "run_steps", "total_steps", "total_evaluations")
+
+
 def simulate(
     arm,
     torques: Sequence[Any] | np.ndarray | Callable[[float, np.ndarray, np.ndarray], Any],
     t_end: float,
-    dt: float,
+    dt: float | None = None,
     q0=None,
     qd0=None,
     method: str = DEFAULT,
@@ -43,8 +47,36 @@ def simulate(
     atol: float = DEFAULT,
     check_stability: bool = DEFAULT,
     rho_inf: float = DEFAULT,
+    *,
+    tolerance: float = DEFAULT,
+    output_dt: float = DEFAULT,
+    angle_floor: float = DEFAULT,
+    length_floor: float = DEFAULT,
+    torque_floor: float = DEFAULT,
+    monitor_interval: int = DEFAULT,
+    max_steps: int = DEFAULT,
 ) -> "Trajectory":
     """Simulate the arm from t = 0 to t_end under joint torques (docs/theory.md §4).
+
+    Two modes:
+
+    - **tolerance-driven** (``tolerance=...``, and the default when neither ``dt``
+      nor ``tolerance`` is given, with ``tolerance=1e-3``; docs/theory.md §11.1):
+      the method and the step are chosen so that every recorded signal (hub
+      angles, tip deflections, end-effector coordinates, torques) has an
+      estimated global error of at most ``tolerance`` of its range over the run
+      (the range floored at ``angle_floor`` [rad] for angles, ``length_floor``
+      [m] for deflections and positions, ``torque_floor`` [N m] for torques).
+      The result carries the estimate per signal (:attr:`Trajectory.error_estimate`)
+      and the steps used. Output every ``output_dt`` seconds (default 1 ms, or
+      t_end/100 below 0.1 s; made slightly smaller when t_end is not a whole
+      number of spacings). ``method`` may be None (chosen: rk4 at steps H/k with
+      the global estimate of docs/theory.md §11.1), ``"rk4"`` or ``"generalized_alpha"``. ``max_steps``: the most
+      steps one run may take (a target needing more is an error naming the signal).
+    - **fixed step** (``dt=...``, exactly as before): dt is the fixed step of
+      ``"rk4"`` (default), ``"semi_implicit_euler"`` and ``"generalized_alpha"``;
+      for ``"dopri5"`` (adaptive Dormand–Prince 5(4) with tolerances rtol, atol)
+      only the spacing of the output times. No error estimate.
 
     arm: a :class:`flexarm.Arm`.
     torques: one entry per joint, each a profile (:class:`Constant`, :class:`Step`,
@@ -56,39 +88,50 @@ def simulate(
         times, a :class:`StateFeedback` (whole-arm law τ = τ_ff − K (x − x_ref),
         in C++), or a Python callable ``f(t, q, qd) -> tau`` (n_links values) —
         the slow path, called from the integration loop.
-    t_end: duration [s] (> 0). dt: the fixed step [s] (> 0) of ``"rk4"``,
-        ``"semi_implicit_euler"`` and ``"generalized_alpha"``; for ``"dopri5"``
-        (adaptive Dormand–Prince 5(4) with tolerances rtol, atol) only the
-        spacing of the output times.
-    method: ``"rk4"`` (default), ``"semi_implicit_euler"`` (``"euler"``),
+    t_end: duration [s] (> 0).
+    method: ``"rk4"`` (default with dt), ``"semi_implicit_euler"`` (``"euler"``),
         ``"dopri5"`` (``"rk45"``) or ``"generalized_alpha"`` (``"genalpha"``,
         ``"generalized-alpha"``): the implicit Chung–Hulbert method, order 2,
-        without a stability limit, so dt is set by the accuracy wanted rather
-        than by the highest mode. Its Newton matrix includes M, K, D and the
+        without a stability limit. Its Newton matrix includes M, K, D and the
         JointPD gains; a Python callable contributes no derivatives (it still
         works, converging more slowly if it is stiff).
     rho_inf: generalized_alpha's spectral radius at infinite frequency, in
         [0, 1] (default 0.8): 1 adds no numerical damping (energy conserved to
         second order), lower values damp the unresolved high modes faster.
     q0, qd0: initial q and q̇ (arm.dof entries each; default zero).
-    record_every: record every record_every-th step (t_end is always recorded).
+    record_every: record every record_every-th step (t_end is always recorded); fixed step only.
     check_stability: refuse a fixed dt of rk4 or semi_implicit_euler above the
         stability limit of the arm's highest mode with the JointPD gains
-        (:func:`flexarm.stable_step`); False integrates anyway.
+        (:func:`flexarm.stable_step`), and stop a run whose step becomes
+        unstable along the motion (checked every ``monitor_interval`` steps
+        against the linearised equations, 0: never); False integrates anyway.
 
     Settings left out (``DEFAULT``) take the defaults of :class:`flexarm.SimulationOptions`.
 
     Returns a :class:`Trajectory` with K samples. Raises ValueError naming the
-    argument for bad input, and when the state diverges (with the time).
+    argument for bad input, and when the state diverges, the step becomes
+    unstable or a tolerance cannot be reached (with the signal and the time).
     """
-    s = simulation_settings(method=method, record_every=record_every, rtol=rtol, atol=atol,
-                            check_stability=check_stability, rho_inf=rho_inf)
-    run = _core.simulate(arm, torques, float(t_end), float(dt), q0, qd0, s["method"], s["record_every"],
-                         s["rtol"], s["atol"], s["check_stability"], s["rho_inf"])
+    st = simulation_settings(dt=dt, method=method, record_every=record_every, rtol=rtol, atol=atol,
+                             check_stability=check_stability, rho_inf=rho_inf, tolerance=tolerance,
+                             output_dt=output_dt, angle_floor=angle_floor, length_floor=length_floor,
+                             torque_floor=torque_floor, monitor_interval=monitor_interval, max_steps=max_steps)
+    dt_value = float(dt) if st["tolerance"] == 0.0 else 0.0
+    run = _core.simulate(arm, torques, float(t_end), dt_value, q0, qd0, st["method"], st["record_every"],
+                         st["rtol"], st["atol"], st["check_stability"], st["rho_inf"], "when_slow", st["tolerance"],
+                         st["output_dt"], st["angle_floor"], st["length_floor"], st["torque_floor"],
+                         st["monitor_interval"], max(1, st["max_steps"]))
+    return _trajectory_from_run(run, arm)
+
+
+def _trajectory_from_run(run: dict, arm) -> "Trajectory":
     metadata = {key: run[key] for key in ("method", "dt", "t_end", "record_every", "rtol", "atol", "steps",
                                           "rejected_steps", "evaluations", "torques")}
     if run["method"] == "generalized_alpha":
         metadata.update({key: run[key] for key in ("rho_inf", "newton_iterations", "factorizations")})
+    if "tolerance" in run:
+        metadata.update({key: run[key] for key in _TOLERANCE_KEYS})
+        metadata["run_steps"] = [float(h) for h in run["run_steps"]]
     metadata["n_links"] = int(arm.n_links)
     metadata["dof"] = int(arm.dof)
     metadata["mode_counts"] = [int(arm.mode_count(i)) for i in range(arm.n_links)]
@@ -105,8 +148,11 @@ class Trajectory:
     [m], w_i(l_i) of each link. ``metadata``: method, dt, t_end, record_every,
     rtol, atol, steps, rejected_steps, evaluations, torques (descriptions),
     n_links, dof, mode_counts (modes of each link), for generalized_alpha
-    rho_inf, newton_iterations and factorizations, and, once saved or loaded,
-    the arm's model dictionary.
+    rho_inf, newton_iterations and factorizations, for a tolerance-driven run
+    tolerance, output_dt, error_estimator, error_estimate, error_time,
+    signal_scale (per signal), run_steps (the step of every run made),
+    total_steps and total_evaluations (all runs, the estimate's cost
+    included), and, once saved or loaded, the arm's model dictionary.
 
     :meth:`to_xarray` and :meth:`to_pandas` give labelled copies (dimensions
     time, joint, link, mode; see :mod:`flexarm.labelled`).
@@ -161,6 +207,30 @@ class Trajectory:
     @property
     def dt(self) -> float | None:
         return self.metadata.get("dt")
+
+    @property
+    def tolerance(self) -> float | None:
+        """The accuracy target of a tolerance-driven run (None for a fixed step)."""
+        return self.metadata.get("tolerance")
+
+    @property
+    def error_estimate(self) -> dict[str, float] | None:
+        """A tolerance-driven run's a-posteriori estimate of its global error, per signal
+        (theta[i], tip_deflection[i], end_effector_x, end_effector_y, tau[i]): the largest
+        |error| over the run relative to max(range, floor) (docs/theory.md §11.1). None for a
+        fixed step."""
+        return self.metadata.get("error_estimate")
+
+    @property
+    def error_time(self) -> dict[str, float] | None:
+        """Per signal, the time [s] of the largest estimated error (tolerance-driven runs)."""
+        return self.metadata.get("error_time")
+
+    @property
+    def max_error_estimate(self) -> float | None:
+        """The largest entry of :attr:`error_estimate` (None for a fixed step)."""
+        est = self.error_estimate
+        return max(est.values()) if est else None
 
     @property
     def arm(self):

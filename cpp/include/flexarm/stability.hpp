@@ -5,12 +5,19 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <complex>
 
 #include "flexarm/arm.hpp"
 #include "flexarm/integrators.hpp"
 #include "flexarm/torque_inputs.hpp"
 
 namespace flexarm {
+
+// Radius of RK4's stability region |1 + z + z²/2 + z³/6 + z⁴/24| <= 1 along
+// the unit direction `direction` (2√2 on the imaginary axis, 2.785 on the
+// negative real axis, about 2.62 at 120°); used by stable_step and the
+// run-time monitor (stability_monitor.hpp).
+double rk4_region_radius(std::complex<double> direction);
 
 // Safety margin of stable_step for RK4: the returned step is this fraction of
 // the largest step with every h λ inside RK4's region (2.78/(2√2) ≈ 0.983, so

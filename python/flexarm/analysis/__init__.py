@@ -22,8 +22,8 @@ from .frequencies import mode_convergence, mode_table, natural_frequency_table, 
 from .peaks import (MATCH_TOLERANCE_BINS, PEAK_FLOOR_DECADES, PEAK_PROMINENCE_DECADES, PEAK_RELATIVE_HEIGHT,
                     PEAK_WINDOW_BINS, find_resonance_peaks, match_peaks, resonance_table)
 from .sensors import SENSORS, sensor_matrix
-from .signals import (TrajectoryData, as_trajectory, end_effector_path, energies, get_signal, signal_names,
-                      summary_statistics, tip_deflections)
+from .signals import (TrajectoryData, accuracy_line, as_trajectory, end_effector_path, energies, get_signal,
+                      signal_names, summary_statistics, tip_deflections)
 from .spectra import _sample_rate, power_spectral_density, spectral_resolution, welch_segment
 from .state_space import state_space, to_control
 from .tables import format_table
@@ -50,6 +50,7 @@ __all__ = [
     "sensor_matrix",
     "to_control",
     "summary_statistics",
+    "accuracy_line",
     "format_table",
 ]
 

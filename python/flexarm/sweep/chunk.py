@@ -78,8 +78,9 @@ def _simulate_group(arms, torques_list, settings: Mapping, threads) -> list:
     import flexarm
 
     simulate_batch = getattr(flexarm, "simulate_batch", None)
-    common = dict(t_end=settings["t_end"], dt=settings["dt"], q0=settings.get("q0"), qd0=settings.get("qd0"),
-                  **{k: settings.get(k, DEFAULT) for k in ("method", "record_every", "rtol", "atol", "rho_inf")})
+    common = dict(t_end=settings["t_end"], dt=settings.get("dt"), q0=settings.get("q0"), qd0=settings.get("qd0"),
+                  **{k: settings.get(k, DEFAULT)
+                     for k in ("method", "record_every", "rtol", "atol", "rho_inf", "tolerance", "output_dt")})
     if simulate_batch is not None:
         try:
             results = simulate_batch(arms, torques_list, threads=threads, errors="return", **common)
@@ -114,9 +115,10 @@ def _track_one(arm, spec: Mapping, settings: Mapping):
 
     jt = _build_trajectory(spec)
     implicit = method_names().get(settings.get("method", default("method"))) == "generalized_alpha"
-    result = track(arm, jt, settings["dt"], record_every=settings.get("record_every", DEFAULT),
+    result = track(arm, jt, settings.get("dt"), record_every=settings.get("record_every", DEFAULT),
                    t_end=settings.get("t_end"), initial_modes=spec.get("initial_modes", "static"),
-                   method="generalized_alpha" if implicit else "rk4", rho_inf=settings.get("rho_inf", DEFAULT))
+                   method="generalized_alpha" if implicit else "rk4", rho_inf=settings.get("rho_inf", DEFAULT),
+                   tolerance=settings.get("tolerance", DEFAULT), output_dt=settings.get("output_dt", DEFAULT))
     return result, jt.end_time
 
 

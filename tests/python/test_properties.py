@@ -154,7 +154,11 @@ def test_instantaneous_power_balance(case):
     dU = qd @ (K @ q + G)
     power = qd[: arm.n_links] @ tau - qd @ D @ qd
     terms = abs(qd @ M @ qdd) + abs(0.5 * qd @ Mdot @ qd) + abs(qd @ K @ q) + abs(qd @ G) + abs(power)
-    assert abs(dT + dU - power) <= 1e-6 * terms + 1e-10 * size_M
+    # q̈ comes from a backward-stable Cholesky solve: its residual M q̈ − (Bτ − h − Kq − Dq̇ − G) is
+    # bounded by a few N·eps·|M||q̈|, and the balance inherits q̇ᵀ(residual). That bound, not the size
+    # of the terms, limits the balance when M is ill-conditioned (a very light link beside a stiff one).
+    solve_roundoff = 1e-13 * (np.abs(qd) @ np.abs(M) @ np.abs(qdd))
+    assert abs(dT + dU - power) <= 1e-6 * terms + 1e-10 * size_M + solve_roundoff
 
 
 @settings(max_examples=1000, **SETTINGS)

@@ -8,6 +8,7 @@
 #include "flexarm/dynamics.hpp"
 #include "flexarm/kinematics.hpp"
 #include "flexarm/linear_analysis.hpp"
+#include "flexarm/validation.hpp"
 
 namespace py = pybind11;
 
@@ -43,12 +44,36 @@ Link link_from_state(const py::tuple& t) {
   return l;
 }
 
-// (mass, inertia, friction[, torque_limit]): pickles written before the limit have three entries.
+py::tuple joint_state(const ElasticJoint& j) {
+  return py::make_tuple(j.stiffness, j.damping, j.rotor_inertia, j.gear_ratio, j.motor_friction,
+                        std::string(rotor_model_name(j.rotor)));
+}
+
+ElasticJoint joint_from_state(const py::tuple& t) {
+  if (t.size() != 6) throw std::runtime_error("invalid ElasticJoint state");
+  ElasticJoint j{t[0].cast<double>(), t[1].cast<double>(), t[2].cast<double>(), t[3].cast<double>(),
+                 t[4].cast<double>(), parse_rotor_model(t[5].cast<std::string>())};
+  return j;
+}
+
+// (mass, inertia, friction[, torque_limit[, joint]]): pickles written before the
+// limit have three entries, before elastic joints four.
 Hub hub_from_state(const py::tuple& t) {
-  if (t.size() != 3 && t.size() != 4) throw std::runtime_error("invalid Hub state");
+  if (t.size() < 3 || t.size() > 5) throw std::runtime_error("invalid Hub state");
   Hub h{t[0].cast<double>(), t[1].cast<double>(), t[2].cast<double>()};
-  if (t.size() == 4) h.torque_limit = t[3].cast<double>();
+  if (t.size() >= 4) h.torque_limit = t[3].cast<double>();
+  if (t.size() == 5 && !t[4].is_none()) h.joint = joint_from_state(t[4].cast<py::tuple>());
   return h;
+}
+
+std::string joint_repr(const ElasticJoint& j) {
+  std::string s = "ElasticJoint(stiffness=" + detail::format_value(j.stiffness) +
+                  ", rotor_inertia=" + detail::format_value(j.rotor_inertia) +
+                  ", gear_ratio=" + detail::format_value(j.gear_ratio);
+  if (j.damping != 0.0) s += ", damping=" + detail::format_value(j.damping);
+  if (j.motor_friction != 0.0) s += ", motor_friction=" + detail::format_value(j.motor_friction);
+  if (j.rotor != RotorModel::reduced) s += ", rotor='" + std::string(rotor_model_name(j.rotor)) + "'";
+  return s + ")";
 }
 
 }  // namespace
@@ -59,28 +84,65 @@ void bind_arm(py::module_& m) {
   link_class.def(py::pickle([](const Link& l) { return link_state(l); },
                             [](const py::tuple& t) { return link_from_state(t); }));
 
+  py::class_<ElasticJoint>(m, "ElasticJoint", R"(An elastic joint (docs/theory.md §21): a motor with rotor inertia
+rotor_inertia = J_m [kg m²] and gear ratio gear_ratio = r (> 0) drives the link through a joint spring
+stiffness = k [N m/rad] (> 0) and damper damping = d [N m s/rad]; motor_friction = b_m [N m s/rad] acts
+on the motor rate (link side). The joint adds the motor coordinate q_m (link-side radians) after every
+joint angle and modal coordinate; the joint's torque (after the gear) acts on q_m. rotor: 'reduced'
+(the rotor's own spin, ½ J_m r² q̇_m², the default) or 'complete' (the rotor also turns with its
+carrier; not at geometry 'exact').)")
+      .def(py::init([](double stiffness, double rotor_inertia, double gear_ratio, double damping,
+                       double motor_friction, const std::string& rotor) {
+             ElasticJoint j{stiffness, damping, rotor_inertia, gear_ratio, motor_friction,
+                            parse_rotor_model(rotor, "joint.rotor")};
+             j.validate("joint");
+             return j;
+           }),
+           py::arg("stiffness"), py::arg("rotor_inertia"), py::arg("gear_ratio") = 1.0, py::arg("damping") = 0.0,
+           py::arg("motor_friction") = 0.0, py::arg("rotor") = "reduced")
+      .def_readonly("stiffness", &ElasticJoint::stiffness, "k [N m/rad]")
+      .def_readonly("damping", &ElasticJoint::damping, "d [N m s/rad], on q̇_m − θ̇")
+      .def_readonly("rotor_inertia", &ElasticJoint::rotor_inertia, "J_m [kg m²], about the rotor's axis")
+      .def_readonly("gear_ratio", &ElasticJoint::gear_ratio, "r = rotor angle / link-side motor angle")
+      .def_readonly("motor_friction", &ElasticJoint::motor_friction, "b_m [N m s/rad], on q̇_m")
+      .def_property_readonly("rotor", [](const ElasticJoint& j) { return std::string(rotor_model_name(j.rotor)); },
+                             "'reduced' or 'complete'")
+      .def_property_readonly("reflected_inertia", &ElasticJoint::reflected_inertia, "J_m r² [kg m²]")
+      .def("__repr__", &joint_repr)
+      .def(py::pickle([](const ElasticJoint& j) { return joint_state(j); },
+                      [](const py::tuple& t) { return joint_from_state(t); }));
+
   py::class_<Hub>(m, "Hub", R"(Actuator at a joint: mass [kg], rotary inertia [kg m²], viscous friction [N m s/rad],
 and torque_limit [N m] (> 0, inf: none), the largest |τ| its motor gives. The limit is data for
-planners, controllers and the learning environments; simulate never clips by itself.)")
-      .def(py::init([](double mass, double inertia, double friction, double torque_limit) {
-             Hub h{mass, inertia, friction, torque_limit};
+planners, controllers and the learning environments; simulate never clips by itself. joint: an
+ElasticJoint (the motor drives the link through a joint spring, docs/theory.md §21) or None (a rigid
+joint, the default); with one, the torque and its limit are the motor's, after the gear.)")
+      .def(py::init([](double mass, double inertia, double friction, double torque_limit,
+                       std::optional<ElasticJoint> joint) {
+             Hub h{mass, inertia, friction, torque_limit, joint};
              h.validate("hub");
              return h;
            }),
            py::arg("mass") = 0.0, py::arg("inertia") = 0.0, py::arg("friction") = 0.0,
-           py::arg("torque_limit") = std::numeric_limits<double>::infinity())
+           py::arg("torque_limit") = std::numeric_limits<double>::infinity(), py::arg("joint") = py::none())
       .def_readonly("mass", &Hub::mass)
       .def_readonly("inertia", &Hub::inertia)
       .def_readonly("friction", &Hub::friction)
       .def_readonly("torque_limit", &Hub::torque_limit, "largest |τ| of the motor [N m] (inf: no limit)")
+      .def_readonly("joint", &Hub::joint, "the ElasticJoint, or None for a rigid joint")
       .def("__repr__", [](const Hub& h) {
         std::string s = "Hub(mass=" + std::to_string(h.mass) + ", inertia=" + std::to_string(h.inertia) +
                         ", friction=" + std::to_string(h.friction);
         if (std::isfinite(h.torque_limit)) s += ", torque_limit=" + std::to_string(h.torque_limit);
+        if (h.joint) s += ", joint=" + joint_repr(*h.joint);
         return s + ")";
       })
-      .def(py::pickle([](const Hub& h) { return py::make_tuple(h.mass, h.inertia, h.friction, h.torque_limit); },
-                      [](const py::tuple& t) { return hub_from_state(t); }));
+      .def(py::pickle(
+          [](const Hub& h) {
+            return py::make_tuple(h.mass, h.inertia, h.friction, h.torque_limit,
+                                  h.joint ? py::object(joint_state(*h.joint)) : py::object(py::none()));
+          },
+          [](const py::tuple& t) { return hub_from_state(t); }));
 
   py::class_<Payload>(m, "Payload", "Point mass [kg] with rotary inertia [kg m²] at the tip of the last link.")
       .def(py::init([](double mass, double inertia) {
@@ -100,8 +162,8 @@ planners, controllers and the learning environments; simulate never clips by its
   py::class_<BoundArm>(m, "Arm", py::dynamic_attr(), R"(Planar n-link arm with flexible links (docs/theory.md).
 
 Arm(links, hubs, payload=Payload(), gravity=(0.0, 0.0), geometric_stiffening=None, geometry=None): one
-Hub per link. Generalised coordinates q = (θ_0..θ_{n-1}, δ of link 0, ..., δ of link n-1), length
-dof = n + Σ modes. geometry: 'linear' (the classical assumed-mode model), 'stiffened' (the links shorten
+Hub per link. Generalised coordinates q = (θ_0..θ_{n-1}, δ of link 0, ..., δ of link n-1, then the motor
+coordinate of every elastic joint, docs/theory.md §21), length dof = n + Σ modes + n_elastic. geometry: 'linear' (the classical assumed-mode model), 'stiffened' (the links shorten
 as they bend, inextensible to second order, docs/theory.md §8: the stiffening by axial, centrifugal and
 gravity, forces; the default) or 'exact' (stiffened, with the exact tip rotation asin w'(l) and the exact
 curvature in the bending energy, docs/theory.md §19). geometric_stiffening=True/False is the earlier
@@ -134,6 +196,24 @@ spelling of 'stiffened'/'linear'. Immutable after construction.)")
            py::arg("geometry") = py::none())
       .def_property_readonly("geometric_stiffening", [](const BoundArm& a) { return a.model.geometric_stiffening(); },
                              "whether the links shorten as they bend (docs/theory.md §8): True for 'stiffened' and 'exact'")
+      .def_property_readonly("link_dof", [](const BoundArm& a) { return a.model.link_dof(); },
+                             "n + Σ modes: the joint angles and modal coordinates (q[:link_dof])")
+      .def_property_readonly("n_elastic", [](const BoundArm& a) { return a.model.n_elastic(); },
+                             "number of elastic joints (docs/theory.md §21)")
+      .def_property_readonly("elastic_joints", [](const BoundArm& a) { return a.model.elastic_joints(); },
+                             "indices of the elastic joints, in order (their motor coordinates follow in q)")
+      .def("motor_index", [](const BoundArm& a, int joint) {
+             if (joint < 0 || joint >= a.model.n_links())
+               throw py::index_error("joint = " + std::to_string(joint) + " is invalid: expected 0 to " +
+                                     std::to_string(a.model.n_links() - 1));
+             return a.model.motor_index(joint);
+           }, py::arg("joint"), "index in q of the motor coordinate of `joint` (-1 for a rigid joint)")
+      .def("input_index", [](const BoundArm& a, int joint) {
+             if (joint < 0 || joint >= a.model.n_links())
+               throw py::index_error("joint = " + std::to_string(joint) + " is invalid: expected 0 to " +
+                                     std::to_string(a.model.n_links() - 1));
+             return a.model.input_index(joint);
+           }, py::arg("joint"), "row of q where τ_joint acts: its motor coordinate if elastic, else the joint angle")
       .def_property_readonly("geometry", [](const BoundArm& a) { return std::string(geometry_name(a.model.geometry())); },
                              "the geometric level: 'linear', 'stiffened' or 'exact' (docs/theory.md §3, §8, §19)")
       .def_property_readonly("curvature_points", [](const BoundArm& a) {

@@ -75,6 +75,7 @@ py::list run_batch(const py::sequence& arms, const py::sequence& torques, double
       for (std::size_t i = 0; i < py::len(seq); ++i)
         inputs.push_back(to_input(seq[i], case_name + "[" + std::to_string(i) + "]"));
       sources = std::make_unique<JointTorques>(std::move(inputs));
+      sources->bind(arm->model);
     }
 
     SimulationOptions o = simulation_options(t_end, dt, method, record_every, rtol, atol, check_stability, rho_inf,

@@ -186,6 +186,7 @@ py::dict run(const BoundArm& arm, const py::object& torques, double t_end, doubl
   } else {
     const std::vector<double> times = output_times(t_end, dt, record_every);  // checks t_end, dt, record_every
     sources = std::make_unique<JointTorques>(to_inputs(torques, n, times));
+    sources->bind(model);
     described = sources->describe();
   }
 
@@ -467,7 +468,7 @@ grid k·dt (k = 0 … round(t_end/dt)) and t_end itself. Torque arrays are sampl
               if (py::isinstance<JointPD>(seq[i])) inputs[i] = seq[i].cast<JointPD>();
           }
           JointTorques sources(std::move(inputs));
-          sources.validate(n);
+          sources.bind(arm.model).validate(n);
           return stable_step(arm.model, sources, mm);
         },
         py::arg("arm"), py::arg("method") = "rk4", py::arg("torques") = py::none(),

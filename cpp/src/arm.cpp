@@ -9,7 +9,33 @@
 
 namespace flexarm {
 
+const char* rotor_model_name(RotorModel model) {
+  return model == RotorModel::complete ? "complete" : "reduced";
+}
+
+RotorModel parse_rotor_model(const std::string& name, const std::string& field) {
+  if (name == "reduced") return RotorModel::reduced;
+  if (name == "complete") return RotorModel::complete;
+  invalid(field, "'" + name + "'", "'reduced' (the rotor's own spin, the default) or 'complete' (docs/theory.md §21)");
+}
+
+void ElasticJoint::validate(const std::string& name) const {
+  if (!(stiffness > 0.0) || !std::isfinite(stiffness))
+    invalid(name + ".stiffness", detail::format_value(stiffness),
+            "a finite joint stiffness k > 0 [N m/rad] (leave the joint out for a rigid joint)");
+  require_non_negative(name + ".damping", damping);
+  if (!(rotor_inertia > 0.0) || !std::isfinite(rotor_inertia))
+    invalid(name + ".rotor_inertia", detail::format_value(rotor_inertia),
+            "a finite rotor inertia J_m > 0 [kg m^2] (the motor coordinate needs inertia of its own)");
+  if (!(gear_ratio > 0.0) || !std::isfinite(gear_ratio))
+    invalid(name + ".gear_ratio", detail::format_value(gear_ratio), "a finite gear ratio r > 0");
+  require_non_negative(name + ".motor_friction", motor_friction);
+  if (rotor != RotorModel::reduced && rotor != RotorModel::complete)
+    invalid(name + ".rotor", std::to_string(static_cast<int>(rotor)), "RotorModel::reduced or complete");
+}
+
 void Hub::validate(const std::string& name) const {
+  if (joint) joint->validate(name + ".joint");
   require_non_negative(name + ".mass", mass);
   require_non_negative(name + ".inertia", inertia);
   require_non_negative(name + ".friction", friction);
@@ -78,6 +104,20 @@ Arm::Arm(std::vector<Link> links, std::vector<Hub> hubs, Payload payload, Eigen:
     mode_index_[i] = dof_;
     dof_ += links_[i].modes;
   }
+  link_dof_ = dof_;
+  motor_index_.assign(n, -1);
+  for (int i = 0; i < n; ++i)
+    if (hubs_[i].joint) {
+      motor_index_[i] = dof_++;
+      elastic_.push_back(i);
+      if (hubs_[i].joint->rotor == RotorModel::complete) {
+        complete_rotors_ = true;
+        if (geometry_ == Geometry::exact)
+          invalid("hubs[" + std::to_string(i) + "].joint.rotor", "'complete' with geometry 'exact'",
+                  "rotor 'reduced', or geometry 'stiffened' (the complete rotor model is defined for the "
+                  "linear and stiffened levels, where the carrier's rotation is linear in q; docs/theory.md §21)");
+      }
+    }
   modes_.reserve(n);
   for (int i = 0; i < n; ++i) {
     const Link& link = links_[i];
@@ -89,7 +129,7 @@ Arm::Arm(std::vector<Link> links, std::vector<Hub> hubs, Payload payload, Eigen:
     for (int i = 0; i < n; ++i) curvature_[i] = CurvatureQuadrature(modes_[i]);
   std::vector<int> counts(n);
   for (int i = 0; i < n; ++i) counts[i] = links_[i].modes;
-  parameters_ = ArmParameters<double>(counts);
+  parameters_ = ArmParameters<double>(counts, elastic_);
   for (int i = 0; i < n; ++i) {
     parameters_[parameters_.density_scale_index(i)] = 1.0;
     parameters_[parameters_.rigidity_scale_index(i)] = 1.0;
@@ -101,6 +141,13 @@ Arm::Arm(std::vector<Link> links, std::vector<Hub> hubs, Payload payload, Eigen:
   }
   parameters_[parameters_.payload_mass_index()] = payload_.mass;
   parameters_[parameters_.payload_inertia_index()] = payload_.inertia;
+  for (int i : elastic_) {
+    const ElasticJoint& j = *hubs_[i].joint;
+    parameters_[parameters_.joint_stiffness_index(i)] = j.stiffness;
+    parameters_[parameters_.joint_damping_index(i)] = j.damping;
+    parameters_[parameters_.reflected_inertia_index(i)] = j.reflected_inertia();
+    parameters_[parameters_.motor_friction_index(i)] = j.motor_friction;
+  }
   stiffness_ = Eigen::VectorXd::Zero(dof_);
   damping_ = Eigen::VectorXd::Zero(dof_);
   for (int i = 0; i < n; ++i) {
@@ -115,10 +162,36 @@ Arm::Arm(std::vector<Link> links, std::vector<Hub> hubs, Payload payload, Eigen:
     Workspace ws(*this);
     Eigen::VectorXd q0 = Eigen::VectorXd::Zero(dof_);
     unchecked::mass_matrix(*this, ws, q0, ws.mass);
-    Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> eig(stiffness_matrix(), ws.mass,
+    Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> eig(tangent_stiffness(*this, q0), ws.mass,
                                                                    Eigen::EigenvaluesOnly);
     max_omega_ = std::sqrt(std::max(0.0, eig.eigenvalues().maxCoeff()));
   }
+}
+
+Eigen::MatrixXd Arm::stiffness_matrix() const {
+  Eigen::MatrixXd K = stiffness_.asDiagonal();
+  for (int i : elastic_) {
+    const double k = parameters_.joint_stiffness(i);
+    const int m = motor_index_[i];
+    K(i, i) += k;
+    K(m, m) += k;
+    K(i, m) -= k;
+    K(m, i) -= k;
+  }
+  return K;
+}
+
+Eigen::MatrixXd Arm::damping_matrix() const {
+  Eigen::MatrixXd D = damping_.asDiagonal();
+  for (int i : elastic_) {
+    const double d = parameters_.joint_damping(i);
+    const int m = motor_index_[i];
+    D(i, i) += d;
+    D(m, m) += d + parameters_.motor_friction(i);
+    D(i, m) -= d;
+    D(m, i) -= d;
+  }
+  return D;
 }
 
 // docs/theory.md §5: everything beyond joint i+1 in the straight arm, as a point

@@ -137,6 +137,20 @@ void idd_unchecked(const Arm& arm, Impl& im, const VectorRef& q, const VectorRef
       J(col, col) += dir < N ? K[col] : Dm[col];
     }
   }
+  // Elastic joints (docs/theory.md §21): the constant spring and damper blocks.
+  const ArmParameters<double>& par = arm.parameters();
+  for (int i : arm.elastic_joints()) {
+    const int m = arm.motor_index(i);
+    const double k = par.joint_stiffness(i), d = par.joint_damping(i);
+    im.Jq(i, i) += k;
+    im.Jq(m, m) += k;
+    im.Jq(i, m) -= k;
+    im.Jq(m, i) -= k;
+    im.Jqd(i, i) += d;
+    im.Jqd(m, m) += d + par.motor_friction(i);
+    im.Jqd(i, m) -= d;
+    im.Jqd(m, i) -= d;
+  }
 }
 
 // q̈ into im.qdd, M's factor into im.L (inputs checked by the caller).
@@ -154,7 +168,7 @@ void fdd_unchecked(const Arm& arm, Impl& im, const VectorRef& q, const VectorRef
   im.Aq = -im.Jq;
   im.Av = -im.Jqd;
   im.Au.setZero();
-  for (int i = 0; i < im.n; ++i) im.Au(i, i) = 1.0;
+  for (int i = 0; i < im.n; ++i) im.Au(arm.input_index(i), i) = 1.0;
   detail::cholesky_solve(im.L, im.Aq);
   detail::cholesky_solve(im.L, im.Av);
   detail::cholesky_solve(im.L, im.Au);

@@ -41,8 +41,31 @@ double curvature_energy(const Arm& arm, const VectorRef& q) {
   return e;
 }
 
+namespace {
+// The joint springs' force ∂U_j/∂q and stiffness ∂²U_j/∂q² (docs/theory.md §21).
+void add_joint_spring_force(const Arm& arm, const VectorRef& q, Eigen::Ref<Eigen::VectorXd> out) {
+  for (int i : arm.elastic_joints()) {
+    const int m = arm.motor_index(i);
+    const double t = arm.parameters().joint_stiffness(i) * (q[m] - q[i]);
+    out[i] -= t;
+    out[m] += t;
+  }
+}
+void add_joint_spring_stiffness(const Arm& arm, Eigen::Ref<Eigen::MatrixXd> S) {
+  for (int i : arm.elastic_joints()) {
+    const int m = arm.motor_index(i);
+    const double k = arm.parameters().joint_stiffness(i);
+    S(i, i) += k;
+    S(m, m) += k;
+    S(i, m) -= k;
+    S(m, i) -= k;
+  }
+}
+}  // namespace
+
 void add_stiffness_force(const Arm& arm, Workspace& ws, const VectorRef& q, Eigen::Ref<Eigen::VectorXd> out) {
   out += arm.stiffness_diagonal().cwiseProduct(q);
+  if (arm.n_elastic() > 0) add_joint_spring_force(arm, q, out);
   if (!arm.exact_geometry()) return;
   add_curvature_forces(arm, q, ws.curvature_force);
   out += ws.curvature_force;
@@ -50,6 +73,7 @@ void add_stiffness_force(const Arm& arm, Workspace& ws, const VectorRef& q, Eige
 
 void add_tangent_stiffness(const Arm& arm, const VectorRef& q, Eigen::Ref<Eigen::MatrixXd> S) {
   S.diagonal() += arm.stiffness_diagonal();
+  if (arm.n_elastic() > 0) add_joint_spring_stiffness(arm, S);
   if (!arm.exact_geometry()) return;
   for (int i = 0; i < arm.n_links(); ++i) {
     const int m = arm.mode_count(i), k0 = arm.mode_index(i);
@@ -81,7 +105,11 @@ void forward_dynamics(const Arm& arm, Workspace& ws, const VectorRef& q, const V
   detail::recursive_pass(arm, par, ws.pass, q.data(), qd.data(), ws.tmp.data(), true, ws.bias.data(), true);
   detail::stiffness_damping_forces(arm, par, q.data(), qd.data(), ws.rhs.data());
   ws.rhs = -ws.bias - ws.rhs;
-  ws.rhs.head(n) += tau;
+  if (arm.n_elastic() == 0) {
+    ws.rhs.head(n) += tau;
+  } else {
+    for (int i = 0; i < n; ++i) ws.rhs[arm.input_index(i)] += tau[i];
+  }
   detail::cholesky_solve_in_place(ws.mass, ws.rhs);
   qdd = ws.rhs;
 }
@@ -94,6 +122,7 @@ Energy energy(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef
   e.kinetic = 0.5 * qd.dot(ws.tmp);
   double elastic = 0.5 * q.dot(arm.stiffness_diagonal().cwiseProduct(q));
   if (arm.exact_geometry()) elastic += curvature_energy(arm, q);
+  if (arm.n_elastic() > 0) elastic += detail::joint_spring_energy(arm, par, q.data());
   // Gravity: U_g = −gᵀ(Σ ∫ρ p + Σ_{i≥1} m_h r_i + m_p p_n(l_n)); frames from mass_matrix's pass.
   const auto& tip = ws.pass.tip.r;
   Eigen::Vector2d first = par.payload_mass() * Eigen::Vector2d(tip.x, tip.y);

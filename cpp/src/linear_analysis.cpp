@@ -14,6 +14,29 @@
 
 namespace flexarm {
 
+namespace {
+
+// The coordinates that stay free with the joints locked (docs/theory.md §5,
+// §21): every modal coordinate and the link angle θ_i of each elastic joint
+// (its motor held, the link restrained by the joint spring). The held ones are
+// θ_i of the rigid joints and the motor coordinates. Σ m_i + n_e entries, in
+// the order of q.
+std::vector<int> locked_free_coordinates(const Arm& arm) {
+  std::vector<int> out;
+  for (int i : arm.elastic_joints()) out.push_back(i);
+  for (int k = arm.n_links(); k < arm.link_dof(); ++k) out.push_back(k);
+  return out;
+}
+
+Eigen::MatrixXd select(const Eigen::MatrixXd& A, const std::vector<int>& rows, const std::vector<int>& cols) {
+  Eigen::MatrixXd out(rows.size(), cols.size());
+  for (std::size_t r = 0; r < rows.size(); ++r)
+    for (std::size_t c = 0; c < cols.size(); ++c) out(r, c) = A(rows[r], cols[c]);
+  return out;
+}
+
+}  // namespace
+
 std::pair<Eigen::VectorXd, Eigen::MatrixXd> natural_modes(const Arm& arm,
                                                           const Eigen::Ref<const Eigen::VectorXd>& q,
                                                           Joints joints) {
@@ -21,17 +44,17 @@ std::pair<Eigen::VectorXd, Eigen::MatrixXd> natural_modes(const Arm& arm,
   const int n = arm.n_links(), N = arm.dof(), nm = N - n;
   Eigen::MatrixXd M = mass_matrix(arm, q);
   // The tangent stiffness at q: K, or at the exact level its exact-curvature
-  // Hessian (docs/theory.md §19), which is K at δ = 0.
+  // Hessian (docs/theory.md §19), which is K at δ = 0; joint springs included.
   Eigen::MatrixXd K = tangent_stiffness(arm, q);
   Eigen::VectorXd freq(nm);
   Eigen::MatrixXd shapes = Eigen::MatrixXd::Zero(N, nm);
   if (nm == 0) return {freq, shapes};
   constexpr double two_pi = 6.283185307179586;
   if (joints == Joints::locked) {
-    Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> eig(K.bottomRightCorner(nm, nm),
-                                                                   M.bottomRightCorner(nm, nm));
+    const std::vector<int> kept = locked_free_coordinates(arm);
+    Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> eig(select(K, kept, kept), select(M, kept, kept));
     for (int k = 0; k < nm; ++k) freq[k] = std::sqrt(std::max(0.0, eig.eigenvalues()[k])) / two_pi;
-    shapes.bottomRows(nm) = eig.eigenvectors();
+    for (int r = 0; r < nm; ++r) shapes.row(kept[r]) = eig.eigenvectors().row(r);
   } else {
     // K is positive semi-definite with the n joint directions in its null
     // space: the n smallest eigenvalues are the zero roots of the free joints.
@@ -65,7 +88,7 @@ std::pair<Eigen::MatrixXd, Eigen::MatrixXd> linearize(const Arm& arm, const Eige
   A.bottomLeftCorner(N, N) = -llt.solve(dq);
   A.bottomRightCorner(N, N) = -llt.solve(dqd);
   Eigen::MatrixXd Bq = Eigen::MatrixXd::Zero(N, n);
-  Bq.topRows(n).setIdentity();
+  for (int i = 0; i < n; ++i) Bq(arm.input_index(i), i) = 1.0;
   B.bottomRows(N) = llt.solve(Bq);
   return {A, B};
 }
@@ -85,6 +108,7 @@ void require_spin(double spin) { require_finite("spin", spin); }
 Eigen::VectorXd spin_velocity(const Arm& arm, double spin) {
   Eigen::VectorXd qd = Eigen::VectorXd::Zero(arm.dof());
   qd[0] = spin;
+  if (arm.is_elastic(0)) qd[arm.motor_index(0)] = spin;  // the motor turns with it
   return qd;
 }
 
@@ -104,17 +128,27 @@ Eigen::VectorXd spinning_equilibrium(const Arm& arm_in, const Eigen::Ref<const E
   // Size of the terms balanced in the modal rows: the elastic force of a
   // deflection of the order of each link's length.
   double scale = 0.0;
-  for (int k = n; k < N; ++k) scale = std::max(scale, arm.stiffness_diagonal()[k]);
+  for (int k = n; k < arm.link_dof(); ++k) scale = std::max(scale, arm.stiffness_diagonal()[k]);
+  for (int i : arm.elastic_joints()) scale = std::max(scale, arm.parameters().joint_stiffness(i));
+  // Unknowns: the coordinates free with the joints locked (the modes, and the
+  // link angles of elastic joints against their springs), held: the others.
+  const std::vector<int> free = locked_free_coordinates(arm);
+  const int nf = static_cast<int>(free.size());
+  Eigen::VectorXd rows(nf);
   double residual = 0.0;
   for (int it = 0; it < 50; ++it) {
     inverse_dynamics(arm, ws, x, qd, zero, f);
-    residual = f.tail(nm).cwiseAbs().maxCoeff();
-    const double size = scale * (1.0 + x.tail(nm).cwiseAbs().maxCoeff()) + 1e-300;
-    if (residual <= 1e-13 * size) return x;
+    double size = 0.0;
+    for (int r = 0; r < nf; ++r) {
+      rows[r] = f[free[r]];
+      size = std::max(size, std::abs(x[free[r]]));
+    }
+    residual = rows.cwiseAbs().maxCoeff();
+    if (residual <= 1e-13 * (scale * (1.0 + size) + 1e-300)) return x;
     inverse_dynamics_derivatives(arm, ws, x, qd, zero, dq, dqd);
-    const Eigen::VectorXd step = dq.bottomRightCorner(nm, nm).fullPivLu().solve(-f.tail(nm));
+    const Eigen::VectorXd step = select(dq, free, free).fullPivLu().solve(-rows);
     if (!step.allFinite()) break;
-    x.tail(nm) += step;
+    for (int r = 0; r < nf; ++r) x[free[r]] += step[r];
   }
   throw std::domain_error("spinning_equilibrium: no steady deflection found at spin = " + detail::format_value(spin) +
                           " rad/s (modal residual " + detail::format_value(residual) +
@@ -137,12 +171,18 @@ Eigen::VectorXd natural_frequencies(const Arm& arm_in, const Eigen::Ref<const Ei
   unchecked::mass_matrix(arm, ws, qs, M);
   inverse_dynamics_derivatives(arm, ws, qs, qd, zero, dq, dqd);
   dqd -= arm.damping_matrix();  // gyroscopic terms only: no damping
-  const int first = joints == Joints::locked ? n : 0, size = N - first;
-  Eigen::LLT<Eigen::MatrixXd> llt(M.bottomRightCorner(size, size));
+  std::vector<int> kept;
+  if (joints == Joints::locked) {
+    kept = locked_free_coordinates(arm);
+  } else {
+    for (int k = 0; k < N; ++k) kept.push_back(k);
+  }
+  const int size = static_cast<int>(kept.size());
+  Eigen::LLT<Eigen::MatrixXd> llt(select(M, kept, kept));
   Eigen::MatrixXd A = Eigen::MatrixXd::Zero(2 * size, 2 * size);
   A.topRightCorner(size, size).setIdentity();
-  A.bottomLeftCorner(size, size) = -llt.solve(dq.bottomRightCorner(size, size));
-  A.bottomRightCorner(size, size) = -llt.solve(dqd.bottomRightCorner(size, size));
+  A.bottomLeftCorner(size, size) = -llt.solve(select(dq, kept, kept));
+  A.bottomRightCorner(size, size) = -llt.solve(select(dqd, kept, kept));
   // Roots come in pairs ±λ (gyroscopic, undamped): μ = −λ² = ω² is real for
   // each pair, positive for an oscillation and negative for a divergence.
   const Eigen::VectorXcd lambda = Eigen::EigenSolver<Eigen::MatrixXd>(A, false).eigenvalues();

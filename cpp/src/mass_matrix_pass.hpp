@@ -10,6 +10,7 @@
 #pragma once
 
 #include "exact_curvature.hpp"
+#include "joint_pass.hpp"
 #include "kinematics_pass.hpp"
 
 namespace flexarm::detail {
@@ -144,15 +145,16 @@ void mass_matrix_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>& r
 template <class S, class P, class Mat>
 void mass_matrix(const Arm& arm, const ArmParameters<P>& par, PassResult<S>& res, const S* q, Mat& M) {
   switch (uniform_mode_count(arm)) {
-    case 1: return mass_matrix_n<1>(arm, par, res, q, M);
-    case 2: return mass_matrix_n<2>(arm, par, res, q, M);
-    case 3: return mass_matrix_n<3>(arm, par, res, q, M);
-    case 4: return mass_matrix_n<4>(arm, par, res, q, M);
-    default: return mass_matrix_n<0>(arm, par, res, q, M);
+    case 1: mass_matrix_n<1>(arm, par, res, q, M); break;
+    case 2: mass_matrix_n<2>(arm, par, res, q, M); break;
+    case 3: mass_matrix_n<3>(arm, par, res, q, M); break;
+    case 4: mass_matrix_n<4>(arm, par, res, q, M); break;
+    default: mass_matrix_n<0>(arm, par, res, q, M); break;
   }
+  if (arm.n_elastic() > 0) joint_mass_matrix(arm, par, res, M);
 }
 
-// K q + D q̇ (docs/theory.md §4) into out: b_i θ̇_i on the joints,
+// K q + D q̇ (docs/theory.md §4, §21) into out: b_i θ̇_i on the joints,
 // s_EI,i ω_ij² δ_ij + c_ij δ̇_ij on the modes (K from the nominal ω² times the
 // rigidity scale: the basis is fixed). At the exact level the stiffness force
 // gains the exact-curvature force s_EI,i ∂U_c/∂δ (docs/theory.md §19).
@@ -169,6 +171,10 @@ void stiffness_damping_forces(const Arm& arm, const ArmParameters<P>& par, const
     if (arm.exact_geometry() && lm.count() > 0)
       add_curvature_force(arm.curvature(i), i, q + arm.mode_index(i), out + arm.mode_index(i), se);
   }
+  // Elastic joints (docs/theory.md §21): spring, damper and motor friction.
+  if (arm.n_elastic() == 0) return;
+  for (int k = arm.link_dof(); k < arm.dof(); ++k) out[k] = S(0.0);
+  add_joint_forces(arm, par, q, qd, out);
 }
 
 }  // namespace flexarm::detail

@@ -25,6 +25,7 @@
 #include "flexarm/parameters.hpp"
 #include "flexarm/recursive_state.hpp"
 #include "exact_curvature.hpp"
+#include "joint_pass.hpp"
 
 namespace flexarm::detail {
 
@@ -367,12 +368,17 @@ template <class S, class P>
 void recursive_pass(const Arm& arm, const ArmParameters<P>& par, PassResult<S>& res, const S* q, const S* qd,
                     const S* qdd, bool with_gravity, S* out, bool frames_ready = false) {
   switch (uniform_mode_count(arm)) {
-    case 1: return recursive_pass_n<1>(arm, par, res, q, qd, qdd, with_gravity, out, frames_ready);
-    case 2: return recursive_pass_n<2>(arm, par, res, q, qd, qdd, with_gravity, out, frames_ready);
-    case 3: return recursive_pass_n<3>(arm, par, res, q, qd, qdd, with_gravity, out, frames_ready);
-    case 4: return recursive_pass_n<4>(arm, par, res, q, qd, qdd, with_gravity, out, frames_ready);
-    default: return recursive_pass_n<0>(arm, par, res, q, qd, qdd, with_gravity, out, frames_ready);
+    case 1: recursive_pass_n<1>(arm, par, res, q, qd, qdd, with_gravity, out, frames_ready); break;
+    case 2: recursive_pass_n<2>(arm, par, res, q, qd, qdd, with_gravity, out, frames_ready); break;
+    case 3: recursive_pass_n<3>(arm, par, res, q, qd, qdd, with_gravity, out, frames_ready); break;
+    case 4: recursive_pass_n<4>(arm, par, res, q, qd, qdd, with_gravity, out, frames_ready); break;
+    default: recursive_pass_n<0>(arm, par, res, q, qd, qdd, with_gravity, out, frames_ready); break;
   }
+  // The rotors of elastic joints (docs/theory.md §21): no velocity-product or
+  // gravity terms, their inertia only.
+  if (arm.n_elastic() == 0) return;
+  for (int k = arm.link_dof(); k < arm.dof(); ++k) out[k] = S(0.0);
+  add_joint_inertial_forces(arm, par, res, qdd, out);
 }
 
 // The arm's own parameters.

@@ -2,7 +2,9 @@
 // templated passes evaluated with unit parameter vectors. Only the inertial
 // parameters (density scales, hub masses and inertias, payload) enter the
 // recursive pass and the mass matrix; the rigidity scales, modal damping
-// coefficients and joint frictions enter K q + D q̇ alone, whose columns are
+// coefficients, joint frictions and the elastic joints' springs, dampers and
+// motor frictions enter K q + D q̇ alone (the rotors' reflected inertias enter
+// M and the pass, docs/theory.md §21), whose columns are
 // the same unit-vector evaluation of stiffness_damping_forces.
 #include "flexarm/regressor.hpp"
 
@@ -26,6 +28,7 @@ std::vector<int> inertial_indices(const ArmParameters<double>& par, int n) {
   }
   k.push_back(par.payload_mass_index());
   k.push_back(par.payload_inertia_index());
+  for (int i : par.elastic_joints()) k.push_back(par.reflected_inertia_index(i));  // the rotors (§21)
   return k;
 }
 
@@ -35,6 +38,11 @@ std::vector<int> elastic_dissipative_indices(const ArmParameters<double>& par, i
     k.push_back(par.rigidity_scale_index(i));
     for (int j = 0; j < par.mode_count(i); ++j) k.push_back(par.modal_damping_index(i, j));
     k.push_back(par.hub_friction_index(i));
+  }
+  for (int i : par.elastic_joints()) {  // the joint springs, dampers and motor friction (§21)
+    k.push_back(par.joint_stiffness_index(i));
+    k.push_back(par.joint_damping_index(i));
+    k.push_back(par.motor_friction_index(i));
   }
   return k;
 }
@@ -127,6 +135,11 @@ void energy_regressor(const Arm& arm, Workspace& ws, const Eigen::Ref<const Eige
     potential[par.hub_mass_index(i)] = -g.dot(r);
   }
   potential[par.payload_mass_index()] = -g.dot(Eigen::Vector2d(ws.pass.tip.r.x, ws.pass.tip.r.y));
+  // Joint springs: ½ (q_m − θ)² per unit stiffness (docs/theory.md §21).
+  for (int i : par.elastic_joints()) {
+    const double t = q[arm.motor_index(i)] - q[i];
+    potential[par.joint_stiffness_index(i)] = 0.5 * t * t;
+  }
 }
 
 }  // namespace flexarm

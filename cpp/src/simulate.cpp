@@ -14,6 +14,7 @@
 #include "flexarm/stability_monitor.hpp"
 #include "flexarm/tolerance.hpp"
 #include "flexarm/validation.hpp"
+#include "joint_pass.hpp"
 
 namespace flexarm {
 
@@ -219,8 +220,16 @@ double ArmResidual::residual(double t, const VectorRef& q, const VectorRef& qd, 
     size = std::max(size, std::max(std::abs(kq), std::abs(dv)));
     r[i] = force_[i] + kq + dv;
   }
-  r.head(n) -= tau_;
-  return size;
+  if (arm_.n_elastic() == 0) {
+    r.head(n) -= tau_;
+    return size;
+  }
+  // Elastic joints (docs/theory.md §21): springs, dampers, the torque on q_m.
+  force_.setZero();
+  detail::add_joint_forces(arm_, arm_.parameters(), q.data(), qd.data(), force_.data());
+  r += force_;
+  for (int i = 0; i < n; ++i) r[arm_.input_index(i)] -= tau_[i];
+  return std::max(size, force_.lpNorm<Eigen::Infinity>());
 }
 
 void ArmResidual::mass_matrix(double /*t*/, const VectorRef& q, Eigen::Ref<Eigen::MatrixXd> M) {
@@ -232,11 +241,14 @@ void ArmResidual::iteration_matrix(double t, const VectorRef& q, const VectorRef
   const int n = arm_.n_links();
   unchecked::mass_matrix(arm_, ws_, q, S);
   S *= beta_p;
-  S.diagonal() += gamma_p * arm_.damping_diagonal();
+  if (arm_.n_elastic() == 0)
+    S.diagonal() += gamma_p * arm_.damping_diagonal();
+  else
+    S += gamma_p * arm_.damping_matrix();  // joint dampers couple q_m and θ
   unchecked::add_tangent_stiffness(arm_, q, S);  // K, or the exact-curvature tangent (docs/theory.md §19)
   // −B ∂τ/∂q and −B ∂τ/∂q̇ (a Python callable reports none: zero).
   torques_.gradient(t, q, qd, dtau_dq_, dtau_dqd_);
-  S.topRows(n) -= dtau_dq_ + gamma_p * dtau_dqd_;
+  for (int i = 0; i < n; ++i) S.row(arm_.input_index(i)) -= dtau_dq_.row(i) + gamma_p * dtau_dqd_.row(i);
   if (inertial_tangent) {
     tangent_q_.setZero();
     tangent_qd_.setZero();
@@ -297,6 +309,9 @@ void validate(const Arm& arm, const JointTorques& torques, const SimulationOptio
   if (o.q0.size() != 0) require_vector("q0", o.q0, arm.dof());
   if (o.qd0.size() != 0) require_vector("qd0", o.qd0, arm.dof());
   torques.validate(arm.n_links(), "torques", arm.dof());
+  if (!torques.bound_to(arm))
+    invalid("torques", "a JointPD on an elastic joint that still measures the link angle",
+            "torques.bind(arm) first: a joint PD of an elastic joint measures its motor angle (docs/theory.md §21)");
 
   const double step = std::min(o.dt, o.t_end);
   const bool explicit_fixed = o.method == Method::rk4 || o.method == Method::semi_implicit_euler;

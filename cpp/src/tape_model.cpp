@@ -141,7 +141,7 @@ Vec forward_dynamics(Pass& pass, const Vec& q, const Vec& qd, const Vec& tau) {
   const Vec kd = pass.stiffness_damping(q, qd);
   Vec rhs(N);
   for (int j = 0; j < N; ++j) rhs[j] = -bias[j] - kd[j];
-  for (int i = 0; i < n; ++i) rhs[i] += tau[i];
+  for (int i = 0; i < n; ++i) rhs[pass.arm.input_index(i)] += tau[i];
   cholesky_solve(M, rhs);
   return rhs;
 }
@@ -273,7 +273,7 @@ Tape record_model(const Arm& arm, const std::string& what, bool with_parameters,
   } else if (what == "implicit_dynamics") {
     const Vec acc(xdot.begin() + N, xdot.end());
     Vec f = pass.generalized_force(q, qd, acc);
-    for (int i = 0; i < n; ++i) f[i] -= tau[i];
+    for (int i = 0; i < n; ++i) f[arm.input_index(i)] -= tau[i];
     Vec r(2 * N);
     for (int j = 0; j < N; ++j) {
       r[j] = xdot[j] - qd[j];

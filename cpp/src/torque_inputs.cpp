@@ -1,5 +1,7 @@
 #include "flexarm/torque_inputs.hpp"
 
+#include "flexarm/arm.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -228,17 +230,17 @@ double profile_rate(const TorqueProfile& profile, double t) { return std::visit(
 
 double torque_value(const TorqueInput& input, double t, const VectorRef& q, const VectorRef& qd) {
   return std::visit(overloaded{[&](const JointPD& pd) {
-                                 const int j = pd.joint;
+                                 const int j = pd.joint, c = pd.measured();
                                  double tau;
                                  if (pd.trajectory) {
                                    double th, thd, thdd;
                                    pd.trajectory->evaluate_joint(t, j, th, thd, thdd);
-                                   tau = pd.kp * (th - q[j]) + pd.kd * (thd - qd[j]);
+                                   tau = pd.kp * (th - q[c]) + pd.kd * (thd - qd[c]);
                                  } else if (pd.reference) {
-                                   tau = pd.kp * (profile_value(*pd.reference, t) - q[j]) +
-                                         pd.kd * (profile_rate(*pd.reference, t) - qd[j]);
+                                   tau = pd.kp * (profile_value(*pd.reference, t) - q[c]) +
+                                         pd.kd * (profile_rate(*pd.reference, t) - qd[c]);
                                  } else {
-                                   tau = pd.kp * (pd.target - q[j]) - pd.kd * qd[j];
+                                   tau = pd.kp * (pd.target - q[c]) - pd.kd * qd[c];
                                  }
                                  if (pd.feedforward) tau += profile_value(*pd.feedforward, t);
                                  return tau;
@@ -255,8 +257,8 @@ void torque_gradient(const TorqueInput& input, int row, double /*t*/, const Vect
   // One case per kind of source, no generic fallback: a new kind of source
   // does not compile until it states its derivatives.
   std::visit(overloaded{[&](const JointPD& pd) {
-                          dtau_dq(row, pd.joint) = -pd.kp;
-                          dtau_dqd(row, pd.joint) = -pd.kd;
+                          dtau_dq(row, pd.measured()) = -pd.kp;
+                          dtau_dqd(row, pd.measured()) = -pd.kd;
                         },
                         [](const Constant&) {}, [](const Step&) {}, [](const BangBang&) {}, [](const Sine&) {},
                         [](const Table&) {}, [](const Shaped&) {}},
@@ -326,6 +328,22 @@ JointTorques::JointTorques(std::vector<TorqueInput> inputs)
     : n_joints_(static_cast<int>(inputs.size())), inputs_(std::move(inputs)) {
   for (std::size_t i = 0; i < inputs_.size(); ++i)
     if (auto* pd = std::get_if<JointPD>(&inputs_[i]); pd && pd->joint == -1) pd->joint = static_cast<int>(i);
+}
+
+JointTorques& JointTorques::bind(const Arm& arm) {
+  for (auto& in : inputs_)
+    if (auto* pd = std::get_if<JointPD>(&in); pd && pd->joint >= 0 && pd->joint < arm.n_links())
+      pd->coordinate = arm.is_elastic(pd->joint) ? arm.motor_index(pd->joint) : -1;
+  return *this;
+}
+
+bool JointTorques::bound_to(const Arm& arm) const {
+  for (const auto& in : inputs_)
+    if (const auto* pd = std::get_if<JointPD>(&in); pd && pd->joint >= 0 && pd->joint < arm.n_links() &&
+                                                    arm.is_elastic(pd->joint) &&
+                                                    pd->coordinate != arm.motor_index(pd->joint))
+      return false;
+  return true;
 }
 
 JointTorques::JointTorques(int n_joints, Function function)

@@ -425,6 +425,8 @@ class ModalIntegrator {
 
 TrackingResult track(const Arm& arm, Workspace& ws, const JointTrajectory& trajectory,
                      const TrackingOptions& options) {
+  if (arm.n_elastic() > 0)
+    invalid("arm", "an arm with elastic joints", "an arm with rigid joints (tracking through elastic joints is not built yet)");
   const double t0 = trajectory.start_time();
   const double t_end = checked_end_time(arm, ws, trajectory, options);
   TrackingResult res;

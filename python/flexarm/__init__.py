@@ -7,7 +7,7 @@ plots, model files and the command line. SI units throughout.
 
 from __future__ import annotations
 
-from ._core import Hub, Link, LinkModes, Payload, count_roots_below, frequency_equation, frequency_roots
+from ._core import ElasticJoint, Hub, Link, LinkModes, Payload, count_roots_below, frequency_equation, frequency_roots
 from .arm import Arm
 from .model_file import ModelFile, ModelFileError, load_model
 from .presets import list_presets, preset_path
@@ -47,6 +47,7 @@ __all__ = [
     "method_names",
     "Arm",
     "Hub",
+    "ElasticJoint",
     "Payload",
     "Link",
     "LinkModes",

@@ -70,7 +70,7 @@ class Arm(_core.Arm):
             values = [float(limits)] * self.n_links  # one number for every joint
         if len(values) != self.n_links:
             raise ValueError(f"limits has {len(values)} entries, expected one per joint ({self.n_links})")
-        hubs = [_core.Hub(h.mass, h.inertia, h.friction, v) for h, v in zip(self.hubs, values)]
+        hubs = [_core.Hub(h.mass, h.inertia, h.friction, v, h.joint) for h, v in zip(self.hubs, values)]
         return Arm(self.links, hubs, self.payload, tuple(self.gravity), geometry=self.geometry)
 
     def __reduce__(self):
@@ -78,7 +78,8 @@ class Arm(_core.Arm):
 
     def __repr__(self) -> str:
         modes = ", ".join(str(self.mode_count(i)) for i in range(self.n_links))
+        elastic = f", elastic_joints={tuple(self.elastic_joints)}" if self.n_elastic else ""
         return (
-            f"Arm(n_links={self.n_links}, modes=({modes}), dof={self.dof}, "
+            f"Arm(n_links={self.n_links}, modes=({modes}){elastic}, dof={self.dof}, "
             f"gravity=({self.gravity[0]:g}, {self.gravity[1]:g}), geometry={self.geometry!r})"
         )

@@ -5,9 +5,11 @@
 
 #include <Eigen/Core>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "flexarm/elastic_joint.hpp"
 #include "flexarm/exact_curvature.hpp"
 #include "flexarm/link.hpp"
 #include "flexarm/modes.hpp"
@@ -20,12 +22,17 @@ namespace flexarm {
 // friction b, and the largest torque its motor gives, |τ| <= torque_limit
 // (+inf: no limit). The limit is data for planners, controllers and the
 // learning environments (which clip their actions to it): simulate() never
-// clips a torque by itself.
+// clips a torque by itself. With `joint` set, the motor drives the link
+// through an elastic joint (elastic_joint.hpp, docs/theory.md §21): the torque
+// and its limit are then the motor's (after the gear), and `friction` still
+// acts on the link's joint rate θ̇_i; without it the joint is rigid, with
+// exactly the equations of a rigid joint.
 struct Hub {
   double mass = 0.0;      // [kg]
   double inertia = 0.0;   // [kg m^2]
   double friction = 0.0;  // [N m s/rad]
   double torque_limit = std::numeric_limits<double>::infinity();  // [N m], > 0
+  std::optional<ElasticJoint> joint;
   void validate(const std::string& name = "hub") const;
 };
 
@@ -61,8 +68,23 @@ class Arm {
       bool geometric_stiffening);
 
   int n_links() const { return static_cast<int>(links_.size()); }
-  // N = n + Σ m_i: q = (θ_0..θ_{n−1}, δ_0*, …, δ_{n−1}*) (docs/theory.md §2, 0-based).
+  // N = n + Σ m_i + n_e: q = (θ_0..θ_{n−1}, δ_0*, …, δ_{n−1}*, q_m of every
+  // elastic joint in joint order) (docs/theory.md §2, §21, 0-based).
   int dof() const { return dof_; }
+  // n + Σ m_i: the joint angles and modal coordinates (the links' own).
+  int link_dof() const { return link_dof_; }
+  // Elastic joints (docs/theory.md §21): their count, their joint indices in
+  // order, whether joint i is one, the index in q of its motor coordinate (−1
+  // for a rigid joint), and the row of q where τ_i acts (motor_index(i) for an
+  // elastic joint, i for a rigid one: B = the columns e_{input_index(i)}).
+  int n_elastic() const { return static_cast<int>(elastic_.size()); }
+  const std::vector<int>& elastic_joints() const { return elastic_; }
+  bool is_elastic(int joint) const { return motor_index_[joint] >= 0; }
+  int motor_index(int joint) const { return motor_index_[joint]; }
+  int input_index(int joint) const { return motor_index_[joint] >= 0 ? motor_index_[joint] : joint; }
+  const ElasticJoint& elastic_joint(int joint) const { return *hubs_.at(joint).joint; }
+  // Whether any elastic joint uses the complete rotor model.
+  bool complete_rotors() const { return complete_rotors_; }
   int mode_count(int link) const { return links_[link].modes; }
   // Index in q of the first modal coordinate of `link`.
   int mode_index(int link) const { return mode_index_[link]; }
@@ -101,11 +123,15 @@ class Arm {
   std::vector<std::string> parameter_names() const { return parameters_.names(); }
 
   // Diagonals of K and D (docs/theory.md §4) from π: K = diag(0_n, s_EI,i ω_ij²),
-  // D = diag(b_i, c_ij).
+  // D = diag(b_i, c_ij) (zero on the motor coordinates: the joint springs and
+  // dampers couple q_m with θ, and stiffness_matrix(), damping_matrix() hold
+  // them, docs/theory.md §21).
   const Eigen::VectorXd& stiffness_diagonal() const { return stiffness_; }
   const Eigen::VectorXd& damping_diagonal() const { return damping_; }
-  Eigen::MatrixXd stiffness_matrix() const { return stiffness_.asDiagonal(); }
-  Eigen::MatrixXd damping_matrix() const { return damping_.asDiagonal(); }
+  // K and D, N × N, joint springs and dampers included (constant matrices:
+  // at the exact level the bending stiffness is tangent_stiffness(q)).
+  Eigen::MatrixXd stiffness_matrix() const;
+  Eigen::MatrixXd damping_matrix() const;
 
   // Highest natural frequency [rad/s] of the assembled arm in the straight
   // configuration with the joints free (sets the RK4 stability limit).
@@ -127,8 +153,9 @@ class Arm {
   std::vector<LinkModes> modes_;
   std::vector<CurvatureQuadrature> curvature_;
   ArmParameters<double> parameters_;
-  std::vector<int> mode_index_;
-  int dof_ = 0;
+  std::vector<int> mode_index_, motor_index_, elastic_;
+  int dof_ = 0, link_dof_ = 0;
+  bool complete_rotors_ = false;
   Eigen::VectorXd stiffness_, damping_;
   double max_omega_ = 0.0;
 };

@@ -1,5 +1,8 @@
 // Equations of motion of docs/theory.md §4:
-//   M(q) q̈ + h(q, q̇) + K q + D q̇ + G(q) = B τ,  B = [I_n; 0].
+//   M(q) q̈ + h(q, q̇) + K q + D q̇ + G(q) = B τ,  B = [I_n; 0]
+// (with elastic joints, docs/theory.md §21: τ_i acts on the motor coordinate
+// of joint i, B's column i is e_{arm.input_index(i)}, and K, D hold the joint
+// springs and dampers).
 // M comes from composite inertias of the chain beyond each coordinate
 // (O(N²)); h, G and the inverse dynamics from a recursive Newton–Euler pass
 // over the links with the modal integrals (O(N + Σ m_i²)). Nothing is
@@ -28,7 +31,7 @@ void coriolis_centrifugal(const Arm& arm, Workspace& ws, const VectorRef& q, con
                           Eigen::Ref<Eigen::VectorXd> h);
 // G(q) = ∂U_gravity/∂q.
 void gravity_forces(const Arm& arm, Workspace& ws, const VectorRef& q, Eigen::Ref<Eigen::VectorXd> G);
-// M q̈ + h + K q + D q̇ + G: the generalised force (B τ in the joint rows) needed for q̈.
+// M q̈ + h + K q + D q̇ + G: the generalised force (B τ in the input rows) needed for q̈.
 void inverse_dynamics(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd,
                       const VectorRef& qdd, Eigen::Ref<Eigen::VectorXd> force);
 // q̈ for joint torques τ (n entries).

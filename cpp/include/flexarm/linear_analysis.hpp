@@ -13,6 +13,10 @@ enum class Joints { locked, free };
 // Natural frequencies [Hz] at configuration q from M(q) and K, without damping
 // or gravity stiffness. locked: M_δδ, K_δδ (Σ m_i values); free: full M and K
 // with the n zero roots of the joints dropped (Σ m_i values). Ascending.
+// With elastic joints (docs/theory.md §21) both give Σ m_i + n_e values:
+// locked holds each elastic joint's motor (its link angle stays free against
+// the joint spring) and each rigid joint's angle; free releases every
+// coordinate.
 Eigen::VectorXd natural_frequencies(const Arm& arm, const Eigen::Ref<const Eigen::VectorXd>& q,
                                     Joints joints);
 

@@ -8,7 +8,10 @@
 // ρ-weighted modal integral and K are the nominal ones times the scale, the
 // mode shapes stay fixed), then its modal damping coefficients c_ij = 2 ζ_ij ω_ij
 // [1/s]; then per hub i its mass, rotary inertia and viscous friction; then the
-// payload's mass and rotary inertia. Gravity is not part of π.
+// payload's mass and rotary inertia; then per elastic joint (docs/theory.md §21),
+// in joint order, its stiffness k, damping d, reflected rotor inertia J_m r² and
+// motor friction b_m (the gear ratio r is known: it is not part of π). Gravity
+// is not part of π.
 //
 // ArmParameters<S> is π stored as the scalar type S (double for the arm as
 // built; a dual number or a symbolic type to differentiate with respect to π or
@@ -28,7 +31,8 @@ class ArmParameters {
  public:
   ArmParameters() = default;
   // Layout from the mode count of every link; all values zero.
-  explicit ArmParameters(const std::vector<int>& mode_counts) {
+  explicit ArmParameters(const std::vector<int>& mode_counts, const std::vector<int>& elastic_joints = {})
+      : elastic_(elastic_joints) {
     int k = 0;
     for (int m : mode_counts) {
       link_start_.push_back(k);
@@ -38,12 +42,17 @@ class ArmParameters {
     hub_start_ = k;
     k += 3 * static_cast<int>(mode_counts.size());
     payload_start_ = k;
-    values_.assign(static_cast<std::size_t>(k + 2), S(0.0));
+    joint_start_ = k + 2;
+    joint_slot_.assign(mode_counts.size(), -1);
+    for (std::size_t e = 0; e < elastic_.size(); ++e) joint_slot_.at(elastic_[e]) = static_cast<int>(e);
+    values_.assign(static_cast<std::size_t>(joint_start_ + 4 * static_cast<int>(elastic_.size())), S(0.0));
   }
 
   int size() const { return static_cast<int>(values_.size()); }
   int n_links() const { return static_cast<int>(modes_.size()); }
   int mode_count(int link) const { return modes_[link]; }
+  // The elastic joints' indices, in order.
+  const std::vector<int>& elastic_joints() const { return elastic_; }
 
   // π as one vector, in the order described above (and of parameter_names()).
   const std::vector<S>& values() const { return values_; }
@@ -60,6 +69,11 @@ class ArmParameters {
   int hub_friction_index(int hub) const { return hub_start_ + 3 * hub + 2; }
   int payload_mass_index() const { return payload_start_; }
   int payload_inertia_index() const { return payload_start_ + 1; }
+  // Of an elastic joint (joint index, not its rank among the elastic joints).
+  int joint_stiffness_index(int joint) const { return joint_start_ + 4 * joint_slot_[joint]; }
+  int joint_damping_index(int joint) const { return joint_start_ + 4 * joint_slot_[joint] + 1; }
+  int reflected_inertia_index(int joint) const { return joint_start_ + 4 * joint_slot_[joint] + 2; }
+  int motor_friction_index(int joint) const { return joint_start_ + 4 * joint_slot_[joint] + 3; }
 
   const S& density_scale(int link) const { return values_[density_scale_index(link)]; }
   const S& rigidity_scale(int link) const { return values_[rigidity_scale_index(link)]; }
@@ -69,9 +83,13 @@ class ArmParameters {
   const S& hub_friction(int hub) const { return values_[hub_friction_index(hub)]; }
   const S& payload_mass() const { return values_[payload_mass_index()]; }
   const S& payload_inertia() const { return values_[payload_inertia_index()]; }
+  const S& joint_stiffness(int joint) const { return values_[joint_stiffness_index(joint)]; }
+  const S& joint_damping(int joint) const { return values_[joint_damping_index(joint)]; }
+  const S& reflected_inertia(int joint) const { return values_[reflected_inertia_index(joint)]; }
+  const S& motor_friction(int joint) const { return values_[motor_friction_index(joint)]; }
 
   // Names of the entries of π, e.g. "links[0].density_scale", "links[1].modal_damping[0]",
-  // "hubs[1].mass", "payload.inertia".
+  // "hubs[1].mass", "payload.inertia", "joints[0].stiffness".
   std::vector<std::string> names() const {
     std::vector<std::string> out(values_.size());
     for (int i = 0; i < n_links(); ++i) {
@@ -87,6 +105,13 @@ class ArmParameters {
     }
     out[payload_mass_index()] = "payload.mass";
     out[payload_inertia_index()] = "payload.inertia";
+    for (int i : elastic_) {
+      const std::string joint = "joints[" + std::to_string(i) + "].";
+      out[joint_stiffness_index(i)] = joint + "stiffness";
+      out[joint_damping_index(i)] = joint + "damping";
+      out[reflected_inertia_index(i)] = joint + "reflected_inertia";
+      out[motor_friction_index(i)] = joint + "motor_friction";
+    }
     return out;
   }
 
@@ -94,15 +119,15 @@ class ArmParameters {
   // e.g. the nominal π as dual numbers before seeding directions.
   template <class T>
   ArmParameters<T> cast() const {
-    ArmParameters<T> out(modes_);
+    ArmParameters<T> out(modes_, elastic_);
     for (int k = 0; k < size(); ++k) out[k] = T(values_[k]);
     return out;
   }
 
  private:
   std::vector<S> values_;
-  std::vector<int> link_start_, modes_;
-  int hub_start_ = 0, payload_start_ = 0;
+  std::vector<int> link_start_, modes_, elastic_, joint_slot_;
+  int hub_start_ = 0, payload_start_ = 0, joint_start_ = 0;
 };
 
 }  // namespace flexarm

@@ -21,6 +21,8 @@
 
 namespace flexarm {
 
+class Arm;
+
 using VectorRef = Eigen::Ref<const Eigen::VectorXd>;
 
 // τ = value for all t.
@@ -99,6 +101,10 @@ struct JointPD {
   int joint = -1;
   std::optional<TorqueProfile> reference;             // θ_ref(t) [rad]
   std::shared_ptr<const JointTrajectory> trajectory;  // θ_ref(t), θ̇_ref(t) of all joints
+  // Index in q of the angle it measures: −1 reads θ_joint; JointTorques::bind
+  // sets the motor coordinate of an elastic joint (docs/theory.md §21).
+  int coordinate = -1;
+  int measured() const { return coordinate >= 0 ? coordinate : joint; }
 };
 
 using TorqueInput = std::variant<Constant, Step, BangBang, Sine, Table, Shaped, JointPD>;
@@ -161,6 +167,13 @@ class JointTorques {
   const std::vector<TorqueInput>& inputs() const { return inputs_; }
   const StateFeedback* state_feedback() const { return feedback_.get(); }
 
+  // Points every JointPD at the angle it measures on `arm`: the motor angle
+  // q_m of an elastic joint, the joint angle of a rigid one (docs/theory.md
+  // §21). Needed before a JointPD runs on an arm with elastic joints
+  // (validate(arm, ...) of simulate.hpp refuses an unbound one); returns *this.
+  JointTorques& bind(const Arm& arm);
+  // Whether every JointPD on an elastic joint of `arm` measures its motor.
+  bool bound_to(const Arm& arm) const;
   // Checks the parameters of every source for an arm with n_joints joints
   // and dof coordinates (-1: not checked; a StateFeedback needs it);
   // `name` prefixes messages ("torques" gives "torques[1].switch_time ...").

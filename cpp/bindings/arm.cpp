@@ -66,6 +66,13 @@ Hub hub_from_state(const py::tuple& t) {
   return h;
 }
 
+int checked_joint(const BoundArm& a, int joint) {
+  if (joint < 0 || joint >= a.model.n_links())
+    throw py::index_error("joint = " + std::to_string(joint) + " is invalid: expected 0 to " +
+                          std::to_string(a.model.n_links() - 1));
+  return joint;
+}
+
 std::string joint_repr(const ElasticJoint& j) {
   std::string s = "ElasticJoint(stiffness=" + detail::format_value(j.stiffness) +
                   ", rotor_inertia=" + detail::format_value(j.rotor_inertia) +
@@ -202,18 +209,10 @@ spelling of 'stiffened'/'linear'. Immutable after construction.)")
                              "number of elastic joints (docs/theory.md §21)")
       .def_property_readonly("elastic_joints", [](const BoundArm& a) { return a.model.elastic_joints(); },
                              "indices of the elastic joints, in order (their motor coordinates follow in q)")
-      .def("motor_index", [](const BoundArm& a, int joint) {
-             if (joint < 0 || joint >= a.model.n_links())
-               throw py::index_error("joint = " + std::to_string(joint) + " is invalid: expected 0 to " +
-                                     std::to_string(a.model.n_links() - 1));
-             return a.model.motor_index(joint);
-           }, py::arg("joint"), "index in q of the motor coordinate of `joint` (-1 for a rigid joint)")
-      .def("input_index", [](const BoundArm& a, int joint) {
-             if (joint < 0 || joint >= a.model.n_links())
-               throw py::index_error("joint = " + std::to_string(joint) + " is invalid: expected 0 to " +
-                                     std::to_string(a.model.n_links() - 1));
-             return a.model.input_index(joint);
-           }, py::arg("joint"), "row of q where τ_joint acts: its motor coordinate if elastic, else the joint angle")
+      .def("motor_index", [](const BoundArm& a, int joint) { return a.model.motor_index(checked_joint(a, joint)); },
+           py::arg("joint"), "index in q of the motor coordinate of `joint` (-1 for a rigid joint)")
+      .def("input_index", [](const BoundArm& a, int joint) { return a.model.input_index(checked_joint(a, joint)); },
+           py::arg("joint"), "row of q where τ_joint acts: its motor coordinate if elastic, else the joint angle")
       .def_property_readonly("geometry", [](const BoundArm& a) { return std::string(geometry_name(a.model.geometry())); },
                              "the geometric level: 'linear', 'stiffened' or 'exact' (docs/theory.md §3, §8, §19)")
       .def_property_readonly("curvature_points", [](const BoundArm& a) {

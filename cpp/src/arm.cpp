@@ -6,6 +6,7 @@
 #include "flexarm/dynamics.hpp"
 #include "flexarm/validation.hpp"
 #include "flexarm/workspace.hpp"
+#include "joint_pass.hpp"
 
 namespace flexarm {
 
@@ -170,26 +171,15 @@ Arm::Arm(std::vector<Link> links, std::vector<Hub> hubs, Payload payload, Eigen:
 
 Eigen::MatrixXd Arm::stiffness_matrix() const {
   Eigen::MatrixXd K = stiffness_.asDiagonal();
-  for (int i : elastic_) {
-    const double k = parameters_.joint_stiffness(i);
-    const int m = motor_index_[i];
-    K(i, i) += k;
-    K(m, m) += k;
-    K(i, m) -= k;
-    K(m, i) -= k;
-  }
+  for (int i : elastic_) detail::add_joint_coupling(K, i, motor_index_[i], parameters_.joint_stiffness(i));
   return K;
 }
 
 Eigen::MatrixXd Arm::damping_matrix() const {
   Eigen::MatrixXd D = damping_.asDiagonal();
   for (int i : elastic_) {
-    const double d = parameters_.joint_damping(i);
-    const int m = motor_index_[i];
-    D(i, i) += d;
-    D(m, m) += d + parameters_.motor_friction(i);
-    D(i, m) -= d;
-    D(m, i) -= d;
+    detail::add_joint_coupling(D, i, motor_index_[i], parameters_.joint_damping(i));
+    D(motor_index_[i], motor_index_[i]) += parameters_.motor_friction(i);
   }
   return D;
 }

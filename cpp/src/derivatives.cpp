@@ -12,6 +12,7 @@
 #include <string>
 
 #include "cholesky.hpp"
+#include "joint_pass.hpp"
 #include "dual.hpp"
 #include "exact_curvature.hpp"
 #include "flexarm/dynamics.hpp"
@@ -141,15 +142,9 @@ void idd_unchecked(const Arm& arm, Impl& im, const VectorRef& q, const VectorRef
   const ArmParameters<double>& par = arm.parameters();
   for (int i : arm.elastic_joints()) {
     const int m = arm.motor_index(i);
-    const double k = par.joint_stiffness(i), d = par.joint_damping(i);
-    im.Jq(i, i) += k;
-    im.Jq(m, m) += k;
-    im.Jq(i, m) -= k;
-    im.Jq(m, i) -= k;
-    im.Jqd(i, i) += d;
-    im.Jqd(m, m) += d + par.motor_friction(i);
-    im.Jqd(i, m) -= d;
-    im.Jqd(m, i) -= d;
+    detail::add_joint_coupling(im.Jq, i, m, par.joint_stiffness(i));
+    detail::add_joint_coupling(im.Jqd, i, m, par.joint_damping(i));
+    im.Jqd(m, m) += par.motor_friction(i);
   }
 }
 

@@ -52,14 +52,8 @@ void add_joint_spring_force(const Arm& arm, const VectorRef& q, Eigen::Ref<Eigen
   }
 }
 void add_joint_spring_stiffness(const Arm& arm, Eigen::Ref<Eigen::MatrixXd> S) {
-  for (int i : arm.elastic_joints()) {
-    const int m = arm.motor_index(i);
-    const double k = arm.parameters().joint_stiffness(i);
-    S(i, i) += k;
-    S(m, m) += k;
-    S(i, m) -= k;
-    S(m, i) -= k;
-  }
+  for (int i : arm.elastic_joints())
+    detail::add_joint_coupling(S, i, arm.motor_index(i), arm.parameters().joint_stiffness(i));
 }
 }  // namespace
 

@@ -19,6 +19,16 @@
 
 namespace flexarm::detail {
 
+// A += value (e_θ − e_m)(e_θ − e_m)ᵀ: a spring or damper of `value` between
+// joint angle θ = q[joint] and motor coordinate q[motor].
+template <class Mat>
+void add_joint_coupling(Mat& A, int joint, int motor, double value) {
+  A(joint, joint) += value;
+  A(motor, motor) += value;
+  A(joint, motor) -= value;
+  A(motor, joint) -= value;
+}
+
 // Calls f(c) for every coordinate that turns joint i's carrier (link i−1's tip
 // frame): θ_0..θ_{i−1} and the modes of links 0..i−1.
 template <class F>

@@ -58,7 +58,7 @@ void add_tangent_stiffness(const Arm& arm, const VectorRef& q, Eigen::Ref<Eigen:
 }
 
 void mass_matrix(const Arm& arm, Workspace& ws, const VectorRef& q, Eigen::Ref<Eigen::MatrixXd> M) {
-  detail::mass_matrix(arm, arm.parameters(), ws.pass, q.data(), M);
+  detail::mass_matrix(arm, arm.parameters(), ws.pass(), q.data(), M);
 }
 
 void inertial_forces(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd,
@@ -66,7 +66,7 @@ void inertial_forces(const Arm& arm, Workspace& ws, const VectorRef& q, const Ve
   // VectorRef has unit inner stride, so the inputs are contiguous. The output
   // goes through ws.pass_out, since callers may pass workspace vectors as
   // inputs and outputs of one call.
-  detail::recursive_pass(arm, arm.parameters(), ws.pass, q.data(), qd.data(), qdd.data(), with_gravity,
+  detail::recursive_pass(arm, arm.parameters(), ws.pass(), q.data(), qd.data(), qdd.data(), with_gravity,
                          ws.pass_out.data());
   out = ws.pass_out;
 }
@@ -75,10 +75,10 @@ void forward_dynamics(const Arm& arm, Workspace& ws, const VectorRef& q, const V
                       const VectorRef& tau, Eigen::Ref<Eigen::VectorXd> qdd) {
   const int n = arm.n_links();
   const ArmParameters<double>& par = arm.parameters();
-  detail::mass_matrix(arm, par, ws.pass, q.data(), ws.mass);
+  detail::mass_matrix(arm, par, ws.pass(), q.data(), ws.mass);
   ws.tmp.setZero();
   // The frames of the mass matrix at this q: no trigonometry again.
-  detail::recursive_pass(arm, par, ws.pass, q.data(), qd.data(), ws.tmp.data(), true, ws.bias.data(), true);
+  detail::recursive_pass(arm, par, ws.pass(), q.data(), qd.data(), ws.tmp.data(), true, ws.bias.data(), true);
   detail::stiffness_damping_forces(arm, par, q.data(), qd.data(), ws.rhs.data());
   ws.rhs = -ws.bias - ws.rhs;
   ws.rhs.head(n) += tau;
@@ -95,11 +95,11 @@ Energy energy(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef
   double elastic = 0.5 * q.dot(arm.stiffness_diagonal().cwiseProduct(q));
   if (arm.exact_geometry()) elastic += curvature_energy(arm, q);
   // Gravity: U_g = −gᵀ(Σ ∫ρ p + Σ_{i≥1} m_h r_i + m_p p_n(l_n)); frames from mass_matrix's pass.
-  const auto& tip = ws.pass.tip.r;
+  const auto& tip = ws.pass().tip.r;
   Eigen::Vector2d first = par.payload_mass() * Eigen::Vector2d(tip.x, tip.y);
   for (int i = 0; i < arm.n_links(); ++i) {
     const LinkModes& lm = arm.modes(i);
-    const auto& st = ws.pass.links[i];
+    const auto& st = ws.pass().links[i];
     const double mass = par.density_scale(i) * (lm.mass_per_length() * lm.length());
     const double S1 = par.density_scale(i) * (0.5 * lm.mass_per_length() * lm.length() * lm.length());
     const Eigen::Vector2d r(st.r.x, st.r.y);
@@ -187,7 +187,7 @@ void joint_reaction_forces(const Arm& arm, Workspace& ws, const VectorRef& q, co
   require_vector("qd", qd, arm.dof());
   require_vector("qdd", qdd, arm.dof());
   unchecked::inertial_forces(arm, ws, q, qd, qdd, true, ws.rhs);
-  for (int i = 0; i < arm.n_links(); ++i) forces.col(i) = Eigen::Vector2d(ws.pass.links[i].force.x, ws.pass.links[i].force.y);
+  for (int i = 0; i < arm.n_links(); ++i) forces.col(i) = Eigen::Vector2d(ws.pass().links[i].force.x, ws.pass().links[i].force.y);
 }
 
 Eigen::MatrixXd mass_matrix(const Arm& arm, const VectorRef& q) {

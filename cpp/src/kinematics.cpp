@@ -8,7 +8,7 @@
 namespace flexarm {
 
 void unchecked::position_kinematics(const Arm& arm, Workspace& ws, const VectorRef& q) {
-  detail::position_kinematics(arm, arm.parameters(), ws.pass, q.data());
+  detail::position_kinematics(arm, arm.parameters(), ws.pass(), q.data());
 }
 
 namespace {
@@ -52,15 +52,15 @@ Workspace positions(const Arm& arm, const VectorRef& q) {
 Eigen::VectorXd link_angles(const Arm& arm, const VectorRef& q) {
   Workspace ws = positions(arm, q);
   Eigen::VectorXd a(arm.n_links());
-  for (int i = 0; i < arm.n_links(); ++i) a[i] = ws.pass.links[i].alpha;
+  for (int i = 0; i < arm.n_links(); ++i) a[i] = ws.pass().links[i].alpha;
   return a;
 }
 
 Eigen::Matrix2Xd joint_positions(const Arm& arm, const VectorRef& q) {
   Workspace ws = positions(arm, q);
   Eigen::Matrix2Xd p(2, arm.n_links() + 1);
-  for (int i = 0; i < arm.n_links(); ++i) p.col(i) = vec(ws.pass.links[i].r);
-  p.col(arm.n_links()) = vec(ws.pass.tip.r);
+  for (int i = 0; i < arm.n_links(); ++i) p.col(i) = vec(ws.pass().links[i].r);
+  p.col(arm.n_links()) = vec(ws.pass().tip.r);
   return p;
 }
 
@@ -70,8 +70,8 @@ Eigen::Matrix2Xd point_positions(const Arm& arm, const VectorRef& q, int link, c
   Workspace ws = positions(arm, q);
   const LinkModes& lm = arm.modes(link);
   const auto delta = q.segment(arm.mode_index(link), lm.count());
-  const Eigen::Vector2d r = vec(ws.pass.links[link].r);
-  const Eigen::Matrix2d R = rotation(ws.pass.links[link]);
+  const Eigen::Vector2d r = vec(ws.pass().links[link].r);
+  const Eigen::Matrix2d R = rotation(ws.pass().links[link]);
   Eigen::Matrix2Xd p(2, x.size());
   Eigen::VectorXd phi(lm.count());
   for (Eigen::Index k = 0; k < x.size(); ++k) {
@@ -81,7 +81,7 @@ Eigen::Matrix2Xd point_positions(const Arm& arm, const VectorRef& q, int link, c
   return p;
 }
 
-Eigen::Vector2d end_effector(const Arm& arm, const VectorRef& q) { return vec(positions(arm, q).pass.tip.r); }
+Eigen::Vector2d end_effector(const Arm& arm, const VectorRef& q) { return vec(positions(arm, q).pass().tip.r); }
 
 double tip_deflection(const Arm& arm, const VectorRef& q, int link) {
   check_link(arm, link);
@@ -95,13 +95,13 @@ Eigen::Matrix2Xd point_jacobian(const Arm& arm, const VectorRef& q, int link, do
   check_x(arm, link, x);
   Workspace ws = positions(arm, q);
   const LinkModes& lm = arm.modes(link);
-  const Eigen::Matrix2d R = rotation(ws.pass.links[link]);
+  const Eigen::Matrix2d R = rotation(ws.pass().links[link]);
   Eigen::VectorXd phi(lm.count());
   lm.shapes_at(x, 0, phi);
   const auto delta = q.segment(arm.mode_index(link), lm.count());
-  const Eigen::Vector2d p = vec(ws.pass.links[link].r) + R * Eigen::Vector2d(axial(arm, link, delta, x), phi.dot(delta));
+  const Eigen::Vector2d p = vec(ws.pass().links[link].r) + R * Eigen::Vector2d(axial(arm, link, delta, x), phi.dot(delta));
   auto twist = [&](int a) -> Eigen::Vector2d {
-    return vec(ws.pass.translation[a]) + ws.pass.omega[a] * perp(p - vec(ws.pass.center[a]));
+    return vec(ws.pass().translation[a]) + ws.pass().omega[a] * perp(p - vec(ws.pass().center[a]));
   };
   Eigen::Matrix2Xd J = Eigen::Matrix2Xd::Zero(2, arm.dof());
   // Every coordinate before link `link`'s own modes moves p rigidly.
@@ -168,14 +168,14 @@ PointMotion point_motion(const Arm& arm, const VectorRef& q, const VectorRef& qd
     ud.x() = -g.dot(dd);
     udd.x() = -(dd.dot(H * dd) + g.dot(ddd));
   }
-  return motion_in_frame(ws.pass.links[link], u, ud, udd);
+  return motion_in_frame(ws.pass().links[link], u, ud, udd);
 }
 
 PointMotion link_center_of_mass_motion(const Arm& arm, const VectorRef& q, const VectorRef& qd,
                                        const VectorRef& qdd, int link) {
   Workspace ws = motion_state(arm, q, qd, qdd, link);
   const LinkModes& lm = arm.modes(link);
-  const auto& st = ws.pass.links[link];
+  const auto& st = ws.pass().links[link];
   // Centre of mass [l/2 − ∫ρs/m, cᵀδ/m] of the deformed link in its frame
   // (∫ρs and its rates are zero in the linear model).
   const double mass = arm.parameters().density_scale(link) * (lm.mass_per_length() * lm.length());

@@ -7,7 +7,7 @@
 
 #include "flexarm/arm.hpp"
 #include "flexarm/parameters.hpp"
-#include "flexarm/recursive_state.hpp"
+#include "recursive_state.hpp"
 #include "recursive_pass.hpp"
 
 namespace flexarm::detail {

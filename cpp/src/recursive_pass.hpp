@@ -23,7 +23,7 @@
 
 #include "flexarm/arm.hpp"
 #include "flexarm/parameters.hpp"
-#include "flexarm/recursive_state.hpp"
+#include "recursive_state.hpp"
 #include "exact_curvature.hpp"
 
 namespace flexarm::detail {

@@ -64,7 +64,7 @@ void regressor(const Arm& arm, Workspace& ws, const Eigen::Ref<const Eigen::Vect
   for (int k : inertial_indices(unit, n)) {
     unit[k] = 1.0;
     // The frames (cos, sin of the link angles) do not depend on π: computed once.
-    detail::recursive_pass(arm, unit, ws.pass, q.data(), qd.data(), qdd.data(), true, ws.pass_out.data(), frames);
+    detail::recursive_pass(arm, unit, ws.pass(), q.data(), qd.data(), qdd.data(), true, ws.pass_out.data(), frames);
     frames = true;
     Y.col(k) = ws.pass_out;
     unit[k] = 0.0;
@@ -100,17 +100,17 @@ void energy_regressor(const Arm& arm, Workspace& ws, const Eigen::Ref<const Eige
   // T = ½ q̇ᵀ M(q; e_k) q̇ for the inertial parameters.
   for (int k : inertial_indices(unit, n)) {
     unit[k] = 1.0;
-    detail::mass_matrix(arm, unit, ws.pass, q.data(), ws.mass);
+    detail::mass_matrix(arm, unit, ws.pass(), q.data(), ws.mass);
     kinetic[k] = 0.5 * qd.dot(ws.mass * qd);
     unit[k] = 0.0;
   }
   // Frames and the nominal ρ-weighted integrals at q (the arm's own π: scales 1).
-  detail::position_kinematics(arm, arm.parameters(), ws.pass, q.data());
+  detail::position_kinematics(arm, arm.parameters(), ws.pass(), q.data());
   const Eigen::Vector2d g = arm.gravity();
   const ArmParameters<double>& par = arm.parameters();
   for (int i = 0; i < n; ++i) {
     const LinkModes& lm = arm.modes(i);
-    const auto& st = ws.pass.links[i];
+    const auto& st = ws.pass().links[i];
     const Eigen::Vector2d r(st.r.x, st.r.y);
     // Elastic: ½ Σ_j ω_ij² δ_ij² per unit rigidity scale.
     double elastic = 0.0;
@@ -126,7 +126,7 @@ void energy_regressor(const Arm& arm, Workspace& ws, const Eigen::Ref<const Eige
     potential[par.density_scale_index(i)] = -g.dot(mass * r + Eigen::Vector2d(own.x, own.y));
     potential[par.hub_mass_index(i)] = -g.dot(r);
   }
-  potential[par.payload_mass_index()] = -g.dot(Eigen::Vector2d(ws.pass.tip.r.x, ws.pass.tip.r.y));
+  potential[par.payload_mass_index()] = -g.dot(Eigen::Vector2d(ws.pass().tip.r.x, ws.pass().tip.r.y));
 }
 
 }  // namespace flexarm

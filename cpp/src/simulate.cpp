@@ -14,6 +14,7 @@
 #include "flexarm/stability_monitor.hpp"
 #include "flexarm/tolerance.hpp"
 #include "flexarm/validation.hpp"
+#include "recursive_state.hpp"
 
 namespace flexarm {
 
@@ -67,8 +68,8 @@ class Recorder {
     const Energy e = unchecked::energy(arm_, ws_, q, qd);
     traj_.energy(k, 0) = e.kinetic;
     traj_.energy(k, 1) = e.potential;
-    // energy() runs the position pass, which leaves the end effector in ws.pass.tip.
-    traj_.end_effector.row(k) = Eigen::Vector2d(ws_.pass.tip.r.x, ws_.pass.tip.r.y).transpose();
+    // energy() runs the position pass, which leaves the end effector in ws.pass().tip.
+    traj_.end_effector.row(k) = Eigen::Vector2d(ws_.pass().tip.r.x, ws_.pass().tip.r.y).transpose();
     for (int i = 0; i < n; ++i)
       traj_.tip_deflections(k, i) = arm_.modes(i).tip_value().dot(q.segment(arm_.mode_index(i), arm_.mode_count(i)));
   }

@@ -12,6 +12,7 @@
 #include "flexarm/generalized_alpha.hpp"
 #include "flexarm/linear_analysis.hpp"
 #include "flexarm/validation.hpp"
+#include "recursive_state.hpp"
 
 namespace flexarm {
 
@@ -345,13 +346,13 @@ void record_row(TrackingResult& res, ModalRows& rows, const Arm& arm, const Work
   double a = 0.0;
   Eigen::Vector2d rigid = Eigen::Vector2d::Zero();
   for (int i = 0; i < n; ++i) {
-    record_link(res, row, i, ws.pass.links[i], arm.modes(i), arm.parameters().density_scale(i), g);
+    record_link(res, row, i, ws.pass().links[i], arm.modes(i), arm.parameters().density_scale(i), g);
     a += q[i];
     rigid += arm.modes(i).length() * Eigen::Vector2d(std::cos(a), std::sin(a));
   }
-  res.end_effector.row(row) = Eigen::Vector2d(ws.pass.tip.r.x, ws.pass.tip.r.y).transpose();
-  res.end_effector_velocity.row(row) = Eigen::Vector2d(ws.pass.tip.v.x, ws.pass.tip.v.y).transpose();
-  res.end_effector_acceleration.row(row) = (Eigen::Vector2d(ws.pass.tip.a.x, ws.pass.tip.a.y) + g).transpose();
+  res.end_effector.row(row) = Eigen::Vector2d(ws.pass().tip.r.x, ws.pass().tip.r.y).transpose();
+  res.end_effector_velocity.row(row) = Eigen::Vector2d(ws.pass().tip.v.x, ws.pass().tip.v.y).transpose();
+  res.end_effector_acceleration.row(row) = (Eigen::Vector2d(ws.pass().tip.a.x, ws.pass().tip.a.y) + g).transpose();
   res.commanded_end_effector.row(row) = rigid.transpose();
 }
 

@@ -8,6 +8,7 @@
 #include "flexarm/dynamics.hpp"
 #include "flexarm/torque_inputs.hpp"
 #include "flexarm/validation.hpp"
+#include "recursive_state.hpp"
 
 namespace flexarm {
 
@@ -202,8 +203,8 @@ void VectorStepper::record(Copy& c, Eigen::Index row) {
   const auto q = c.x.head(N), qd = c.x.tail(N);
   unchecked::position_kinematics(arm, *c.ws, q);
   Eigen::Index col = 2 * N + n;
-  out[col] = c.ws->pass.tip.r.x;  // the position pass leaves the end effector here
-  out[col + 1] = c.ws->pass.tip.r.y;
+  out[col] = c.ws->pass().tip.r.x;  // the position pass leaves the end effector here
+  out[col + 1] = c.ws->pass().tip.r.y;
   col += 2;
   for (int i = 0; i < n; ++i) {
     const int m = arm.mode_count(i), j0 = arm.mode_index(i);

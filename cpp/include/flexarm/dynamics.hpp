@@ -62,8 +62,8 @@ Eigen::VectorXd inverse_dynamics(const Arm& arm, const VectorRef& q, const Vecto
                                  const VectorRef& qdd);
 
 namespace unchecked {
-// Frames of every link (ws.pass.links[i]: alpha, c, s, r, cw, wl; ws.pass.tip)
-// and the twists of every coordinate (ws.pass.omega, translation, center) at q.
+// Frames of every link and the twists of every coordinate at q, left in the
+// workspace (ws.pass(), opaque) for the library's kinematics and the recorders.
 void position_kinematics(const Arm& arm, Workspace& ws, const VectorRef& q);
 // The same without input checks, for inner loops whose inputs were checked once.
 void mass_matrix(const Arm& arm, Workspace& ws, const VectorRef& q, Eigen::Ref<Eigen::MatrixXd> M);

@@ -5,16 +5,22 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <memory>
 #include <vector>
 
 #include "flexarm/arm.hpp"
-#include "flexarm/recursive_state.hpp"
 
 namespace flexarm {
 
 class Workspace {
  public:
   explicit Workspace(const Arm& arm);
+  Workspace(const Workspace& other);
+  Workspace& operator=(const Workspace& other);
+  Workspace(Workspace&&) noexcept;
+  Workspace& operator=(Workspace&&) noexcept;
+  ~Workspace();
+
   int dof() const { return static_cast<int>(mass.rows()); }
   // Whether this workspace was made for an arm of the same shape (links and
   // the mode count of each): the buffers are sized by it.
@@ -24,13 +30,20 @@ class Workspace {
   // Per link (0-based) and at the tip, filled by the last evaluation: frames
   // (position kinematics, the mass matrix), and with the recursive pass also
   // velocities, accelerations (minus g in a pass with gravity) and the
-  // resultant forces beyond every joint (docs/theory.md §3, §4, §8).
-  detail::PassResult<double> pass;
+  // resultant forces beyond every joint (docs/theory.md §3, §4, §8). Opaque
+  // here: the library's own form of the pass, read through kinematics.hpp,
+  // dynamics.hpp and the trajectories.
+  struct Frames;
+  Frames& pass() { return *pass_; }
+  const Frames& pass() const { return *pass_; }
 
   Eigen::MatrixXd mass;
   Eigen::VectorXd bias, rhs, tmp, pass_out;
   // The exact-curvature force (docs/theory.md §19), N entries.
   Eigen::VectorXd curvature_force;
+
+ private:
+  std::unique_ptr<Frames> pass_;
 };
 
 }  // namespace flexarm

@@ -1,13 +1,14 @@
 // State of the generic recursive pass of the equations of motion, for any
 // scalar type S (double, complex or dual numbers for exact derivatives):
 // the frame, motion and resultant forces of every link (docs/theory.md §4, §8).
-// Plain data; the pass itself is internal to the library.
+// Plain data, internal to the library (a Workspace holds one, opaquely).
 #pragma once
 
 #include <algorithm>
 #include <vector>
 
 #include "flexarm/arm.hpp"
+#include "flexarm/workspace.hpp"
 
 namespace flexarm::detail {
 
@@ -77,3 +78,8 @@ struct PassResult {
 };
 
 }  // namespace flexarm::detail
+
+namespace flexarm {
+// The workspace's frames (workspace.hpp): the pass in double.
+struct Workspace::Frames : detail::PassResult<double> {};
+}  // namespace flexarm

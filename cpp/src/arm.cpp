@@ -1,11 +1,8 @@
 #include "flexarm/arm.hpp"
 
-#include <Eigen/Eigenvalues>
 #include <cmath>
 
-#include "flexarm/dynamics.hpp"
 #include "flexarm/validation.hpp"
-#include "flexarm/workspace.hpp"
 
 namespace flexarm {
 
@@ -110,14 +107,6 @@ Arm::Arm(std::vector<Link> links, std::vector<Hub> hubs, Payload payload, Eigen:
       stiffness_[mode_index_[i] + j] = parameters_.rigidity_scale(i) * (w * w);
       damping_[mode_index_[i] + j] = parameters_.modal_damping(i, j);
     }
-  }
-  if (dof_ > n) {
-    Workspace ws(*this);
-    Eigen::VectorXd q0 = Eigen::VectorXd::Zero(dof_);
-    unchecked::mass_matrix(*this, ws, q0, ws.mass);
-    Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> eig(stiffness_matrix(), ws.mass,
-                                                                   Eigen::EigenvaluesOnly);
-    max_omega_ = std::sqrt(std::max(0.0, eig.eigenvalues().maxCoeff()));
   }
 }
 

@@ -4,7 +4,9 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <atomic>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -108,8 +110,10 @@ class Arm {
   Eigen::MatrixXd damping_matrix() const { return damping_.asDiagonal(); }
 
   // Highest natural frequency [rad/s] of the assembled arm in the straight
-  // configuration with the joints free (sets the RK4 stability limit).
-  double max_angular_frequency() const { return max_omega_; }
+  // configuration with the joints free (sets the RK4 stability limit):
+  // flexarm::max_angular_frequency(arm) of highest_frequency.hpp, computed on
+  // the first call and kept (shared by copies; safe from several threads).
+  double max_angular_frequency() const;
 
   // Same arm with another gravity vector.
   Arm with_gravity(const Eigen::Vector2d& gravity) const;
@@ -130,7 +134,8 @@ class Arm {
   std::vector<int> mode_index_;
   int dof_ = 0;
   Eigen::VectorXd stiffness_, damping_;
-  double max_omega_ = 0.0;
+  // < 0: not computed yet (see max_angular_frequency).
+  std::shared_ptr<std::atomic<double>> max_omega_ = std::make_shared<std::atomic<double>>(-1.0);
 };
 
 }  // namespace flexarm

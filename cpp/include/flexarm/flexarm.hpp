@@ -5,6 +5,7 @@
 #include "flexarm/batch.hpp"
 #include "flexarm/dynamics.hpp"
 #include "flexarm/generalized_alpha.hpp"
+#include "flexarm/highest_frequency.hpp"
 #include "flexarm/integrators.hpp"
 #include "flexarm/inverse_kinematics.hpp"
 #include "flexarm/joint_trajectory.hpp"

@@ -22,6 +22,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from . import _core
+from ._labels import trajectory_fields_from_xarray, trajectory_to_pandas, trajectory_to_xarray
 from .settings import DEFAULT, simulation_settings
 
 __all__ = ["simulate", "Trajectory"]
@@ -253,22 +254,16 @@ class Trajectory:
     def to_xarray(self, mode_counts=None):
         """An :class:`xarray.Dataset`: θ (time, joint), δ (time, link, mode), units and run metadata
         as attributes (layout in :mod:`flexarm.labelled`; needs ``pip install 'flexarm[xarray]'``)."""
-        from .labelled import trajectory_to_xarray
-
         return trajectory_to_xarray(self, mode_counts)
 
     @classmethod
     def from_xarray(cls, ds) -> "Trajectory":
         """The trajectory of a Dataset made by :meth:`to_xarray`."""
-        from .labelled import trajectory_from_xarray
-
-        return trajectory_from_xarray(ds)
+        return cls(*trajectory_fields_from_xarray(ds))
 
     def to_pandas(self, mode_counts=None):
         """A wide :class:`pandas.DataFrame` indexed by time: columns theta[i], delta[i,j], tau[i], …;
         units and run metadata in ``.attrs`` (see :mod:`flexarm.labelled`)."""
-        from .labelled import trajectory_to_pandas
-
         return trajectory_to_pandas(self, mode_counts)
 
     # -- files -----------------------------------------------------------------
@@ -277,7 +272,7 @@ class Trajectory:
         meta.update(self.metadata)
         if meta.get("arm") is None and self._arm is not None and hasattr(self._arm, "to_dict"):
             meta["arm"] = self._arm.to_dict()
-        from . import __version__
+        from ._core import __version__
 
         meta.setdefault("flexarm_version", __version__)
         return meta

@@ -126,14 +126,14 @@ class TrackingResult:
         run's settings as attributes (layout in :mod:`flexarm.labelled`; needs
         ``pip install 'flexarm[xarray]'``). mode_counts: modes of each link, when the result
         does not know them (one read from an old .npz)."""
-        from .labelled import tracking_to_xarray
+        from ._labels import tracking_to_xarray
 
         return tracking_to_xarray(self, mode_counts)
 
     def to_pandas(self, mode_counts=None):
         """A wide :class:`pandas.DataFrame` indexed by time (columns theta[i], delta[i,j], tau[i], …;
         units in ``.attrs["units"]``; see :mod:`flexarm.labelled`)."""
-        from .labelled import tracking_to_pandas
+        from ._labels import tracking_to_pandas
 
         return tracking_to_pandas(self, mode_counts)
 

@@ -18,26 +18,29 @@ class Arm(_core.Arm):
     @classmethod
     def from_toml(cls, path: str | PathLike[str]) -> "Arm":
         """Read an arm from a TOML model file or a preset name."""
-        from .model_file import load_arm
+        from .model_file.building import locate, read_toml
 
-        return load_arm(path)
+        file, source, _ = locate(path)
+        return cls.from_dict(read_toml(file), source)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str = "<dict>") -> "Arm":
-        """Build an arm from the dictionary form of a model file."""
-        from .model_file import arm_from_dict
+        """Build an arm from the dictionary form of a model file (its torque and simulation entries
+        are checked and ignored)."""
+        from .model_file.building import build_arm
+        from .model_file.reader import read_model_dict
 
-        return arm_from_dict(data, source)
+        return build_arm(read_model_dict(data, source), source, cls)
 
     def to_dict(self) -> dict[str, Any]:
         """The dictionary form of this arm (the [arm] part of a model file)."""
-        from .model_file import arm_to_dict
+        from .model_file.writer import arm_to_dict
 
         return arm_to_dict(self)
 
     def to_toml(self, path: str | PathLike[str] | None = None) -> str:
         """This arm as TOML text; also written to `path` when given."""
-        from .model_file import arm_to_toml
+        from .model_file.writer import arm_to_toml
 
         return arm_to_toml(self, path)
 

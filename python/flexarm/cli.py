@@ -9,18 +9,14 @@ before any work, see :class:`OutputPath`).
 """
 
 from __future__ import annotations
-import inspect
-import sys
-import threading
-import time
 from pathlib import Path
-from typing import Any
 import click
 import numpy as np
-from . import __version__
+from ._core import __version__
 from .model_file import TORQUE_TYPES, ModelFileError
 from .settings import default as settings_default
 from .settings import method_names
+from .cli_plan import plan as _plan_command
 from .cli_support import (  # noqa: F401  (save_trajectory, write_figures, run_simulation: public)
     CommandError,
     InputError,
@@ -37,6 +33,8 @@ from .cli_support import (  # noqa: F401  (save_trajectory, write_figures, run_s
     _load,
     _model_kind,
     _note,
+    _numbers,
+    _extra_keywords,
     _quiet_option,
     _torques_for,
     run_simulation,
@@ -223,16 +221,23 @@ def simulate(model, torque_options, t_end, dt, tolerance, output_dt, method, rho
         _note(quiet, f"wrote {anim_path}")
 
 
+def _frequency_table_options(fn):
+    """The options of the frequency-table commands (convergence, payload-sweep): joints, count, the
+    figure, the table format and the quiet flag, with the input errors as usage errors."""
+    for option in reversed([
+            click.option("--joints", type=click.Choice(["locked", "free"]), default="locked", show_default=True),
+            click.option("--count", type=click.IntRange(1, 40), help="Frequencies to tabulate (default 2 × links)."),
+            click.option("--plot", "plot_path", type=OutputPath("file", _figure_suffixes), help="Save the figure."),
+            _format_option, _quiet_option, _input_errors]):
+        fn = option(fn)
+    return fn
+
+
 @cli.command()
 @click.argument("model")
 @click.option("--max-modes", type=click.IntRange(1, 20), default=8, show_default=True,
               help="Largest number of modes per link.")
-@click.option("--joints", type=click.Choice(["locked", "free"]), default="locked", show_default=True)
-@click.option("--count", type=click.IntRange(1, 40), help="Frequencies to tabulate (default 2 × links).")
-@click.option("--plot", "plot_path", type=OutputPath("file", _figure_suffixes), help="Save the figure.")
-@_format_option
-@_quiet_option
-@_input_errors
+@_frequency_table_options
 def convergence(model, max_modes, joints, count, plot_path, fmt, quiet):
     """Arm frequencies as the modes per link grow from 1 to --max-modes."""
     from .analysis import mode_convergence
@@ -253,12 +258,7 @@ def convergence(model, max_modes, joints, count, plot_path, fmt, quiet):
 @click.argument("model")
 @click.option("--masses", default="0,0.05,0.1,0.2,0.5,1,2", show_default=True,
               help="Payload masses [kg], comma-separated.")
-@click.option("--joints", type=click.Choice(["locked", "free"]), default="locked", show_default=True)
-@click.option("--count", type=click.IntRange(1, 40), help="Frequencies to tabulate (default 2 × links).")
-@click.option("--plot", "plot_path", type=OutputPath("file", _figure_suffixes), help="Save the figure.")
-@_format_option
-@_quiet_option
-@_input_errors
+@_frequency_table_options
 def payload_sweep(model, masses, joints, count, plot_path, fmt, quiet):
     """Arm frequencies against the payload mass (payload inertia kept)."""
     from .analysis import payload_sweep as sweep
@@ -326,8 +326,9 @@ def study(ctx, model, payloads, planes, cases, out_dir, no_plots, fmt, quiet):
     flexarm.study as keywords, values read as TOML (numbers, "strings",
     [lists]), e.g. --duration 1.0 --steps 100.
     """
+    from .study import study as run_study
+
     quiet = _is_quiet(quiet)
-    run_study = _study_function()
     m = _load(model)
     arm = m.arm
     kwargs = _extra_keywords(ctx.args)
@@ -352,43 +353,6 @@ def study(ctx, model, payloads, planes, cases, out_dir, no_plots, fmt, quiet):
     _echo_table(result.summary, fmt, f"# {m.name}: rigid vs flexible (summary; flexible: {_model_kind(m.arm)})", quiet)
     if out_dir is not None:
         _note(quiet, f"wrote {len(result.files)} files to {out_dir}")
-
-
-def _study_function():
-    """flexarm.study (the function; the submodule of the same name also works)."""
-    import importlib
-
-    import flexarm
-
-    fn = getattr(flexarm, "study", None)
-    if fn is None or inspect.ismodule(fn):
-        try:
-            fn = getattr(importlib.import_module("flexarm.study"), "study", None)
-        except ImportError:
-            fn = None
-    if not callable(fn):
-        raise CommandError("flexarm.study is not available in this version of flexarm")
-    return fn
-
-
-def _extra_keywords(args: list[str]) -> dict[str, Any]:
-    import tomllib
-
-    out: dict[str, Any] = {}
-    it = iter(args)
-    for a in it:
-        if not a.startswith("--"):
-            raise InputError(f"unexpected argument {a!r}: expected --key value pairs")
-        key, _, value = a[2:].partition("=")
-        if not value:
-            value = next(it, None)
-            if value is None:
-                raise InputError(f"--{key}: expected a value")
-        try:
-            out[key.replace("-", "_")] = tomllib.loads(f"v = {value}")["v"]
-        except tomllib.TOMLDecodeError:
-            out[key.replace("-", "_")] = value
-    return out
 
 
 @cli.command()
@@ -424,21 +388,6 @@ def report(model, out_path, torque_options, t_end, dt, tolerance, method, rho_in
     out_path.parent.mkdir(parents=True, exist_ok=True)
     out_path.write_text(html, encoding="utf-8")
     _note(quiet, f"wrote {out_path}")
-
-
-def _numbers(option: str, text: str | None, count: int, what: str):
-    """Comma-separated numbers: `count` of them, or one for every joint."""
-    if text is None:
-        return None
-    try:
-        values = [float(x) for x in text.split(",") if x.strip()]
-    except ValueError:
-        raise InputError(f"{option} {text!r}: expected {count} comma-separated numbers ({what})") from None
-    if len(values) == 1 and option != "--move":
-        values = values * count
-    if len(values) != count or not all(np.isfinite(values)):
-        raise InputError(f"{option} has {len(values)} values: expected {count} finite numbers ({what})")
-    return np.array(values)
 
 
 @cli.command()
@@ -527,8 +476,6 @@ def identify(model, data, params_text, method, noise_text, out_path, quiet):
     click.echo(result.summary())
     _note(quiet, f"wrote {out_path}, {report} (table also as .csv) and {out_path.stem}-signals.png")
 
-
-from .cli_plan import plan as _plan_command  # noqa: E402 (uses the helpers above)
 
 cli.add_command(_plan_command)
 

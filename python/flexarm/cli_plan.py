@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from . import cli as _cli
+from . import cli_support as _cli
 
 
 @click.command()

@@ -14,7 +14,8 @@ from typing import Any
 import click
 import numpy as np
 
-from . import __version__
+from . import _core
+from ._core import __version__
 from .model_file import TORQUE_TYPES, ModelFileError
 from .settings import default as settings_default
 from .settings import method_names
@@ -262,15 +263,13 @@ def run_simulation(model, torques, t_end=None, dt=None, method=None, record_ever
     """flexarm.simulate with the model's [simulation] settings overridden by the given ones.
 
     A step (--dt or [simulation] dt) runs the fixed-step mode; otherwise the tolerance-driven mode
-    (--tolerance or [simulation] tolerance, default ``flexarm._core.default_tolerance``). A --dt given
+    (--tolerance or [simulation] tolerance, default ``_core.default_tolerance``). A --dt given
     on the command line overrides a model's tolerance, and a --tolerance a model's dt.
 
     Returns the trajectory and the settings of the run (everything given, so that a model
     file's [simulation] table written from them reproduces the run)."""
-    import flexarm
+    from .simulation import simulate
 
-    if not hasattr(flexarm, "simulate"):
-        raise CommandError("flexarm.simulate is not available in this build")
     settings = dict(model.simulation)
     if dt is not None and tolerance is not None:
         raise InputError("--dt and --tolerance are both given: give --dt for a fixed step or --tolerance for an "
@@ -304,7 +303,7 @@ def run_simulation(model, torques, t_end=None, dt=None, method=None, record_ever
         if k in kwargs:
             kwargs[k] = np.asarray(kwargs[k], dtype=float)
     with _Progress(quiet, "simulating"):
-        traj = flexarm.simulate(model.arm, torques, **kwargs)
+        traj = simulate(model.arm, torques, **kwargs)
     return traj, settings
 
 
@@ -334,3 +333,39 @@ def write_figures(traj, arm, directory: Path, fmt: str = "png", quiet: bool = Tr
 
     with _Progress(quiet, "figures", total=len(FIGURES), unit="fig") as bar:
         return write(traj, arm, directory, fmt, psd_signal, progress=lambda name: bar.update())
+
+
+def _numbers(option: str, text: str | None, count: int, what: str):
+    """Comma-separated numbers: `count` of them, or one for every joint."""
+    if text is None:
+        return None
+    try:
+        values = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise InputError(f"{option} {text!r}: expected {count} comma-separated numbers ({what})") from None
+    if len(values) == 1 and option != "--move":
+        values = values * count
+    if len(values) != count or not all(np.isfinite(values)):
+        raise InputError(f"{option} has {len(values)} values: expected {count} finite numbers ({what})")
+    return np.array(values)
+
+
+def _extra_keywords(args: list[str]) -> dict[str, Any]:
+    """The extra --key value (or --key=value) pairs of a command as keywords; values read as TOML."""
+    import tomllib
+
+    out: dict[str, Any] = {}
+    it = iter(args)
+    for a in it:
+        if not a.startswith("--"):
+            raise InputError(f"unexpected argument {a!r}: expected --key value pairs")
+        key, _, value = a[2:].partition("=")
+        if not value:
+            value = next(it, None)
+            if value is None:
+                raise InputError(f"--{key}: expected a value")
+        try:
+            out[key.replace("-", "_")] = tomllib.loads(f"v = {value}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[key.replace("-", "_")] = value
+    return out

@@ -19,7 +19,7 @@ from typing import Any, Sequence
 
 import pandas as pd
 
-from . import __version__
+from ._core import __version__
 from . import analysis as an
 from . import plots
 

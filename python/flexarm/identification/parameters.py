@@ -176,7 +176,8 @@ def arm_with_parameters(arm, values: dict[str, float]):
     overrides of the links are kept; default tip bodies follow the new masses. Returns a new
     :class:`flexarm.Arm` (whose own π has scales 1).
     """
-    from .. import Arm, Hub, Link, Payload
+    from .._core import Hub, Link, Payload
+    from ..arm import Arm
 
     links = list(arm.links)
     hubs = [dict(mass=h.mass, inertia=h.inertia, friction=h.friction) for h in arm.hubs]

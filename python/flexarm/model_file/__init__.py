@@ -8,7 +8,7 @@ it and every error is a :class:`ModelFileError` naming the file, the key
 (``links[1].flexural_rigidity``) and what was expected. No physics here: a
 rectangular ``section`` is turned into ρ and EI by the C++
 ``Link.rectangular``. The writer (:mod:`.writer`) turns an arm back into a
-dict and TOML; :mod:`.loading` builds arms and loads files and presets;
+dict and TOML; :mod:`.building` builds arms and reads files and presets, :mod:`.loading` loads them;
 :mod:`.torques` builds the torque inputs.
 
 Example (all SI units)::

@@ -5,6 +5,7 @@ from __future__ import annotations
 import tomllib
 from typing import Mapping
 
+from .. import _core
 from .reader import _Reader
 from .schema import TORQUE_TYPES, ModelFileError
 from .writer import _toml_string
@@ -13,23 +14,18 @@ def make_torque(spec: Mapping, source: str = "<torque>", key: str = "torques[0]"
     """Torque input object from ``{"type": name, **parameters}`` (see :data:`TORQUE_TYPES`).
 
     The entries are checked here (errors name ``key``), then passed as
-    keywords to the class in :mod:`flexarm` (``BangBang``, ``Step``, ...).
+    keywords to the class of the C++ core (``flexarm.BangBang``, ``flexarm.Step``, ...).
     """
-    import flexarm
-
     spec = _Reader(source).torque(key, spec)
-    return _torque_object(flexarm, spec, source, key)
+    return _torque_object(spec, source, key)
 
 
-def _torque_object(flexarm, spec: dict, source: str, key: str):
+def _torque_object(spec: dict, source: str, key: str):
     cls_name = TORQUE_TYPES[spec["type"]][0]
-    cls = getattr(flexarm, cls_name, None)
-    if cls is None:
-        raise ModelFileError(source, f"{key}.type", f"flexarm.{cls_name} is not available in this build",
-                             "a flexarm with the simulation module")
+    cls = getattr(_core, cls_name)
     params = {k: v for k, v in spec.items() if k != "type"}
     if "feedforward" in params:
-        params["feedforward"] = _torque_object(flexarm, params["feedforward"], source, f"{key}.feedforward")
+        params["feedforward"] = _torque_object(params["feedforward"], source, f"{key}.feedforward")
     try:
         return cls(**params)
     except (TypeError, ValueError) as err:

@@ -75,25 +75,17 @@ def _build_cases(cases, metrics, mode: str) -> tuple[list[dict], list[tuple]]:
 
 def _simulate_group(arms, torques_list, settings: Mapping, threads) -> list:
     """Run a group of cases with the same run settings; → Trajectory or the error message, per case."""
-    import flexarm
+    from ..batch import simulate_batch
+    from ..simulation import Trajectory
 
-    simulate_batch = getattr(flexarm, "simulate_batch", None)
     common = dict(t_end=settings["t_end"], dt=settings.get("dt"), q0=settings.get("q0"), qd0=settings.get("qd0"),
                   **{k: settings.get(k, DEFAULT)
                      for k in ("method", "record_every", "rtol", "atol", "rho_inf", "tolerance", "output_dt")})
-    if simulate_batch is not None:
-        try:
-            results = simulate_batch(arms, torques_list, threads=threads, errors="return", **common)
-        except ValueError as err:  # settings shared by the group (a varied dt = -1 ...): each case fails
-            return [_error_text(err)] * len(arms)
-        return [r if isinstance(r, flexarm.Trajectory) else _error_text_of_result(r) for r in results]
-    out = []
-    for arm, torques in zip(arms, torques_list):
-        try:
-            out.append(flexarm.simulate(arm, torques, **common))
-        except (ValueError, RuntimeError, ArithmeticError) as err:
-            out.append(_error_text(err))
-    return out
+    try:
+        results = simulate_batch(arms, torques_list, threads=threads, errors="return", **common)
+    except ValueError as err:  # settings shared by the group (a varied dt = -1 ...): each case fails
+        return [_error_text(err)] * len(arms)
+    return [r if isinstance(r, Trajectory) else _error_text_of_result(r) for r in results]
 
 
 def _simulate_built(built: list[tuple], threads) -> list:
@@ -174,10 +166,6 @@ def _run_chunk(task: Mapping) -> list[dict]:
 
     mode = task["mode"]
     rows, built = _build_cases(task["cases"], task["metrics"], mode)
-    rho_inf = task["settings"].get("rho_inf")
-    if rho_inf is not None:  # generalized_alpha's rho_inf (a keyword of the sweep, not a model-file field)
-        for item in built:
-            item[3]["rho_inf"] = rho_inf
     if mode == "simulate":
         runs = _simulate_built(built, task.get("threads"))
     elif mode == "track":

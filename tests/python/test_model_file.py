@@ -227,3 +227,39 @@ def test_make_torques_builds_simulation_inputs():
     model = flexarm.load_model("deluca-siciliano-1991")
     torques = model.make_torques()
     assert len(torques) == model.arm.n_links
+
+
+# [simulation] goes through the one settings object's checks: every value the settings object refuses
+# is refused by the model file, naming simulation.<field>, with the settings object's own expectation.
+SIMULATION_BAD = [
+    ("rho_inf", 1.5, "rho_inf = 1.5"),
+    ("method", '"leapfrog"', 'method = "leapfrog"'),
+    ("record_every", 0, "record_every = 0"),
+    ("tolerance", 1e-12, "tolerance = 1e-12"),
+]
+
+
+@pytest.mark.parametrize("field,value,line", SIMULATION_BAD, ids=[b[0] for b in SIMULATION_BAD])
+def test_simulation_table_goes_through_the_settings_check(tmp_path, field, value, line):
+    options = flexarm.SimulationOptions()
+    with pytest.raises(ValueError) as core:  # the settings object's own verdict on the value
+        setattr(options, field, tomllib.loads(line)[field])
+        options.check()
+    expected = str(core.value).split("is invalid: expected ", 1)[1]
+    text = BASE.replace("dt = 0.001\n", "") if field == "tolerance" else BASE
+    path = write(tmp_path, text.replace('method = "rk4"', line if field == "method" else f'method = "rk4"\n{line}'))
+    with pytest.raises(mf.ModelFileError) as info:
+        flexarm.load_model(path)
+    assert info.value.key == f"simulation.{field}", info.value
+    assert info.value.expected == expected
+    assert str(info.value).startswith(str(path) + ": simulation." + field)
+
+
+def test_simulation_table_accepts_what_the_settings_accept(tmp_path):
+    text = BASE.replace('method = "rk4"', 'method = "generalized_alpha"\nrho_inf = 1.0\nrecord_every = 3')
+    model = flexarm.load_model(write(tmp_path, text))
+    assert model.simulation == {"t_end": 1.5, "dt": 0.001, "method": "generalized_alpha", "rho_inf": 1.0,
+                                "record_every": 3}
+    tol = flexarm.load_model(write(tmp_path, BASE.replace("dt = 0.001\n", "tolerance = 1e-3\n").replace(
+        'method = "rk4"', 'method = "auto"'), "tol.toml"))
+    assert tol.simulation["tolerance"] == 1e-3 and tol.simulation["method"] == "auto"

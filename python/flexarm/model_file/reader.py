@@ -8,8 +8,10 @@ arm-wide keys, ``[[links]]``, ``[[hubs]]``, ``[payload]``, ``[[torques]]``,
 
 from __future__ import annotations
 
+import re
 from typing import Any, Mapping
 
+from .. import _core
 from .schema import (
     DEFAULT_MODES,
     HUB_FIELDS,
@@ -21,6 +23,10 @@ from .schema import (
     TORQUE_TYPES,
 )
 from .validation import _Checker, _type_name
+
+
+# The form of the core's errors: "<field> = <value> is invalid: expected <what>".
+_CORE_ERROR = re.compile(r"(\w+) = (.*?) is invalid: expected (.*)", re.S)
 
 
 class _Reader(_Checker):
@@ -104,10 +110,28 @@ class _Reader(_Checker):
         if "dt" in d and "tolerance" in d:
             self.fail("simulation.tolerance", "given together with simulation.dt",
                       "one of them: dt for a fixed step, tolerance for an accuracy target (the step chosen)")
-        if "tolerance" in d and not d["tolerance"] < 1.0:
-            self.fail("simulation.tolerance", f"= {d['tolerance']!r}",
-                      "a fraction of each signal's range below 1, e.g. 1e-3")
+        self.check_settings(d)
         return d
+
+    def check_settings(self, d: Mapping) -> None:
+        """The [simulation] values through the one settings object's own checks
+        (flexarm.SimulationOptions.check): an error names simulation.<field>."""
+        options = _core.SimulationOptions()
+        try:
+            for name, value in d.items():
+                if name in ("q0", "qd0"):  # their length is the arm's business (checked by simulate)
+                    continue
+                if name == "method" and value == "auto":
+                    options.auto_method = True
+                    continue
+                setattr(options, name, value)
+            options.check()
+        except (ValueError, TypeError) as err:
+            match = _CORE_ERROR.match(str(err))
+            if match is None:
+                self.fail("simulation", str(err))
+            name, got, expected = match.groups()
+            self.fail(f"simulation.{name}", f"= {got}", expected)
 
     # -- one torque table ----------------------------------------------------
 
@@ -155,3 +179,9 @@ def read_model_dict(d: Mapping, source: str = "<dict>") -> dict:
     Raises :class:`ModelFileError` naming ``source`` and the key.
     """
     return _Reader(source).document(d)
+
+
+def read_simulation(table: Mapping, source: str = "<simulation>") -> dict:
+    """Validate a ``[simulation]`` table alone (the schema and ``SimulationOptions.check()``) and
+    return it normalised. Raises :class:`ModelFileError` naming ``simulation.<field>``."""
+    return _Reader(source).simulation(table)

@@ -270,6 +270,27 @@ def test_sweep_runs_generalized_alpha_with_rho_inf():
     assert abs(np.max(np.abs(other.tip_deflections)) - df["peak_tip_deflection"].iloc[1]) > 1e-9  # rho_inf was used
 
 
+def test_sweep_rho_inf_is_a_run_setting_of_each_case(tmp_path):
+    """rho_inf reaches each case's [simulation] table like every other setting: it is part of the
+    case's identity (a checkpoint of another rho_inf is not reused) and of the run."""
+    arm = light_arm(2)
+    ck = tmp_path / "ga.parquet"
+    common = dict(torques=BANG, t_end=0.5, dt=1e-3, metrics=["peak_tip_deflection"], method="generalized_alpha",
+                  checkpoint=ck, progress=False)
+    first = flexarm.sweep(arm, {"payload.mass": [0.1]}, rho_inf=0.6, **common)
+    second = flexarm.sweep(arm, {"payload.mass": [0.1]}, rho_inf=0.9, **common)
+    assert first["case_id"].iloc[0] != second["case_id"].iloc[0]
+    assert list(second.columns) == list(first.columns)  # no column or metric name carries rho_inf
+    d = arm.to_dict()
+    d["payload"]["mass"] = 0.1
+    for table, rho in ((first, 0.6), (second, 0.9)):
+        direct = flexarm.simulate(flexarm.Arm.from_dict(d), BANG, 0.5, 1e-3, method="generalized_alpha", rho_inf=rho)
+        assert table["peak_tip_deflection"].iloc[0] == pytest.approx(np.max(np.abs(direct.tip_deflections)),
+                                                                     rel=1e-12)
+    with pytest.raises(ValueError, match="rho_inf"):  # the settings object's range check, before any run
+        flexarm.sweep(arm, {"payload.mass": [0.1]}, rho_inf=1.5, **{**common, "checkpoint": None})
+
+
 def test_rho_inf_in_a_model_file(tmp_path):
     text = flexarm.preset_path("deluca-siciliano-1991").read_text()
     good = tmp_path / "ga.toml"

@@ -15,6 +15,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import pandas as pd
 
+from ..model_file.reader import read_simulation
 from .backends import _run_chunks
 from .checkpoint import _checkpoint_path, _pending, _Results, _resume, _trajectory_dir
 from .metrics import _metric_identity, _needs_run, _normalise_metrics
@@ -115,20 +116,19 @@ def sweep(
     ``name[k]``), ``error`` (None, or why that variant failed) and ``case_id``.
     """
     explicit = {"t_end": t_end, "dt": dt, "q0": q0, "qd0": qd0, "method": method, "record_every": record_every,
-                "rtol": rtol, "atol": atol, "tolerance": tolerance, "output_dt": output_dt}
+                "rtol": rtol, "atol": atol, "rho_inf": rho_inf, "tolerance": tolerance, "output_dt": output_dt}
     doc0 = _base_document(base)
     sim0 = _run_settings(doc0, explicit)
     metric_items = _normalise_metrics(metrics, len(doc0["links"]))
     needs_run = _needs_run(metric_items) or trajectories
     mode = _prepare_base(doc0, sim0, torques, joint_trajectory, t_end, needs_run)
+    if "simulation" in doc0:  # the run settings of every variant: refused before any run when bad
+        read_simulation(doc0["simulation"], "sweep settings")
 
     variants = expand_variations(variations)
     cases = _cases(doc0, variants, mode)
     param_columns = list(dict.fromkeys(k for v in variants for k in v))
     settings, metric_names = _metric_identity(metric_items, input_end, settling_tolerance, settling_fraction)
-    if rho_inf is not None:  # changes the runs: part of a checkpoint row's identity
-        settings["rho_inf"] = float(rho_inf)
-        metric_names = metric_names + [f"rho_inf={float(rho_inf)!r}"]
 
     ck_path = _checkpoint_path(checkpoint) if checkpoint is not None else None
     traj_dir = _trajectory_dir(ck_path, trajectories)

@@ -263,7 +263,7 @@ def run_simulation(model, torques, t_end=None, dt=None, method=None, record_ever
     """flexarm.simulate with the model's [simulation] settings overridden by the given ones.
 
     A step (--dt or [simulation] dt) runs the fixed-step mode; otherwise the tolerance-driven mode
-    (--tolerance or [simulation] tolerance, default ``_core.default_tolerance``). A --dt given
+    (--tolerance or [simulation] tolerance, default ``flexarm._core.default_tolerance``). A --dt given
     on the command line overrides a model's tolerance, and a --tolerance a model's dt.
 
     Returns the trajectory and the settings of the run (everything given, so that a model
@@ -292,12 +292,12 @@ def run_simulation(model, torques, t_end=None, dt=None, method=None, record_ever
         _note(quiet, f"note: no --t-end and no [simulation] t_end in the model: t_end = {DEFAULT_T_END:g} s")
     if "dt" not in settings:
         if "tolerance" not in settings:
-            settings["tolerance"] = flexarm._core.default_tolerance
+            settings["tolerance"] = _core.default_tolerance
             _note(quiet, "note: no --dt/--tolerance and no [simulation] dt/tolerance in the model: "
                          f"tolerance = {settings['tolerance']:g} of each signal's range")
     else:
         settings.setdefault("method", settings_default("method"))
-    params = inspect.signature(flexarm.simulate).parameters
+    params = inspect.signature(simulate).parameters
     kwargs = {k: v for k, v in settings.items() if k in params}
     for k in ("q0", "qd0"):
         if k in kwargs:

@@ -53,6 +53,8 @@ Hub hub_from_state(const py::tuple& t) {
 
 }  // namespace
 
+// Long by design: one pybind11 chain per bound class, an entry per bound name
+// (declarative; split, a class's bindings would be spread over functions).
 void bind_arm(py::module_& m) {
   // Link pickling lives here with the other model records.
   py::class_<Link> link_class = py::reinterpret_borrow<py::class_<Link>>(m.attr("Link"));

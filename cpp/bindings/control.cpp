@@ -97,6 +97,8 @@ StateFeedback make_feedback(const py::object& K, const py::object& reference, co
 
 }  // namespace
 
+// Long by design: one pybind11 chain per bound class, an entry per bound name
+// (declarative; split, a class's bindings would be spread over functions).
 void bind_control(py::module_& m) {
   py::class_<InputShaper>(m, "InputShaper", R"(InputShaper(kind, frequency_hz, damping_ratio=0.0, tolerance=0.05)
 

@@ -24,6 +24,8 @@ std::vector<double> damping_ratios(const py::object& value) {
 
 }  // namespace
 
+// Long by design: one pybind11 chain per bound class, an entry per bound name
+// (declarative; split, a class's bindings would be spread over functions).
 void bind_modes(py::module_& m) {
   m.def("frequency_roots", &frequency_roots, py::arg("count"), py::arg("mass_ratio") = 0.0,
         py::arg("inertia_ratio") = 0.0,

@@ -250,6 +250,8 @@ T checked(T p, const char* name) {
 
 }  // namespace
 
+// Long by design: one pybind11 chain per bound class, an entry per bound name
+// (declarative; split, a class's bindings would be spread over functions).
 void bind_simulate(py::module_& m) {
   auto constant = profile_class<Constant>(
       m, "Constant", "Constant(value): τ = value [N m] at all times.",

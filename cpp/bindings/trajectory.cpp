@@ -78,6 +78,8 @@ JointTrajectory make_trajectory(const py::object& times, const py::object& posit
 
 }  // namespace
 
+// Long by design: one pybind11 chain per bound class, an entry per bound name
+// (declarative; split, a class's bindings would be spread over functions).
 void bind_trajectory(py::module_& m) {
   m.def("rigid_end_effector", [](const py::object& lengths, const py::object& theta) {
         Eigen::VectorXd l = as_any_vector(lengths, "lengths");

@@ -93,6 +93,8 @@ EnvReward to_reward(const py::dict& d) {
 
 }  // namespace
 
+// Long by design: one pybind11 chain per bound class, an entry per bound name
+// (declarative; split, a class's bindings would be spread over functions).
 void bind_vector_stepper(py::module_& m) {
   py::class_<VectorStepper>(m, "VectorStepper", R"(Copies of an arm stepped one control interval per call, torques held.
 

@@ -258,6 +258,9 @@ Eigen::VectorXd frequency_roots(int count, double mu, double eta) {
   return roots;
 }
 
+// Long by design: the steps of docs/theory.md §5 and §8 in order (roots, boundary
+// null vectors, quadrature, normalisation, shortening integrals), each a
+// commented block over the same quadrature nodes and shape values.
 LinkModes::LinkModes(const Link& link, double tip_mass, double tip_inertia, bool with_shortening) {
   link.validate("link");
   require_non_negative("tip_mass", tip_mass);

@@ -198,6 +198,9 @@ void add_stiffening_n(const LinkModes& lm, const S* d, const S* dd, const S* ddd
 // (a uniform field is the base accelerating by −g). frames_ready: res.links[i].c
 // and .s already hold cos α_i, sin α_i for this q.
 // Fixed > 0: every link has exactly Fixed modes (compile-time loop bounds).
+// Long by design: the outward sweep and the inward sweep share each link's
+// local state and the compile-time mode count; it is the hot path of every
+// evaluation, and pieces would pass that state through calls.
 template <int Fixed, class S, class P>
 void recursive_pass_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>& res, const S* q, const S* qd,
                       const S* qdd, bool with_gravity, S* out, bool frames_ready) {

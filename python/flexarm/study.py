@@ -136,6 +136,49 @@ def _percent(table, reference):
     return out
 
 
+def _checked_run_arguments(payloads, planes, time_scaling, steps, duration, reach_margin, gravity):
+    """(payloads as floats, planes as a list), or ValueError naming the bad argument of study()."""
+    payloads = [float(p) for p in payloads]
+    if not payloads or any(not np.isfinite(p) or p < 0 for p in payloads):
+        raise ValueError(f"payloads = {payloads!r} is invalid: expected payload masses >= 0 [kg]")
+    planes = list(planes)
+    for plane in planes:
+        if plane not in PLANES:
+            raise ValueError(f"planes contains {plane!r}: expected 'horizontal' or 'vertical'")
+    if time_scaling not in TIME_SCALINGS:
+        raise ValueError(f"time_scaling = {time_scaling!r} is invalid: expected one of {', '.join(TIME_SCALINGS)}")
+    if isinstance(steps, bool) or int(steps) != steps or steps < 1:
+        raise ValueError(f"steps = {steps!r} is invalid: expected a whole number of output steps >= 1")
+    if not np.isfinite(duration) or duration <= 0:
+        raise ValueError(f"duration = {duration!r} is invalid: expected a positive time [s]")
+    if not np.isfinite(reach_margin) or reach_margin < 0:
+        raise ValueError(f"reach_margin = {reach_margin!r} is invalid: expected a distance >= 0 [m]")
+    if not np.isfinite(gravity) or gravity < 0:
+        raise ValueError(f"gravity = {gravity!r} is invalid: expected the magnitude of g >= 0 [m/s²]")
+    return payloads, planes
+
+
+def _summary_row(key, res, ref, frequencies: np.ndarray, n: int) -> dict:
+    """The summary line of one (case, payload, plane): torques and their change against the rigid
+    case `ref` (None: no rigid case), tip deflections, path deviation."""
+    row = {"case": key[0], "payload [kg]": key[1], "plane": key[2],
+           "first frequency [Hz]": float(frequencies[0]) if frequencies.size else np.nan}
+    for i in range(n):
+        peak = float(np.max(np.abs(res.tau[:, i])))
+        rms = float(np.sqrt(np.mean(res.tau[:, i] ** 2)))
+        row[f"peak |tau_{i + 1}| [N m]"] = peak
+        row[f"rms tau_{i + 1} [N m]"] = rms
+        if ref is not None:
+            ref_peak = float(np.max(np.abs(ref.tau[:, i])))
+            ref_rms = float(np.sqrt(np.mean(ref.tau[:, i] ** 2)))
+            row[f"peak |tau_{i + 1}| change [%]"] = 100 * (peak - ref_peak) / ref_peak if ref_peak > 0 else np.nan
+            row[f"rms tau_{i + 1} change [%]"] = 100 * (rms - ref_rms) / ref_rms if ref_rms > 0 else np.nan
+    for i in range(n):
+        row[f"max |w_{i + 1}(l)| [mm]"] = float(1e3 * np.max(np.abs(res.tip_deflections[:, i])))
+    row["max deviation [mm]"] = float(1e3 * np.max(res.deviation_norm))
+    return row
+
+
 def study(links: Sequence[Link] | None = None, payloads: Sequence[float] = (1.0, 5.0),
           planes: Sequence[str] = ("horizontal", "vertical"),
           cases: Sequence[str] | str = ("rigid-rigid", "flexible-rigid", "flexible-flexible"),
@@ -180,23 +223,7 @@ def study(links: Sequence[Link] | None = None, payloads: Sequence[float] = (1.0,
     if not cases:
         raise ValueError("cases is empty: give at least one case, e.g. ('rigid-rigid', 'flexible-flexible')")
     flags = {c: _parse_case(c, n) for c in cases}
-    payloads = [float(p) for p in payloads]
-    if not payloads or any(not np.isfinite(p) or p < 0 for p in payloads):
-        raise ValueError(f"payloads = {payloads!r} is invalid: expected payload masses >= 0 [kg]")
-    planes = list(planes)
-    for plane in planes:
-        if plane not in PLANES:
-            raise ValueError(f"planes contains {plane!r}: expected 'horizontal' or 'vertical'")
-    if time_scaling not in TIME_SCALINGS:
-        raise ValueError(f"time_scaling = {time_scaling!r} is invalid: expected one of {', '.join(TIME_SCALINGS)}")
-    if isinstance(steps, bool) or int(steps) != steps or steps < 1:
-        raise ValueError(f"steps = {steps!r} is invalid: expected a whole number of output steps >= 1")
-    if not np.isfinite(duration) or duration <= 0:
-        raise ValueError(f"duration = {duration!r} is invalid: expected a positive time [s]")
-    if not np.isfinite(reach_margin) or reach_margin < 0:
-        raise ValueError(f"reach_margin = {reach_margin!r} is invalid: expected a distance >= 0 [m]")
-    if not np.isfinite(gravity) or gravity < 0:
-        raise ValueError(f"gravity = {gravity!r} is invalid: expected the magnitude of g >= 0 [m/s²]")
+    payloads, planes = _checked_run_arguments(payloads, planes, time_scaling, steps, duration, reach_margin, gravity)
 
     reach = sum(l.length for l in links)
     points = []
@@ -244,26 +271,8 @@ def study(links: Sequence[Link] | None = None, payloads: Sequence[float] = (1.0,
         ref = tables.get((reference_case, key[1], key[2]))
         percent[key] = _percent(table, ref) if ref is not None else table * np.nan
 
-    summary_rows = []
-    for key, res in results.items():
-        row = {"case": key[0], "payload [kg]": key[1], "plane": key[2],
-               "first frequency [Hz]": float(frequencies[key][0]) if frequencies[key].size else np.nan}
-        ref = results.get((reference_case, key[1], key[2]))
-        for i in range(n):
-            peak = float(np.max(np.abs(res.tau[:, i])))
-            rms = float(np.sqrt(np.mean(res.tau[:, i] ** 2)))
-            row[f"peak |tau_{i + 1}| [N m]"] = peak
-            row[f"rms tau_{i + 1} [N m]"] = rms
-            if ref is not None:
-                ref_peak = float(np.max(np.abs(ref.tau[:, i])))
-                ref_rms = float(np.sqrt(np.mean(ref.tau[:, i] ** 2)))
-                row[f"peak |tau_{i + 1}| change [%]"] = 100 * (peak - ref_peak) / ref_peak if ref_peak > 0 else np.nan
-                row[f"rms tau_{i + 1} change [%]"] = 100 * (rms - ref_rms) / ref_rms if ref_rms > 0 else np.nan
-        for i in range(n):
-            row[f"max |w_{i + 1}(l)| [mm]"] = float(1e3 * np.max(np.abs(res.tip_deflections[:, i])))
-        row["max deviation [mm]"] = float(1e3 * np.max(res.deviation_norm))
-        summary_rows.append(row)
-    summary = pd.DataFrame(summary_rows)
+    summary = pd.DataFrame([_summary_row(key, res, results.get((reference_case, key[1], key[2])), frequencies[key], n)
+                            for key, res in results.items()])
 
     settings = {
         "start": points[0].tolist(), "end": points[1].tolist(), "requested_start": list(map(float, start)),

@@ -13,15 +13,8 @@ from typing import Any, Iterable, Mapping
 
 import numpy as np
 
-from ..model_file import (
-    HUB_FIELDS,
-    LINK_FIELDS,
-    PAYLOAD_FIELDS,
-    SECTION_FIELDS,
-    SIMULATION_FIELDS,
-    TOP_FIELDS,
-    TORQUE_TYPES,
-)
+from ..model_file import HUB_FIELDS, LINK_FIELDS, PAYLOAD_FIELDS, SECTION_FIELDS, SIMULATION_FIELDS
+from ..model_file import TOP_FIELDS, TORQUE_TYPES
 
 # Bare names accepted for the settings of the run, stored under "simulation".
 _SIMULATION_ALIASES = tuple(SIMULATION_FIELDS)

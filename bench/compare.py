@@ -255,6 +255,8 @@ def cpp_forward_dynamics_ns(bench: str | None):
     return None
 
 
+# Long by design: the script's three steps of the module docstring in order, each timing in the
+# same process and printing its part of the report.
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     default_bench = next((str(p) for p in (Path("build-bench/bench/flexarm-bench"), Path("build/cpp/bench/flexarm-bench"))

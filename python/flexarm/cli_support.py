@@ -14,7 +14,8 @@ from typing import Any
 import click
 import numpy as np
 
-from . import __version__
+from . import _core
+from ._core import __version__
 from .model_file import TORQUE_TYPES, ModelFileError
 from .settings import default as settings_default
 from .settings import method_names
@@ -267,10 +268,8 @@ def run_simulation(model, torques, t_end=None, dt=None, method=None, record_ever
 
     Returns the trajectory and the settings of the run (everything given, so that a model
     file's [simulation] table written from them reproduces the run)."""
-    import flexarm
+    from .simulation import simulate
 
-    if not hasattr(flexarm, "simulate"):
-        raise CommandError("flexarm.simulate is not available in this build")
     settings = dict(model.simulation)
     if dt is not None and tolerance is not None:
         raise InputError("--dt and --tolerance are both given: give --dt for a fixed step or --tolerance for an "
@@ -293,18 +292,18 @@ def run_simulation(model, torques, t_end=None, dt=None, method=None, record_ever
         _note(quiet, f"note: no --t-end and no [simulation] t_end in the model: t_end = {DEFAULT_T_END:g} s")
     if "dt" not in settings:
         if "tolerance" not in settings:
-            settings["tolerance"] = flexarm._core.default_tolerance
+            settings["tolerance"] = _core.default_tolerance
             _note(quiet, "note: no --dt/--tolerance and no [simulation] dt/tolerance in the model: "
                          f"tolerance = {settings['tolerance']:g} of each signal's range")
     else:
         settings.setdefault("method", settings_default("method"))
-    params = inspect.signature(flexarm.simulate).parameters
+    params = inspect.signature(simulate).parameters
     kwargs = {k: v for k, v in settings.items() if k in params}
     for k in ("q0", "qd0"):
         if k in kwargs:
             kwargs[k] = np.asarray(kwargs[k], dtype=float)
     with _Progress(quiet, "simulating"):
-        traj = flexarm.simulate(model.arm, torques, **kwargs)
+        traj = simulate(model.arm, torques, **kwargs)
     return traj, settings
 
 
@@ -334,3 +333,39 @@ def write_figures(traj, arm, directory: Path, fmt: str = "png", quiet: bool = Tr
 
     with _Progress(quiet, "figures", total=len(FIGURES), unit="fig") as bar:
         return write(traj, arm, directory, fmt, psd_signal, progress=lambda name: bar.update())
+
+
+def _numbers(option: str, text: str | None, count: int, what: str):
+    """Comma-separated numbers: `count` of them, or one for every joint."""
+    if text is None:
+        return None
+    try:
+        values = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise InputError(f"{option} {text!r}: expected {count} comma-separated numbers ({what})") from None
+    if len(values) == 1 and option != "--move":
+        values = values * count
+    if len(values) != count or not all(np.isfinite(values)):
+        raise InputError(f"{option} has {len(values)} values: expected {count} finite numbers ({what})")
+    return np.array(values)
+
+
+def _extra_keywords(args: list[str]) -> dict[str, Any]:
+    """The extra --key value (or --key=value) pairs of a command as keywords; values read as TOML."""
+    import tomllib
+
+    out: dict[str, Any] = {}
+    it = iter(args)
+    for a in it:
+        if not a.startswith("--"):
+            raise InputError(f"unexpected argument {a!r}: expected --key value pairs")
+        key, _, value = a[2:].partition("=")
+        if not value:
+            value = next(it, None)
+            if value is None:
+                raise InputError(f"--{key}: expected a value")
+        try:
+            out[key.replace("-", "_")] = tomllib.loads(f"v = {value}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[key.replace("-", "_")] = value
+    return out

@@ -15,7 +15,7 @@
 
 #include "flexarm/arm.hpp"
 #include "flexarm/parameters.hpp"
-#include "flexarm/recursive_state.hpp"
+#include "recursive_state.hpp"
 
 namespace flexarm::detail {
 

@@ -161,8 +161,8 @@ class Randomization:
             ei = link.flexural_rigidity * values.get("flexural_rigidity_scale", 1.0)
             zeta = values["damping_ratio"] if "damping_ratio" in values else list(link.damping_ratio)
             links.append(_core.Link(link.length, rho, ei, link.modes, zeta, link.tip_mass, link.tip_inertia))
-        hubs = [_core.Hub(h.mass, h.inertia, values.get("hub_friction", h.friction), h.torque_limit)
-                for h in base.hubs]
+        hubs = [_core.Hub(h.mass, h.inertia, values.get("hub_friction", h.friction), h.torque_limit, h.joint)
+                for h in base.hubs]  # an elastic joint (h.joint) is kept as it is
         payload = _core.Payload(values.get("payload_mass", base.payload.mass),
                                 values.get("payload_inertia", base.payload.inertia))
-        return Arm(links, hubs, payload, tuple(base.gravity), geometric_stiffening=base.geometric_stiffening)
+        return Arm(links, hubs, payload, tuple(base.gravity), geometry=base.geometry)

@@ -2,9 +2,11 @@
 
 For a fixed mode basis, M q̈ + h + K q + D q̇ + G = Y(q, q̇, q̈) π with π, per link, the scales of
 ρ and EI (1 for the arm as built) and the modal damping coefficients c = 2ζω [1/s], per hub its
-mass, rotary inertia and viscous friction, then the payload's mass and rotary inertia. The names
-are those of ``Arm.parameter_names()``, e.g. ``links[0].rigidity_scale``, ``links[1].modal_damping[0]``,
-``hubs[1].inertia``, ``payload.mass``.
+mass, rotary inertia and viscous friction, then the payload's mass and rotary inertia, then per
+elastic joint (docs/theory.md §21) its stiffness k, damping d, reflected rotor inertia J_m r² and
+motor friction b_m (the gear ratio r is known). The names are those of ``Arm.parameter_names()``,
+e.g. ``links[0].rigidity_scale``, ``links[1].modal_damping[0]``, ``hubs[1].inertia``, ``payload.mass``,
+``joints[1].stiffness``.
 
 This module adds, on top of the core's ``Arm.regressor`` and ``Arm.energy_regressor``:
 stacked regressors over many samples, the identically-zero columns, the base parameters (the
@@ -26,7 +28,8 @@ __all__ = [
 
 _NAME = re.compile(
     r"^(?:(links)\[(\d+)\]\.(density_scale|rigidity_scale|modal_damping\[(\d+)\])"
-    r"|hubs\[(\d+)\]\.(mass|inertia|friction)|payload\.(mass|inertia))$")
+    r"|hubs\[(\d+)\]\.(mass|inertia|friction)|payload\.(mass|inertia)"
+    r"|joints\[(\d+)\]\.(stiffness|damping|reflected_inertia|motor_friction))$")
 
 
 def parameter_names(arm) -> list[str]:
@@ -167,6 +170,30 @@ def _parse(name: str):
     return m
 
 
+def _joint_dict(j) -> dict:
+    return dict(stiffness=j.stiffness, damping=j.damping, rotor_inertia=j.rotor_inertia, gear_ratio=j.gear_ratio,
+                motor_friction=j.motor_friction, rotor=j.rotor)
+
+
+def _make_joint(d: dict):
+    from .. import ElasticJoint
+
+    return ElasticJoint(**d)
+
+
+def _set_joint_value(joints: dict, name: str, i: int, what: str, v: float) -> None:
+    """One ``joints[i].*`` entry of π into the joint dicts (the rotor inertia from J_m r², r known)."""
+    if i not in joints:
+        raise ValueError(f"{name}: joint {i} is not elastic (elastic joints: {sorted(joints)})")
+    positive = what in ("stiffness", "reflected_inertia")
+    if (positive and v <= 0) or v < 0:
+        raise ValueError(f"{name} = {v:g} is invalid: expected a value {'> 0' if positive else '>= 0'}")
+    if what == "reflected_inertia":
+        joints[i]["rotor_inertia"] = v / joints[i]["gear_ratio"] ** 2
+    else:
+        joints[i][what] = v
+
+
 def arm_with_parameters(arm, values: dict[str, float]):
     """The arm with some physical parameters changed, modes recomputed (a new basis).
 
@@ -210,6 +237,8 @@ def arm_with_parameters(arm, values: dict[str, float]):
                 if v < 0:
                     raise ValueError(f"{name} = {v:g} is invalid: expected a damping coefficient >= 0")
                 c[i][j] = v
+        elif m.group(8):
+            _set_joint_value(joints, name, int(m.group(8)), m.group(9), v)
         elif m.group(5):
             i = int(m.group(5))
             if v < 0:
@@ -223,8 +252,8 @@ def arm_with_parameters(arm, values: dict[str, float]):
     def build(zetas):
         new_links = [Link(l.length, rho[i], EI[i], l.modes, zetas[i], l.tip_mass, l.tip_inertia)
                      for i, l in enumerate(links)]
-        return Arm(new_links, [Hub(**h) for h in hubs], Payload(**payload), tuple(arm.gravity),
-                   geometric_stiffening=arm.geometric_stiffening)
+        new_hubs = [Hub(**h, joint=_make_joint(joints[i]) if i in joints else None) for i, h in enumerate(hubs)]
+        return Arm(new_links, new_hubs, Payload(**payload), tuple(arm.gravity), geometry=arm.geometry)
 
     undamped = build([0.0] * len(links))
     zetas = []

@@ -34,6 +34,8 @@ Example (all SI units)::
     [[hubs]]
     mass = 1.0
     inertia = 0.1
+    # optional: an elastic joint (docs/theory.md §21); without it the joint is rigid
+    joint = { stiffness = 5.0, rotor_inertia = 1e-4, gear_ratio = 20.0, damping = 0.01 }
 
     [payload]
     mass = 0.1
@@ -62,9 +64,11 @@ from .reader import read_model_dict
 from .schema import (
     DEFAULT_MODES,
     HUB_FIELDS,
+    JOINT_FIELDS,
     LINK_FIELDS,
     MAX_MODES,
     PAYLOAD_FIELDS,
+    ROTOR_MODELS,
     SCHEMA,
     SECTION_FIELDS,
     SIMULATION_FIELDS,
@@ -80,6 +84,7 @@ __all__ = [
     "ModelFileError",
     "ModelFile",
     "SCHEMA",
+    "JOINT_FIELDS",
     "arm_from_dict",
     "arm_to_dict",
     "arm_to_toml",

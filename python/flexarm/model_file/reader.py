@@ -13,8 +13,10 @@ from typing import Any, Mapping
 from .schema import (
     DEFAULT_MODES,
     HUB_FIELDS,
+    JOINT_FIELDS,
     LINK_FIELDS,
     PAYLOAD_FIELDS,
+    ROTOR_MODELS,
     SECTION_FIELDS,
     SIMULATION_FIELDS,
     TOP_FIELDS,
@@ -88,7 +90,26 @@ class _Reader(_Checker):
             self.fail("hubs", f"got {_type_name(hubs)}", f"an array of {n} tables [[hubs]]")
         if len(hubs) != n:
             self.fail("hubs", f"got {len(hubs)} hubs for {n} links", f"one [[hubs]] table per link ({n})")
-        return [self.fields(f"hubs[{i}]", self.table(f"hubs[{i}]", h), HUB_FIELDS) for i, h in enumerate(hubs)]
+        return [self.hub(f"hubs[{i}]", h) for i, h in enumerate(hubs)]
+
+    def hub(self, key: str, raw: Any) -> dict:
+        """One [[hubs]] table; its optional `joint` table makes the joint elastic.
+
+        The joint sits inside its hub's table, so a joint for a hub (a link)
+        that does not exist cannot be written.
+        """
+        t = self.table(key, raw)
+        d = self.fields(key, t, HUB_FIELDS)
+        if "joint" in t:
+            d["joint"] = self.joint(f"{key}.joint", t["joint"])
+        return d
+
+    def joint(self, key: str, raw: Any) -> dict:
+        """The elastic joint of one hub (docs/theory.md §21)."""
+        d = self.fields(key, self.table(key, raw), JOINT_FIELDS)
+        if d["rotor"] not in ROTOR_MODELS:
+            self.fail(f"{key}.rotor", f"got {d['rotor']!r}", "'reduced' or 'complete'")
+        return d
 
     def payload(self, top: Mapping) -> dict:
         return self.fields("payload", self.table("payload", top.get("payload", {})), PAYLOAD_FIELDS)

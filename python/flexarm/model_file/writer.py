@@ -42,7 +42,16 @@ def _hub_to_dict(hub) -> dict:
     d = {"mass": _plain(hub.mass), "inertia": _plain(hub.inertia), "friction": _plain(hub.friction)}
     if math.isfinite(hub.torque_limit):  # absent means no limit
         d["torque_limit"] = _plain(hub.torque_limit)
+    if hub.joint is not None:
+        d["joint"] = _joint_to_dict(hub.joint)
     return d
+
+
+def _joint_to_dict(j) -> dict:
+    """The `joint` table of an elastic joint (every key written, so the file says what it holds)."""
+    return {"stiffness": _plain(j.stiffness), "rotor_inertia": _plain(j.rotor_inertia),
+            "gear_ratio": _plain(j.gear_ratio), "damping": _plain(j.damping),
+            "motor_friction": _plain(j.motor_friction), "rotor": str(j.rotor)}
 
 
 def _payload_to_dict(payload) -> dict:

@@ -3,7 +3,8 @@
 A key names one value of the dictionary form of the model (the schema of
 :mod:`flexarm.model_file`, plus the ``trajectory`` table of tracking sweeps):
 ``"payload.mass"``, ``"links[1].flexural_rigidity"``, ``"modes"`` (every
-link), ``"torques[0].amplitude"``, ``"dt"`` (alias of ``"simulation.dt"``) …
+link), ``"hubs[1].joint.stiffness"`` (an elastic joint's parameter),
+``"torques[0].amplitude"``, ``"dt"`` (alias of ``"simulation.dt"``) …
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import numpy as np
 
 from ..model_file import (
     HUB_FIELDS,
+    JOINT_FIELDS,
     LINK_FIELDS,
     PAYLOAD_FIELDS,
     SECTION_FIELDS,
@@ -76,7 +78,7 @@ def _fields_of(path: list[str | int], node: Mapping) -> Iterable[str] | None:
     if head == "links":
         return tuple(SECTION_FIELDS) if names[-1] == "section" else tuple(LINK_FIELDS)
     if head == "hubs":
-        return tuple(HUB_FIELDS)
+        return tuple(JOINT_FIELDS) if names[-1] == "joint" else tuple(HUB_FIELDS)
     if head == "payload":
         return tuple(PAYLOAD_FIELDS)
     if head == "simulation":

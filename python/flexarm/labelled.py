@@ -13,6 +13,10 @@ Layout of :func:`trajectory_to_xarray` (``Trajectory.to_xarray()``) and
   NaN where a link has fewer modes than m_max (a rigid link: all NaN); the
   same for the rates (``theta_dot``, ``delta_dot``) and, for tracking, the
   accelerations (``theta_ddot``, ``delta_ddot``);
+- with elastic joints only (docs/theory.md §21): the coordinate ``motor`` (the
+  joint index of each elastic joint) and ``q_m``, ``q_m_dot`` (time, motor)
+  [rad, rad/s], the motor angles, and ``torsion`` (time, motor) [N m], the
+  joint-spring torque k (q_m − θ); a rigid-joint arm's Dataset has none of them;
 - the recorded quantities with their own dimensions (``tau`` (time, joint),
   ``tip_deflection`` (time, link), ``end_effector`` (time, axis), …);
 - every variable has the attributes ``units`` and ``long_name``; the Dataset
@@ -27,7 +31,8 @@ Layout of :func:`trajectory_to_xarray` (``Trajectory.to_xarray()``) and
 :func:`trajectory_to_pandas` / :func:`tracking_to_pandas` give one wide
 DataFrame: index ``time`` [s], one column per scalar signal, named
 ``theta[i]``, ``delta[i,j]`` (link i, mode j, 1-based like the ``mode``
-coordinate), ``tau[i]``, ``end_effector_x`` …; ``DataFrame.attrs`` holds
+coordinate), ``tau[i]``, ``end_effector_x`` … (with elastic joints also ``q_m[i]``,
+``q_m_dot[i]``, ``torsion[i]`` for each elastic joint i); ``DataFrame.attrs`` holds
 ``units`` (column → unit) and the same run metadata.
 
 :func:`sweep_to_xarray` turns a :func:`flexarm.sweep` table into a Dataset
@@ -66,6 +71,7 @@ def require_xarray():
 
 
 def _mode_counts(n_links: int, dof: int, metadata: dict, arm=None, mode_counts=None) -> list[int]:
+    dof -= len(metadata.get("elastic_joints", []))  # the motor coordinates come after the modal ones
     if mode_counts is None:
         mode_counts = metadata.get("mode_counts")
     if mode_counts is None and arm is not None:
@@ -184,8 +190,19 @@ def trajectory_to_xarray(traj, mode_counts: Sequence[int] | None = None):
         "end_effector": _var(("time", "axis"), traj.end_effector, "m", "end-effector position"),
         "tip_deflection": _var(("time", "link"), traj.tip_deflections, "m", "tip deflection w_i(l_i)"),
     }
-    return xr.Dataset(data_vars, coords=_coords(traj.t, n, max(counts, default=0)),
-                      attrs=_run_attrs(traj.metadata, counts, arm))
+    coords = _coords(traj.t, n, max(counts, default=0))
+    if traj.elastic_joints:  # only with elastic joints: a rigid-joint arm's Dataset is as before
+        data_vars.update(_motor_vars(traj))
+        coords["motor"] = ("motor", np.asarray(traj.elastic_joints),
+                           {"long_name": "joint index of each elastic joint's motor (docs/theory.md §21)"})
+    return xr.Dataset(data_vars, coords=coords, attrs=_run_attrs(traj.metadata, counts, arm))
+
+
+def _motor_vars(traj) -> dict[str, Any]:
+    """q_m, q̇_m and the joint torsion k (q_m − θ) of the elastic joints, dimension ``motor``."""
+    return {"q_m": _var(("time", "motor"), traj.motor_angles, "rad", "motor angle q_m (link side)"),
+            "q_m_dot": _var(("time", "motor"), traj.motor_velocities, "rad/s", "motor rate dq_m/dt"),
+            "torsion": _var(("time", "motor"), traj.joint_torsions, "N m", "joint torsion k (q_m − θ)")}
 
 
 def trajectory_from_xarray(ds):
@@ -200,10 +217,16 @@ def trajectory_from_xarray(ds):
     order = lambda name, dims: ds[name].transpose(*dims).to_numpy()  # noqa: E731
     q = _join_modal(order("theta", ("time", "joint")), order("delta", ("time", "link", "mode")), counts)
     qd = _join_modal(order("theta_dot", ("time", "joint")), order("delta_dot", ("time", "link", "mode")), counts)
+    if "q_m" in ds:  # elastic joints: the motor coordinates after the modal ones
+        q = np.concatenate([q, order("q_m", ("time", "motor"))], axis=1)
+        qd = np.concatenate([qd, order("q_m_dot", ("time", "motor"))], axis=1)
     energy = np.column_stack([ds["kinetic_energy"].to_numpy(), ds["potential_energy"].to_numpy()])
     metadata = {k: v for k, v in ds.attrs.items() if k not in ("arm", "arm_model", "flexarm_version")}
     metadata["mode_counts"] = counts
-    metadata["n_links"], metadata["dof"] = len(counts), len(counts) + sum(counts)
+    metadata["n_links"], metadata["dof"] = len(counts), q.shape[1]
+    if "q_m" in ds:
+        metadata["elastic_joints"] = [int(i) for i in ds["motor"].to_numpy()]
+        metadata["joint_stiffness"] = [float(k) for k in np.atleast_1d(ds.attrs["joint_stiffness"])]
     if "arm_model" in ds.attrs:
         metadata["arm"] = json.loads(ds.attrs["arm_model"])
     return Trajectory(ds["time"].to_numpy(), q, qd, order("tau", ("time", "joint")), energy,
@@ -241,6 +264,10 @@ def trajectory_to_pandas(traj, mode_counts: Sequence[int] | None = None) -> pd.D
     cols["end_effector_x"] = (traj.end_effector[:, 0], "m")
     cols["end_effector_y"] = (traj.end_effector[:, 1], "m")
     cols.update({f"tip_deflection[{i}]": (traj.tip_deflections[:, i], "m") for i in range(n)})
+    for c, i in enumerate(traj.elastic_joints):  # elastic joints only
+        cols[f"q_m[{i}]"] = (traj.motor_angles[:, c], "rad")
+        cols[f"q_m_dot[{i}]"] = (traj.motor_velocities[:, c], "rad/s")
+        cols[f"torsion[{i}]"] = (traj.joint_torsions[:, c], "N m")
     return _wide(traj.t, cols, _run_attrs(traj.metadata, counts, arm))
 
 

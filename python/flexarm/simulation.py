@@ -124,6 +124,15 @@ def simulate(
     return _trajectory_from_run(run, arm)
 
 
+def elastic_metadata(arm) -> dict[str, Any]:
+    """``elastic_joints`` (joint ids) and ``joint_stiffness`` (k of each) of an arm with elastic
+    joints (docs/theory.md §21); empty for a rigid-joint arm, whose metadata stays as it was."""
+    ids = [int(i) for i in arm.elastic_joints]
+    if not ids:
+        return {}
+    return {"elastic_joints": ids, "joint_stiffness": [float(arm.hubs[i].joint.stiffness) for i in ids]}
+
+
 def _trajectory_from_run(run: dict, arm) -> "Trajectory":
     metadata = {key: run[key] for key in ("method", "dt", "t_end", "record_every", "rtol", "atol", "steps",
                                           "rejected_steps", "evaluations", "torques")}
@@ -135,6 +144,7 @@ def _trajectory_from_run(run: dict, arm) -> "Trajectory":
     metadata["n_links"] = int(arm.n_links)
     metadata["dof"] = int(arm.dof)
     metadata["mode_counts"] = [int(arm.mode_count(i)) for i in range(arm.n_links)]
+    metadata.update(elastic_metadata(arm))
     return Trajectory(run["t"], run["q"], run["qd"], run["tau"], run["energy"], run["end_effector"],
                       run["tip_deflections"], metadata, arm=arm)
 
@@ -194,6 +204,31 @@ class Trajectory:
     def hub_velocities(self) -> np.ndarray:
         """Joint rates θ̇ (K, n) [rad/s]."""
         return self.qd[:, : self.n_links]
+
+    @property
+    def elastic_joints(self) -> list[int]:
+        """The joints with an elastic joint (docs/theory.md §21), in the order of their motor coordinates."""
+        return [int(i) for i in self.metadata.get("elastic_joints", [])]
+
+    @property
+    def motor_angles(self) -> np.ndarray:
+        """Motor angles q_m (K, n_elastic) [rad, link side], one column per :attr:`elastic_joints`
+        entry (the last n_elastic coordinates of q)."""
+        ne = len(self.elastic_joints)
+        return self.q[:, self.dof - ne:]
+
+    @property
+    def motor_velocities(self) -> np.ndarray:
+        """Motor rates q̇_m (K, n_elastic) [rad/s]."""
+        ne = len(self.elastic_joints)
+        return self.qd[:, self.dof - ne:]
+
+    @property
+    def joint_torsions(self) -> np.ndarray:
+        """Joint-spring torques k (q_m − θ) (K, n_elastic) [N m] of the elastic joints."""
+        ids = self.elastic_joints
+        k = np.asarray(self.metadata.get("joint_stiffness", []), dtype=float)
+        return (self.motor_angles - self.q[:, ids]) * k[None, :]
 
     @property
     def total_energy(self) -> np.ndarray:
@@ -291,6 +326,9 @@ class Trajectory:
         cols += [("kinetic", self.energy[:, 0:1]), ("potential", self.energy[:, 1:2])]
         cols += [("end_effector_x", self.end_effector[:, 0:1]), ("end_effector_y", self.end_effector[:, 1:2])]
         cols += [(f"tip_deflection[{i}]", self.tip_deflections[:, i:i + 1]) for i in range(n)]
+        # elastic joints only (derived, not read back): q_m[i] repeats a q column, torsion[i] = k (q_m − θ)
+        for c, i in enumerate(self.elastic_joints):
+            cols += [(f"q_m[{i}]", self.motor_angles[:, c:c + 1]), (f"torsion[{i}]", self.joint_torsions[:, c:c + 1])]
         return cols
 
     def save(self, path: str | PathLike[str]) -> Path:

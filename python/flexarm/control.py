@@ -12,10 +12,12 @@ the oscillatory eigenvalues λ = −ζω ± iω√(1−ζ²) of the linearisatio
 * with ``controllers`` (a list of :class:`JointPD`, one per joint, or a
   :class:`StateFeedback`): of the closed loop A − B K, where a JointPD on
   joint j contributes K[j, j] = kp and K[j, N + j] = kd (its target and
-  feed-forward do not change the linear dynamics about q);
+  feed-forward do not change the linear dynamics about q); on an elastic joint
+  (docs/theory.md §21) the PD reads the motor angle, column motor_index(j);
 * without: of the free arm A (for an undamped arm without gravity these are
-  ``arm.natural_frequencies(q, joints="free")``; the joints' rigid-body
-  zero eigenvalues are dropped; link damping and hub friction give ζ).
+  ``arm.natural_frequencies(q, joints="free")``, the joint springs' modes
+  included; the joints' rigid-body zero eigenvalues are dropped; link damping,
+  hub friction and joint dampers give ζ).
 
 :func:`design_shaper` shapes, by default, every *lightly damped* one of them
 (ζ < ``max_damping``, default 0.2; optionally only those below
@@ -44,11 +46,20 @@ def _q(arm, q) -> np.ndarray:
     if v.ndim != 1 or v.shape[0] not in (arm.n_links, arm.dof) or not np.all(np.isfinite(v)):
         raise ValueError(f"q = {q!r} is invalid: expected {arm.n_links} joint angles or {arm.dof} finite "
                          "coordinates")
-    if v.shape[0] == arm.n_links:  # joint angles only: undeflected links
+    if v.shape[0] == arm.n_links:  # joint angles only: undeflected links, unstretched joint springs
         full = np.zeros(arm.dof)
         full[:arm.n_links] = v
+        for i in arm.elastic_joints:
+            full[arm.motor_index(i)] = v[i]
         v = full
     return v
+
+
+def _measured(arm, j: int) -> int:
+    """The coordinate a JointPD on joint j measures: its motor angle q_m if the joint is elastic
+    (docs/theory.md §21), else its joint angle θ_j."""
+    m = arm.motor_index(j)
+    return j if m < 0 else m
 
 
 def _linearize(arm, q, tau):
@@ -59,7 +70,8 @@ def _linearize(arm, q, tau):
 def joint_pd_gain(arm, controllers) -> np.ndarray:
     """The gain K (n, 2N) of u = −K x equivalent, about a configuration, to
     ``controllers``: a list with one entry per joint (a :class:`JointPD`
-    contributes kp at (j, j) and kd at (j, N + j) for its joint j; any other
+    contributes kp at (i, j) and kd at (i, N + j) for the joint j it reads; on an elastic
+    joint it reads the motor angle, so j is ``arm.motor_index(j)``; any other
     entry, e.g. a profile, contributes nothing), or a :class:`StateFeedback`
     (its K)."""
     n, N = arm.n_links, arm.dof
@@ -77,8 +89,9 @@ def joint_pd_gain(arm, controllers) -> np.ndarray:
             j = i if c.joint is None else int(c.joint)
             if not 0 <= j < n:
                 raise ValueError(f"controllers[{i}].joint = {j} is invalid: expected 0 to {n - 1}")
-            K[i, j] += c.kp
-            K[i, N + j] += c.kd
+            k = _measured(arm, j)
+            K[i, k] += c.kp
+            K[i, N + k] += c.kd
     return K
 
 
@@ -96,7 +109,7 @@ def vibration_modes(arm, controllers=None, q=None, tau=None) -> pd.DataFrame:
         A = A - B @ joint_pd_gain(arm, controllers)
     lam = np.linalg.eigvals(A)
     scale = max(1.0, float(np.max(np.abs(lam)))) if lam.size else 1.0
-    lam = lam[lam.imag > 1e-9 * scale]
+    lam = lam[lam.imag > 1e-7 * scale]  # the joints' rigid-body (double) zero eigenvalues split by ~√eps
     w = np.abs(lam)
     order = np.argsort(w, kind="stable")
     lam, w = lam[order], w[order]
@@ -221,11 +234,16 @@ def default_pd_gains(arm, q=None, fraction: float = 0.25, damping_ratio: float =
     """Joint PD gains with a bandwidth well below the first flexible mode: for joint i,
     kp_i = M_ii (2π f_c)², kd_i = 2 ζ M_ii (2π f_c), f_c = fraction × the lowest
     free-arm natural frequency at q, M_ii the diagonal of the mass matrix at q
-    (each joint as if alone). Returns (kp, kd), each (n,)."""
+    (each joint as if alone; for an elastic joint, whose PD reads the motor, M_ii plus the
+    reflected rotor inertia: link and motor move together below the joint's resonance).
+    Returns (kp, kd), each (n,)."""
     qv = _q(arm, q)
     f1 = float(np.min(arm.natural_frequencies(qv, joints="free")))
     w = 2 * np.pi * fraction * f1
-    m = np.diag(np.asarray(arm.mass_matrix(qv)))[:arm.n_links]
+    diag = np.diag(np.asarray(arm.mass_matrix(qv)))
+    m = diag[:arm.n_links].copy()
+    for i in arm.elastic_joints:
+        m[i] += diag[arm.motor_index(i)]
     return m * w**2, 2 * damping_ratio * m * w
 
 
@@ -284,10 +302,13 @@ def compare_moves(arm, move, kind: str = "zvd", kp=None, kd=None, with_lqr: bool
     steps = {"step": step_for(K_pd), kind: step_for(K_pd)}
     if with_lqr:
         qh, qf, qr = lqr_weights
-        Q = np.diag([qh] * n + [qf] * (N - n) + [qr] * N)
-        K = lqr(arm, Q, np.eye(n), q=target)
+        weights = np.array([qh] * n + [qf] * (N - n) + [qr] * N)
         x_ref = np.zeros(2 * N)
         x_ref[:n] = target
+        for i in arm.elastic_joints:  # motor angles weighted and targeted like the joint angles
+            weights[arm.motor_index(i)] = qh
+            x_ref[arm.motor_index(i)] = target[i]
+        K = lqr(arm, np.diag(weights), np.eye(n), q=target)
         cases["lqr"] = _core.StateFeedback(K, reference=x_ref)
         steps["lqr"] = step_for(K)
     trajectories, rows = {}, []
@@ -307,6 +328,8 @@ def compare_moves(arm, move, kind: str = "zvd", kp=None, kd=None, with_lqr: bool
             row[f"peak |tip[{i}]| [mm]"] = 1e3 * float(np.abs(tr.tip_deflections[:, i]).max())
         for i in range(n):
             row[f"residual |tip[{i}]| [mm]"] = 1e3 * float(np.abs(tr.tip_deflections[late, i]).max())
+        for c, i in enumerate(tr.elastic_joints):  # elastic joints only
+            row[f"residual |torsion[{i}]| [N m]"] = float(np.abs(tr.joint_torsions[late, c]).max())
         rows.append(row)
     return pd.DataFrame(rows), trajectories, shaper
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-SENSORS = ("hub_angles", "hub_rates", "tip_deflections", "strain", "end_effector")
+SENSORS = ("hub_angles", "hub_rates", "tip_deflections", "strain", "end_effector", "motor_angles", "motor_rates",
+           "joint_torsions")
 
 
 def sensor_matrix(arm, sensor: str, q=None, link: int | None = None, x: float | None = None,
@@ -24,6 +25,11 @@ def sensor_matrix(arm, sensor: str, q=None, link: int | None = None, x: float | 
                         the surface on the −y side of the link frame);
       "end_effector"    the end-effector position p_n(l_n) linearised about q:
                         ∂p/∂q = arm.point_jacobian(q, n − 1, l_n) (2 rows, x then y).
+      "motor_angles"    q_m of each elastic joint (docs/theory.md §21), in the order of
+                        ``arm.elastic_joints`` (n_elastic rows; the link angle is "hub_angles");
+      "motor_rates"     q̇_m of each elastic joint (n_elastic rows);
+      "joint_torsions"  the joint-spring torque k (q_m − θ) of each elastic joint (n_elastic rows).
+    The three motor sensors need an arm with elastic joints.
     q: configuration (default the straight arm; only "end_effector" depends on it).
     """
     N, n = arm.dof, arm.n_links
@@ -37,6 +43,8 @@ def sensor_matrix(arm, sensor: str, q=None, link: int | None = None, x: float | 
         C = np.zeros((n, 2 * N))
         C[:, N:N + n] = np.eye(n)
         return C
+    if sensor in ("motor_angles", "motor_rates", "joint_torsions"):
+        return _motor_sensor(arm, sensor)
     if sensor == "tip_deflections":
         C = np.zeros((n, 2 * N))
         for i in range(n):
@@ -66,4 +74,24 @@ def sensor_matrix(arm, sensor: str, q=None, link: int | None = None, x: float | 
     J = np.asarray(arm.point_jacobian(qv, n - 1, arm.links[n - 1].length), dtype=float)
     C = np.zeros((2, 2 * N))
     C[:, :N] = J
+    return C
+
+
+def _motor_sensor(arm, sensor: str) -> np.ndarray:
+    """C of the motor angles, motor rates or joint torsions of the elastic joints."""
+    N = arm.dof
+    ids = list(arm.elastic_joints)
+    if not ids:
+        raise ValueError(f"sensor = {sensor!r} needs an arm with elastic joints (hubs[i].joint); this arm's "
+                         "joints are all rigid")
+    C = np.zeros((len(ids), 2 * N))
+    for r, i in enumerate(ids):
+        m = arm.motor_index(i)
+        if sensor == "motor_angles":
+            C[r, m] = 1.0
+        elif sensor == "motor_rates":
+            C[r, N + m] = 1.0
+        else:
+            k = arm.hubs[i].joint.stiffness
+            C[r, m], C[r, i] = k, -k
     return C

@@ -116,6 +116,33 @@ def energies(arm, traj) -> np.ndarray:
 # ---------------------------------------------------------------------------
 
 _SIGNAL_RE = re.compile(r"^(theta|theta_dot|tip|tau|q|qd)\[(\d+)\]$")
+_MOTOR_RE = re.compile(r"^(q_m|q_m_dot|torsion)\[(\d+)\]$")
+
+
+def _elastic_joints(tr: TrajectoryData, arm) -> dict[int, tuple[int, float]]:
+    """{joint: (index of q_m in q, stiffness k)} of the elastic joints (from the arm, else the
+    trajectory's metadata); empty for rigid joints."""
+    if arm is not None:
+        return {int(i): (int(arm.motor_index(i)), float(arm.hubs[i].joint.stiffness)) for i in arm.elastic_joints}
+    meta = getattr(tr.source, "metadata", None) or {}
+    ids, ks = meta.get("elastic_joints", []), meta.get("joint_stiffness", [])
+    N = tr.q.shape[1]
+    return {int(i): (N - len(ids) + c, float(k)) for c, (i, k) in enumerate(zip(ids, ks))}
+
+
+def _motor_signal(tr: TrajectoryData, name: str, arm) -> tuple[np.ndarray, str, str]:
+    m = _MOTOR_RE.match(name)
+    kind, i = m.group(1), int(m.group(2))
+    joints = _elastic_joints(tr, arm)
+    if i not in joints:
+        raise ValueError(f"signal = {name!r}: joint {i} is not elastic; expected one of the elastic joints "
+                         f"{sorted(joints) or '(none: every joint is rigid)'}")
+    k_m, k = joints[i]
+    if kind == "q_m":
+        return tr.q[:, k_m], f"q_m{i}", "rad"
+    if kind == "q_m_dot":
+        return tr.qd[:, k_m], f"q̇_m{i}", "rad/s"
+    return k * (tr.q[:, k_m] - tr.q[:, i]), f"joint torsion {i}", "N m"
 
 
 def signal_names(arm) -> list[str]:
@@ -123,18 +150,23 @@ def signal_names(arm) -> list[str]:
 
     ``theta[i]`` hub angle, ``theta_dot[i]`` hub velocity, ``tip[i]`` tip
     deflection of link i, ``tau[i]`` joint torque, ``q[k]`` / ``qd[k]`` any
-    generalised coordinate, ``ee_x`` / ``ee_y`` end effector, ``energy`` T + U.
+    generalised coordinate, ``ee_x`` / ``ee_y`` end effector, ``energy`` T + U; for each
+    elastic joint i (docs/theory.md §21) also ``q_m[i]`` motor angle, ``q_m_dot[i]`` motor rate
+    and ``torsion[i]`` joint-spring torque k (q_m − θ).
     """
     n, dof = arm.n_links, arm.dof
+    motors = [f"{kind}[{i}]" for kind in ("q_m", "q_m_dot", "torsion") for i in arm.elastic_joints]
     names = [f"theta[{i}]" for i in range(n)] + [f"theta_dot[{i}]" for i in range(n)]
     names += [f"tip[{i}]" for i in range(n)] + [f"tau[{i}]" for i in range(n)]
     names += [f"q[{k}]" for k in range(dof)] + [f"qd[{k}]" for k in range(dof)]
-    return names + ["ee_x", "ee_y", "energy"]
+    return names + ["ee_x", "ee_y", "energy"] + motors
 
 
 def get_signal(traj, name: str, arm=None) -> tuple[np.ndarray, str, str]:
     """(values (K,), label, unit) of a named signal (see :func:`signal_names`)."""
     tr = as_trajectory(traj)
+    if _MOTOR_RE.match(name):
+        return _motor_signal(tr, name, arm)
     m = _SIGNAL_RE.match(name)
     need_arm = name in ("ee_x", "ee_y", "energy") or (m is not None and m.group(1) == "tip")
     if need_arm and arm is None:
@@ -168,7 +200,7 @@ def get_signal(traj, name: str, arm=None) -> tuple[np.ndarray, str, str]:
     if name == "energy":
         return energies(arm, tr).sum(axis=1), "T + U", "J"
     raise ValueError(f"signal = {name!r} is unknown: expected theta[i], theta_dot[i], tip[i], tau[i], "
-                     "q[k], qd[k], ee_x, ee_y or energy")
+                     "q[k], qd[k], ee_x, ee_y, energy, or q_m[i], q_m_dot[i], torsion[i] of an elastic joint i")
 
 
 
@@ -203,6 +235,7 @@ def summary_statistics(traj, arm=None, signals: Sequence[str] | None = None) -> 
             signals += [f"tau[{i}]" for i in range(tr.tau.shape[1])]
         if arm is not None:
             signals += [f"tip[{i}]" for i in range(n)] + ["ee_x", "ee_y"]
+        signals += [f"{kind}[{i}]" for kind in ("q_m", "torsion") for i in _elastic_joints(tr, arm)]
     rows = []
     for s in signals:
         y, label, unit = get_signal(tr, s, arm)

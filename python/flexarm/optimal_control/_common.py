@@ -79,30 +79,37 @@ def static_state(arm, theta: np.ndarray):
     """(x_static (2N), u_static (n)): the arm at rest with hub angles theta, the modal coordinates
     at their static deflection (K δ + G_δ(q) = 0) and the torques that hold it (u = G_θ(q)).
 
-    Newton on the modal rows of the inverse dynamics at q̇ = q̈ = 0 (exact for no gravity: δ = 0).
+    With elastic joints (docs/theory.md §21) the motor angles are unknowns too: the joint spring
+    holds the link (k (q_m − θ) = G_θ on the link's row) and the torque is the motor row's.
+    Newton on those rows of the inverse dynamics at q̇ = q̈ = 0 (exact for no gravity: δ = 0).
     """
     n, N = arm.n_links, arm.dof
     q = np.zeros(N)
     q[:n] = theta
+    motors = [int(arm.motor_index(i)) for i in arm.elastic_joints]
+    q[motors] = q[list(arm.elastic_joints)]
+    free = [k for k in range(n, N)]  # modal coordinates and motor angles
+    rows = list(range(n, int(arm.link_dof))) + [int(i) for i in arm.elastic_joints]  # unactuated rows
     zero = np.zeros(N)
+    inputs = [int(arm.input_index(i)) for i in range(n)]
     for _ in range(50):
         g = np.asarray(arm.inverse_dynamics(q, zero, zero), dtype=float)
-        r = g[n:]
+        r = g[rows]
         if N == n or np.max(np.abs(r)) < 1e-13 * (1.0 + np.max(np.abs(g))):
             break
         # ∂g/∂q by central differences of the exact inverse dynamics (small, well conditioned: K dominates)
-        J = np.empty((N - n, N - n))
-        for j in range(N - n):
+        J = np.empty((len(rows), len(free)))
+        for j, k in enumerate(free):
             e = np.zeros(N)
-            e[n + j] = 1e-7
-            J[:, j] = (np.asarray(arm.inverse_dynamics(q + e, zero, zero))[n:]
-                       - np.asarray(arm.inverse_dynamics(q - e, zero, zero))[n:]) / 2e-7
-        q[n:] -= np.linalg.solve(J, r)
+            e[k] = 1e-7
+            J[:, j] = (np.asarray(arm.inverse_dynamics(q + e, zero, zero))[rows]
+                       - np.asarray(arm.inverse_dynamics(q - e, zero, zero))[rows]) / 2e-7
+        q[free] -= np.linalg.solve(J, r)
     g = np.asarray(arm.inverse_dynamics(q, zero, zero), dtype=float)
-    if N > n and np.max(np.abs(g[n:])) > 1e-9 * (1.0 + np.max(np.abs(g))):
+    if N > n and np.max(np.abs(g[rows])) > 1e-9 * (1.0 + np.max(np.abs(g))):
         raise PlanningError(f"no static deflection found at hub angles {theta.tolist()} (gravity too strong "
                             "for the links' stiffness?)")
-    return np.concatenate([q, zero]), g[:n].copy()
+    return np.concatenate([q, zero]), g[inputs].copy()
 
 
 def rk4_stable_step(arm) -> float:

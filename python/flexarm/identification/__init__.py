@@ -34,7 +34,8 @@ def _scales_and_bounds(arm, names, start):
     """Typical size of each parameter (for step sizes and scaling) and its lower bound."""
     total_mass = sum(l.mass_per_length * l.length for l in arm.links) + sum(h.mass for h in arm.hubs) + arm.payload.mass
     reach = sum(l.length for l in arm.links)
-    w1 = min(arm.modes(i).omega[0] for i in range(arm.n_links) if arm.mode_count(i)) if arm.dof > arm.n_links else 1.0
+    flexible = [arm.modes(i).omega[0] for i in range(arm.n_links) if arm.mode_count(i)]
+    w1 = min(flexible) if flexible else 1.0
     scales, lower = [], []
     for name, v in zip(names, start):
         if name.endswith("_scale"):
@@ -45,7 +46,11 @@ def _scales_and_bounds(arm, names, start):
             s, lo = 0.1 * total_mass, 0.0
         elif name.endswith(".inertia"):
             s, lo = 0.01 * total_mass * reach ** 2, 0.0
-        else:  # friction
+        elif name.endswith(".stiffness"):  # an elastic joint's k (> 0)
+            s, lo = 0.01 * total_mass * reach ** 2 * w1 ** 2, 1e-12
+        elif name.endswith(".reflected_inertia"):  # J_m r² (> 0)
+            s, lo = 0.01 * total_mass * reach ** 2, 1e-15
+        else:  # friction, joint damping, motor friction
             s, lo = 0.01 * total_mass * reach ** 2 * w1, 0.0
         scales.append(max(abs(v), s) if v != 0 else s)
         lower.append(lo)

@@ -3,6 +3,8 @@
 Signals (names are also the CSV column names; links 0-based):
 
 - ``theta[i]`` joint angle [rad], ``theta_dot[i]`` joint rate [rad/s];
+- of an elastic joint i (docs/theory.md §21): ``q_m[i]`` motor angle [rad, link side] (the motor
+  encoder), ``q_m_dot[i]`` motor rate [rad/s], ``torsion[i]`` joint-spring torque k (q_m − θ) [N m];
 - ``tip[i]`` tip deflection w_i(l_i) of link i [m] (in the link's frame);
 - ``strain[i]@x:c`` bending strain of link i at distance x [m] from its joint, on the surface at
   distance c [m] from the neutral axis: ε = c·w_i''(x) [-] (positive in tension on the side
@@ -24,14 +26,14 @@ import numpy as np
 
 __all__ = ["Measurements", "predict_signals", "read_csv", "write_csv", "signal_names"]
 
-_SIGNAL = re.compile(r"^(theta|theta_dot|tip)\[(\d+)\]$|^strain\[(\d+)\]@([^:]+):(.+)$|^(ee_x|ee_y|acc_x|acc_y)$")
+_SIGNAL = re.compile(r"^(theta|theta_dot|tip|q_m|q_m_dot|torsion)\[(\d+)\]$|^strain\[(\d+)\]@([^:]+):(.+)$|^(ee_x|ee_y|acc_x|acc_y)$")
 
 
 def _parse_signal(name: str):
     m = _SIGNAL.match(name)
     if m is None:
         raise ValueError(f"signal {name!r} is unknown: expected theta[i], theta_dot[i], tip[i], strain[i]@x:c, "
-                         "ee_x, ee_y, acc_x or acc_y")
+                         "ee_x, ee_y, acc_x, acc_y, or q_m[i], q_m_dot[i], torsion[i] of an elastic joint i")
     if m.group(1):
         return m.group(1), int(m.group(2)), None, None
     if m.group(3):
@@ -46,8 +48,9 @@ def _parse_signal(name: str):
 
 
 def signal_names(arm, tips: bool = True) -> list[str]:
-    """The usual sensor set: every joint angle and, with tips, every flexible link's tip deflection."""
-    out = [f"theta[{i}]" for i in range(arm.n_links)]
+    """The usual sensor set: every joint angle, every elastic joint's motor angle and, with tips,
+    every flexible link's tip deflection."""
+    out = [f"theta[{i}]" for i in range(arm.n_links)] + [f"q_m[{i}]" for i in arm.elastic_joints]
     if tips:
         out += [f"tip[{i}]" for i in range(arm.n_links) if arm.mode_count(i) > 0]
     return out
@@ -112,6 +115,9 @@ class Measurements:
                 raise ValueError(f"signal {name} has a non-finite value (NaN or inf) at sample {k} (t = {t[k]:g} s)")
             if i is not None and i >= n:
                 raise ValueError(f"signal {name}: the arm has {n} links (0 to {n - 1})")
+            if kind in ("q_m", "q_m_dot", "torsion") and arm.motor_index(i) < 0:
+                raise ValueError(f"signal {name}: joint {i} is rigid; motor signals need an elastic joint "
+                                 f"(elastic joints: {list(arm.elastic_joints)})")
             if kind in ("tip", "strain") and arm.mode_count(i) == 0:
                 raise ValueError(f"signal {name}: link {i} is rigid (0 modes), it has no deflection")
             if kind == "strain" and x > arm.links[i].length:
@@ -132,6 +138,11 @@ def _linear_rows(arm, name: str):
     kind, i, x, c = _parse_signal(name)
     if kind == "theta":
         return [i], np.array([1.0])
+    if kind == "q_m":
+        return [arm.motor_index(i)], np.array([1.0])
+    if kind == "torsion":  # k (q_m − θ) with the model's k
+        k = arm.hubs[i].joint.stiffness
+        return [arm.motor_index(i), i], np.array([k, -k])
     if kind in ("tip", "strain"):
         lm = arm.modes(i)
         k0 = arm.mode_index(i)
@@ -155,6 +166,8 @@ def predict_signals(arm, states: np.ndarray, torques: np.ndarray, names) -> dict
             out[name] = q[:, lin[0]] @ lin[1]
         elif kind == "theta_dot":
             out[name] = qd[:, i].copy()
+        elif kind == "q_m_dot":
+            out[name] = qd[:, arm.motor_index(i)].copy()
         elif kind in ("ee_x", "ee_y"):
             ee = np.array([arm.end_effector(r) for r in q])
             out[name] = ee[:, 0 if kind == "ee_x" else 1]

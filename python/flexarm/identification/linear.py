@@ -1,7 +1,7 @@
 """Linear least squares on the regressor (docs/theory.md §17), with filtered derivatives.
 
 Usable when every generalised coordinate is observable from the sensors: every joint angle
-measured and, for every flexible link, at least as many independent linear sensors (tip
+(and every elastic joint's motor angle q_m) measured and, for every flexible link, at least as many independent linear sensors (tip
 deflections, strains) as it has modes. The modal coordinates are then the weighted
 least-squares solution of the sensor equations for the arm's current basis; q̇ and q̈ are
 derivatives of q low-passed by a zero-phase Butterworth filter (cutoff just above the band the
@@ -26,6 +26,9 @@ def observable_coordinates(arm, data: Measurements) -> str | None:
     for i in range(arm.n_links):
         if f"theta[{i}]" not in data.signals:
             return f"joint angle theta[{i}] is not measured"
+    for i in arm.elastic_joints:
+        if f"q_m[{i}]" not in data.signals:
+            return f"motor angle q_m[{i}] of elastic joint {i} is not measured"
     for i in range(arm.n_links):
         m = arm.mode_count(i)
         if m == 0:
@@ -39,9 +42,12 @@ def observable_coordinates(arm, data: Measurements) -> str | None:
 
 
 def reconstruct_coordinates(arm, data: Measurements) -> np.ndarray:
-    """q (K+1, N) from the sensors: θ measured, δ of each link by weighted least squares."""
+    """q (K+1, N) from the sensors: θ and the motor angles q_m measured, δ of each link by weighted
+    least squares."""
     N, n = arm.dof, arm.n_links
     q = np.zeros((data.times.size, N))
+    for i in arm.elastic_joints:
+        q[:, arm.motor_index(i)] = data.signals[f"q_m[{i}]"]
     for i in range(n):
         q[:, i] = data.signals[f"theta[{i}]"]
         m = arm.mode_count(i)
@@ -84,6 +90,7 @@ def linear_fit(arm, data: Measurements, index: list[int], cutoff: float | None =
     from scipy.signal import butter, sosfiltfilt
 
     N, n = arm.dof, arm.n_links
+    inputs = [int(arm.input_index(i)) for i in range(n)]
     dt = data.dt
     q = reconstruct_coordinates(arm, data)
     fc = _cutoff(arm, data, cutoff)
@@ -108,7 +115,7 @@ def linear_fit(arm, data: Measurements, index: list[int], cutoff: float | None =
     for k in keep:
         Y = arm.regressor(qf[k], qd[k], qdd[k])[0]
         rhs = np.zeros(N)
-        rhs[:n] = tau[k]
+        rhs[inputs] = tau[k]  # B τ: an elastic joint's torque acts on its motor coordinate
         A_rows.append(Y[:, index])
         b_rows.append(rhs - Y[:, fixed] @ pi[fixed])
     A = np.vstack(A_rows)

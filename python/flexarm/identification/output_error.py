@@ -28,7 +28,8 @@ def choose_substeps(arm, dt: float, phase: float = 0.5) -> int:
 def initial_state(arm, data: Measurements | None, theta=None) -> np.ndarray:
     """(q, q̇) at the first sample: data.initial_state, or at rest with the joint angles `theta`
     (default: the first sample of the measured ones) and the modal coordinates at their static
-    deflection under gravity (Newton on K δ + G_δ = 0)."""
+    deflection under gravity (Newton on K δ + G_δ = 0); an elastic joint's motor angle holds its
+    link through the spring (q_m = θ without gravity)."""
     N, n = arm.dof, arm.n_links
     if data is not None and data.initial_state is not None:
         return np.asarray(data.initial_state, dtype=float)
@@ -41,11 +42,17 @@ def initial_state(arm, data: Measurements | None, theta=None) -> np.ndarray:
             raise ValueError(f"{name} is not measured: give Measurements.initial_state (q, q̇ at the first sample)")
         else:
             q[i] = data.signals[name][0]
+    elastic = [int(i) for i in arm.elastic_joints]
+    for i in elastic:  # the motor at the link's angle (spring unstretched) ...
+        q[arm.motor_index(i)] = q[i]
     if N > n and np.any(arm.gravity):
+        # ... and under gravity δ and q_m at rest: the modal rows and the elastic joints' link rows
+        # (the spring holds the link, docs/theory.md §21) vanish
+        rows = list(range(n, int(arm.link_dof))) + elastic
         z = np.zeros(N)
         for _ in range(20):
-            f = arm.inverse_dynamics(q, z, z)[n:]
-            J = arm.inverse_dynamics_derivatives(q, z, z)[0][n:, n:]
+            f = arm.inverse_dynamics(q, z, z)[rows]
+            J = arm.inverse_dynamics_derivatives(q, z, z)[0][np.ix_(rows, range(n, N))]
             step = np.linalg.solve(J, f)
             q[n:] -= step
             if np.max(np.abs(step)) < 1e-15 * max(1.0, np.max(np.abs(q[n:]))):

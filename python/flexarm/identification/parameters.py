@@ -201,12 +201,16 @@ def arm_with_parameters(arm, values: dict[str, float]):
     ``rigidity_scale`` multiplies the link's ρ or EI, ``modal_damping[j]`` is c = 2ζω [1/s] (the
     new arm's ζ_j is c/(2ω_j) with its own ω_j), hub and payload values are absolute. Tip-body
     overrides of the links are kept; default tip bodies follow the new masses. Returns a new
-    :class:`flexarm.Arm` (whose own π has scales 1).
+    :class:`flexarm.Arm` (whose own π has scales 1). Elastic joints are kept; a
+    ``joints[i].*`` value is absolute, ``joints[i].reflected_inertia`` = J_m r² sets the rotor
+    inertia J_m with the joint's known gear ratio r.
     """
     from .. import Arm, Hub, Link, Payload
 
     links = list(arm.links)
-    hubs = [dict(mass=h.mass, inertia=h.inertia, friction=h.friction) for h in arm.hubs]
+    hubs = [dict(mass=h.mass, inertia=h.inertia, friction=h.friction, torque_limit=h.torque_limit)
+            for h in arm.hubs]
+    joints = {i: _joint_dict(h.joint) for i, h in enumerate(arm.hubs) if h.joint is not None}
     payload = dict(mass=arm.payload.mass, inertia=arm.payload.inertia)
     rho = [l.mass_per_length for l in links]
     EI = [l.flexural_rigidity for l in links]

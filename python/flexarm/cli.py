@@ -118,7 +118,7 @@ def modes(model, fmt, plot_path, quiet):
 @cli.command()
 @click.argument("model")
 @click.option("--joints", type=click.Choice(["locked", "free", "both"]), default="both", show_default=True,
-              help="Joints locked (M_δδ, K_δδ) or free (full M, K).")
+              help="Joints locked (M_δδ, K_δδ) or free (full M, K); elastic joints: motors held or free.")
 @click.option("--q", "q_values", help="Configuration q as comma-separated numbers (default: straight arm).")
 @click.option("--spin", type=float, default=0.0, show_default=True,
               help="The arm turning rigidly about joint 1 at this rate [rad/s] (joint angles held at --q); "
@@ -141,7 +141,7 @@ def frequencies(model, joints, q_values, spin, fmt, quiet):
         except ValueError:
             raise InputError(f"--q {q_values!r}: expected {m.arm.dof} comma-separated numbers") from None
         if q.size != m.arm.dof:
-            raise InputError(f"--q has {q.size} values: expected arm.dof = {m.arm.dof} (joint angles, then modes)")
+            raise InputError(f"--q has {q.size} values: expected arm.dof = {m.arm.dof} (joint angles, then modes, then motor angles)")
     if not np.isfinite(spin):
         raise InputError(f"--spin {spin!r}: expected a finite rate [rad/s]")
     table = natural_frequency_table(m.arm, q, spin)  # ValueError when no steady deflection exists

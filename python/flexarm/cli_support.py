@@ -183,9 +183,13 @@ def _load(model: str):
 
 
 def _model_kind(arm) -> str:
-    """How the summaries name the model (docs/theory.md §8, §19)."""
-    return {"linear": "linear model (no geometric stiffening)", "stiffened": "geometric stiffening",
+    """How the summaries name the model (docs/theory.md §8, §19, §21)."""
+    kind = {"linear": "linear model (no geometric stiffening)", "stiffened": "geometric stiffening",
             "exact": "exact geometry (geometric stiffening, exact tip rotation and curvature)"}[arm.geometry]
+    if arm.n_elastic:  # rigid-joint arms: the text as before
+        ids = ", ".join(str(i) for i in arm.elastic_joints)
+        kind += f"; elastic joint{'s' if arm.n_elastic > 1 else ''} {ids} (locked: motors held)"
+    return kind
 
 
 def _echo_table(table, fmt: str, title: str | None = None, quiet: bool = False) -> None:

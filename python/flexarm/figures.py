@@ -5,14 +5,16 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Callable
 
-__all__ = ["FIGURES", "write_figures"]
+__all__ = ["FIGURES", "ELASTIC_FIGURES", "write_figures"]
 
 FIGURES = ("hub_angles", "tip_deflections", "end_effector", "torques", "energy", "psd", "snapshots", "mode_shapes")
+ELASTIC_FIGURES = ("joint_torsions",)  # written too when the arm has elastic joints (docs/theory.md §21)
 
 
 def write_figures(traj, arm, directory, fmt: str = "png", psd_signal: str = "tip[0]",
                   progress: Callable[[str], None] | None = None) -> list[Path]:
-    """Write the figures of :data:`FIGURES` as ``<directory>/<name>.<fmt>``; returns their paths.
+    """Write the figures of :data:`FIGURES` (and, for an arm with elastic joints, of
+    :data:`ELASTIC_FIGURES`) as ``<directory>/<name>.<fmt>``; returns their paths.
 
     progress: called with each figure's name after it is written (e.g. to advance a progress bar).
     """
@@ -33,9 +35,11 @@ def write_figures(traj, arm, directory, fmt: str = "png", psd_signal: str = "tip
                                         resolution=res["resolution"], label=psd_signal),
         "snapshots": lambda p: plots.plot_snapshots(traj, arm, p),
         "mode_shapes": lambda p: plots.plot_mode_shapes(arm, p),
+        "joint_torsions": lambda p: plots.plot_joint_torsions(traj, p),
     }
+    names = FIGURES + (ELASTIC_FIGURES if getattr(traj, "elastic_joints", None) else ())
     paths = []
-    for name in FIGURES:
+    for name in names:
         p = directory / f"{name}.{fmt}"
         jobs[name](p)
         paths.append(p)

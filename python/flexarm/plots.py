@@ -156,6 +156,26 @@ def plot_torques(traj, path=None, title: str | None = None) -> Figure:
     return _done(fig, path)
 
 
+def plot_joint_torsions(traj, path=None, title: str | None = None) -> Figure:
+    """Elastic joints (docs/theory.md §21): the joint torsion k (q_m − θ) [N m] and the motor angle
+    minus the link angle [deg] of each, against time. ValueError for a rigid-joint run."""
+    ids = list(getattr(traj, "elastic_joints", []))
+    if not ids:
+        raise ValueError("trajectory: has no elastic joints (no motor angles or joint torsions to plot)")
+    fig, ax = _figure(2, 1, size=(7.0, 5.5), sharex=True)
+    lag = traj.motor_angles - traj.q[:, ids]
+    for c, i in enumerate(ids):
+        ax[0, 0].plot(traj.t, traj.joint_torsions[:, c], label=f"torsion {i}")
+        ax[1, 0].plot(traj.t, np.degrees(lag[:, c]), label=f"q_m{i} − θ{i}")
+    ax[0, 0].set_ylabel("joint torsion [N m]")
+    ax[1, 0].set_ylabel("motor − link angle [deg]")
+    ax[1, 0].set_xlabel("time [s]")
+    _legend(ax[0, 0])
+    _legend(ax[1, 0])
+    fig.suptitle(title or "Elastic joints")
+    return _done(fig, path)
+
+
 def plot_energy(traj, arm, path=None, title: str | None = None) -> Figure:
     """Kinetic, potential and total energy [J] against time."""
     tr = _an.as_trajectory(traj)

@@ -71,7 +71,16 @@ def _parameters(model) -> str:
                           "friction [N m s/rad]": h.friction} for i, h in enumerate(arm.hubs)])
     p = arm.payload
     g = arm.gravity
-    return (f"<h3>Links</h3>{_table(links)}<h3>Hubs</h3>{_table(hubs)}"
+    joints = ""
+    if arm.n_elastic:  # elastic joints only (docs/theory.md §21)
+        joints = "<h3>Elastic joints</h3>" + _table(pd.DataFrame([{
+            "joint": i, "k [N m/rad]": arm.hubs[i].joint.stiffness, "d [N m s/rad]": arm.hubs[i].joint.damping,
+            "J_m [kg m²]": arm.hubs[i].joint.rotor_inertia, "r": arm.hubs[i].joint.gear_ratio,
+            "J_m r² [kg m²]": arm.hubs[i].joint.reflected_inertia,
+            "b_m [N m s/rad]": arm.hubs[i].joint.motor_friction, "rotor": arm.hubs[i].joint.rotor,
+        } for i in arm.elastic_joints])) + ("<p>The motor angle q<sub>m</sub> of each drives its link through the "
+                                            f"joint spring ({_theory('21')}).</p>")
+    return (f"<h3>Links</h3>{_table(links)}<h3>Hubs</h3>{_table(hubs)}{joints}"
             f"<p>Payload: {p.mass:g} kg, {p.inertia:g} kg m². Gravity: ({g[0]:g}, {g[1]:g}) m/s². "
             f"Degrees of freedom N = {arm.dof}. Model: "
             + {"linear": "linear assumed modes (geometry = 'linear')",
@@ -152,8 +161,10 @@ def build_report(model, traj, torque_specs: Sequence[dict], settings: dict[str, 
     parts.append(fig(plots.plot_mode_shapes(arm), "Mode shapes of each link, unit modal mass."))
     bar.update()
 
+    held = (" With elastic joints, locked holds the motors (the links restrained by the joint springs) and "
+            f"free releases them too ({_theory('21')}).") if arm.n_elastic else ""
     parts.append("<h2>Natural frequencies of the arm</h2><p>Straight arm (q = 0): joints locked "
-                 f"(M<sub>δδ</sub>, K<sub>δδ</sub>) and free (full M and K), {_theory('13')}.</p>"
+                 f"(M<sub>δδ</sub>, K<sub>δδ</sub>) and free (full M and K), {_theory('13')}.{held}</p>"
                  + _table(an.natural_frequency_table(arm)))
     bar.update()
 
@@ -166,6 +177,9 @@ def build_report(model, traj, torque_specs: Sequence[dict], settings: dict[str, 
         parts.append(f"<p>Accuracy ({_theory('11.1')}): {html.escape(accuracy.lstrip('# ').removeprefix('accuracy: '))}."
                      " The summary statistics give the estimate of every signal.</p>")
     parts.append(fig(plots.plot_response(traj, arm), "Hub angles, tip deflections, torques and end-effector path."))
+    if getattr(traj, "elastic_joints", None):
+        parts.append(fig(plots.plot_joint_torsions(traj), "Elastic joints: torsion k (q_m − θ) and motor minus "
+                                                          "link angle."))
     parts.append(fig(plots.plot_energy(traj, arm), "Kinetic, potential and total energy."))
     parts.append(fig(plots.plot_snapshots(traj, arm), "The deformed arm at evenly spaced times."))
     bar.update()

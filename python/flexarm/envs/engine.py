@@ -170,6 +170,8 @@ class Engine:
         seed = int(rng.integers(0, 2 ** 63))  # the copy's observation-noise stream
         q0 = np.zeros(self.N)
         q0[:self.n] = start
+        for i in arm.elastic_joints:  # an elastic joint's motor starts at its link's angle (spring at rest)
+            q0[arm.motor_index(i)] = start[i]
         obs = self.core.reset(k, arm, q0, np.zeros(self.N), goal, seed, self.substeps)
         self.arms[k], self.parameters[k] = arm, values
         self.goal[k] = goal

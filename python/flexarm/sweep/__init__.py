@@ -8,6 +8,9 @@ returns a :class:`pandas.DataFrame` with one row per variant.
 Parameters are addressed by name on the dictionary form of the model (the
 schema of :mod:`flexarm.model_file`): ``"payload.mass"``,
 ``"links[1].flexural_rigidity"``, ``"hubs[0].inertia"``, ``"gravity[1]"``,
+an elastic joint's ``"hubs[0].joint.stiffness"`` (also ``damping``,
+``rotor_inertia``, ``gear_ratio``, ``motor_friction``; the joint must be elastic
+in the base arm),
 ``"modes"`` (every link) or ``"links[1].modes"``, the torque inputs
 ``"torques[0].amplitude"``, ``"torques[1].switch_time"``, the run settings
 ``"dt"``, ``"t_end"``, ``"method"`` (aliases of ``"simulation.dt"`` …), and

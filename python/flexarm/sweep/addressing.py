@@ -118,8 +118,10 @@ def _check_field(key: str, node: Any, step: str, where: str, parent: list[str | 
         raise ValueError(f"variations key {key!r} is invalid: {where or 'the model'} has no field {step!r}; "
                          f"expected one of {', '.join(known)}")
     if not last:
+        hint = (": that joint is rigid; give the base arm an elastic joint there (Hub(joint=ElasticJoint(...)), "
+                "or a `joint` table in the model file)") if step == "joint" else ""
         raise ValueError(f"variations key {key!r} is invalid: {where or 'the model'} "
-                         f"has no {step!r} to index into")
+                         f"has no {step!r} to index into{hint}")
 
 
 def _child_name(where: str, step: str | int) -> str:

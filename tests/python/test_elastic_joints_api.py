@@ -471,3 +471,46 @@ def test_envs_keep_the_joint_and_start_with_the_spring_at_rest(model_path):
     q, _ = env.engine.state(0)
     assert q[arm.motor_index(0)] == pytest.approx(0.3)
     np.testing.assert_allclose(arm.forward_dynamics(q, np.zeros(arm.dof), np.zeros(2)), 0.0, atol=1e-12)
+
+
+def test_env_motor_sensor_reads_the_motor_coordinates(model_path):
+    pytest.importorskip("gymnasium")
+    from flexarm import envs
+
+    env = envs.RestToRestEnv(model=str(model_path), sensors=("modal", "motors"))
+    obs, _ = env.reset(seed=0, options={"start": [0.2, 0.1]})
+    for _ in range(3):
+        obs, *_ = env.step(np.array([0.2, -0.1], dtype=np.float32))
+    names = env.engine.observation_names()
+    q, qd = env.engine.state(0)
+    arm = env.engine.arms[0]
+    got = dict(zip(names, obs))
+    m = arm.motor_index(0)
+    assert got["motors[0]"] == pytest.approx(q[m], rel=1e-6) and got["motors[1]"] == pytest.approx(qd[m], rel=1e-6)
+    assert len([s for s in names if s.startswith("modal[")]) == 2 * 4  # δ and δ̇ only, not the motor
+    with pytest.raises(ValueError, match=r"'motors'.*needs elastic joints"):
+        envs.RestToRestEnv(model="deluca-siciliano-1991", sensors=("motors",))
+
+
+def test_dask_sweep_of_an_elastic_arm_equals_the_local_one(model_path):
+    distributed = pytest.importorskip("distributed")
+    m = flexarm.load_model(model_path)
+    variations = {"hubs[0].joint.stiffness": [2.0, 6.0]}
+    kw = dict(torques=m.make_torques(), t_end=0.5, dt=1e-3, metrics=["peak_tip_deflection", "free_frequencies[0]"],
+              progress=False)
+    local = flexarm.sweep(m.arm, variations, **kw)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        remote = flexarm.sweep(m.arm, variations, client=client, **kw)
+    pd.testing.assert_frame_equal(local, remote)
+    assert local["peak_tip_deflection"].nunique() == 2
+
+
+@pytest.mark.skipif("deluca-siciliano-elastic-joints" not in flexarm.list_presets(),
+                    reason="the elastic-joint preset is added on another branch")
+def test_cli_simulates_the_elastic_joint_preset():
+    preset = "deluca-siciliano-elastic-joints"
+    res = cli_run("simulate", preset, "--t-end", "1.0", "--dt", "0.001", "--format", "csv", "-q")
+    table = pd.read_csv(io.StringIO(res.stdout)).set_index("signal")
+    arm = flexarm.load_model(preset).arm
+    assert all(f"torsion[{i}]" in table.index for i in arm.elastic_joints)

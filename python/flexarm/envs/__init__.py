@@ -22,7 +22,8 @@ Keywords of every environment (all optional):
 ``action_type``: ``"torque"`` (Box ±torque_limit) or ``"torque_rate"`` (Box ±torque_rate_limit
 [N m/s], default torque_limit / 0.05 s; the held torque integrates it and is clipped to the limits);
 ``sensors``: some of ``"tip_deflections"``, ``"tip_deflection_rates"``, ``"end_effector"``,
-``"strain"`` (with ``strain_points=[(link, x, depth), ...]``), ``"torques"``, ``"modal"``;
+``"strain"`` (with ``strain_points=[(link, x, depth), ...]``), ``"torques"``, ``"modal"``,
+``"motors"`` (elastic joints: motor angles q_m, then their rates);
 ``randomize``: per-episode parameter distributions (:class:`flexarm.envs.model.Randomization`);
 ``observation_noise``: Gaussian standard deviation on the sensor entries; ``action_delay``: whole
 control steps; ``method``: ``"rk4"`` (default), ``"semi_implicit_euler"`` or ``"dopri5"``;

@@ -22,7 +22,7 @@ from .tasks import make_task
 
 __all__ = ["Engine", "SENSORS", "DEFAULT_SENSORS"]
 
-SENSORS = ("tip_deflections", "tip_deflection_rates", "end_effector", "strain", "torques", "modal")
+SENSORS = ("tip_deflections", "tip_deflection_rates", "end_effector", "strain", "torques", "modal", "motors")
 DEFAULT_SENSORS = ("tip_deflections", "tip_deflection_rates", "end_effector")
 
 
@@ -121,11 +121,16 @@ class Engine:
         for s in sensors:
             if s not in SENSORS:
                 raise ValueError(f"sensors: {s!r} is unknown: expected some of {', '.join(SENSORS)}")
+        if "motors" in sensors and not self.base_arm.n_elastic:
+            raise ValueError("sensors include 'motors' but the model's joints are all rigid: 'motors' (motor angles "
+                             "and rates) needs elastic joints (a `joint` table in [[hubs]])")
         if "strain" in sensors and strain_count == 0:
             raise ValueError("sensors include 'strain' but strain_points is empty: give (link, x [m], depth [m]) "
                              "points")
         self.sensors = sensors
-        # Output row of the stepper: q (N), qd (N), tau (n), ee (2), w (n), wd (n), strain (s).
+        # Output row of the stepper: q (N), qd (N), tau (n), ee (2), w (n), wd (n), strain (s);
+        # q = (θ, δ, q_m): the modal coordinates end at link_dof, the motor angles follow (docs/theory.md §21).
+        L = int(self.base_arm.link_dof)
         o_tau, o_ee = 2 * N, 2 * N + n
         o_w = o_ee + 2
         o_wd, o_s = o_w + n, o_w + 2 * n
@@ -133,7 +138,8 @@ class Engine:
                      "end_effector": np.arange(o_ee, o_ee + 2), "tip_deflections": np.arange(o_w, o_w + n),
                      "tip_deflection_rates": np.arange(o_wd, o_wd + n),
                      "strain": np.arange(o_s, o_s + strain_count),
-                     "modal": np.concatenate([np.arange(n, N), np.arange(N + n, 2 * N)])}
+                     "modal": np.concatenate([np.arange(n, L), np.arange(N + n, N + L)]),
+                     "motors": np.concatenate([np.arange(L, N), np.arange(N + L, 2 * N)])}
         parts = ["theta", "theta_rate"] + [s for s in SENSORS if s in sensors]
         self.obs_parts = parts
         self.obs_cols = np.concatenate([self.cols[p] for p in parts]).astype(np.intp)

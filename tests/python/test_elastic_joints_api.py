@@ -514,3 +514,14 @@ def test_cli_simulates_the_elastic_joint_preset():
     table = pd.read_csv(io.StringIO(res.stdout)).set_index("signal")
     arm = flexarm.load_model(preset).arm
     assert all(f"torsion[{i}]" in table.index for i in arm.elastic_joints)
+
+
+@pytest.mark.parametrize("options", [dict(method="dopri5", dt=1e-3), dict(method="generalized_alpha", dt=2e-4),
+                                     dict(tolerance=1e-4)])
+def test_every_method_reports_the_same_joint_torsion(model_path, options):
+    m = flexarm.load_model(model_path)
+    ref = flexarm.simulate(m.arm, m.make_torques(), 1.0, 1e-4, method="rk4")
+    tr = flexarm.simulate(m.arm, m.make_torques(), 1.0, **options)
+    assert tr.elastic_joints == [0]
+    scale = np.abs(ref.joint_torsions).max()
+    np.testing.assert_allclose(tr.joint_torsions[-1], ref.joint_torsions[-1], atol=2e-3 * scale)

@@ -3,7 +3,8 @@
 A key names one value of the dictionary form of the model (the schema of
 :mod:`flexarm.model_file`, plus the ``trajectory`` table of tracking sweeps):
 ``"payload.mass"``, ``"links[1].flexural_rigidity"``, ``"modes"`` (every
-link), ``"torques[0].amplitude"``, ``"dt"`` (alias of ``"simulation.dt"``) …
+link), ``"hubs[1].joint.stiffness"`` (an elastic joint's parameter),
+``"torques[0].amplitude"``, ``"dt"`` (alias of ``"simulation.dt"``) …
 """
 
 from __future__ import annotations
@@ -13,8 +14,16 @@ from typing import Any, Iterable, Mapping
 
 import numpy as np
 
-from ..model_file import HUB_FIELDS, LINK_FIELDS, PAYLOAD_FIELDS, SECTION_FIELDS, SIMULATION_FIELDS
-from ..model_file import TOP_FIELDS, TORQUE_TYPES
+from ..model_file import (
+    HUB_FIELDS,
+    JOINT_FIELDS,
+    LINK_FIELDS,
+    PAYLOAD_FIELDS,
+    SECTION_FIELDS,
+    SIMULATION_FIELDS,
+    TOP_FIELDS,
+    TORQUE_TYPES,
+)
 
 # Bare names accepted for the settings of the run, stored under "simulation".
 _SIMULATION_ALIASES = tuple(SIMULATION_FIELDS)
@@ -69,7 +78,7 @@ def _fields_of(path: list[str | int], node: Mapping) -> Iterable[str] | None:
     if head == "links":
         return tuple(SECTION_FIELDS) if names[-1] == "section" else tuple(LINK_FIELDS)
     if head == "hubs":
-        return tuple(HUB_FIELDS)
+        return tuple(JOINT_FIELDS) if names[-1] == "joint" else tuple(HUB_FIELDS)
     if head == "payload":
         return tuple(PAYLOAD_FIELDS)
     if head == "simulation":
@@ -109,8 +118,10 @@ def _check_field(key: str, node: Any, step: str, where: str, parent: list[str | 
         raise ValueError(f"variations key {key!r} is invalid: {where or 'the model'} has no field {step!r}; "
                          f"expected one of {', '.join(known)}")
     if not last:
+        hint = (": that joint is rigid; give the base arm an elastic joint there (Hub(joint=ElasticJoint(...)), "
+                "or a `joint` table in the model file)") if step == "joint" else ""
         raise ValueError(f"variations key {key!r} is invalid: {where or 'the model'} "
-                         f"has no {step!r} to index into")
+                         f"has no {step!r} to index into{hint}")
 
 
 def _child_name(where: str, step: str | int) -> str:

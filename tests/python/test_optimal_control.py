@@ -90,8 +90,14 @@ def test_rate_and_deflection_limits(flexible_min_time):
     assert np.max(np.abs(np.diff(u, axis=0))) <= rate * r.h + 1e-6
     tr = r.simulate(arm, dt=1e-3)
     assert r.residual_vibration(tr) <= 1e-6
-    # the limit is imposed at the nodes; between them the re-simulated tip may exceed it slightly
-    assert np.max(np.abs(tr.tip_deflections)) <= defl * 1.05
+    # the limit holds between the nodes too (checked at every RK4 substep inside the intervals), on the
+    # 1 ms grid of the re-simulation (DOPRI5, not the planner's model)
+    assert r.stats["deflection_checks"] == r.substeps
+    assert np.max(np.abs(tr.tip_deflections)) <= defl + 1e-6
+    # with the limit at the nodes only, the re-simulated tip goes over it between them
+    r1 = fa.plan_move(arm, [1.0], torque_limit=1.0, rate_limit=rate, deflection_limit=defl, intervals=20,
+                      max_step=0.025 * rk4_stable_step(arm), deflection_checks=1, deflection_refinements=0)
+    assert np.max(np.abs(r1.simulate(arm, dt=1e-3).tip_deflections)) > defl + 1e-6
 
 
 def test_gravity_static_states():

@@ -112,7 +112,8 @@ def _initial_guess(x0, xg, u0, ug, K, n, N):
 def plan_move(arm, q_goal, q_start=None, duration=None, torque_limit=None, rate_limit=None,
               deflection_limit=None, intervals: int = 40, max_step: float | None = None,
               max_duration: float | None = None, regularization: float = 1e-6, tol: float = 1e-9,
-              max_iter: int = 1000, verbose: bool = False) -> MoveResult:
+              max_iter: int = 1000, verbose: bool = False, deflection_checks: int | None = None,
+              deflection_refinements: int = 2) -> MoveResult:
     """Rest-to-rest move from the static arm at hub angles q_start (default straight, 0) to the static
     arm at q_goal (n hub angles [rad]), ending with no residual vibration.
 
@@ -120,14 +121,38 @@ def plan_move(arm, q_goal, q_start=None, duration=None, torque_limit=None, rate_
     length. torque_limit: per-joint |u| bound [N m] (one number or n; default the arm's
     ``torque_limits``; inf allowed for a fixed duration). rate_limit: |u_{k+1} − u_k| ≤ rate · h
     [N m/s] (also from the start's and into the goal's holding torque). deflection_limit: |tip
-    deflection − 0| ≤ limit [m] per link at every RK4 substep point. intervals: K shooting intervals.
+    deflection − 0| ≤ limit [m] per link at every node and at deflection_checks − 1 points inside
+    every interval (default: every RK4 substep point; 1: the nodes only). intervals: K shooting intervals.
     max_step: the longest RK4 substep [s] (default a tenth of RK4's stable step; the error of the plan against the exact dynamics falls as max_step⁴; the substeps per
     interval follow). max_duration: the upper bound of T for minimum time (default 2 × the rigid
     bang-bang time, doubled once if the solution reaches it). regularization: weight of the effort term added to T in minimum time.
 
+    With a deflection limit the plan is re-simulated (DOPRI5, 1 ms grid); where the exact motion goes
+    over the limit (by the planner's RK4 error, O(max_step⁴)) the limit imposed on the planner is
+    tightened by 1.25 × the excess and the move planned again, at most deflection_refinements times.
+
     Raises PlanningError (with ``.status``) when the request is infeasible or IPOPT fails; ValueError
     for bad input.
     """
+    args = (arm, q_goal, q_start, duration, torque_limit, rate_limit)
+    rest = (intervals, max_step, max_duration, regularization, tol, max_iter, verbose, deflection_checks)
+    r = _plan_move(*args, deflection_limit, *rest)
+    if deflection_limit is None:
+        return r
+    limit = per_joint("deflection_limit", deflection_limit, arm.n_links, "m")
+    imposed = limit.copy()
+    for k in range(positive_int("deflection_refinements", deflection_refinements, 0) + 1):
+        tr = r.simulate(arm, dt=1e-3)
+        over = np.max(np.abs(tr.tip_deflections), axis=0) - limit
+        r.stats.update(deflection_refinements=k, resimulated_deflection_excess=float(np.max(over)))
+        if np.all(over <= 0) or k == deflection_refinements:
+            return r
+        imposed = imposed - 1.25 * np.maximum(over, 0.0)
+        r = _plan_move(*args, imposed, *rest)
+
+
+def _plan_move(arm, q_goal, q_start, duration, torque_limit, rate_limit, deflection_limit, intervals, max_step,
+               max_duration, regularization, tol, max_iter, verbose, deflection_checks) -> MoveResult:
     ca, fc = casadi_modules()
     check_arm(arm)
     n, N = arm.n_links, arm.dof
@@ -164,14 +189,19 @@ def plan_move(arm, q_goal, q_start=None, duration=None, torque_limit=None, rate_
     else:
         T_hi = T_guess = T_fixed
     m = max(1, int(math.ceil(T_hi / K / h_sub - 1e-12)))
-    shoot = Shooting(arm, K, m, T_fixed)
+    checks = 1
+    if defl is not None:
+        checks = m if deflection_checks is None else positive_int("deflection_checks", deflection_checks)
+        m = checks * int(math.ceil(m / checks))
+    shoot = Shooting(arm, K, m, T_fixed, checks, _deflection_function(ca, fc, arm) if checks > 1 else None)
     defects = shoot.function()
     w = ca.MX.sym("w", shoot.nw)
     X = ca.reshape(w[: nx * (K + 1)], nx, K + 1)
     U = ca.reshape(w[nx * (K + 1): nx * (K + 1) + n * K], n, K)
     Tv = w[-1] if T_fixed is None else ca.MX(T_fixed)
     h = Tv / K
-    g, lbg, ubg = [defects(w)], [np.zeros(nx * K)], [np.zeros(nx * K)]
+    inner = np.tile(defl, K * (checks - 1)) if checks > 1 else np.zeros(0)
+    g, lbg, ubg = [defects(w)], [np.r_[np.zeros(nx * K), -inner]], [np.r_[np.zeros(nx * K), inner]]
     if rate is not None:
         Ue = ca.horzcat(ca.DM(u0), U, ca.DM(ug))
         D = Ue[:, 1:] - Ue[:, :-1]
@@ -212,17 +242,24 @@ def plan_move(arm, q_goal, q_start=None, duration=None, torque_limit=None, rate_
     what = (f"the minimum-time move to {theta_g.tolist()} rad" if T_fixed is None
             else f"the move to {theta_g.tolist()} rad in {T_fixed:g} s")
     wv, stats = _solve(ca, nlp, w0, lbw, ubw, lbg, ubg, tol, max_iter, verbose, what, T_fixed is not None)
-    stats.update(substeps=m, intervals=K)
+    stats.update(substeps=m, intervals=K, deflection_checks=checks if defl is not None else 0)
     Xs, Us_, T = shoot.split(wv)
     if T_fixed is None and T > 0.999 * T_hi:
         if max_duration is None and T_hi < 16.0 * T_rigid:  # the bound was a guess: widen it
-            return plan_move(arm, q_goal, q_start, duration, torque_limit, rate_limit, deflection_limit, intervals,
-                             max_step, 2.0 * T_hi, regularization, tol, max_iter, verbose)
+            return _plan_move(arm, q_goal, q_start, duration, torque_limit, rate_limit, deflection_limit, intervals,
+                              max_step, 2.0 * T_hi, regularization, tol, max_iter, verbose, deflection_checks)
         raise PlanningError(f"the minimum-time move reached max_duration = {T_hi:.4g} s: raise max_duration",
                             "max_duration", stats)
     return MoveResult(times=np.linspace(0.0, T, K + 1), u=Us_, x=Xs, duration=T, h=T / K, substeps=m, x_start=x0,
                       x_goal=xg, u_start=u0, u_goal=ug, torque_limit=tau, stats=stats, minimum_time=T_fixed is None,
                       static_tip=tip_deflections(arm, xg[:N]))
+
+
+def _deflection_function(ca, fc, arm):
+    """q → (tip deflections w_i(l_i) (n), their Jacobian ∂w/∂q (n × N)), from the tape's kinematics."""
+    q = ca.SX.sym("q", arm.dof)
+    w = fc.kinematics(arm)(q)[1]
+    return ca.Function("flexarm_tip_deflection", [q], [w, ca.jacobian(w, q)])
 
 
 def _solve(ca, nlp, w0, lbw, ubw, lbg, ubg, tol, max_iter, verbose, what, fixed):

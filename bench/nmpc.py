@@ -32,34 +32,42 @@ def main():
     zvd_res = np.abs(tr.tip_deflections[tr.t >= 15.0]).max(0)
     N = arm.dof
     Q = np.r_[[10.0] * 2, [3000.0] * (N - 2), [10.0] * 2, [30.0] * (N - 2)]
-    ctl = fa.NMPC(arm, horizon=1.0, dt=0.02, Q=Q, R=[10.0, 10.0], goal=move, torque_limit=limits)
-    t0 = time.perf_counter()
-    cl = fa.closed_loop(ctl, plant, 20.0)
-    wall = time.perf_counter() - t0
-    err = np.abs(cl.hub_angles - move)
-    outside = np.nonzero(np.any(err > 0.02 * np.abs(move).max(), axis=1))[0]
-    move_time = float(cl.t[min(outside[-1] + 1, len(cl.t) - 1)]) if outside.size else 0.0
-    within = np.all(err[cl.t >= move_time_zvd] <= 0.02 * np.abs(move)[None, :])
-    res = np.abs(cl.tip[cl.t >= 15.0]).max(0)
-    st = np.array(ctl.solve_times)
-    # baseline in the same run: the linearisation alone (K rollouts with sensitivities on the horizon)
+    print(f"torque limits (ZVD peaks) [N m]: {limits.round(4).tolist()}, ZVD move time {move_time_zvd:.2f} s")
+    print("| case (plant +20 % payload) | move time [s] | peak |tau| [N m] | residual |tip| 15-20 s [mm] | "
+          "within 2 % from ZVD time | solve median [ms] | max [ms] |")
+    print("|---|---|---|---|---|---|---|")
+    print(f"| ZVD-shaped joint PD | {move_time_zvd:.2f} (nominal) | {np.abs(tr.tau).max(0).round(3).tolist()} | "
+          f"{(1e3 * zvd_res).round(5).tolist()} | | | |")
+    # the previous code's settings (qrqp, every sensitivity every sample) first: the baseline of this run
+    cases = [("NMPC RTI, qrqp, exact sensitivities (previous)", dict(qp_solver="qrqp")),
+             ("NMPC RTI, active-set box QP, exact sensitivities", dict(qp_solver="box")),
+             ("NMPC RTI, active-set box QP, refresh 5", dict(qp_solver="box", refresh=5))]
+    medians = []
+    for label, kw in cases:
+        ctl = fa.NMPC(arm, horizon=1.0, dt=0.02, Q=Q, R=[10.0, 10.0], goal=move, torque_limit=limits, **kw)
+        t0 = time.perf_counter()
+        cl = fa.closed_loop(ctl, plant, 20.0)
+        wall = time.perf_counter() - t0
+        err = np.abs(cl.hub_angles - move)
+        outside = np.nonzero(np.any(err > 0.02 * np.abs(move).max(), axis=1))[0]
+        move_time = float(cl.t[min(outside[-1] + 1, len(cl.t) - 1)]) if outside.size else 0.0
+        within = bool(np.all(err[cl.t >= move_time_zvd] <= 0.02 * np.abs(move)[None, :]))
+        res = np.abs(cl.tip[cl.t >= 15.0]).max(0)
+        st = np.array(ctl.solve_times)
+        medians.append(np.median(st))
+        print(f"| {label} | {move_time:.2f} | {np.abs(cl.u).max(0).round(3).tolist()} | "
+              f"{(1e3 * res).round(5).tolist()} | {within} (residual below ZVD's: {bool(np.all(res < zvd_res))}) | "
+              f"{1e3 * np.median(st):.2f} | {1e3 * st.max():.2f} |")
+    print(f"({ctl.K} intervals, {ctl.m} RK4 substeps each; last closed loop {wall:.1f} s wall)")
+    print("median ratio to the previous code: " + ", ".join(f"{m / medians[0]:.3f}" for m in medians[1:]))
+    # the linearisation alone (K rollouts with sensitivities on the horizon), same run
     lin = []
     for _ in range(20):
         t1 = time.perf_counter()
         for k in range(ctl.K):
             arm.rollout(cl.x[0], limits[None, :] * 0.5, ctl.dt, "rk4", ctl.m, True, False)
         lin.append(time.perf_counter() - t1)
-    print(f"torque limits (ZVD peaks) [N m]: {limits.round(4).tolist()}, ZVD move time {move_time_zvd:.2f} s")
-    print("| case (plant +20 % payload) | move time [s] | peak |tau| [N m] | residual |tip| 15-20 s [mm] |")
-    print("|---|---|---|---|")
-    print(f"| ZVD-shaped joint PD | {'-':s} | {np.abs(tr.tau).max(0).round(3).tolist()} | {(1e3 * zvd_res).round(5).tolist()} |")
-    print(f"| NMPC (RTI, 1 s, 20 ms) | {move_time:.2f} | {np.abs(cl.u).max(0).round(3).tolist()} | {(1e3 * res).round(5).tolist()} |")
-    print(f"hub angles within 2 % of the move per joint from {move_time_zvd:.2f} s on: {bool(within)}")
-    print(f"NMPC residual below ZVD's: {bool(np.all(res < zvd_res))}")
-    print(f"per-step solve time: median {1e3 * np.median(st):.2f} ms, max {1e3 * st.max():.2f} ms "
-          f"({ctl.K} intervals, {ctl.m} RK4 substeps each; closed loop {wall:.1f} s wall)")
-    print(f"linearisation alone ({ctl.K} rollouts with sensitivities): median {1e3 * np.median(lin):.2f} ms, "
-          f"ratio step / linearisation {np.median(st) / np.median(lin):.2f}")
+    print(f"linearisation alone ({ctl.K} rollouts with sensitivities): median {1e3 * np.median(lin):.2f} ms")
 
 
 if __name__ == "__main__":

@@ -28,11 +28,17 @@ class NMPC:
     Q: (2N, 2N) or 2N diagonal weights; R: (n, n) or n. P: terminal weight (default the discrete
     Riccati solution of the linearisation at the goal). torque_limit: default the arm's limits.
     mode: "rti" (one QP per sample) or "nlp" (SQP iterated to convergence, at most max_sqp).
+    qp_solver: "box" (a primal–dual active-set method on the condensed box QP, warm-started from
+    the previous sample's active set; qrqp when it does not settle), "qrqp" or "qpoases" (CasADi).
+    refresh: None (every interval's sensitivities recomputed every sample: exact RTI) or r (the
+    first r intervals and r others in turn; the rest reuse earlier sensitivities, the defects stay
+    exact, so a converged solution is still the NMPC's own).
     ``.control(t, x)`` → u (n); ``.solve_times`` lists the wall time of every call [s].
     """
 
     def __init__(self, arm, horizon: float, dt: float, Q, R, goal, P=None, torque_limit=None, mode: str = "rti",
-                 substeps: int | None = None, max_sqp: int = 10, qp_solver: str = "qrqp"):
+                 substeps: int | None = None, max_sqp: int = 10, qp_solver: str = "box",
+                 refresh: int | None = None):
         ca, _ = casadi_modules()
         check_arm(arm)
         self.arm, self.n, self.N = arm, arm.n_links, arm.dof
@@ -56,14 +62,36 @@ class NMPC:
         self.X = None
         self.solve_times: list[float] = []
         self.qp_iterations: list[int] = []
+        self.refresh = None if refresh is None else positive_int("refresh", refresh)
+        self._jac, self._turn = None, 0
+        if qp_solver not in ("box", "qrqp", "qpoases"):
+            raise ValueError(f"qp_solver = {qp_solver!r} is invalid: expected 'box', 'qrqp' or 'qpoases'")
+        self.qp_solver = qp_solver
+        self._active = None
         Hs = ca.Sparsity.dense(n * self.K, n * self.K)
-        self._qp = ca.conic("flexarm_nmpc_qp", qp_solver, {"h": Hs, "a": ca.Sparsity(0, n * self.K)},
+        self._qp = None if qp_solver == "box" else ca.conic("flexarm_nmpc_qp", qp_solver, {"h": Hs, "a": ca.Sparsity(0, n * self.K)},
                             {"printLevel": "none"} if qp_solver == "qpoases" else
                             {"print_iter": False, "print_header": False, "print_info": False} if qp_solver == "qrqp" else {})
 
     def _step(self, x, u):
         states, A, B = self.arm.rollout(x, u[None, :], self.dt, "rk4", self.m, True, False)
         return states[-1], A, B
+
+    def _linearization(self, k):
+        """(Φ(x̄_k, ū_k), A_k, B_k): exact every time (refresh=None); otherwise A_k, B_k are recomputed
+        for the first `refresh` intervals and `refresh` more in turn, the others kept from earlier
+        samples (shifted with the horizon), while Φ — the defects — is always evaluated exactly."""
+        if self.refresh is None:
+            return self._step(self.X[k], self.U[k])
+        r = self.refresh
+        groups = max(1, -(-(self.K - r) // r))  # the intervals after the first r, in groups of r
+        fresh = self._jac[k] is None or k < r or (k - r) // r == self._turn % groups
+        if fresh:
+            xn, A, B = self._step(self.X[k], self.U[k])
+            self._jac[k] = (A, B)
+            return xn, A, B
+        xn = self.arm.rollout(self.X[k], self.U[k][None, :], self.dt, "rk4", self.m, False, False)[-1]
+        return (xn,) + self._jac[k]
 
     def _sqp_step(self, x):
         """One condensed QP about (self.X, self.U) from the measured x; updates both."""
@@ -73,8 +101,10 @@ class NMPC:
         G = np.zeros((K, nx, K * n))   # ∂δx_{k+1}/∂δU
         c = np.zeros((K, nx))          # δx_{k+1} at δU = 0
         dx, P = x - self.X[0], np.zeros((nx, K * n))
+        if self.refresh is not None and self._jac is None:
+            self._jac = [None] * K
         for k in range(K):
-            xn, A, B = self._step(self.X[k], self.U[k])
+            xn, A, B = self._linearization(k)
             dx = A @ dx + (xn - self.X[k + 1])
             P = A @ P
             P[:, k * n:(k + 1) * n] += B
@@ -88,12 +118,27 @@ class NMPC:
             g += G[k].T @ W[k] @ e
         lb = (np.clip(-self.tau - self.U, -1e20, 1e20)).ravel()
         ub = (np.clip(self.tau - self.U, -1e20, 1e20)).ravel()
-        sol = self._qp(h=0.5 * (H + H.T), g=g, lbx=lb, ubx=ub)
-        du = np.asarray(sol["x"]).ravel()
+        H = 0.5 * (H + H.T)
+        if self._qp is None:
+            du, iters, self._active = box_qp(H, g, lb, ub, self._active)
+        if self._qp is not None or du is None:  # qrqp / qpOASES, or the active-set method did not settle
+            sol = self._qp_fallback()(h=H, g=g, lbx=lb, ubx=ub)
+            du = np.asarray(sol["x"]).ravel()
+            iters = int(self._qp_fallback().stats().get("iter_count", -1) or -1)
+            self._active = None
         self.U = np.clip(self.U + du.reshape(K, n), -self.tau, self.tau)
         self.X = np.vstack([x] + [self.X[k + 1] + c[k] + G[k] @ du for k in range(K)])
-        self.qp_iterations.append(int(self._qp.stats().get("iter_count", -1) or -1))
+        self.qp_iterations.append(iters)
         return float(np.max(np.abs(du)))
+
+    def _qp_fallback(self):
+        if self._qp is None:
+            ca, _ = casadi_modules()
+            self._qp = ca.conic("flexarm_nmpc_qp", "qrqp", {"h": ca.Sparsity.dense(self.n * self.K, self.n * self.K),
+                                                           "a": ca.Sparsity(0, self.n * self.K)},
+                                {"print_iter": False, "print_header": False, "print_info": False})
+            self.qp_solver_used_fallback = True
+        return self._qp
 
     def control(self, t: float, x) -> np.ndarray:
         """The torque to hold over the next dt from the measured state x (2N) at time t."""
@@ -110,9 +155,44 @@ class NMPC:
         u = self.U[0].copy()
         # warm start of the next sample: the solution shifted by one interval
         self.U = np.vstack([self.U[1:], self.U[-1:]])
+        if self._active is not None:
+            self._active = np.concatenate([self._active[self.n:], self._active[-self.n:]])
+        if self._jac is not None:
+            self._jac = self._jac[1:] + [None]
+            self._turn += 1
         self.X = np.vstack([self.X[1:], self._step(self.X[-1], self.U[-1])[0][None, :]])
         self.solve_times.append(time.perf_counter() - t0)
         return u
+
+
+def box_qp(H, g, lb, ub, active=None, max_iter: int = 50):
+    """min ½ uᵀHu + gᵀu subject to lb ≤ u ≤ ub (H positive definite) by the primal–dual active-set
+    method of Hintermüller, Ito and Kunisch (2002): guess the variables at their bounds, solve the
+    rest exactly (Cholesky), update the sets from u − μ (μ = Hu + g the gradient) until they repeat.
+    ``active``: the previous sample's sets (−1 lower, +1 upper, 0 free) as the first guess.
+    Returns (u, iterations, sets), or (None, iterations, None) when the sets do not settle."""
+    nv = g.size
+    s = np.zeros(nv, dtype=int) if active is None or active.size != nv else active.copy()
+    scale = np.maximum(np.abs(np.diag(H)), 1e-300)
+    for it in range(1, max_iter + 1):
+        u = np.where(s < 0, lb, np.where(s > 0, ub, 0.0))
+        free = s == 0
+        if np.any(free):
+            Hf = H[np.ix_(free, free)]
+            rhs = -(g[free] + H[np.ix_(free, ~free)] @ u[~free])
+            try:
+                c = scipy.linalg.cho_factor(Hf, check_finite=False)
+            except np.linalg.LinAlgError:
+                return None, it, None
+            u[free] = scipy.linalg.cho_solve(c, rhs, check_finite=False)
+        mu = H @ u + g
+        mu[free] = 0.0
+        trial = u - mu / scale
+        s_new = np.where(trial < lb, -1, np.where(trial > ub, 1, 0))
+        if np.array_equal(s_new, s):
+            return u, it, s
+        s = s_new
+    return None, max_iter, None
 
 
 def _weight(name, W, size):

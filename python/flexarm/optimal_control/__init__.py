@@ -1,5 +1,6 @@
 """Optimal control from the model (docs/optimal_control.md): planned rest-to-rest moves under limits
-(:func:`plan_move`) and nonlinear model-predictive control (:class:`NMPC`).
+(:func:`plan_move`), nonlinear model-predictive control (:class:`NMPC`) and the torques that put the
+deflected tip on a path (:func:`tip_inverse_dynamics`).
 
 Needs CasADi (``pip install 'flexarm[casadi]'``, which ships IPOPT); importing this module does not.
 """
@@ -7,5 +8,7 @@ Needs CasADi (``pip install 'flexarm[casadi]'``, which ships IPOPT); importing t
 from ._common import PlanningError
 from ._plan import MoveResult, plan_move
 from ._nmpc import NMPC, ClosedLoop, closed_loop
+from ._tip_inverse import TipInverseResult, tip_inverse_dynamics
 
-__all__ = ["PlanningError", "MoveResult", "plan_move", "NMPC", "ClosedLoop", "closed_loop"]
+__all__ = ["PlanningError", "MoveResult", "plan_move", "NMPC", "ClosedLoop", "closed_loop", "TipInverseResult",
+           "tip_inverse_dynamics"]

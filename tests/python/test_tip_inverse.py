@@ -1,0 +1,84 @@
+"""tip_inverse_dynamics: the torques are re-simulated open loop with flexarm.simulate (DOPRI5, tight
+tolerances) from the result's initial state, and the deflected end effector is compared with the
+path; the rigid-link limit is checked against the library's rigid inverse kinematics and C++
+inverse dynamics (a second method)."""
+
+import numpy as np
+import pytest
+
+ca = pytest.importorskip("casadi")
+
+import flexarm as fa
+
+
+def deluca():
+    return fa.Arm.from_toml("deluca-siciliano-1991")
+
+
+def check_rest_at_end(arm, res, tr):
+    """Hub rates and tip rates at the end of post-actuation [rad/s, m/s] of the re-simulation."""
+    n = arm.n_links
+    hub_rate = np.max(np.abs(tr.qd[-1, :n]))
+    tip_speed = np.max(np.abs(np.diff(tr.end_effector[-2:], axis=0))) / (tr.t[-1] - tr.t[-2])
+    return hub_rate, tip_speed
+
+
+def test_rigid_links_are_rigid_inverse_kinematics_and_inverse_dynamics():
+    links = [fa.Link(length=0.5, mass_per_length=0.2, flexural_rigidity=1.0, modes=0) for _ in range(2)]
+    arm = fa.Arm(links, [fa.Hub(0.0, 0.1), fa.Hub(1.0, 0.1)], fa.Payload(0.1, 5e-4))
+    path = fa.line([0.8, 0.1], [0.5, 0.5], 1.5)
+    res = fa.tip_inverse_dynamics(arm, path, dt=1e-3)
+    assert res.pre_actuation == 0.0 and res.post_actuation == 0.0
+    th, thd, thdd = fa.two_link_ik_motion(0.5, 0.5, *path.evaluate(res.t), "down")
+    tau = np.array([arm.inverse_dynamics(a, b, c) for a, b, c in zip(th, thd, thdd)])
+    assert np.max(np.abs(res.q - th)) < 1e-10
+    assert np.max(np.abs(res.u - tau)) < 1e-9 * np.max(np.abs(tau))
+    assert np.max(res.tip_error) < 1e-12
+
+
+@pytest.fixture(scope="module")
+def steel_line():
+    """The line of docs/study.md: (0.5, 0) m to (0.699, 0) m and back in 2 s, quintic per leg."""
+    arm = fa.Arm.from_toml("steel-two-link")
+    path = fa.out_and_back([0.5, 0.0], [0.699, 0.0], 2.0)
+    return arm, path, fa.tip_inverse_dynamics(arm, path, tol=1e-6)
+
+
+def test_steel_line_re_simulated_tip_stays_on_the_path(steel_line):
+    arm, path, res = steel_line
+    assert res.stats["status"] == 0
+    # the zero dynamics have eigenvalues in both half planes (the reason for the inversion's form)
+    assert np.any(res.eigenvalues.real > 0) and np.any(res.eigenvalues.real < 0)
+    # non-causal: pre- and post-actuation lengths from the slowest zero, torques before the path starts
+    sigma = np.min(np.abs(res.eigenvalues.real))
+    assert np.isclose(res.pre_actuation, np.log(1e10) / sigma) and res.post_actuation > 0
+    before = res.t < path.start_time
+    assert np.max(np.abs(res.u[before] - res.u[0])) > 1e-3
+    tr = res.simulate(arm, dt=1e-4)
+    dev = res.tip_deviation(tr)
+    assert dev < 1e-6, dev
+    hub_rate, tip_speed = check_rest_at_end(arm, res, tr)
+    assert tip_speed < 1e-6, tip_speed
+    assert hub_rate < 1e-5, hub_rate
+    # track() prescribes the rigid inverse kinematics: its deflected tip leaves the path by ~0.07 mm
+    tk = fa.track(arm, fa.joint_trajectory_from_path(path, arm, 2e-4), 2e-4)
+    assert np.max(tk.deviation_norm) > 5e-5 > 100 * dev
+
+
+def test_a_path_too_fast_for_a_very_flexible_arm_is_an_error():
+    arm = deluca()  # EI = 1 N m²: this 2 s line needs deflections far from the rest state's zero dynamics
+    with pytest.raises(fa.PlanningError, match="slower path"):
+        fa.tip_inverse_dynamics(arm, fa.line([0.8, 0.1], [0.7, 0.3], 3.0), tol=1e-4)
+
+
+def test_bad_input():
+    arm = deluca()
+    with pytest.raises(ValueError, match="path"):
+        fa.tip_inverse_dynamics(arm, "line")
+    with pytest.raises(ValueError, match="dt"):
+        fa.tip_inverse_dynamics(arm, fa.line([0.8, 0.1], [0.6, 0.45], 2.0), dt=0.0)
+    three = fa.Arm.from_toml("three-link-aluminium")
+    with pytest.raises(ValueError, match="two joints"):
+        fa.tip_inverse_dynamics(three, fa.line([0.3, 0.1], [0.3, 0.3], 1.0))
+    with pytest.raises(ValueError, match="reach"):
+        fa.tip_inverse_dynamics(arm, fa.line([0.8, 0.1], [1.2, 0.1], 1.0))

@@ -214,3 +214,23 @@ def test_cli_plan_writes_torques_figure_and_table(tmp_path):
     bad = CliRunner().invoke(cli, ["plan", str(model), "--move", "1.0", "--torque-limit", "-1"])
     assert bad.exit_code != 0 and "--torque-limit" in bad.output
 
+
+
+def test_box_qp_matches_qrqp_and_the_kkt_conditions():
+    from flexarm.optimal_control._nmpc import box_qp
+
+    rng = np.random.default_rng(3)
+    qp = ca.conic("q", "qrqp", {"h": ca.Sparsity.dense(30, 30), "a": ca.Sparsity(0, 30)},
+                  {"print_iter": False, "print_header": False, "print_info": False})
+    for _ in range(5):
+        L = rng.normal(size=(30, 30))
+        H = L @ L.T + 0.1 * np.eye(30)
+        g = 5 * rng.normal(size=30)
+        lb, ub = -rng.uniform(0.1, 1, 30), rng.uniform(0.1, 1, 30)
+        u, iters, sets = box_qp(H, g, lb, ub)
+        ref = np.asarray(qp(h=H, g=g, lbx=lb, ubx=ub)["x"]).ravel()
+        assert np.max(np.abs(u - ref)) < 1e-8
+        mu = H @ u + g  # KKT: zero gradient on free variables, the right sign at the bounds
+        assert np.all(u >= lb - 1e-12) and np.all(u <= ub + 1e-12)
+        assert np.all(np.abs(mu[sets == 0]) < 1e-9) and np.all(mu[sets < 0] >= -1e-9) and np.all(mu[sets > 0] <= 1e-9)
+        assert np.any(sets != 0)

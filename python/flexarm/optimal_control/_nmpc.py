@@ -109,13 +109,14 @@ class NMPC:
             P = A @ P
             P[:, k * n:(k + 1) * n] += B
             G[k], c[k] = P, dx
-        W = [self.Q] * (K - 1) + [self.P]
+        if getattr(self, "_W", None) is None:
+            self._W = np.stack([self.Q] * (K - 1) + [self.P])
         H = np.kron(np.eye(K), self.R)
         g = H @ (self.U - self.u_ref).ravel()
-        for k in range(K):
-            e = self.X[k + 1] + c[k] - self.x_ref
-            H += G[k].T @ W[k] @ G[k]
-            g += G[k].T @ W[k] @ e
+        WG = np.einsum("kij,kjl->kil", self._W, G)  # W_k G_k, all k at once
+        E = self.X[1:] + c - self.x_ref
+        H += G.reshape(K * nx, -1).T @ WG.reshape(K * nx, -1)
+        g += WG.reshape(K * nx, -1).T @ E.ravel()
         lb = (np.clip(-self.tau - self.U, -1e20, 1e20)).ravel()
         ub = (np.clip(self.tau - self.U, -1e20, 1e20)).ravel()
         H = 0.5 * (H + H.T)

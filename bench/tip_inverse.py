@@ -1,0 +1,49 @@
+"""tip_inverse_dynamics against track (docs/optimal_control.md): the torques for which the deflected
+tip follows the path, re-simulated open loop with flexarm.simulate (DOPRI5, rtol 1e-12), beside
+track()'s rigid-inverse-kinematics joints, on the steel arm's line of docs/study.md; and the
+De Luca arm (EI = 1 N m²), where the inversion of a 3 s line is attempted and its outcome printed.
+
+    python bench/tip_inverse.py
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+import flexarm as fa
+
+
+def case(label, arm, path, **kw):
+    t0 = time.perf_counter()
+    try:
+        res = fa.tip_inverse_dynamics(arm, path, **kw)
+    except fa.PlanningError as exc:
+        print(f"| {label} | not solved: {str(exc)[:160]} ({time.perf_counter() - t0:.0f} s) | | | | | |")
+        return
+    wall = time.perf_counter() - t0
+    tr = res.simulate(arm, dt=1e-4)
+    dev = res.tip_deviation(tr)
+    hub_rate = float(np.max(np.abs(tr.qd[-1, :arm.n_links])))
+    tip_speed = float(np.max(np.abs(np.diff(tr.end_effector[-2:], axis=0)))) / (tr.t[-1] - tr.t[-2])
+    tk = fa.track(arm, fa.joint_trajectory_from_path(path, arm, 2e-4), 2e-4)
+    print(f"| {label} | {1e3 * res.pre_actuation:.2f} / {1e3 * res.post_actuation:.2f} | {dev:.2e} | "
+          f"{np.max(tk.deviation_norm):.2e} | {hub_rate:.1e} / {tip_speed:.1e} | "
+          f"{np.abs(res.u).max(0).round(3).tolist()} | {res.stats['nodes']} nodes, {wall:.0f} s |")
+
+
+def main():
+    print("| case | pre / post-actuation [ms] | tip deviation, re-simulated [m] | track() deviation [m] | "
+          "hub rate / tip speed at the end [rad/s, m/s] | peak |u| [N m] | solve |")
+    print("|---|---|---|---|---|---|---|")
+    steel = fa.Arm.from_toml("steel-two-link")
+    case("steel, study line (0.5, 0) - (0.699, 0) - back, 2 s, tol 1e-6", steel,
+         fa.out_and_back([0.5, 0.0], [0.699, 0.0], 2.0), tol=1e-6)
+    case("steel, study line, tol 1e-8", steel, fa.out_and_back([0.5, 0.0], [0.699, 0.0], 2.0), tol=1e-8)
+    deluca = fa.Arm.from_toml("deluca-siciliano-1991")
+    case("De Luca, line (0.8, 0.1) - (0.7, 0.3), 3 s", deluca, fa.line([0.8, 0.1], [0.7, 0.3], 3.0), tol=1e-6)
+
+
+if __name__ == "__main__":
+    main()

@@ -65,10 +65,13 @@ def test_steel_line_re_simulated_tip_stays_on_the_path(steel_line):
     assert np.max(tk.deviation_norm) > 5e-5 > 100 * dev
 
 
-def test_a_path_too_fast_for_a_very_flexible_arm_is_an_error():
-    arm = deluca()  # EI = 1 N m²: this 2 s line needs deflections far from the rest state's zero dynamics
-    with pytest.raises(fa.PlanningError, match="slower path"):
+def test_an_ill_posed_inversion_is_an_error():
+    arm = deluca()  # EI = 1 N m²: both torques accelerate the tip almost along one direction
+    with pytest.raises(fa.PlanningError, match="decoupling matrix"):
         fa.tip_inverse_dynamics(arm, fa.line([0.8, 0.1], [0.7, 0.3], 3.0), tol=1e-4)
+    # allowed past the check, the solver diverges and says so
+    with pytest.raises(fa.PlanningError, match="diverged"):
+        fa.tip_inverse_dynamics(arm, fa.line([0.8, 0.1], [0.7, 0.3], 3.0), tol=1e-4, max_condition=1e8)
 
 
 def test_bad_input():

@@ -163,6 +163,7 @@ class _Inversion:
         Bm = ca.jacobian(qdd, u)  # M⁻¹B (affine in u)
         bias = ca.mtimes(ca.jacobian(ca.mtimes(J, qd), q), qd)  # J̇ q̇
         S = ca.mtimes(J, Bm)
+        self.decoupling = ca.Function("tip_decoupling", [q], [ca.substitute(S, qd, ca.DM.zeros(N))])
         uu = ca.solve(S, acc - bias - ca.mtimes(J, free))
         self.acc = ca.Function("tip_acc", [q, qd, acc], [free + ca.mtimes(Bm, uu), uu])
         self._maps = {}
@@ -275,7 +276,7 @@ class _Bump:
 
 
 def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elbow: str = "down", dt=None,
-                         tol: float = 1e-8, decay: float = 1e-10, max_nodes: int = 200000,
+                         tol: float = 1e-8, decay: float = 1e-10, max_nodes: int = 200000, max_condition: float = 1e4,
                          verbose: bool = False) -> TipInverseResult:
     """Joint torques for which the deflected end effector of a two-joint arm follows `path` exactly.
 
@@ -288,6 +289,8 @@ def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elb
     min(1 ms, 0.5/|λ|max), fine enough for the fastest zero dynamics' boundary layers). tol: the
     collocation residual tolerance of the boundary-value solver. A rigid arm (no modes) needs no
     pre- or post-actuation: the result is the rigid inverse kinematics and inverse dynamics.
+
+    max_condition: the largest condition number of the decoupling matrix J M⁻¹B at the path's ends.
 
     Raises ValueError for bad input, PlanningError when the inversion has no bounded solution
     (zero dynamics with eigenvalues on the imaginary axis: add modal damping) or the solver fails.
@@ -317,6 +320,15 @@ def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elb
                        {"status": 0, "message": "rigid arm: inverse kinematics and inverse dynamics",
                         "nodes": t.size, "wall_time": time.perf_counter() - started})
     z_s, z_g = _static_modes(inv, t0), _static_modes(inv, t1)
+    for tt, zz, where in ((t0, z_s, "start"), (t1, z_g, "end")):
+        theta, _ = inv.ik(zz[:m, None], fn(np.array([tt]))[0].T)
+        cond = float(np.linalg.cond(np.asarray(inv.decoupling(np.r_[theta[:, 0], zz[:m]]))))
+        if cond > max_condition:
+            raise PlanningError(f"the decoupling matrix J M⁻¹B (tip acceleration per unit torque) has condition "
+                                f"number {cond:.3g} at the path's {where} (limit max_condition = {max_condition:g}): "
+                                "the torques barely move the tip in one direction, so the exact inversion is "
+                                "ill-posed for this model (typical of very flexible links whose last mode "
+                                "dominates the tip's instantaneous response)")
     A_s, A_g = inv.linearization(t0 - 1.0, z_s), inv.linearization(t1 + 1.0, z_g)
     cr = 0.05  # |Re λ| ≤ 5 % of |λ|: oscillatory (lightly damped) zero dynamics, cancelled by the bump
     rows_s, lam_s = _conditions(A_s, "stable", cr)

@@ -26,7 +26,7 @@ from .analysis import sensor_matrix
 from .settings import SimulationOptions, method_names
 from . import _core
 from .identification import IdentificationResult, Measurements, base_parameters, identify, multisine
-from .optimal_control import NMPC, MoveResult, PlanningError, TipInverseResult, closed_loop, plan_move, tip_inverse_dynamics
+from .optimal_control import EKF, NMPC, MoveResult, PlanningError, TipInverseResult, closed_loop, plan_move, tip_inverse_dynamics
 
 __version__ = _core.__version__  # one definition: the file VERSION, read by CMake and pyproject
 
@@ -77,5 +77,5 @@ __all__ = [
     "two_link_ik_motion", "TaskPath", "joint_trajectory_from_path", "line", "out_and_back", "piecewise_linear", "spin_up",
     "TrackingResult", "track", "tracking_step_limit", "StudyResult", "study", "sweep_to_xarray",
     "InputShaper", "Shaped", "StateFeedback", "design_shaper", "joint_pd_gain", "lqr", "vibration_modes",
-    "sensor_matrix", "identify", "IdentificationResult", "Measurements", "multisine", "base_parameters", "MoveResult", "PlanningError", "plan_move", "NMPC", "closed_loop", "tip_inverse_dynamics", "TipInverseResult",
+    "sensor_matrix", "identify", "IdentificationResult", "Measurements", "multisine", "base_parameters", "MoveResult", "PlanningError", "plan_move", "NMPC", "closed_loop", "tip_inverse_dynamics", "TipInverseResult", "EKF",
 ]

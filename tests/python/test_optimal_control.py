@@ -234,3 +234,52 @@ def test_box_qp_matches_qrqp_and_the_kkt_conditions():
         assert np.all(u >= lb - 1e-12) and np.all(u <= ub + 1e-12)
         assert np.all(np.abs(mu[sets == 0]) < 1e-9) and np.all(mu[sets < 0] >= -1e-9) and np.all(mu[sets > 0] <= 1e-9)
         assert np.any(sets != 0)
+
+
+@pytest.mark.parametrize("sensors", [["hub_angles"], ["hub_angles", "strain"]])
+def test_ekf_from_hub_angle_and_strain_recovers_the_modal_state(sensors):
+    arm = one_link()
+    rows = {"hub_angles": fa.sensor_matrix(arm, "hub_angles"),
+            "strain": fa.sensor_matrix(arm, "strain", link=0, x=0.0, depth=0.01)}
+    C = np.vstack([rows[s] for s in sensors])
+    Q = np.diag([10.0, 1000.0, 1.0, 10.0])
+    ctl = fa.NMPC(arm, horizon=0.6, dt=0.05, Q=Q, R=[1.0], goal=[0.5], torque_limit=0.5)
+    noise = {"hub_angles": 1e-5, "strain": 1e-6}
+    ekf = fa.EKF(arm, 0.05, C, process_noise=1e-10, measurement_noise=[noise[s] ** 2 for s in sensors], P0=1e-2)
+    x0 = np.array([0.0, 0.05, 0.0, 0.0])  # the link starts bent; the filter starts from the straight arm
+    cl = fa.closed_loop(ctl, arm, 6.0, x0=x0, estimator=ekf, measurement_noise=[noise[s] for s in sensors], seed=1)
+    err = np.abs(cl.x_estimate - cl.x[:-1])  # against the plant's true state
+    if sensors == ["hub_angles"]:
+        assert err[0, 1] > 0.04  # one hub-angle sample says nothing about the bending yet
+    late = cl.t[:-1] >= 3.0
+    assert np.max(err[late, 1]) < 0.02 * 0.05  # the modal coordinate recovered through the model
+    assert np.max(np.abs(cl.hub_angles[cl.t >= 4.0, 0] - 0.5)) < 0.01 * 0.5
+    with pytest.raises(ValueError, match="C has shape"):
+        fa.EKF(arm, 0.05, np.ones((1, 3)), 1e-10, 1e-10)
+    with pytest.raises(ValueError, match="measurement_noise"):
+        fa.EKF(arm, 0.05, C, 1e-10, [-1.0, 1.0])
+
+
+def test_one_sample_delay_shifts_the_torques_and_nmpc_compensates():
+    arm = one_link()
+
+    class Recorder:
+        dt = 0.05
+
+        def __init__(self):
+            self.out = []
+
+        def control(self, t, x):
+            self.out.append(np.array([0.1 * math.sin(t)]))
+            return self.out[-1]
+
+    rec = Recorder()
+    cl = fa.closed_loop(rec, arm, 1.0, delay=True)
+    assert cl.u[0, 0] == 0.0 and np.array_equal(cl.u[1:], np.array(rec.out[:-1]))
+    plant = fa.Arm(arm.links, arm.hubs, fa.Payload(1.2 * arm.payload.mass, 1.2 * arm.payload.inertia))
+    Q = np.diag([10.0, 1000.0, 1.0, 10.0])
+    ctl = fa.NMPC(arm, horizon=0.6, dt=0.05, Q=Q, R=[1.0], goal=[0.5], torque_limit=0.5, delay=True)
+    cl = fa.closed_loop(ctl, plant, 6.0, delay=True)
+    late = cl.t >= 4.0
+    assert np.max(np.abs(cl.hub_angles[late, 0] - 0.5)) < 0.01 * 0.5
+    assert np.max(np.abs(cl.u)) <= 0.5 + 1e-9

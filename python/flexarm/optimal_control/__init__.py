@@ -9,6 +9,7 @@ from ._common import PlanningError
 from ._plan import MoveResult, plan_move
 from ._nmpc import NMPC, ClosedLoop, closed_loop
 from ._tip_inverse import TipInverseResult, tip_inverse_dynamics
+from ._estimation import EKF
 
 __all__ = ["PlanningError", "MoveResult", "plan_move", "NMPC", "ClosedLoop", "closed_loop", "TipInverseResult",
-           "tip_inverse_dynamics"]
+           "tip_inverse_dynamics", "EKF"]

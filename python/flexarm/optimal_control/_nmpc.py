@@ -38,7 +38,7 @@ class NMPC:
 
     def __init__(self, arm, horizon: float, dt: float, Q, R, goal, P=None, torque_limit=None, mode: str = "rti",
                  substeps: int | None = None, max_sqp: int = 10, qp_solver: str = "box",
-                 refresh: int | None = None):
+                 refresh: int | None = None, delay: bool = False):
         ca, _ = casadi_modules()
         check_arm(arm)
         self.arm, self.n, self.N = arm, arm.n_links, arm.dof
@@ -63,6 +63,9 @@ class NMPC:
         self.solve_times: list[float] = []
         self.qp_iterations: list[int] = []
         self.refresh = None if refresh is None else positive_int("refresh", refresh)
+        if not isinstance(delay, bool):
+            raise ValueError(f"delay = {delay!r} is invalid: expected True or False")
+        self.delay, self._u_now = delay, self.u_ref.copy()
         self._jac, self._turn = None, 0
         if qp_solver not in ("box", "qrqp", "qpoases"):
             raise ValueError(f"qp_solver = {qp_solver!r} is invalid: expected 'box', 'qrqp' or 'qpoases'")
@@ -142,11 +145,15 @@ class NMPC:
         return self._qp
 
     def control(self, t: float, x) -> np.ndarray:
-        """The torque to hold over the next dt from the measured state x (2N) at time t."""
+        """The torque to hold over the next dt from the measured state x (2N) at time t. With
+        delay=True (a one-sample computation delay) the torque is for the interval after the next:
+        the state is first predicted over the next dt under the torque already sent."""
         x = np.asarray(x, dtype=float).ravel()
         if x.shape != (2 * self.N,) or not np.all(np.isfinite(x)):
             raise ValueError(f"x has shape {x.shape} or is not finite: expected 2N = {2 * self.N} finite values")
         t0 = time.perf_counter()
+        if self.delay:
+            x = self.arm.rollout(x, self._u_now[None, :], self.dt, "rk4", self.m, False, False)[-1]
         if self.mode == "rti":
             self._sqp_step(x)
         else:
@@ -154,6 +161,7 @@ class NMPC:
                 if self._sqp_step(x) < 1e-8 * (1 + np.max(np.abs(self.U))):
                     break
         u = self.U[0].copy()
+        self._u_now = u
         # warm start of the next sample: the solution shifted by one interval
         self.U = np.vstack([self.U[1:], self.U[-1:]])
         if self._active is not None:
@@ -220,13 +228,21 @@ class ClosedLoop:
     tip: np.ndarray
     solve_times: np.ndarray = field(repr=False)
     hub_angles: np.ndarray = field(default=None, repr=False)
+    x_estimate: np.ndarray = field(default=None, repr=False)
 
 
-def closed_loop(controller, plant, t_end: float, x0=None, max_step: float | None = None) -> ClosedLoop:
+def closed_loop(controller, plant, t_end: float, x0=None, max_step: float | None = None, estimator=None,
+                measurement_noise=None, seed: int = 0, delay: bool = False) -> ClosedLoop:
     """Run `controller` (anything with .dt and .control(t, x)) against `plant` (a flexarm.Arm, possibly
     not the controller's model) for t_end [s]: every dt the controller sees the plant's state and its
     torque is held (zero-order hold) while the plant is integrated with RK4 at a step ≤ max_step
-    (default a quarter of the plant's stable step)."""
+    (default a quarter of the plant's stable step).
+
+    estimator: an :class:`EKF`; the controller then sees its estimate from y = C x (+ Gaussian noise
+    of standard deviations ``measurement_noise`` per output, from ``seed``) instead of the state.
+    delay: a one-sample computation delay — the torque computed at t_k is applied on [t_{k+1},
+    t_{k+2}) (the controller's ``u_ref``, or zero, on the first interval); give the controller its
+    own ``delay=True`` to compensate. The result's ``x_estimate`` holds the estimates."""
     check_arm(plant)
     dt = controller.dt
     S = int(round(positive_float("t_end", t_end) / dt))
@@ -234,15 +250,30 @@ def closed_loop(controller, plant, t_end: float, x0=None, max_step: float | None
     x = np.zeros(2 * N) if x0 is None else np.asarray(x0, dtype=float).ravel()
     h = 0.25 * rk4_stable_step(plant) if max_step is None else positive_float("max_step", max_step)
     m = int(math.ceil(dt / h))
-    xs, us, times = [x], [], []
+    rng = np.random.default_rng(seed)
+    sigma = None
+    if estimator is not None:
+        sigma = np.zeros(estimator.C.shape[0]) if measurement_noise is None else np.broadcast_to(
+            np.asarray(measurement_noise, dtype=float), (estimator.C.shape[0],))
+    pending = np.asarray(getattr(controller, "u_ref", np.zeros(plant.n_links)), dtype=float).copy()
+    xs, us, times, est = [x], [], [], []
+    u_prev = None
     for k in range(S):
+        seen = x
+        if estimator is not None:
+            y = estimator.C @ x + sigma * rng.standard_normal(sigma.size)
+            seen = estimator.update(y, u_prev)
+            est.append(seen)
         t0 = time.perf_counter()
-        u = np.asarray(controller.control(k * dt, x), dtype=float)
+        u = np.asarray(controller.control(k * dt, seen), dtype=float)
         times.append(time.perf_counter() - t0)
-        x = plant.rollout(x, u[None, :], dt, "rk4", m, False, True)[-1]
+        applied = pending if delay else u
+        pending = u
+        x = plant.rollout(x, applied[None, :], dt, "rk4", m, False, True)[-1]
+        u_prev = applied
         xs.append(x)
-        us.append(u)
+        us.append(applied)
     X = np.array(xs)
     tip = np.array([tip_deflections(plant, xx[:N]) for xx in X])
     return ClosedLoop(t=dt * np.arange(S + 1), x=X, u=np.array(us), tip=tip, solve_times=np.array(times),
-                      hub_angles=X[:, :plant.n_links])
+                      hub_angles=X[:, :plant.n_links], x_estimate=np.array(est) if est else None)

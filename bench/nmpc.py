@@ -41,12 +41,23 @@ def main():
     # the previous code's settings (qrqp, every sensitivity every sample) first: the baseline of this run
     cases = [("NMPC RTI, qrqp, exact sensitivities (previous)", dict(qp_solver="qrqp")),
              ("NMPC RTI, active-set box QP, exact sensitivities", dict(qp_solver="box")),
-             ("NMPC RTI, active-set box QP, refresh 5", dict(qp_solver="box", refresh=5))]
+             ("NMPC RTI, active-set box QP, refresh 5", dict(qp_solver="box", refresh=5)),
+             ("NMPC RTI, box QP, refresh 5, one-sample delay (compensated)", dict(qp_solver="box", refresh=5,
+                                                                                  delay=True)),
+             ("NMPC RTI, box QP, refresh 5, EKF from hub angles + root strains", dict(qp_solver="box", refresh=5))]
     medians = []
     for label, kw in cases:
         ctl = fa.NMPC(arm, horizon=1.0, dt=0.02, Q=Q, R=[10.0, 10.0], goal=move, torque_limit=limits, **kw)
         t0 = time.perf_counter()
-        cl = fa.closed_loop(ctl, plant, 20.0)
+        extra = {}
+        if kw.get("delay"):
+            extra = dict(delay=True)
+        if "EKF" in label:
+            C = np.vstack([fa.sensor_matrix(arm, "hub_angles")] +
+                          [fa.sensor_matrix(arm, "strain", link=i, x=0.0, depth=0.01) for i in range(2)])
+            sd = np.array([1e-5, 1e-5, 1e-6, 1e-6])  # encoder [rad] and strain noise
+            extra = dict(estimator=fa.EKF(arm, 0.02, C, 1e-12, sd**2), measurement_noise=sd, seed=1)
+        cl = fa.closed_loop(ctl, plant, 20.0, **extra)
         wall = time.perf_counter() - t0
         err = np.abs(cl.hub_angles - move)
         outside = np.nonzero(np.any(err > 0.02 * np.abs(move).max(), axis=1))[0]

@@ -40,7 +40,6 @@ def main():
     steel = fa.Arm.from_toml("steel-two-link")
     case("steel, study line (0.5, 0) - (0.699, 0) - back, 2 s, tol 1e-6", steel,
          fa.out_and_back([0.5, 0.0], [0.699, 0.0], 2.0), tol=1e-6)
-    case("steel, study line, tol 1e-8", steel, fa.out_and_back([0.5, 0.0], [0.699, 0.0], 2.0), tol=1e-8)
     deluca = fa.Arm.from_toml("deluca-siciliano-1991")
     case("De Luca, line (0.8, 0.1) - (0.7, 0.3), 3 s", deluca, fa.line([0.8, 0.1], [0.7, 0.3], 3.0), tol=1e-6)
 

@@ -1,5 +1,5 @@
 """tip_inverse_dynamics: the joint torques that put the *deflected* end effector on a path
-(docs/optimal_control.md, docs/theory.md §20.4).
+(docs/optimal_control.md, docs/theory.md §20).
 
 Stable inversion as a two-point boundary-value problem. With the tip position y(q) = p(t) as the
 output (two joints, two coordinates), the hub angles follow from the modal coordinates δ by the

@@ -85,3 +85,21 @@ def test_bad_input():
         fa.tip_inverse_dynamics(three, fa.line([0.3, 0.1], [0.3, 0.3], 1.0))
     with pytest.raises(ValueError, match="reach"):
         fa.tip_inverse_dynamics(arm, fa.line([0.8, 0.1], [1.2, 0.1], 1.0))
+
+
+def test_a_table_path_is_a_quintic_spline_at_rest_at_both_ends():
+    from scipy.interpolate import make_interp_spline
+
+    links = [fa.Link(length=0.5, mass_per_length=0.2, flexural_rigidity=1.0, modes=0) for _ in range(2)]
+    arm = fa.Arm(links, [fa.Hub(0.0, 0.1), fa.Hub(1.0, 0.1)], fa.Payload(0.1, 5e-4))
+    times = np.linspace(0.0, 2.0, 9)
+    points = np.column_stack([0.8 - 0.1 * np.sin(np.pi * times / 2) ** 2, 0.1 + 0.2 * times / 2])
+    res = fa.tip_inverse_dynamics(arm, (times, points), dt=1e-3)
+    rest = [(1, np.zeros(2)), (2, np.zeros(2))]
+    spl = make_interp_spline(times, points, k=5, bc_type=(rest, rest))
+    th, thd, thdd = fa.two_link_ik_motion(0.5, 0.5, spl(res.t), spl(res.t, 1), spl(res.t, 2), "down")
+    tau = np.array([arm.inverse_dynamics(a, b, c) for a, b, c in zip(th, thd, thdd)])
+    assert np.max(np.abs(res.u - tau)) < 1e-9 * np.max(np.abs(tau))
+    assert np.allclose(res.qd[[0, -1]], 0.0, atol=1e-12)
+    with pytest.raises(ValueError, match="6 points"):
+        fa.tip_inverse_dynamics(arm, (times[:4], points[:4]))

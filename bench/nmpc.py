@@ -70,7 +70,25 @@ def main():
               f"{(1e3 * res).round(5).tolist()} | {within} (residual below ZVD's: {bool(np.all(res < zvd_res))}) | "
               f"{1e3 * np.median(st):.2f} | {1e3 * st.max():.2f} |")
     print(f"({ctl.K} intervals, {ctl.m} RK4 substeps each; last closed loop {wall:.1f} s wall)")
-    print("median ratio to the previous code: " + ", ".join(f"{m / medians[0]:.3f}" for m in medians[1:]))
+    print("median ratio to the previous code (separate runs): " + ", ".join(f"{m / medians[0]:.3f}" for m in medians[1:]))
+    # timing in lockstep: the first three cases' closed loops advanced together, sample by sample, so
+    # that every controller is timed under the same machine load (the ratios above drift with it)
+    ctls = [fa.NMPC(arm, horizon=1.0, dt=0.02, Q=Q, R=[10.0, 10.0], goal=move, torque_limit=limits, **kw)
+            for _, kw in cases[:3]]
+    xs = [np.zeros(2 * N) for _ in ctls]
+    h = 0.25 * fa.stable_step(plant)
+    msub = int(np.ceil(0.02 / h))
+    times = [[] for _ in ctls]
+    for k in range(500):  # the first 10 s: the move and the settling
+        for i, c in enumerate(ctls):
+            t1 = time.perf_counter()
+            u = c.control(k * 0.02, xs[i])
+            times[i].append(time.perf_counter() - t1)
+            xs[i] = plant.rollout(xs[i], u[None, :], 0.02, "rk4", msub, False, True)[-1]
+    med = [np.median(t) for t in times]
+    for (label, _), t in zip(cases[:3], times):
+        print(f"lockstep | {label} | median {1e3 * np.median(t):.2f} ms | max {1e3 * np.max(t):.2f} ms | "
+              f"ratio to the previous {np.median(t) / med[0]:.3f}")
     # the linearisation alone (K rollouts with sensitivities on the horizon), same run
     lin = []
     for _ in range(20):

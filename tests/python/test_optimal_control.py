@@ -90,8 +90,14 @@ def test_rate_and_deflection_limits(flexible_min_time):
     assert np.max(np.abs(np.diff(u, axis=0))) <= rate * r.h + 1e-6
     tr = r.simulate(arm, dt=1e-3)
     assert r.residual_vibration(tr) <= 1e-6
-    # the limit is imposed at the nodes; between them the re-simulated tip may exceed it slightly
-    assert np.max(np.abs(tr.tip_deflections)) <= defl * 1.05
+    # the limit holds between the nodes too (checked at every RK4 substep inside the intervals), on the
+    # 1 ms grid of the re-simulation (DOPRI5, not the planner's model)
+    assert r.stats["deflection_checks"] == r.substeps
+    assert np.max(np.abs(tr.tip_deflections)) <= defl + 1e-6
+    # with the limit at the nodes only, the re-simulated tip goes over it between them
+    r1 = fa.plan_move(arm, [1.0], torque_limit=1.0, rate_limit=rate, deflection_limit=defl, intervals=20,
+                      max_step=0.025 * rk4_stable_step(arm), deflection_checks=1, deflection_refinements=0)
+    assert np.max(np.abs(r1.simulate(arm, dt=1e-3).tip_deflections)) > defl + 1e-6
 
 
 def test_gravity_static_states():
@@ -208,3 +214,72 @@ def test_cli_plan_writes_torques_figure_and_table(tmp_path):
     bad = CliRunner().invoke(cli, ["plan", str(model), "--move", "1.0", "--torque-limit", "-1"])
     assert bad.exit_code != 0 and "--torque-limit" in bad.output
 
+
+
+def test_box_qp_matches_qrqp_and_the_kkt_conditions():
+    from flexarm.optimal_control._nmpc import box_qp
+
+    rng = np.random.default_rng(3)
+    qp = ca.conic("q", "qrqp", {"h": ca.Sparsity.dense(30, 30), "a": ca.Sparsity(0, 30)},
+                  {"print_iter": False, "print_header": False, "print_info": False})
+    for _ in range(5):
+        L = rng.normal(size=(30, 30))
+        H = L @ L.T + 0.1 * np.eye(30)
+        g = 5 * rng.normal(size=30)
+        lb, ub = -rng.uniform(0.1, 1, 30), rng.uniform(0.1, 1, 30)
+        u, iters, sets = box_qp(H, g, lb, ub)
+        ref = np.asarray(qp(h=H, g=g, lbx=lb, ubx=ub)["x"]).ravel()
+        assert np.max(np.abs(u - ref)) < 1e-8
+        mu = H @ u + g  # KKT: zero gradient on free variables, the right sign at the bounds
+        assert np.all(u >= lb - 1e-12) and np.all(u <= ub + 1e-12)
+        assert np.all(np.abs(mu[sets == 0]) < 1e-9) and np.all(mu[sets < 0] >= -1e-9) and np.all(mu[sets > 0] <= 1e-9)
+        assert np.any(sets != 0)
+
+
+@pytest.mark.parametrize("sensors", [["hub_angles"], ["hub_angles", "strain"]])
+def test_ekf_from_hub_angle_and_strain_recovers_the_modal_state(sensors):
+    arm = one_link()
+    rows = {"hub_angles": fa.sensor_matrix(arm, "hub_angles"),
+            "strain": fa.sensor_matrix(arm, "strain", link=0, x=0.0, depth=0.01)}
+    C = np.vstack([rows[s] for s in sensors])
+    Q = np.diag([10.0, 1000.0, 1.0, 10.0])
+    ctl = fa.NMPC(arm, horizon=0.6, dt=0.05, Q=Q, R=[1.0], goal=[0.5], torque_limit=0.5)
+    noise = {"hub_angles": 1e-5, "strain": 1e-6}
+    ekf = fa.EKF(arm, 0.05, C, process_noise=1e-10, measurement_noise=[noise[s] ** 2 for s in sensors], P0=1e-2)
+    x0 = np.array([0.0, 0.05, 0.0, 0.0])  # the link starts bent; the filter starts from the straight arm
+    cl = fa.closed_loop(ctl, arm, 6.0, x0=x0, estimator=ekf, measurement_noise=[noise[s] for s in sensors], seed=1)
+    err = np.abs(cl.x_estimate - cl.x[:-1])  # against the plant's true state
+    if sensors == ["hub_angles"]:
+        assert err[0, 1] > 0.04  # one hub-angle sample says nothing about the bending yet
+    late = cl.t[:-1] >= 3.0
+    assert np.max(err[late, 1]) < 0.02 * 0.05  # the modal coordinate recovered through the model
+    assert np.max(np.abs(cl.hub_angles[cl.t >= 4.0, 0] - 0.5)) < 0.01 * 0.5
+    with pytest.raises(ValueError, match="C has shape"):
+        fa.EKF(arm, 0.05, np.ones((1, 3)), 1e-10, 1e-10)
+    with pytest.raises(ValueError, match="measurement_noise"):
+        fa.EKF(arm, 0.05, C, 1e-10, [-1.0, 1.0])
+
+
+def test_one_sample_delay_shifts_the_torques_and_nmpc_compensates():
+    arm = one_link()
+
+    class Recorder:
+        dt = 0.05
+
+        def __init__(self):
+            self.out = []
+
+        def control(self, t, x):
+            self.out.append(np.array([0.1 * math.sin(t)]))
+            return self.out[-1]
+
+    rec = Recorder()
+    cl = fa.closed_loop(rec, arm, 1.0, delay=True)
+    assert cl.u[0, 0] == 0.0 and np.array_equal(cl.u[1:], np.array(rec.out[:-1]))
+    plant = fa.Arm(arm.links, arm.hubs, fa.Payload(1.2 * arm.payload.mass, 1.2 * arm.payload.inertia))
+    Q = np.diag([10.0, 1000.0, 1.0, 10.0])
+    ctl = fa.NMPC(arm, horizon=0.6, dt=0.05, Q=Q, R=[1.0], goal=[0.5], torque_limit=0.5, delay=True)
+    cl = fa.closed_loop(ctl, plant, 6.0, delay=True)
+    late = cl.t >= 4.0
+    assert np.max(np.abs(cl.hub_angles[late, 0] - 0.5)) < 0.01 * 0.5
+    assert np.max(np.abs(cl.u)) <= 0.5 + 1e-9

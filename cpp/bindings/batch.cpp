@@ -42,7 +42,7 @@ struct Interrupted {};
 py::list run_batch(const py::sequence& arms, const py::sequence& torques, double t_end, double dt,
                    const py::sequence& q0, const py::sequence& qd0, const std::string& method, int record_every,
                    double rtol, double atol, bool check_stability, int threads, double rho_inf, double tolerance,
-                   double output_dt) {
+                   double output_dt, bool clip_torques) {
   const std::size_t count = py::len(arms);
   if (py::len(torques) != count || py::len(q0) != count || py::len(qd0) != count)
     throw py::value_error("arms, torques, q0 and qd0 must have one entry per case (" + std::to_string(count) + ")");
@@ -79,6 +79,7 @@ py::list run_batch(const py::sequence& arms, const py::sequence& torques, double
 
     SimulationOptions o = simulation_options(t_end, dt, method, record_every, rtol, atol, check_stability, rho_inf,
                                              tolerance, output_dt);
+    o.clip_torques = clip_torques;
     // Sizes are checked per case by simulate()'s validation (so that a
     // mismatch fails that case only); here only the conversion.
     auto vector_of = [](const py::handle& h, const std::string& name) -> Eigen::VectorXd {
@@ -138,7 +139,7 @@ void bind_batch(py::module_& m) {
         py::arg("record_every") = defaults.record_every, py::arg("rtol") = defaults.rtol,
         py::arg("atol") = defaults.atol, py::arg("check_stability") = defaults.check_stability,
         py::arg("threads") = 0, py::arg("rho_inf") = defaults.rho_inf, py::arg("tolerance") = defaults.tolerance,
-        py::arg("output_dt") = defaults.output_dt,
+        py::arg("output_dt") = defaults.output_dt, py::arg("clip_torques") = defaults.clip_torques,
         "Low-level batch: one entry per case in arms, torques (lists of torque inputs), q0, qd0 "
         "(None or arrays); returns per case the dict of _core.simulate or the error message "
         "(use flexarm.simulate_batch).");

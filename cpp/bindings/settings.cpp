@@ -66,11 +66,14 @@ the field for a bad value; .fields() lists the settings' names; .to_dict() gives
       .def_readwrite("max_steps", &SimulationOptions::max_steps, "tolerance mode: the most steps one run may take, >= 1")
       .def_readwrite("monitor_interval", &SimulationOptions::monitor_interval,
                      "run-time stability monitor of rk4/semi_implicit_euler: steps between checks, 0: off")
+      .def_readwrite("clip_torques", &SimulationOptions::clip_torques,
+                     "clip every joint torque to the arm's limits (hubs[i].torque_limit) before it is applied")
       .def("check", &SimulationOptions::check, "ValueError naming the field for a bad value.")
       .def_static("fields", [] {
         return std::vector<std::string>{"t_end", "dt", "method", "record_every", "rtol", "atol", "rho_inf",
                                         "newton_tolerance", "check_stability", "tolerance", "output_dt", "angle_floor",
-                                        "length_floor", "torque_floor", "auto_method", "max_steps", "monitor_interval"};
+                                        "length_floor", "torque_floor", "auto_method", "max_steps", "monitor_interval",
+                                        "clip_torques"};
       }, "Names of the settings, in order.")
       .def("to_dict", [](const SimulationOptions& o) {
         py::dict d;

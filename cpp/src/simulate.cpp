@@ -328,6 +328,15 @@ void validate(const Arm& arm, const JointTorques& torques, const SimulationOptio
 }
 
 Trajectory simulate(const Arm& arm, Workspace& ws, const JointTorques& torques, const SimulationOptions& o) {
+  if (o.clip_torques && !torques.is_clipped()) {
+    const Eigen::VectorXd limits = arm.torque_limits();
+    if (!limits.array().isFinite().any())
+      invalid("clip_torques", "true for an arm without torque limits",
+              "torque limits on the arm (hubs[i].torque_limit, Arm.with_torque_limits, or torque_limit in the model "
+              "file's [[hubs]] tables), or clip_torques = false");
+    torques.validate(arm.n_links(), "torques", arm.dof());  // before clipped() checks the count
+    return simulate(arm, ws, torques.clipped(limits, "torque_limit"), o);
+  }
   if (o.tolerance != 0.0) return simulate_to_tolerance(arm, ws, torques, o);  // NaN and < 0 are refused there
   validate(arm, torques, o);
   if (!ws.fits(arm))

@@ -369,15 +369,29 @@ void JointTorques::validate(int n_joints, const std::string& name, int dof) cons
 
 void JointTorques::evaluate(double t, const VectorRef& q, const VectorRef& qd,
                             Eigen::Ref<Eigen::VectorXd> tau) const {
-  if (function_) {
+  if (function_)
     function_(t, q, qd, tau);
-    return;
-  }
-  if (feedback_) {
+  else if (feedback_)
     feedback_->evaluate(t, q, qd, tau);
-    return;
-  }
-  for (int i = 0; i < n_joints_; ++i) tau[i] = torque_value(inputs_[i], t, q, qd);
+  else
+    for (int i = 0; i < n_joints_; ++i) tau[i] = torque_value(inputs_[i], t, q, qd);
+  if (limits_.size() != 0) clip(tau);
+}
+
+void JointTorques::clip(Eigen::Ref<Eigen::VectorXd> tau) const {
+  for (Eigen::Index i = 0; i < tau.size(); ++i) tau[i] = std::clamp(tau[i], -limits_[i], limits_[i]);
+}
+
+JointTorques JointTorques::clipped(const Eigen::VectorXd& limits, const std::string& name) const {
+  if (limits.size() != n_joints_)
+    invalid(name, std::to_string(limits.size()) + " limits", "one per joint (" + std::to_string(n_joints_) + ")");
+  for (Eigen::Index i = 0; i < limits.size(); ++i)
+    if (!(limits[i] > 0.0))  // NaN too; +inf is no limit
+      invalid(name + "[" + std::to_string(i) + "]", detail::format_value(limits[i]),
+              "a torque limit > 0 [N m] (inf: none)");
+  JointTorques out = *this;
+  out.limits_ = limits;
+  return out;
 }
 
 bool JointTorques::gradient(double t, const VectorRef& q, const VectorRef& qd, Eigen::Ref<Eigen::MatrixXd> dtau_dq,
@@ -392,9 +406,22 @@ bool JointTorques::gradient(double t, const VectorRef& q, const VectorRef& qd, E
     const Eigen::Index N = K.cols() / 2;
     dtau_dq = -K.leftCols(N);
     dtau_dqd = -K.rightCols(N);
-    return true;
+  } else {
+    for (int i = 0; i < n_joints_; ++i) torque_gradient(inputs_[i], i, t, q, qd, dtau_dq, dtau_dqd);
   }
-  for (int i = 0; i < n_joints_; ++i) torque_gradient(inputs_[i], i, t, q, qd, dtau_dq, dtau_dqd);
+  if (limits_.size() != 0) {  // a saturated torque does not change with the state
+    // (only when an iteration matrix is built: the allocation is off the hot path)
+    Eigen::VectorXd raw(n_joints_);
+    if (feedback_)
+      feedback_->evaluate(t, q, qd, raw);
+    else
+      for (int i = 0; i < n_joints_; ++i) raw[i] = torque_value(inputs_[i], t, q, qd);
+    for (int i = 0; i < n_joints_; ++i)
+      if (std::abs(raw[i]) > limits_[i]) {
+        dtau_dq.row(i).setZero();
+        dtau_dqd.row(i).setZero();
+      }
+  }
   return true;
 }
 

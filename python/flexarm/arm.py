@@ -58,7 +58,7 @@ class Arm(_core.Arm):
         ``inf`` or None for no limit), stored on the hubs (``hubs[i].torque_limit``).
 
         The limits are data for planners, controllers and :mod:`flexarm.envs`;
-        :func:`flexarm.simulate` never clips a torque by itself.
+        :func:`flexarm.simulate` clips to them only with ``clip_torques=True``.
         """
         import math
 

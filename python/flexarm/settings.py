@@ -9,6 +9,8 @@ from __future__ import annotations
 import operator
 from typing import Any
 
+import numpy as np
+
 from . import _core
 
 __all__ = ["DEFAULT", "SimulationOptions", "default", "method_names", "resolve", "simulation_settings"]
@@ -54,7 +56,7 @@ def resolve(**given) -> dict:
 def simulation_settings(**given) -> dict:
     """:func:`resolve` for the run settings of simulate and simulate_batch, converted to the
     types the core takes (ValueError naming the setting otherwise): record_every a whole number,
-    method a name, rtol, atol, rho_inf numbers, check_stability a bool. The range checks are the
+    method a name, rtol, atol, rho_inf numbers, check_stability and clip_torques bools. The range checks are the
     settings object's own (done in C++).
 
     With ``tolerance`` among the settings (and ``dt`` the fixed step or None), the mode is chosen
@@ -84,6 +86,10 @@ def simulation_settings(**given) -> dict:
                 raise ValueError(f"{name} = {s[name]!r} is invalid: expected a number") from None
     if "check_stability" in s:
         s["check_stability"] = bool(s["check_stability"])
+    if "clip_torques" in s:
+        if not isinstance(s["clip_torques"], (bool, np.bool_)):
+            raise ValueError(f"clip_torques = {s['clip_torques']!r} is invalid: expected True or False")
+        s["clip_torques"] = bool(s["clip_torques"])
     for name in ("angle_floor", "length_floor", "torque_floor"):
         if name in s:
             s[name] = _positive(name, s[name])

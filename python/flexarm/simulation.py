@@ -55,6 +55,7 @@ def simulate(
     torque_floor: float = DEFAULT,
     monitor_interval: int = DEFAULT,
     max_steps: int = DEFAULT,
+    clip_torques: bool = DEFAULT,
 ) -> "Trajectory":
     """Simulate the arm from t = 0 to t_end under joint torques (docs/theory.md §4).
 
@@ -105,6 +106,11 @@ def simulate(
         (:func:`flexarm.stable_step`), and stop a run whose step becomes
         unstable along the motion (checked every ``monitor_interval`` steps
         against the linearised equations, 0: never); False integrates anyway.
+    clip_torques: clip every joint torque to the arm's limits
+        (``arm.torque_limits``: ``Hub.torque_limit``, :meth:`Arm.with_torque_limits` or
+        ``torque_limit`` in the model file) before it drives the arm, for every kind of
+        torque source; the recorded torques are the clipped ones. Default False: the
+        torques are applied as given. True for an arm without limits is a ValueError.
 
     Settings left out (``DEFAULT``) take the defaults of :class:`flexarm.SimulationOptions`.
 
@@ -115,12 +121,13 @@ def simulate(
     st = simulation_settings(dt=dt, method=method, record_every=record_every, rtol=rtol, atol=atol,
                              check_stability=check_stability, rho_inf=rho_inf, tolerance=tolerance,
                              output_dt=output_dt, angle_floor=angle_floor, length_floor=length_floor,
-                             torque_floor=torque_floor, monitor_interval=monitor_interval, max_steps=max_steps)
+                             torque_floor=torque_floor, monitor_interval=monitor_interval, max_steps=max_steps,
+                             clip_torques=clip_torques)
     dt_value = float(dt) if st["tolerance"] == 0.0 else 0.0
     run = _core.simulate(arm, torques, float(t_end), dt_value, q0, qd0, st["method"], st["record_every"],
                          st["rtol"], st["atol"], st["check_stability"], st["rho_inf"], "when_slow", st["tolerance"],
                          st["output_dt"], st["angle_floor"], st["length_floor"], st["torque_floor"],
-                         st["monitor_interval"], max(1, st["max_steps"]))
+                         st["monitor_interval"], max(1, st["max_steps"]), st["clip_torques"])
     return _trajectory_from_run(run, arm)
 
 

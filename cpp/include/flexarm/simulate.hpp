@@ -86,6 +86,10 @@ struct SimulationOptions {
   // (std::domain_error with the time and the limit). 0 turns it off;
   // check_stability = false turns it off too.
   long monitor_interval = 256;
+  // Clip every joint torque to the arm's limits, |τ_i| <= hubs[i].torque_limit
+  // (arm.torque_limits()), before it drives the arm; the recorded torque is
+  // the clipped one. Off by default: the simulation applies what it is given.
+  bool clip_torques = false;
   Eigen::VectorXd q0;   // initial q (N entries); empty means zero
   Eigen::VectorXd qd0;  // initial q̇ (N entries); empty means zero
   // Called about every poll_interval steps (e.g. to let Python handle

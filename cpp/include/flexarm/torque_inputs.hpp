@@ -177,8 +177,18 @@ class JointTorques {
   // Sorted, unique breakpoints of all sources strictly inside (t_begin, t_end).
   std::vector<double> breakpoints(double t_begin, double t_end) const;
 
+  // The same sources with every τ_i clipped to [−limits[i], limits[i]]
+  // (n entries, > 0, +inf: no limit): evaluate() clips, gradient() gives
+  // zero rows where a torque is saturated (|τ_i| > limits[i]). Throws
+  // std::invalid_argument naming `name` for a bad limit.
+  JointTorques clipped(const Eigen::VectorXd& limits, const std::string& name = "torque_limits") const;
+  bool is_clipped() const { return limits_.size() != 0; }
+  const Eigen::VectorXd& clip_limits() const { return limits_; }
+
  private:
+  void clip(Eigen::Ref<Eigen::VectorXd> tau) const;
   int n_joints_ = 0;
+  Eigen::VectorXd limits_;  // empty: no clipping
   std::vector<TorqueInput> inputs_;
   Function function_;
   std::shared_ptr<const StateFeedback> feedback_;

@@ -58,7 +58,7 @@ HUB_FIELDS: dict[str, Field] = {
     "inertia": Field("non_negative", "kg m²", default=0.0),
     "friction": Field("non_negative", "N m s/rad", default=0.0),
     "torque_limit": Field("positive", "N m", doc="largest |τ| of the joint's motor (absent: no limit); "
-                          "used by planners, controllers and flexarm.envs, never clipped by simulate"),
+                          "used by planners, controllers and flexarm.envs; simulate clips to it only with clip_torques=True"),
 }
 PAYLOAD_FIELDS: dict[str, Field] = {
     "mass": Field("non_negative", "kg", default=0.0),

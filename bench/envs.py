@@ -17,6 +17,12 @@ given per wall-clock second (the figure asked for) and per CPU second of the
 process (all its threads), which a busy machine disturbs much less.
 
     PYTHONPATH=build/dev/python python bench/envs.py [--steps 2000] [--repeats 3] [--json out.json]
+
+Against another build of flexarm (e.g. the previous commit's, built in its own directory), in the
+same run: ``--compare OTHER/python --rounds 3`` runs this script's cases alternately under this
+build and the other one (a child process each, the other build first), and prints each case's
+median rate and the ratio this / other. ``--only SUBSTRING`` keeps the cases whose name contains
+it (e.g. ``--only "256 copies, 1 thread"`` under callgrind, for instruction counts).
 """
 
 from __future__ import annotations
@@ -24,6 +30,10 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
+import subprocess
+import sys
+import tempfile
 import time
 
 import gymnasium as gym
@@ -76,12 +86,43 @@ def time_vector(venv, actions) -> float:
     return time.perf_counter() - t0
 
 
+def compare(args) -> None:
+    """Alternate child runs under the other build and this one; median rates and their ratios."""
+    here = os.environ.get("PYTHONPATH", "")
+    rates: dict[str, dict[str, list[float]]] = {"other": {}, "this": {}}
+    for r in range(args.rounds):
+        for label, path in (("other", args.compare), ("this", here)):
+            with tempfile.NamedTemporaryFile(suffix=".json") as f:
+                cmd = [sys.executable, __file__, "--steps", str(args.steps), "--repeats", str(args.repeats),
+                       "--json", f.name] + (["--only", args.only] if args.only else [])
+                subprocess.run(cmd, check=True, env=dict(os.environ, PYTHONPATH=path), stdout=subprocess.DEVNULL)
+                with open(f.name, encoding="utf-8") as g:
+                    data = json.load(g)
+            for name, (wall, cpu) in data["results"].items():
+                rates[label].setdefault(name, []).append(cpu if args.per_cpu else wall)
+            print(f"round {r + 1} {label}: load {data['load'][0]:.2f}", file=sys.stderr)
+    unit = "per CPU second" if args.per_cpu else "per wall second"
+    print(f"medians of {args.rounds} alternating rounds, {unit}; other = {args.compare}")
+    print(f"{'case':62s} {'other':>12s} {'this':>12s} {'this/other':>10s}")
+    for name in rates["this"]:
+        a, b = statistics.median(rates["other"].get(name, [float("nan")])), statistics.median(rates["this"][name])
+        print(f"{name:62s} {a:12,.0f} {b:12,.0f} {b / a:10.2f}")
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--steps", type=int, default=2000, help="steps per timed run (single env)")
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--json", help="write the figures to this file")
+    p.add_argument("--compare", metavar="PYTHONPATH", help="the other build's python directory (see above)")
+    p.add_argument("--rounds", type=int, default=3, help="alternating rounds of --compare")
+    p.add_argument("--per-cpu", action="store_true", help="--compare the rates per CPU second instead of wall")
+    p.add_argument("--only", help="only the cases whose name contains this")
     args = p.parse_args()
+    if args.compare:
+        compare(args)
+        return
+    keep = (lambda name: args.only in name) if args.only else (lambda name: True)
     rng = np.random.default_rng(0)
     results: dict[str, tuple[float, float]] = {}  # case -> (steps per wall second, per CPU second)
 
@@ -90,42 +131,38 @@ def main() -> None:
 
     env = gym.make(ENV_ID, model=MODEL)
     lim = env.action_space.high
-    single_actions = [rng.uniform(-lim, lim).astype(np.float32) for _ in range(args.steps)]
-    results["single (gymnasium.make)"] = rate(args.steps, best(lambda: time_single(env, single_actions), args.repeats))
-    results["single (unwrapped)"] = rate(args.steps, best(lambda: time_single(env.unwrapped, single_actions),
-                                                          args.repeats))
+    env.reset(seed=0)
     m = env.unwrapped.engine.core.substeps(0)
     substep = env.unwrapped.substep
+    single_actions = [rng.uniform(-lim, lim).astype(np.float32) for _ in range(args.steps)]
+    for name, e in (("single (gymnasium.make)", env), ("single (unwrapped)", env.unwrapped)):
+        if keep(name):
+            results[name] = rate(args.steps, best(lambda: time_single(e, single_actions), args.repeats))
 
     C = 64
-    loop_steps = max(20, args.steps // C)
-    envs = [gym.make(ENV_ID, model=MODEL) for _ in range(C)]
-    loop_actions = [rng.uniform(-lim, lim, size=(C, len(lim))).astype(np.float32) for _ in range(loop_steps)]
-    results[f"Python loop over {C} single envs"] = rate(C * loop_steps, best(lambda: time_loop(envs, loop_actions),
-                                                                            args.repeats))
+    name = f"Python loop over {C} single envs"
+    if keep(name):
+        loop_steps = max(20, args.steps // C)
+        envs = [gym.make(ENV_ID, model=MODEL) for _ in range(C)]
+        loop_actions = [rng.uniform(-lim, lim, size=(C, len(lim))).astype(np.float32) for _ in range(loop_steps)]
+        results[name] = rate(C * loop_steps, best(lambda: time_loop(envs, loop_actions), args.repeats))
 
-    for C in (64, 256):
+    # the last case: the cheaper substep choice (2 substeps of 5 ms instead of 3; docs/environments.md)
+    for C, threads, extra in ((64, 1, {}), (64, 0, {}), (256, 1, {}), (256, 0, {}), (256, 0, {"substep_safety": 0.5})):
+        label = "1 thread" if threads == 1 else f"{os.cpu_count()} threads"
+        name = f"vector env, {C} copies, {label}" + "".join(f", {k}={v}" for k, v in extra.items())
+        if not keep(name):
+            continue
         vsteps = max(20, (20 * args.steps) // C)
         actions = [rng.uniform(-lim, lim, size=(C, len(lim))).astype(np.float32) for _ in range(vsteps)]
-        for threads in (1, 0):
-            venv = gym.make_vec(ENV_ID, num_envs=C, vectorization_mode="vector_entry_point", model=MODEL,
-                                threads=threads)
-            label = "1 thread" if threads == 1 else f"{os.cpu_count()} threads"
-            results[f"vector env, {C} copies, {label}"] = rate(C * vsteps, best(lambda: time_vector(venv, actions),
-                                                                                args.repeats))
-
-    # the same, with the cheaper substep choice (2 substeps of 5 ms instead of 3; docs/environments.md)
-    C = 256
-    vsteps = max(20, (20 * args.steps) // C)
-    actions = [rng.uniform(-lim, lim, size=(C, len(lim))).astype(np.float32) for _ in range(vsteps)]
-    venv = gym.make_vec(ENV_ID, num_envs=C, vectorization_mode="vector_entry_point", model=MODEL, substep_safety=0.5)
-    results[f"vector env, {C} copies, {os.cpu_count()} threads, substep_safety=0.5"] = rate(
-        C * vsteps, best(lambda: time_vector(venv, actions), args.repeats))
+        venv = gym.make_vec(ENV_ID, num_envs=C, vectorization_mode="vector_entry_point", model=MODEL,
+                            threads=threads, **extra)
+        results[name] = rate(C * vsteps, best(lambda: time_vector(venv, actions), args.repeats))
 
     load = os.getloadavg()
     print(f"{ENV_ID}, model {MODEL}, control step 10 ms, RK4 {m} substeps of {substep * 1e3:.3f} ms; "
           f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}, {os.cpu_count()} CPUs")
-    base = results["Python loop over 64 single envs"][0]
+    base = results.get("Python loop over 64 single envs", (float("nan"),))[0]
     print(f"{'case':62s} {'(copy-)steps/s':>15s} {'vs loop':>8s} {'per CPU s':>12s}")
     for name, (wall, cpu) in results.items():
         print(f"{name:62s} {wall:15,.0f} {wall / base:8.2f} {cpu:12,.0f}")

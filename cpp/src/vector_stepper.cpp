@@ -1,10 +1,15 @@
 #include "flexarm/vector_stepper.hpp"
 
+#include <atomic>
 #include <cmath>
+#include <condition_variable>
+#include <functional>
 #include <limits>
+#include <mutex>
 #include <stdexcept>
+#include <thread>
 
-#include "flexarm/batch.hpp"
+#include "flexarm/batch.hpp"  // batch_threads
 #include "flexarm/dynamics.hpp"
 #include "flexarm/torque_inputs.hpp"
 #include "flexarm/validation.hpp"
@@ -39,6 +44,72 @@ class HeldTorqueSystem final : public SecondOrderSystem {
   const Eigen::VectorXd& tau_;
 };
 
+// The held torque as the torques of ArmResidual (generalized_alpha): a
+// constant, so its state derivatives are zero, as those of simulate()'s
+// zero-order-hold table.
+JointTorques held_torques(int n, const Eigen::VectorXd* tau) {
+  return JointTorques(n, [tau](double, const VectorRef&, const VectorRef&, Eigen::Ref<Eigen::VectorXd> out) {
+    out = *tau;
+  });
+}
+
+// RK4 over the substeps [K dt, (K+1) dt) of one control interval under the
+// held torque: the arithmetic of Rk4::step (integrators.cpp), operation for
+// operation, so the result is simulate()'s, but on fixed-size vectors of
+// D = 2N entries (N <= 12; Eigen::Dynamic beyond) and with forward dynamics
+// called directly. A forward-dynamics failure gives NaN, as HeldTorqueSystem.
+template <int D>
+void rk4_interval(const Arm& arm, Workspace& ws, const Eigen::VectorXd& tau, long first, int substeps, double dt,
+                  Eigen::VectorXd& state, long& evaluations, std::string& failure) {
+  using V = Eigen::Matrix<double, D, 1>;
+  const Eigen::Index N = state.size() / 2;
+  V x = state, xs(state.size()), k1(state.size()), k2(state.size()), k3(state.size()), k4(state.size());
+  auto f = [&](const V& s, V& k) {
+    k.head(N) = s.tail(N);
+    try {
+      unchecked::forward_dynamics(arm, ws, s.head(N), s.tail(N), tau, k.tail(N));
+    } catch (const std::domain_error& e) {
+      if (failure.empty()) failure = e.what();
+      k.tail(N).setConstant(std::numeric_limits<double>::quiet_NaN());
+    }
+  };
+  for (long K = first; K < first + substeps; ++K) {
+    const double h = static_cast<double>(K + 1) * dt - static_cast<double>(K) * dt;
+    xs = x;
+    f(xs, k1);
+    xs = x + (0.5 * h) * k1;
+    f(xs, k2);
+    xs = x + (0.5 * h) * k2;
+    f(xs, k3);
+    xs = x + h * k3;
+    f(xs, k4);
+    x += (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4);
+  }
+  evaluations += 4L * substeps;
+  state = x;
+}
+
+using Rk4Interval = void (*)(const Arm&, Workspace&, const Eigen::VectorXd&, long, int, double, Eigen::VectorXd&,
+                             long&, std::string&);
+
+Rk4Interval rk4_interval_for(int dof) {
+  switch (dof) {
+    case 1: return rk4_interval<2>;
+    case 2: return rk4_interval<4>;
+    case 3: return rk4_interval<6>;
+    case 4: return rk4_interval<8>;
+    case 5: return rk4_interval<10>;
+    case 6: return rk4_interval<12>;
+    case 7: return rk4_interval<14>;
+    case 8: return rk4_interval<16>;
+    case 9: return rk4_interval<18>;
+    case 10: return rk4_interval<20>;
+    case 11: return rk4_interval<22>;
+    case 12: return rk4_interval<24>;
+    default: return rk4_interval<Eigen::Dynamic>;
+  }
+}
+
 bool same_shape(const Arm& a, const std::vector<int>& modes) {
   if (a.n_links() != static_cast<int>(modes.size())) return false;
   for (int i = 0; i < a.n_links(); ++i)
@@ -48,12 +119,103 @@ bool same_shape(const Arm& a, const std::vector<int>& modes) {
 
 }  // namespace
 
+// generalized_alpha of one copy: its integrator, and the residual of its arm
+// under the held torque (a function reading Copy::tau, whose address stays
+// fixed: the copies are sized once, in the constructor).
+struct VectorStepper::Implicit {
+  Implicit(const Arm& arm, Workspace& ws, const Eigen::VectorXd* tau, const GeneralizedAlphaSettings& s)
+      : torques(held_torques(arm.n_links(), tau)), residual(arm, ws, torques), integrator(arm.dof(), s) {}
+  JointTorques torques;
+  ArmResidual residual;
+  GeneralizedAlpha integrator;
+};
+
+VectorStepper::Copy::Copy() = default;
+VectorStepper::Copy::~Copy() = default;
+VectorStepper::Copy::Copy(Copy&&) noexcept = default;
+
+// Worker threads kept over the steps. run(count, job) calls job(i) for
+// every i < count, each once, on the caller and the workers (an atomic
+// counter hands out the indices), and returns when all calls have returned.
+// A worker that wakes after the work is gone takes none, so the caller never
+// waits for a thread the system has not scheduled yet.
+class VectorStepper::Pool {
+ public:
+  explicit Pool(int threads) {
+    for (int w = 1; w < threads; ++w) workers_.emplace_back([this] { loop(); });
+  }
+  ~Pool() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    wake_.notify_all();
+    for (auto& t : workers_) t.join();
+  }
+  int threads() const { return static_cast<int>(workers_.size()) + 1; }
+  void run(std::size_t count, const std::function<void(std::size_t)>& job) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      job_ = &job;
+      count_ = count;
+      next_.store(0, std::memory_order_relaxed);
+      ++generation_;
+    }
+    wake_.notify_all();
+    work(job, count);
+    std::unique_lock<std::mutex> lock(mutex_);
+    done_.wait(lock, [this] { return in_flight_ == 0; });
+    job_ = nullptr;
+  }
+
+ private:
+  void work(const std::function<void(std::size_t)>& job, std::size_t count) {
+    for (std::size_t i; (i = next_.fetch_add(1, std::memory_order_relaxed)) < count;) job(i);
+  }
+  void loop() {
+    long seen = 0;
+    for (;;) {
+      const std::function<void(std::size_t)>* job;
+      std::size_t count;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
+        if (stop_) return;
+        seen = generation_;
+        if (!job_) continue;  // that step is over already
+        job = job_;
+        count = count_;
+        ++in_flight_;
+      }
+      work(*job, count);
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        --in_flight_;
+      }
+      done_.notify_one();
+    }
+  }
+
+  std::vector<std::thread> workers_;
+  std::mutex mutex_;
+  std::condition_variable wake_, done_;
+  const std::function<void(std::size_t)>* job_ = nullptr;
+  std::size_t count_ = 0;
+  std::atomic<std::size_t> next_{0};
+  long generation_ = 0;
+  int in_flight_ = 0;
+  bool stop_ = false;
+};
+
+VectorStepper::~VectorStepper() = default;
+VectorStepper::VectorStepper(VectorStepper&&) noexcept = default;
+VectorStepper& VectorStepper::operator=(VectorStepper&&) noexcept = default;
+
 VectorStepper::VectorStepper(const Arm& shape, int copies, VectorStepperOptions options)
     : options_(std::move(options)), n_(shape.n_links()), dof_(shape.dof()) {
   require_positive("control_dt", options_.control_dt);
   if (copies < 1) invalid("num_envs", std::to_string(copies), "a whole number >= 1");
-  if (options_.method == Method::generalized_alpha)
-    invalid("method", "'generalized_alpha'", "'rk4', 'semi_implicit_euler' or 'dopri5'");
+  if (options_.method == Method::generalized_alpha) (void)GeneralizedAlphaParameters(options_.rho_inf);  // checks it
   if (!(options_.safety > 0.0 && options_.safety <= 1.0))
     invalid("substep_safety", detail::format_value(options_.safety), "a factor in (0, 1] of the stable step");
   if (options_.method == Method::dopri5) {
@@ -99,8 +261,10 @@ void VectorStepper::reset(int k, std::shared_ptr<const Arm> arm, const VectorRef
     if (options_.method == Method::dopri5) {
       substeps = 1;
     } else {
+      // generalized_alpha has no stability limit: the rk4 rule gives its substep (the same resolution).
+      const Method rule = options_.method == Method::generalized_alpha ? Method::rk4 : options_.method;
       const double limit =
-          options_.safety * stable_step(*arm, JointTorques(std::vector<TorqueInput>(n_, Constant{})), options_.method);
+          options_.safety * stable_step(*arm, JointTorques(std::vector<TorqueInput>(n_, Constant{})), rule);
       const double m = std::isfinite(limit) ? std::ceil(options_.control_dt / limit * (1.0 - 1e-12)) : 1.0;
       if (!(m <= 1e6))
         invalid("control_dt", detail::format_value(options_.control_dt),
@@ -125,9 +289,14 @@ void VectorStepper::reset(int k, std::shared_ptr<const Arm> arm, const VectorRef
     s.rtol = options_.rtol;
     s.atol = options_.atol;
     c.adaptive = std::make_unique<DormandPrince54>(dof_, s);
-  } else if (options_.method == Method::rk4) {
-    if (!c.rk4) c.rk4 = std::make_unique<Rk4>(dof_);
-  } else if (!c.euler) {
+  } else if (options_.method == Method::generalized_alpha) {
+    const SimulationOptions defaults;  // simulate()'s Newton settings
+    GeneralizedAlphaSettings s;
+    s.rho_inf = options_.rho_inf;
+    s.tolerance = defaults.newton_tolerance;
+    s.jacobian_update = defaults.jacobian_update;
+    c.implicit = std::make_unique<Implicit>(*c.arm, *c.ws, &c.tau, s);
+  } else if (options_.method == Method::semi_implicit_euler && !c.euler) {  // rk4: buffers on the stack
     c.euler = std::make_unique<SemiImplicitEuler>(dof_);
   }
   // Strain rows: ε_s = (depth_s/2) Σ_j φ_j''(x_s) δ_j of the copy's own modes.
@@ -152,8 +321,12 @@ void VectorStepper::advance(Copy& c, const Eigen::Ref<const Eigen::RowVectorXd>&
     const Eigen::VectorXd limit = arm.torque_limits();
     c.tau = c.tau.cwiseMax(-limit).cwiseMin(limit);
   }
-  HeldTorqueSystem system(arm, *c.ws, c.tau);
   const double h = options_.control_dt;
+  if (options_.method == Method::generalized_alpha) {
+    advance_implicit(c);
+    return;
+  }
+  HeldTorqueSystem system(arm, *c.ws, c.tau);
   if (options_.method == Method::dopri5) {
     double t = static_cast<double>(c.control_steps) * h;
     const double target = static_cast<double>(c.control_steps + 1) * h;
@@ -163,30 +336,54 @@ void VectorStepper::advance(Copy& c, const Eigen::Ref<const Eigen::RowVectorXd>&
     // The global grid t_K = K (h/m) of simulate(dt = h/m): same step sizes.
     const double dt = h / c.substeps;
     const long first = c.control_steps * c.substeps;
-    for (long K = first; K < first + c.substeps; ++K) {
-      const double ta = static_cast<double>(K) * dt, tb = static_cast<double>(K + 1) * dt;
-      if (options_.method == Method::rk4)
-        c.rk4->step(system, ta, tb - ta, c.x, K + 1 == first + c.substeps);
-      else
+    if (options_.method == Method::rk4) {
+      rk4_interval_for(dof_)(arm, *c.ws, c.tau, first, c.substeps, dt, c.x, system.evaluations, system.failure);
+    } else {
+      for (long K = first; K < first + c.substeps; ++K) {
+        const double ta = static_cast<double>(K) * dt, tb = static_cast<double>(K + 1) * dt;
         c.euler->step(system, ta, tb - ta, c.x, K + 1 == first + c.substeps);
+      }
     }
   }
   c.evaluations += system.evaluations;
   ++c.control_steps;
-  const bool finite = c.x.allFinite();
-  if (!finite || c.x.cwiseAbs().maxCoeff() > options_.divergence_bound) {
-    c.status = diverged;
-    std::string reason = std::string(finite ? "the state left |q|, |qd| <= " + detail::format_value(options_.divergence_bound)
-                                            : std::string("the state became non-finite (NaN or inf)")) +
-                         " during the control step ending at t = " +
-                         detail::format_value(static_cast<double>(c.control_steps) * h) + " s with method " +
-                         method_name(options_.method);
-    if (options_.method != Method::dopri5)
-      reason += " and substep " + detail::format_value(h / c.substeps) + " s";
-    reason += ": the integration diverged (a smaller substep_safety, method='dopri5', or smaller torques)";
-    if (!system.failure.empty()) reason += " (forward dynamics: " + system.failure + ")";
-    c.error = reason;
+  check_divergence(c, system.failure);
+}
+
+// generalized_alpha over one control interval: restarted at its start with
+// the new held torque (simulate() restarts at every breakpoint), m steps on
+// the global grid, the last one ending on the breakpoint.
+void VectorStepper::advance_implicit(Copy& c) {
+  Implicit& im = *c.implicit;
+  const double h = options_.control_dt, dt = h / c.substeps;
+  const long first = c.control_steps * c.substeps;
+  const long before = im.residual.evaluations;
+  im.integrator.initialize(im.residual, static_cast<double>(first) * dt, c.x.head(dof_), c.x.tail(dof_));
+  for (long K = first; K < first + c.substeps; ++K) {
+    const double ta = static_cast<double>(K) * dt, tb = static_cast<double>(K + 1) * dt;
+    im.integrator.step(im.residual, ta, tb - ta, K + 1 == first + c.substeps);
   }
+  c.x.head(dof_) = im.integrator.q();
+  c.x.tail(dof_) = im.integrator.qd();
+  c.evaluations += im.residual.evaluations - before;
+  ++c.control_steps;
+  check_divergence(c, "");
+}
+
+void VectorStepper::check_divergence(Copy& c, const std::string& failure) {
+  const double h = options_.control_dt;
+  const bool finite = c.x.allFinite();
+  if (finite && c.x.cwiseAbs().maxCoeff() <= options_.divergence_bound) return;
+  c.status = diverged;
+  std::string reason = std::string(finite ? "the state left |q|, |qd| <= " + detail::format_value(options_.divergence_bound)
+                                          : std::string("the state became non-finite (NaN or inf)")) +
+                       " during the control step ending at t = " +
+                       detail::format_value(static_cast<double>(c.control_steps) * h) + " s with method " +
+                       method_name(options_.method);
+  if (options_.method != Method::dopri5) reason += " and substep " + detail::format_value(h / c.substeps) + " s";
+  reason += ": the integration diverged (a smaller substep_safety, method='dopri5', or smaller torques)";
+  if (!failure.empty()) reason += " (forward dynamics: " + failure + ")";
+  c.error = reason;
 }
 
 void VectorStepper::record(Copy& c, Eigen::Index row) {
@@ -221,20 +418,19 @@ void VectorStepper::step(const Eigen::Ref<const RowMatrix>& tau, const std::vect
             "shape (" + std::to_string(copies()) + ", " + std::to_string(n_) + "): one torque per joint and copy");
   if (!active.empty() && active.size() != copies_.size())
     invalid("active", std::to_string(active.size()) + " flags", "one flag per copy (" + std::to_string(copies()) + ")");
-  std::vector<int> todo;
-  todo.reserve(copies_.size());
+  todo_.clear();  // keeps its capacity: no allocation after the first step
   for (int k = 0; k < copies(); ++k) {
     if (!active.empty() && !active[static_cast<std::size_t>(k)]) continue;
     if (copies_[static_cast<std::size_t>(k)].status != ok) continue;
     if (!tau.row(k).allFinite())
       invalid("tau[" + std::to_string(k) + "]", "a non-finite torque (NaN or inf)", "finite torques [N m]");
-    todo.push_back(k);
+    todo_.push_back(k);
   }
   // Each copy owns its arm, workspace and state, and writes only its own
   // output row. An integrator's own error (dopri5: step size underflow, too
-  // many steps) stops that copy like a divergence.
-  auto run = [&](std::size_t i) {
-    const int k = todo[i];
+  // many steps; generalized_alpha: Newton failed) stops that copy like a divergence.
+  const std::function<void(std::size_t)> run = [&](std::size_t i) {
+    const int k = todo_[i];
     Copy& c = copies_[static_cast<std::size_t>(k)];
     try {
       advance(c, tau.row(k));
@@ -243,23 +439,26 @@ void VectorStepper::step(const Eigen::Ref<const RowMatrix>& tau, const std::vect
       c.error = std::string("the integration failed in the control step ending at t = ") +
                 detail::format_value(static_cast<double>(c.control_steps + 1) * options_.control_dt) + " s: " + e.what();
       c.x.setConstant(std::numeric_limits<double>::quiet_NaN());
+    } catch (...) {
+      c.status = diverged;
+      c.error = "the integration failed (an exception that is not a std::exception)";
+      c.x.setConstant(std::numeric_limits<double>::quiet_NaN());
     }
-    record(c, k);
+    try {
+      record(c, k);
+    } catch (const std::exception& e) {  // e.g. the exact geometry's |w'| >= 1 in the kinematics
+      c.status = diverged;
+      c.error = std::string("the outputs failed after the control step ending at t = ") +
+                detail::format_value(static_cast<double>(c.control_steps) * options_.control_dt) + " s: " + e.what();
+      record(c, k);  // NaN rows of a diverged copy: no kinematics
+    }
   };
-  BatchOptions pool;
-  pool.threads = options_.threads;
-  if (batch_threads(options_.threads, todo.size()) <= 1) {
-    for (std::size_t i = 0; i < todo.size(); ++i) run(i);  // no thread to start for one worker
+  if (batch_threads(options_.threads, todo_.size()) <= 1) {
+    for (std::size_t i = 0; i < todo_.size(); ++i) run(i);  // no thread for one worker
     return;
   }
-  const std::vector<std::string> errors =
-      run_cases(todo.size(), [&](std::size_t i, int, const std::atomic<bool>&) { run(i); }, pool);
-  for (std::size_t i = 0; i < todo.size(); ++i)
-    if (!errors[i].empty()) {
-      Copy& c = copies_[static_cast<std::size_t>(todo[i])];
-      c.status = diverged;
-      c.error = errors[i];
-    }
+  if (!pool_) pool_ = std::make_unique<Pool>(batch_threads(options_.threads, copies_.size()));
+  pool_->run(todo_.size(), run);
 }
 
 }  // namespace flexarm

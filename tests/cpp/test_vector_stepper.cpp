@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <memory>
 
 #include "flexarm/env_batch.hpp"
@@ -23,10 +24,14 @@ double torque_at(int step, int joint) { return 0.3 * std::sin(0.7 * step + joint
 
 }  // namespace
 
-TEST(VectorStepper, EqualsSimulateWithAHoldTableToRoundOff) {
+namespace {
+
+// The stepper's copy 0 against simulate() with the applied torques as a hold table, same method and step.
+void expect_equals_simulate(Method method) {
   const Arm arm = two_link();
   VectorStepperOptions o;
   o.control_dt = 0.01;
+  o.method = method;
   VectorStepper v(arm, 2, o);
   Eigen::VectorXd q0 = Eigen::VectorXd::Zero(arm.dof()), qd0 = q0;
   q0[0] = 0.3;
@@ -51,6 +56,7 @@ TEST(VectorStepper, EqualsSimulateWithAHoldTableToRoundOff) {
   so.t_end = K * m * so.dt;
   so.record_every = m;
   so.q0 = q0;
+  so.method = method;
   const Trajectory tr = simulate(arm, JointTorques({t0, t1}), so);
   ASSERT_EQ(tr.t.size(), K + 1);
   for (int k = 0; k < K; ++k)
@@ -58,6 +64,33 @@ TEST(VectorStepper, EqualsSimulateWithAHoldTableToRoundOff) {
       EXPECT_NEAR(tr.q(k + 1, i), states[k][i], 1e-12 * (1.0 + std::abs(states[k][i])));
       EXPECT_NEAR(tr.qd(k + 1, i), states[k][arm.dof() + i], 1e-11 * (1.0 + std::abs(states[k][arm.dof() + i])));
     }
+}
+
+}  // namespace
+
+TEST(VectorStepper, EqualsSimulateWithAHoldTableToRoundOff) { expect_equals_simulate(Method::rk4); }
+
+TEST(VectorStepper, GeneralizedAlphaEqualsSimulateWithAHoldTable) { expect_equals_simulate(Method::generalized_alpha); }
+
+TEST(JointTorques, ClippedSourcesClampToTheLimitsAndDropSaturatedGradients) {
+  const JointTorques pd({JointPD{10.0, 1.0, 0.0}, Constant{-3.0}});
+  const JointTorques c = pd.clipped(Eigen::Vector2d(0.5, std::numeric_limits<double>::infinity()));
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(2), qd = q, tau(2);
+  q[0] = -1.0;  // kp (0 - q) = 10 > 0.5: saturated
+  c.evaluate(0.0, q, qd, tau);
+  EXPECT_EQ(tau[0], 0.5);
+  EXPECT_EQ(tau[1], -3.0);  // no limit on joint 1
+  Eigen::MatrixXd dq(2, 2), dqd(2, 2);
+  c.gradient(0.0, q, qd, dq, dqd);
+  EXPECT_EQ(dq(0, 0), 0.0);
+  q[0] = -0.01;  // 0.1 < 0.5: not saturated, the PD's own gradient
+  c.evaluate(0.0, q, qd, tau);
+  EXPECT_DOUBLE_EQ(tau[0], 0.1);
+  c.gradient(0.0, q, qd, dq, dqd);
+  EXPECT_EQ(dq(0, 0), -10.0);
+  EXPECT_EQ(dqd(0, 0), -1.0);
+  EXPECT_THROW(pd.clipped(Eigen::Vector2d(0.0, 1.0)), std::invalid_argument);
+  EXPECT_THROW(pd.clipped(Eigen::Vector3d(1.0, 1.0, 1.0)), std::invalid_argument);
 }
 
 TEST(VectorStepper, ThreadsDoNotChangeABit) {

@@ -63,6 +63,7 @@ def test_check_env_passes(env_id):
     dict(action_type="torque_rate", randomize={"payload_mass": (0.05, 0.2)}, observation_noise=1e-3, action_delay=1),
     dict(method="dopri5", sensors=("strain", "torques", "modal"), strain_points=[(0, 0.1, 0.01)],
          geometric_stiffening=False),
+    dict(method="generalized_alpha", rho_inf=0.6, substeps=1, geometry="linear"),
 ])
 def test_check_env_passes_with_options(options):
     from gymnasium.utils.env_checker import check_env
@@ -169,10 +170,12 @@ def test_vector_results_do_not_depend_on_threads():
 
 # -- the dynamics: an episode equals simulate with a zero-order-hold table ------
 
-@pytest.mark.parametrize("method,stiffening,action_type", [("rk4", True, "torque"), ("rk4", False, "torque"),
-                                                           ("rk4", True, "torque_rate"), ("dopri5", True, "torque")])
-def test_episode_equals_simulate_with_zero_order_hold(method, stiffening, action_type):
-    env = FlexArmEnv("RestToRest", model=PRESET, method=method, geometric_stiffening=stiffening,
+@pytest.mark.parametrize("method,geometry,action_type,substeps", [
+    ("rk4", "stiffened", "torque", None), ("rk4", "linear", "torque", None), ("rk4", "exact", "torque", None),
+    ("rk4", "stiffened", "torque_rate", None), ("dopri5", "stiffened", "torque", None),
+    ("generalized_alpha", "stiffened", "torque", None), ("generalized_alpha", "linear", "torque", 1)])
+def test_episode_equals_simulate_with_zero_order_hold(method, geometry, action_type, substeps):
+    env = FlexArmEnv("RestToRest", model=PRESET, method=method, geometry=geometry, substeps=substeps,
                      action_type=action_type, rtol=1e-9, atol=1e-11, max_episode_steps=1000,
                      sensors=("tip_deflections", "end_effector", "modal"))
     env.reset(seed=5)
@@ -185,12 +188,19 @@ def test_episode_equals_simulate_with_zero_order_hold(method, stiffening, action
         taus.append(env.torque)
         states.append(np.concatenate(env.state))
     taus, states = np.array(taus), np.array(states)
-    if method == "rk4":
+    assert arm.geometry == geometry
+    if method != "dopri5":
         m = env.engine.core.substeps(0)
         dt = env.substep
+        if substeps is None and method == "generalized_alpha":  # chosen by the rk4 rule: the same substep
+            rk4 = FlexArmEnv("RestToRest", model=PRESET, geometry=geometry)
+            rk4.reset(seed=5)
+            assert m == rk4.engine.core.substeps(0) == 3
+        if substeps is not None:
+            assert m == substeps
         times = np.arange(K) * m * dt  # the switch times on simulate's own grid k dt
         traj = flexarm.simulate(arm, [flexarm.Table(times, taus[:, j], hold=True) for j in range(arm.n_links)],
-                                t_end=K * m * dt, dt=dt, q0=q0, qd0=qd0, method="rk4", record_every=m)
+                                t_end=K * m * dt, dt=dt, q0=q0, qd0=qd0, method=method, record_every=m)
     else:
         times = np.arange(K) * h
         traj = flexarm.simulate(arm, [flexarm.Table(times, taus[:, j], hold=True) for j in range(arm.n_links)],
@@ -326,6 +336,9 @@ def test_bad_actions_raise_value_errors():
     ({"observation_noise": -1.0}, "observation_noise"),
     ({"method": "leapfrog"}, "method"),
     ({"substep_safety": 2.0}, "substep_safety"),
+    ({"method": "generalized_alpha", "rho_inf": 1.5}, "rho_inf"),
+    ({"geometry": "curved"}, "geometry"),
+    ({"geometry": "exact", "geometric_stiffening": True}, "geometry"),
     ({"joint_range": [(1.0, 0.0)]}, "joint_range"),
     ({"reward_weights": {"speed": 1.0}}, "speed"),
     ({"model": "no-such-preset"}, "no-such-preset"),

@@ -14,6 +14,11 @@
 //   simulate() with dt = h/m and the torques as a zero-order-hold Table with
 //   a switch every h; the torque is constant over each interval, so the
 //   dynamics equal that simulation to round-off.
+// - generalized_alpha: the implicit method of generalized_alpha.hpp (ρ∞ =
+//   rho_inf) on the same grid, restarted with the new torque at every
+//   control time as simulate() restarts at a breakpoint; no stability limit,
+//   so m may be small (given); chosen, m is the rk4 rule's (the same
+//   resolution of the fastest mode).
 // - dopri5: the adaptive Dormand–Prince 5(4) pair of integrators.hpp with
 //   tolerances rtol, atol, stopping on every control time (a torque switch);
 //   its step-size controller carries over from interval to interval as in
@@ -28,6 +33,10 @@
 // A copy whose state becomes non-finite or leaves |x_k| <= divergence_bound
 // (or whose mass matrix cannot be factorised) stops with status diverged and
 // the reason; the other copies go on. Results do not depend on the number of threads.
+//
+// The copies run on worker threads started once (at the first step that has
+// work for more than one) and kept until the stepper is destroyed, so a
+// step starts no thread; the calling thread works too.
 #pragma once
 
 #include <Eigen/Core>
@@ -53,9 +62,10 @@ struct StrainPoint {
 
 struct VectorStepperOptions {
   double control_dt = 0.01;  // [s], > 0: the hold interval h
-  Method method = Method::rk4;  // rk4, semi_implicit_euler or dopri5
+  Method method = Method::rk4;  // rk4, semi_implicit_euler, generalized_alpha or dopri5
   double safety = 0.25;      // substep = h/m <= safety · stable step, in (0, 1]
   double rtol = 1e-8, atol = 1e-10;  // dopri5
+  double rho_inf = default_rho_inf;  // generalized_alpha, in [0, 1]
   bool clip_torques = false;  // clip τ_i to ±hubs[i].torque_limit before applying it
   // A copy whose |q_k| or |q̇_k| exceeds this (rad, m, rad/s, m/s) has diverged
   // (long before the state overflows; an arm never gets there physically).
@@ -70,6 +80,9 @@ class VectorStepper {
 
   // `shape`: an arm of the shape every copy must have (links, modes).
   VectorStepper(const Arm& shape, int copies, VectorStepperOptions options);
+  ~VectorStepper();
+  VectorStepper(VectorStepper&&) noexcept;
+  VectorStepper& operator=(VectorStepper&&) noexcept;
 
   int copies() const { return static_cast<int>(copies_.size()); }
   int n_links() const { return n_; }
@@ -102,12 +115,17 @@ class VectorStepper {
   long evaluations(int k) const { return copies_.at(k).evaluations; }
 
  private:
+  struct Implicit;  // generalized_alpha: the integrator and its residual of the held torque
+  class Pool;       // the worker threads
   struct Copy {
+    Copy();
+    ~Copy();
+    Copy(Copy&&) noexcept;
     std::shared_ptr<const Arm> arm;
     std::unique_ptr<Workspace> ws;
     std::unique_ptr<DormandPrince54> adaptive;  // dopri5 only
-    std::unique_ptr<Rk4> rk4;                   // rk4 only
     std::unique_ptr<SemiImplicitEuler> euler;   // semi_implicit_euler only
+    std::unique_ptr<Implicit> implicit;         // generalized_alpha only
     Eigen::VectorXd x, tau, qdd;                // state (2N), held torque (n), scratch
     Eigen::MatrixXd strain_rows;                // strains = strain_rows · q (rows: strain points)
     int substeps = 1;
@@ -116,6 +134,8 @@ class VectorStepper {
     std::string error;
   };
   void advance(Copy& c, const Eigen::Ref<const Eigen::RowVectorXd>& tau);
+  void advance_implicit(Copy& c);
+  void check_divergence(Copy& c, const std::string& failure);
   void record(Copy& c, Eigen::Index row);
 
   VectorStepperOptions options_;
@@ -123,6 +143,8 @@ class VectorStepper {
   std::vector<int> mode_counts_;
   std::vector<Copy> copies_;
   RowMatrix outputs_;
+  std::vector<int> todo_;        // copies to advance in this step
+  std::unique_ptr<Pool> pool_;   // started at the first step with work for two threads
 };
 
 }  // namespace flexarm

@@ -25,8 +25,10 @@ Keywords of every environment (all optional):
 ``"strain"`` (with ``strain_points=[(link, x, depth), ...]``), ``"torques"``, ``"modal"``;
 ``randomize``: per-episode parameter distributions (:class:`flexarm.envs.model.Randomization`);
 ``observation_noise``: Gaussian standard deviation on the sensor entries; ``action_delay``: whole
-control steps; ``method``: ``"rk4"`` (default), ``"semi_implicit_euler"`` or ``"dopri5"``;
-``substep_safety`` (0.8) or ``substeps``; ``rtol``, ``atol`` (dopri5); ``geometric_stiffening``;
+control steps; ``method``: ``"rk4"`` (default), ``"semi_implicit_euler"``, ``"generalized_alpha"``
+(with ``rho_inf``, default that of :class:`flexarm.SimulationOptions`) or ``"dopri5"``;
+``substep_safety`` (0.25) or ``substeps``; ``rtol``, ``atol`` (dopri5); ``geometry`` (``"linear"``,
+``"stiffened"``, ``"exact"``) or ``geometric_stiffening``;
 ``joint_range``, ``reward_weights``, ``tolerances``, ``terminate_on_success``; TipReach:
 ``target_motion``, ``radius``, ``angular_rate``; ``threads`` (vector env).
 """

@@ -17,6 +17,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from .. import _core
+from ..settings import default
 from .model import Randomization, resolve_model, resolve_torque_limits
 from .tasks import make_task
 
@@ -41,12 +42,13 @@ class Engine:
                  sensors: Sequence[str] = DEFAULT_SENSORS, strain_points: Sequence = (),
                  randomize: Mapping[str, Any] | None = None, observation_noise=0.0, action_delay: int = 0,
                  method: str = "rk4", substep_safety: float = 0.25, substeps: int | None = None,
-                 rtol: float = 1e-8, atol: float = 1e-10, geometric_stiffening: bool | None = None,
+                 rtol: float = 1e-8, atol: float = 1e-10, rho_inf: float | None = None,
+                 geometric_stiffening: bool | None = None, geometry: str | None = None,
                  threads: int = 0, **task_options):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs = {num_envs!r} is invalid: expected a whole number >= 1")
         self.num_envs = C = int(num_envs)
-        self.base_arm = resolve_model(model, geometric_stiffening)
+        self.base_arm = resolve_model(model, geometric_stiffening, geometry)
         arm = self.base_arm
         self.n, self.N = n, N = arm.n_links, arm.dof
         control_dt = float(control_dt)
@@ -100,7 +102,8 @@ class Engine:
             substep_safety=float(substep_safety), rtol=float(rtol), atol=float(atol), strain=list(strain_points),
             threads=int(threads), rate_action=action_type == "torque_rate", torque_rate_limits=self.torque_rate_limits,
             action_delay=self.delay, max_episode_steps=self.max_episode_steps, noise=noise,
-            reward=self._reward_settings(), moving_target=bool(getattr(self.task, "moving", False)))
+            reward=self._reward_settings(), moving_target=bool(getattr(self.task, "moving", False)),
+            rho_inf=float(default("rho_inf") if rho_inf is None else rho_inf))
         self.rngs = [_seed_rng(None) for _ in range(C)]
         self.arms = [arm] * C
         self.parameters: list[dict[str, float]] = [{} for _ in range(C)]

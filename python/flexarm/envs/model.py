@@ -29,8 +29,9 @@ RANDOMIZABLE: dict[str, tuple[str, str, float, bool]] = {
 }
 
 
-def resolve_model(model: Any, geometric_stiffening: bool | None = None):
-    """The :class:`flexarm.Arm` of ``model`` (preset name, path, ModelFile or Arm)."""
+def resolve_model(model: Any, geometric_stiffening: bool | None = None, geometry: str | None = None):
+    """The :class:`flexarm.Arm` of ``model`` (preset name, path, ModelFile or Arm), at the geometric level
+    ``geometry`` ("linear", "stiffened", "exact"; or the older ``geometric_stiffening``) if given."""
     from ..arm import Arm
     from ..model_file import ModelFile, load_model
 
@@ -44,7 +45,15 @@ def resolve_model(model: Any, geometric_stiffening: bool | None = None):
         raise ValueError(f"model = {model!r} is invalid: expected a preset name (flexarm.list_presets()), "
                          "a path to a model file, a flexarm.ModelFile or a flexarm.Arm")
     if not isinstance(arm, Arm):
-        arm = Arm(arm.links, arm.hubs, arm.payload, tuple(arm.gravity), geometric_stiffening=arm.geometric_stiffening)
+        arm = Arm(arm.links, arm.hubs, arm.payload, tuple(arm.gravity), geometry=arm.geometry)
+    if geometry is not None and geometric_stiffening is not None:
+        raise ValueError(f"geometry = {geometry!r} and geometric_stiffening = {geometric_stiffening!r} are both "
+                         "given: pass geometry ('linear', 'stiffened' or 'exact') only")
+    if geometry is not None:
+        if geometry not in ("linear", "stiffened", "exact"):
+            raise ValueError(f"geometry = {geometry!r} is invalid: expected 'linear', 'stiffened' or 'exact' "
+                             "(docs/theory.md §3, §8, §19), or None (the model's own level)")
+        arm = arm.with_geometry(geometry)
     if geometric_stiffening is not None:
         if not isinstance(geometric_stiffening, bool):
             raise ValueError(f"geometric_stiffening = {geometric_stiffening!r} is invalid: expected True, False "

@@ -44,9 +44,12 @@ def _q(arm, q) -> np.ndarray:
     if v.ndim != 1 or v.shape[0] not in (arm.n_links, arm.dof) or not np.all(np.isfinite(v)):
         raise ValueError(f"q = {q!r} is invalid: expected {arm.n_links} joint angles or {arm.dof} finite "
                          "coordinates")
-    if v.shape[0] == arm.n_links:  # joint angles only: undeflected links
+    if v.shape[0] == arm.n_links:  # joint angles only: undeflected links, relaxed joint springs
         full = np.zeros(arm.dof)
         full[:arm.n_links] = v
+        for i in range(arm.n_links):
+            if arm.motor_index(i) >= 0:  # an elastic joint's motor at its link's angle (docs/theory.md §21)
+                full[arm.motor_index(i)] = v[i]
         v = full
     return v
 
@@ -59,7 +62,8 @@ def _linearize(arm, q, tau):
 def joint_pd_gain(arm, controllers) -> np.ndarray:
     """The gain K (n, 2N) of u = −K x equivalent, about a configuration, to
     ``controllers``: a list with one entry per joint (a :class:`JointPD`
-    contributes kp at (j, j) and kd at (j, N + j) for its joint j; any other
+    contributes kp at (j, c) and kd at (j, N + c) for its joint j, c = j, or the
+    motor coordinate ``arm.motor_index(j)`` of an elastic joint; any other
     entry, e.g. a profile, contributes nothing), or a :class:`StateFeedback`
     (its K)."""
     n, N = arm.n_links, arm.dof
@@ -77,8 +81,11 @@ def joint_pd_gain(arm, controllers) -> np.ndarray:
             j = i if c.joint is None else int(c.joint)
             if not 0 <= j < n:
                 raise ValueError(f"controllers[{i}].joint = {j} is invalid: expected 0 to {n - 1}")
-            K[i, j] += c.kp
-            K[i, N + j] += c.kd
+            # the angle it measures: the motor's on an elastic joint (docs/theory.md §21)
+            m = arm.motor_index(j)
+            col = m if m >= 0 else j
+            K[i, col] += c.kp
+            K[i, N + col] += c.kd
     return K
 
 

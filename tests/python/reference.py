@@ -13,6 +13,8 @@ Contents
   4. ArmReference: kinematics (§3), mass matrix, h, G and energies (§4) by
      complex-step differentiation and Gauss–Legendre quadrature.
   5. rigid_two_link: the textbook rigid 2R arm, written out by hand.
+  6. fe_spring_root_beam_frequencies: the beam of 2. on a rotational root spring
+     (an elastic joint, docs/theory.md §21), motor held or free.
 """
 
 from __future__ import annotations
@@ -657,3 +659,80 @@ def rigid_two_link(
     first2 = m2 * lc2 + mp * l2
     G = -np.array([first1 * d1 + first2 * d12g, first2 * d12g])
     return M, h, G
+
+
+# ---------------------------------------------------------------------------
+# 6. Beam on a rotational root spring (an elastic joint, docs/theory.md §21)
+# ---------------------------------------------------------------------------
+
+
+def fe_spring_root_beam_frequencies(
+    length: float,
+    rho: float,
+    EI: float,
+    root_stiffness: float,
+    root_inertia: float = 0.0,
+    tip_mass: float = 0.0,
+    tip_inertia: float = 0.0,
+    motor_inertia: float | None = None,
+    elements: int = 200,
+    count: int = 6,
+) -> np.ndarray:
+    """Natural frequencies [rad/s] of a beam pinned at its root (w(0) = 0, the
+    root slope free) whose root slope is restrained by a rotational spring
+    `root_stiffness` k, with a rotary inertia `root_inertia` (the hub) on the
+    root slope and a tip body (tip_mass, tip_inertia) on the last node.
+
+    motor_inertia None: the spring's other end is fixed (the motor held).
+    A number J: the spring's other end is a free rotary inertia J (the motor,
+    link-side J_m r²); the one zero root (everything turning together) is
+    dropped. Hermite cubics as in fe_beam_frequencies; the frequencies are the
+    Rayleigh quotients of the eigenvectors, the strain energy summed element by
+    element plus ½ k (motor − root slope)².
+    """
+    n_beam = 2 * (elements + 1)
+    free_motor = motor_inertia is not None
+    n_dof = n_beam + (1 if free_motor else 0)
+    h = length / elements
+    K = np.zeros((n_dof, n_dof))
+    M = np.zeros((n_dof, n_dof))
+    ke, me = beam_element(h, rho, EI)
+    for e in range(elements):
+        s = slice(2 * e, 2 * e + 4)
+        K[s, s] += ke
+        M[s, s] += me
+    M[1, 1] += root_inertia
+    M[n_beam - 2, n_beam - 2] += tip_mass
+    M[n_beam - 1, n_beam - 1] += tip_inertia
+    K[1, 1] += root_stiffness
+    if free_motor:
+        m = n_beam
+        K[m, m] += root_stiffness
+        K[1, m] -= root_stiffness
+        K[m, 1] -= root_stiffness
+        M[m, m] += motor_inertia
+    keep = np.arange(1, n_dof)  # w(0) = 0
+    skip = 1 if free_motor else 0
+    w2, V = lowest_modes(K[np.ix_(keep, keep)], M[np.ix_(keep, keep)], skip + count)
+    if skip:
+        assert abs(w2[0]) < 1e-6 * w2[1], w2[:2]
+    V = V[:, skip:]
+    full = np.zeros((n_dof, V.shape[1]))
+    full[keep] = V
+    w, r = full[0:n_beam:2], full[1:n_beam:2]
+    dw = w[1:] - w[:-1]
+    ca = (6.0 * dw - h * (4.0 * r[:-1] + 2.0 * r[1:])) / h**2
+    cb = (-6.0 * dw + h * (2.0 * r[:-1] + 4.0 * r[1:])) / h**2
+    strain = EI * np.sum(h * (ca * ca + ca * cb + cb * cb) / 3.0, axis=0)
+    twist = full[n_beam] - r[0] if free_motor else -r[0]
+    strain = strain + root_stiffness * twist * twist
+    kinetic = np.einsum("ik,ij,jk->k", full, M, full)
+    return np.sqrt(strain / kinetic)
+
+
+def fe_spring_root_beam_frequencies_extrapolated(*args, elements: int = 200, **kwargs) -> np.ndarray:
+    """Richardson extrapolation (O(h⁴)) of fe_spring_root_beam_frequencies from
+    `elements` and 2·`elements`."""
+    w1 = fe_spring_root_beam_frequencies(*args, elements=elements, **kwargs) ** 2
+    w2 = fe_spring_root_beam_frequencies(*args, elements=2 * elements, **kwargs) ** 2
+    return np.sqrt((16.0 * w2 - w1) / 15.0)

@@ -75,7 +75,8 @@ def test_presets_listed_and_load():
         model = flexarm.load_model(n)
         assert model.name == n
         assert preset_path(n).suffix == ".toml"
-        assert model.arm.dof == model.arm.n_links + sum(model.arm.mode_count(i) for i in range(model.arm.n_links))
+        assert model.arm.dof == model.arm.n_links + sum(model.arm.mode_count(i) for i in range(model.arm.n_links)) \
+            + model.arm.n_elastic
 
 
 def test_deluca_siciliano_parameters():

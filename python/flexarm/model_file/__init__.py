@@ -34,6 +34,8 @@ Example (all SI units)::
     [[hubs]]
     mass = 1.0
     inertia = 0.1
+    # optional: an elastic joint (docs/theory.md §21); absent: a rigid joint
+    joint = { stiffness = 47.5, rotor_inertia = 2e-5, gear_ratio = 50.0, damping = 0.0 }
 
     [payload]
     mass = 0.1

@@ -38,6 +38,19 @@ def _build_link(ld: Mapping, key: str, source: str):
         raise ModelFileError(source, key, str(err)) from err
 
 
+def _build_hub(h: Mapping, key: str, source: str):
+    """The core Hub of one normalised [[hubs]] table, with its elastic joint if it has one."""
+    from .. import _core
+
+    joint = None
+    if "joint" in h:
+        try:
+            joint = _core.ElasticJoint(**h["joint"])
+        except ValueError as err:  # the core's check ("joint.stiffness ..."), with the file's key in front
+            raise ModelFileError(source, f"{key}.joint", str(err)) from err
+    return _core.Hub(h["mass"], h["inertia"], h["friction"], h.get("torque_limit", float("inf")), joint)
+
+
 GEOMETRIES = ("linear", "stiffened", "exact")
 
 
@@ -72,7 +85,7 @@ def _build_arm(d: dict, source: str):
     from .. import _core
 
     links = [_build_link(ld, f"links[{i}]", source) for i, ld in enumerate(d["links"])]
-    hubs = [_core.Hub(h["mass"], h["inertia"], h["friction"], h.get("torque_limit", float("inf"))) for h in d["hubs"]]
+    hubs = [_build_hub(h, f"hubs[{i}]", source) for i, h in enumerate(d["hubs"])]
     payload = _core.Payload(d["payload"]["mass"], d["payload"]["inertia"])
     try:
         return _arm_class()(links, hubs, payload, **_arm_keywords(d, source))

@@ -13,6 +13,7 @@ from typing import Any, Mapping
 from .schema import (
     DEFAULT_MODES,
     HUB_FIELDS,
+    JOINT_FIELDS,
     LINK_FIELDS,
     PAYLOAD_FIELDS,
     SECTION_FIELDS,
@@ -88,7 +89,16 @@ class _Reader(_Checker):
             self.fail("hubs", f"got {_type_name(hubs)}", f"an array of {n} tables [[hubs]]")
         if len(hubs) != n:
             self.fail("hubs", f"got {len(hubs)} hubs for {n} links", f"one [[hubs]] table per link ({n})")
-        return [self.fields(f"hubs[{i}]", self.table(f"hubs[{i}]", h), HUB_FIELDS) for i, h in enumerate(hubs)]
+        return [self.hub(f"hubs[{i}]", h) for i, h in enumerate(hubs)]
+
+    def hub(self, key: str, raw: Any) -> dict:
+        t = self.table(key, raw)
+        d = self.fields(key, t, HUB_FIELDS)
+        if "joint" in t:  # an elastic joint (docs/theory.md §21)
+            d["joint"] = self.fields(f"{key}.joint", self.table(f"{key}.joint", t["joint"]), JOINT_FIELDS)
+            if d["joint"]["rotor"] not in ("reduced", "complete"):
+                self.fail(f"{key}.joint.rotor", f"got {d['joint']['rotor']!r}", "'reduced' or 'complete'")
+        return d
 
     def payload(self, top: Mapping) -> dict:
         return self.fields("payload", self.table("payload", top.get("payload", {})), PAYLOAD_FIELDS)

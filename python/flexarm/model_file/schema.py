@@ -59,6 +59,16 @@ HUB_FIELDS: dict[str, Field] = {
     "friction": Field("non_negative", "N m s/rad", default=0.0),
     "torque_limit": Field("positive", "N m", doc="largest |τ| of the joint's motor (absent: no limit); "
                           "used by planners, controllers and flexarm.envs, never clipped by simulate"),
+    "joint": Field("table", "", doc="an elastic joint {stiffness, rotor_inertia, gear_ratio, damping, "
+                   "motor_friction, rotor} (docs/theory.md §21); absent: a rigid joint"),
+}
+JOINT_FIELDS: dict[str, Field] = {
+    "stiffness": Field("positive", "N m/rad", required=True, doc="joint stiffness k"),
+    "rotor_inertia": Field("positive", "kg m²", required=True, doc="rotor inertia J_m about its own axis"),
+    "gear_ratio": Field("positive", "", default=1.0, doc="r = rotor angle / link-side motor angle"),
+    "damping": Field("non_negative", "N m s/rad", default=0.0, doc="joint damping d, on q̇_m − θ̇"),
+    "motor_friction": Field("non_negative", "N m s/rad", default=0.0, doc="motor-side viscous friction b_m, on q̇_m"),
+    "rotor": Field("str", "", default="reduced", doc="'reduced' (the rotor's own spin) or 'complete'"),
 }
 PAYLOAD_FIELDS: dict[str, Field] = {
     "mass": Field("non_negative", "kg", default=0.0),
@@ -99,6 +109,7 @@ SCHEMA = {
     "links": LINK_FIELDS,
     "links.section": SECTION_FIELDS,
     "hubs": HUB_FIELDS,
+    "hubs.joint": JOINT_FIELDS,
     "payload": PAYLOAD_FIELDS,
     "simulation": SIMULATION_FIELDS,
 }

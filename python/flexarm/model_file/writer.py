@@ -42,6 +42,11 @@ def _hub_to_dict(hub) -> dict:
     d = {"mass": _plain(hub.mass), "inertia": _plain(hub.inertia), "friction": _plain(hub.friction)}
     if math.isfinite(hub.torque_limit):  # absent means no limit
         d["torque_limit"] = _plain(hub.torque_limit)
+    j = hub.joint
+    if j is not None:  # an elastic joint (docs/theory.md §21)
+        d["joint"] = {"stiffness": _plain(j.stiffness), "rotor_inertia": _plain(j.rotor_inertia),
+                      "gear_ratio": _plain(j.gear_ratio), "damping": _plain(j.damping),
+                      "motor_friction": _plain(j.motor_friction), "rotor": j.rotor}
     return d
 
 

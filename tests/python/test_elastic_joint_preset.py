@@ -72,8 +72,9 @@ def _torsions(arm, tr):
 def bang_bang():
     """The preset's bang-bang at 1/100 of its motor torques (0.001 and 0.0002 N m):
     small motions about the straight arm, so that the spectrum holds the linear
-    modes and not their nonlinear combinations (at full amplitude a sum tone
-    2.47 + 3.46 = 5.94 Hz stands out 5e-8 below the largest peak). RK4, 1 ms, 20 s."""
+    modes and not their nonlinear combinations (at full amplitude the sum tone f2 + f4
+    stood out 5e-8 below the largest peak of tip[0]; measured with an earlier joint-1
+    stiffness of 20.4 N m/rad). RK4, 1 ms, 20 s: resolution 0.05 Hz."""
     from flexarm.model_file import make_torques
 
     model = flexarm.load_model(PRESET)
@@ -88,26 +89,24 @@ def test_bang_bang_peaks_are_the_free_frequencies(bang_bang):
     # the configuration hardly moved from the straight arm's (joint 2 within 1e-3 rad)
     np.testing.assert_allclose(free, arm.natural_frequencies(None, "free"), rtol=1e-4)
     found = set()
-    signals = {"tip[0]": None, "tip[1]": None}
-    for name in signals:
+    for name in ("tip[0]", "tip[1]"):
         res = an.resonance_table(run, arm, name)
         peaks = res["peaks"]
-        assert len(peaks) >= 2, peaks
-        # every peak is a free frequency, to the spectral resolution (two bins)
+        assert len(peaks) >= 3, peaks
+        # every peak is a free frequency, to the spectral resolution (two bins of 0.05 Hz;
+        # measured |Δf| <= 6e-4 Hz)
         assert all(m.startswith("free ") for m in peaks["predicted mode"]), peaks
         np.testing.assert_array_less(np.abs(peaks["Δf [Hz]"]), res["tolerance"] + 1e-12)
         found |= set(peaks["predicted mode"])
-    # the joint torsions, by the same spectrum and peak rule
+    # the joint torsions, by the same spectrum, peak rule and tolerance
     tors = _torsions(arm, run)
-    f, p = an.power_spectral_density(tors[:, 0] - tors[:, 0].mean(), run.t)
-    resolution = f[1] - f[0]
     for k in range(tors.shape[1]):
         f, p = an.power_spectral_density(tors[:, k] - tors[:, k].mean(), run.t)
-        peaks = an.match_peaks(an.find_resonance_peaks(f, p), {"free": free}, 2 * resolution)
-        assert all(m.startswith("free ") for m in peaks["predicted mode"]), peaks
+        peaks = an.match_peaks(an.find_resonance_peaks(f, p), {"free": free}, res["tolerance"])
+        assert len(peaks) >= 2 and all(m.startswith("free ") for m in peaks["predicted mode"]), peaks
         found |= set(peaks["predicted mode"])
-    # the lowest free modes (the joints' and the links' first) are all seen
-    assert {"free 1", "free 2", "free 3"} <= found, found
+    # the four lowest free modes are all seen (16.1 and 77.7 Hz stay below the peak rule)
+    assert {"free 1", "free 2", "free 3", "free 4"} <= found, found
 
 
 def test_zvd_shaper_under_motor_side_pd_cuts_the_residual_vibration_100_times():

@@ -11,11 +11,26 @@ namespace flexarm {
 Interpolation interpolation_from_name(const std::string& name) {
   if (name == "cubic") return Interpolation::cubic;
   if (name == "quintic") return Interpolation::quintic;
-  invalid("profile", "'" + name + "'", "'cubic' or 'quintic'");
+  if (name == "nonic") return Interpolation::nonic;
+  invalid("profile", "'" + name + "'", "'cubic', 'quintic' or 'nonic' (C⁴, for elastic joints)");
 }
 
 std::string interpolation_name(Interpolation interpolation) {
-  return interpolation == Interpolation::cubic ? "cubic" : "quintic";
+  switch (interpolation) {
+    case Interpolation::cubic: return "cubic";
+    case Interpolation::quintic: return "quintic";
+    case Interpolation::nonic: return "nonic";
+  }
+  return "quintic";
+}
+
+int JointTrajectory::continuity() const {
+  switch (interpolation_) {
+    case Interpolation::cubic: return 1;
+    case Interpolation::quintic: return 2;
+    case Interpolation::nonic: return 4;
+  }
+  return 1;
 }
 
 namespace {
@@ -51,7 +66,7 @@ JointTrajectory::JointTrajectory(Eigen::VectorXd times, Matrix positions, Matrix
   if (n < 1) invalid("positions", "an array with no columns", "one column per joint");
   check_matrix("positions", positions_, K, n);
   check_matrix("velocities", velocities_, K, n);
-  if (interpolation_ == Interpolation::quintic)
+  if (interpolation_ != Interpolation::cubic)
     check_matrix("accelerations", accelerations_, K, n);
   else
     accelerations_ = Matrix::Zero(K, n);  // unused by cubic pieces
@@ -137,6 +152,22 @@ void JointTrajectory::evaluate_piece(Eigen::Index k, double t, Eigen::Index j, d
     p = p0 + v0 * s + c2 * s2 + c3 * s3;
     dps = v0 + 2.0 * c2 * s + 3.0 * c3 * s2;
     ddps = 2.0 * c2 + 6.0 * c3 * s;
+  } else if (interpolation_ == Interpolation::nonic) {
+    // Degree 9 with θ⃛ = θ⁗ = 0 at both knots (coefficients of s⁵ … s⁹).
+    const double a0 = h * h * accelerations_(k, j), a1 = h * h * accelerations_(k + 1, j);
+    const double c2 = 0.5 * a0;
+    const double c5 = 126.0 * dp - 70.0 * v0 - 56.0 * v1 - 17.5 * a0 + 10.5 * a1;
+    const double c6 = -420.0 * dp + 224.0 * v0 + 196.0 * v1 + 52.5 * a0 - 38.5 * a1;
+    const double c7 = 540.0 * dp - 280.0 * v0 - 260.0 * v1 - 63.0 * a0 + 53.0 * a1;
+    const double c8 = -315.0 * dp + 160.0 * v0 + 155.0 * v1 + 35.0 * a0 - 32.5 * a1;
+    const double c9 = 70.0 * dp - 35.0 * v0 - 35.0 * v1 - 7.5 * a0 + 7.5 * a1;
+    const double hi = c5 + s * (c6 + s * (c7 + s * (c8 + s * c9)));
+    const double dhi = 5.0 * c5 + s * (6.0 * c6 + s * (7.0 * c7 + s * (8.0 * c8 + s * 9.0 * c9)));
+    const double ddhi = 20.0 * c5 + s * (30.0 * c6 + s * (42.0 * c7 + s * (56.0 * c8 + s * 72.0 * c9)));
+    const double s4 = s2 * s2;
+    p = p0 + s * (v0 + s * c2) + s4 * s * hi;
+    dps = v0 + 2.0 * c2 * s + s4 * dhi;
+    ddps = 2.0 * c2 + s3 * ddhi;
   } else {
     const double a0 = h * h * accelerations_(k, j), a1 = h * h * accelerations_(k + 1, j);
     const double c2 = 0.5 * a0;

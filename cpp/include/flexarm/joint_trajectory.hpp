@@ -3,9 +3,13 @@
 //
 // One representation covers every case: piecewise Hermite polynomials through
 // knots t_0 < … < t_K, each knot carrying θ and θ̇ (cubic) or θ, θ̇ and θ̈
-// (quintic). Then
+// (quintic, nonic). Then
 // - a rest-to-rest move is two knots with θ̇ = θ̈ = 0: the cubic profile
-//   θ_0 + Δ(3s² − 2s³) or the quintic θ_0 + Δ(10s³ − 15s⁴ + 6s⁵), s = t/T;
+//   θ_0 + Δ(3s² − 2s³) or the quintic θ_0 + Δ(10s³ − 15s⁴ + 6s⁵), s = t/T,
+//   or the nonic θ_0 + Δ s⁵(126 − 420s + 540s² − 315s³ + 70s⁴);
+// - nonic pieces (degree 9) also have θ⃛ = θ⁗ = 0 at every knot, so the motion
+//   is C⁴: what inverse dynamics through elastic joints needs (tracking.hpp,
+//   docs/theory.md §21.6);
 // - via points that the arm passes at rest are knots with θ̇ = θ̈ = 0;
 // - a sampled motion (times, θ, θ̇, θ̈ from inverse kinematics of a task-space
 //   path) is the quintic interpolant of its samples: C² and exact at every
@@ -29,8 +33,8 @@
 
 namespace flexarm {
 
-enum class Interpolation { cubic, quintic };
-// "cubic" / "quintic"; std::invalid_argument naming `name` otherwise.
+enum class Interpolation { cubic, quintic, nonic };
+// "cubic" / "quintic" / "nonic"; std::invalid_argument naming `name` otherwise.
 Interpolation interpolation_from_name(const std::string& name);
 std::string interpolation_name(Interpolation interpolation);
 
@@ -39,8 +43,8 @@ class JointTrajectory {
   using Matrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
   // Knots: times (K ≥ 2, strictly increasing, finite), positions and
-  // velocities K × n, accelerations K × n for quintic (ignored, may be empty,
-  // for cubic). Throws std::invalid_argument naming the argument.
+  // velocities K × n, accelerations K × n for quintic and nonic (ignored, may
+  // be empty, for cubic). Throws std::invalid_argument naming the argument.
   JointTrajectory(Eigen::VectorXd times, Matrix positions, Matrix velocities, Matrix accelerations,
                   Interpolation interpolation);
 
@@ -58,6 +62,9 @@ class JointTrajectory {
   double start_time() const { return times_[0]; }
   double end_time() const { return times_[times_.size() - 1]; }
   Interpolation interpolation() const { return interpolation_; }
+  // Highest derivative that is continuous everywhere on [start, end]: 1
+  // (cubic: θ̈ jumps at interior knots), 2 (quintic), 4 (nonic).
+  int continuity() const;
   const Eigen::VectorXd& times() const { return times_; }
   const Matrix& positions() const { return positions_; }
   const Matrix& velocities() const { return velocities_; }

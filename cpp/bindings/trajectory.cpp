@@ -68,8 +68,9 @@ JointTrajectory make_trajectory(const py::object& times, const py::object& posit
   Matrix v = as_matrix(velocities, "velocities");
   Matrix a;
   if (accelerations.is_none()) {
-    if (kind == Interpolation::quintic)
-      throw py::value_error("accelerations = None is invalid for interpolation='quintic': give (samples, joints) accelerations or use 'cubic'");
+    if (kind != Interpolation::cubic)
+      throw py::value_error("accelerations = None is invalid for interpolation='" + interpolation_name(kind) +
+                            "': give (samples, joints) accelerations or use 'cubic'");
   } else {
     a = as_matrix(accelerations, "accelerations");
   }
@@ -151,7 +152,8 @@ reach or at a singular (stretched or folded) configuration.)");
 (with the residual) when it does not converge within max_iterations.)");
 
   py::class_<JointTrajectory>(m, "JointTrajectory", R"(Prescribed joint motion θ(t): piecewise Hermite
-polynomials through knots (cubic: θ, θ̇ per knot; quintic: θ, θ̇, θ̈ per knot, C²).
+polynomials through knots (cubic: θ, θ̇ per knot; quintic: θ, θ̇, θ̈ per knot, C²; nonic: θ, θ̇, θ̈ per
+knot with θ⃛ = θ⁗ = 0 there, C⁴, as inverse dynamics through elastic joints needs).
 
 JointTrajectory(times (K,), positions (K, n), velocities (K, n), accelerations (K, n) or None, interpolation='quintic').
 See rest_to_rest, via_points and flexarm.trajectories for builders.)")
@@ -164,7 +166,7 @@ See rest_to_rest, via_points and flexarm.trajectories for builders.)")
                                                   interpolation_from_name(profile), start_time);
            }, py::arg("start"), py::arg("end"), py::arg("duration"), py::arg("profile") = "quintic",
            py::arg("start_time") = 0.0,
-           "Rest-to-rest move from start (n,) to end (n,) [rad] over duration [s]: profile 'cubic' or 'quintic'.")
+           "Rest-to-rest move from start (n,) to end (n,) [rad] over duration [s]: profile 'cubic', 'quintic' or 'nonic' (C⁴).")
       .def_static("via_points", [](const py::object& times, const py::object& points, const std::string& profile) {
              Matrix p = as_matrix(points, "points");
              return JointTrajectory::via_points(as_any_vector(times, "times"), p, interpolation_from_name(profile));
@@ -176,6 +178,8 @@ See rest_to_rest, via_points and flexarm.trajectories for builders.)")
       .def_property_readonly("end_time", &JointTrajectory::end_time)
       .def_property_readonly("duration", [](const JointTrajectory& t) { return t.end_time() - t.start_time(); })
       .def_property_readonly("interpolation", [](const JointTrajectory& t) { return interpolation_name(t.interpolation()); })
+      .def_property_readonly("continuity", &JointTrajectory::continuity,
+                             "Highest derivative continuous everywhere: 1 (cubic), 2 (quintic), 4 (nonic).")
       .def_property_readonly("times", &JointTrajectory::times)
       .def_property_readonly("positions", &JointTrajectory::positions)
       .def_property_readonly("velocities", &JointTrajectory::velocities)
@@ -251,6 +255,8 @@ angles theta0 (n,); None: straight arm only). inf when every link is rigid.)");
         d["qd"] = r.qd;
         d["qdd"] = r.qdd;
         d["tau"] = r.tau;
+        d["link_torques"] = r.link_torques;
+        d["motor_torque_error"] = r.motor_torque_error;
         d["reaction_forces"] = r.reaction_forces;
         d["tip_deflections"] = r.tip_deflections;
         d["end_effector"] = r.end_effector;

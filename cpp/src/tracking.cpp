@@ -12,6 +12,7 @@
 #include "flexarm/generalized_alpha.hpp"
 #include "flexarm/linear_analysis.hpp"
 #include "flexarm/validation.hpp"
+#include "elastic_tracking.hpp"
 
 namespace flexarm {
 
@@ -248,6 +249,7 @@ void allocate_rows(TrackingResult& res, Eigen::Index K, int n, int N) {
   res.qd.resize(K, N);
   res.qdd.resize(K, N);
   res.tau.resize(K, n);
+  res.link_torques.resize(K, n);
   res.reaction_forces.resize(K, 2 * n);
   res.tip_deflections.resize(K, n);
   res.end_effector.resize(K, 2);
@@ -341,6 +343,7 @@ void record_row(TrackingResult& res, ModalRows& rows, const Arm& arm, const Work
   res.qd.row(row) = qd.transpose();
   res.qdd.row(row) = rows.qdd().transpose();
   res.tau.row(row) = (rows.force().head(n) + arm.damping_diagonal().head(n).cwiseProduct(qd.head(n))).transpose();
+  res.link_torques.row(row) = res.tau.row(row);
   const Eigen::Vector2d g = arm.gravity();
   double a = 0.0;
   Eigen::Vector2d rigid = Eigen::Vector2d::Zero();
@@ -425,8 +428,7 @@ class ModalIntegrator {
 
 TrackingResult track(const Arm& arm, Workspace& ws, const JointTrajectory& trajectory,
                      const TrackingOptions& options) {
-  if (arm.n_elastic() > 0)
-    invalid("arm", "an arm with elastic joints", "an arm with rigid joints (tracking through elastic joints is not built yet)");
+  if (arm.n_elastic() > 0) return detail::track_elastic(arm, trajectory, options);
   const double t0 = trajectory.start_time();
   const double t_end = checked_end_time(arm, ws, trajectory, options);
   TrackingResult res;

@@ -30,6 +30,19 @@
 // highest frequency depends on the relative joint angles; the check refuses
 // dt > 2.78/ω_max, ω_max the highest locked-joint frequency over the straight
 // arm and 33 configurations sampled evenly in time along the trajectory.
+//
+// Elastic joints (docs/theory.md §21.6, reduced rotor model only): the links
+// see only the joint torque τ_link = k (q_m − θ) + d (q̇_m − θ̇), so the
+// tracking above runs on the same arm with its joints made rigid (same hubs;
+// the rotor is not on the link side) and gives τ_link(t), θ(t), δ(t). Then
+// q_m = θ + e with k e + d ė = τ_link (d = 0: e = τ_link/k; d > 0: e from
+// e(t_start) = τ_link/k by RK4 on the output grid, τ_link between grid points
+// from its cubic Hermite interpolant) and the motor torque is
+// τ_m = J_m r² q̈_m + b_m q̇_m + τ_link. τ̇_link and τ̈_link come from 7-point
+// finite-difference stencils (Fornberg weights; one-sided near the ends) on
+// the fine grid of step dt, whose difference from the 5-point stencils is
+// the error estimate motor_torque_error. The trajectory must be C⁴
+// (continuity() >= 4, profile nonic): θ⁗ enters τ_m.
 #pragma once
 
 #include <Eigen/Core>
@@ -72,8 +85,10 @@ using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::R
 // K output samples, one row per output time.
 struct TrackingResult {
   Eigen::VectorXd t;                 // (K) [s]
-  RowMatrix q, qd, qdd;              // (K, N): θ prescribed, δ integrated
-  RowMatrix tau;                     // (K, n) joint torques [N m]
+  RowMatrix q, qd, qdd;              // (K, N): θ prescribed, δ integrated, then q_m of each elastic joint
+  RowMatrix tau;                     // (K, n) joint inputs [N m]: motor torque (after the gear) of an elastic joint
+  RowMatrix link_torques;            // (K, n) torque on each link's hub [N m]: the joint spring and damper of an
+                                     // elastic joint, tau of a rigid one
   RowMatrix reaction_forces;         // (K, 2n): world (x, y) force at joint i on everything beyond it [N]
   RowMatrix tip_deflections;         // (K, n): w_i(l_i) [m]
   RowMatrix end_effector;            // (K, 2): p_n(l_n) of the deformed arm [m]
@@ -86,6 +101,7 @@ struct TrackingResult {
   long steps = 0;                    // steps taken (split steps count twice)
   double stable_step = 0.0;          // 2.78/ω_max [s] (inf for rigid links)
   int static_iterations = 0;         // iterations of the static start
+  double motor_torque_error = 0.0;   // elastic joints: estimated largest error of tau from the differentiation [N m]
 };
 
 // Largest RK4 step [s] accepted by track(): 2.78/ω_max as described above;

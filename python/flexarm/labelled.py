@@ -259,7 +259,7 @@ def _tracking_metadata(res) -> dict[str, Any]:
 def tracking_to_xarray(res, mode_counts: Sequence[int] | None = None):
     """A :class:`flexarm.TrackingResult` as an :class:`xarray.Dataset` (layout: module docstring)."""
     xr = require_xarray()
-    n, N = res.n_links, res.q.shape[1]
+    n, N = res.n_links, res.link_dof
     meta = _tracking_metadata(res)
     counts = _mode_counts(n, N, meta, None, mode_counts)
     split = lambda x: _split_modal(x, n, counts)  # noqa: E731
@@ -288,18 +288,27 @@ def tracking_to_xarray(res, mode_counts: Sequence[int] | None = None):
         "com_acceleration": _var(("time", "link", "axis"), res.com_acceleration, "m/s^2",
                                  "link centre-of-mass acceleration"),
     }
-    return xr.Dataset(data_vars, coords=_coords(res.t, n, max(counts, default=0)), attrs=_run_attrs(meta, counts))
+    coords = _coords(res.t, n, max(counts, default=0))
+    if res.motor_joints:  # elastic joints (docs/theory.md §21.6)
+        coords = {**coords, "motor": list(res.motor_joints)}
+        data_vars["motor_angle"] = _var(("time", "motor"), res.motor_angles, "rad", "motor angle q_m (link side)")
+        data_vars["link_torque"] = _var(("time", "joint"), res.link_torques, "N m",
+                                        "torque on the link's hub (joint spring and damper if elastic)")
+    return xr.Dataset(data_vars, coords=coords, attrs=_run_attrs(meta, counts))
 
 
 def tracking_to_pandas(res, mode_counts: Sequence[int] | None = None) -> pd.DataFrame:
     """A :class:`flexarm.TrackingResult` as a wide DataFrame indexed by ``time`` (see the module docstring)."""
-    n, N = res.n_links, res.q.shape[1]
+    n, N = res.n_links, res.link_dof
     meta = _tracking_metadata(res)
     counts = _mode_counts(n, N, meta, None, mode_counts)
     cols = _q_columns("theta", "delta", res.q, n, counts, "rad", DELTA_UNIT)
     cols.update(_q_columns("theta_dot", "delta_dot", res.qd, n, counts, "rad/s", DELTA_UNIT + "/s"))
     cols.update(_q_columns("theta_ddot", "delta_ddot", res.qdd, n, counts, "rad/s^2", DELTA_UNIT + "/s^2"))
     cols.update({f"tau[{i}]": (res.tau[:, i], "N m") for i in range(n)})
+    for c, j in enumerate(res.motor_joints):  # elastic joints (docs/theory.md §21.6)
+        cols[f"motor_angle[{j}]"] = (res.motor_angles[:, c], "rad")
+        cols[f"link_torque[{j}]"] = (res.link_torques[:, j], "N m")
     for i in range(n):
         cols[f"reaction_force[{i}]_x"] = (res.reaction_forces[:, i, 0], "N")
         cols[f"reaction_force[{i}]_y"] = (res.reaction_forces[:, i, 1], "N")

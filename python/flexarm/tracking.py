@@ -26,8 +26,14 @@ from .trajectories import TaskPath, joint_trajectory_from_path
 class TrackingResult:
     """Output of :func:`track`: K samples at times ``t``; n links, N = arm.dof.
 
-    - ``q``, ``qd``, ``qdd`` (K, N): joint angles prescribed, modal coordinates integrated;
-    - ``tau`` (K, n) joint torques [N m];
+    - ``q``, ``qd``, ``qdd`` (K, N): joint angles prescribed, modal coordinates integrated, then the
+      motor coordinate q_m of each elastic joint (docs/theory.md §21.6);
+    - ``tau`` (K, n) joint inputs [N m]: the motor torque (after the gear) of an elastic joint;
+    - ``link_torques`` (K, n): torque on each link's hub [N m] — the joint spring and damper
+      k (q_m − θ) + d (q̇_m − θ̇) of an elastic joint, ``tau`` of a rigid one;
+    - ``motor_joints``: the elastic joints (their motor coordinates are the last columns of q);
+      ``motor_torque_error`` [N m]: estimated largest error of their motor torques from the
+      numerical differentiation of the link torques;
     - ``reaction_forces`` (K, n, 2): world-frame force [N] at each joint on everything beyond it (gravity included);
     - ``tip_deflections`` (K, n): w_i(l_i) [m];
     - ``end_effector``, ``end_effector_velocity``, ``end_effector_acceleration`` (K, 2): the deformed arm's tip;
@@ -58,7 +64,15 @@ class TrackingResult:
     steps: int
     stable_step: float
     static_iterations: int = 0
+    link_torques: np.ndarray | None = None
+    motor_joints: tuple = ()
+    motor_torque_error: float = 0.0
     metadata: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.link_torques is None:
+            self.link_torques = self.tau
+        self.motor_joints = tuple(int(j) for j in np.ravel(np.asarray(self.motor_joints, dtype=np.int64)))
 
     @property
     def n_links(self) -> int:
@@ -70,9 +84,19 @@ class TrackingResult:
         return self.q[:, : self.n_links]
 
     @property
+    def link_dof(self) -> int:
+        """n + Σ modes: the columns of q before the motor coordinates."""
+        return self.q.shape[1] - len(self.motor_joints)
+
+    @property
     def modal_coordinates(self) -> np.ndarray:
-        """δ (K, N − n)."""
-        return self.q[:, self.n_links :]
+        """δ (K, Σ modes)."""
+        return self.q[:, self.n_links : self.link_dof]
+
+    @property
+    def motor_angles(self) -> np.ndarray:
+        """q_m (K, number of elastic joints) [rad, link side], in the order of ``motor_joints``."""
+        return self.q[:, self.link_dof :]
 
     @property
     def deviation(self) -> np.ndarray:
@@ -86,19 +110,23 @@ class TrackingResult:
 
     def columns(self) -> dict[str, np.ndarray]:
         """Flat named columns (one value per sample) for tables and CSV."""
-        n, N = self.n_links, self.q.shape[1]
+        n, N, L = self.n_links, self.q.shape[1], self.link_dof
+
+        def name(k: int, rate: str) -> str:
+            if k < n:
+                return f"theta{rate}_{k}"
+            if k < L:
+                return f"delta{rate}_{k - n}"
+            return f"motor{rate}_{self.motor_joints[k - L]}"
+
         cols: dict[str, np.ndarray] = {"t": self.t}
-        for k in range(N):
-            name = f"theta_{k}" if k < n else f"delta_{k - n}"
-            cols[name] = self.q[:, k]
-        for k in range(N):
-            name = f"theta_dot_{k}" if k < n else f"delta_dot_{k - n}"
-            cols[name] = self.qd[:, k]
-        for k in range(N):
-            name = f"theta_ddot_{k}" if k < n else f"delta_ddot_{k - n}"
-            cols[name] = self.qdd[:, k]
+        for rate, arr in (("", self.q), ("_dot", self.qd), ("_ddot", self.qdd)):
+            for k in range(N):
+                cols[name(k, rate)] = arr[:, k]
         for i in range(n):
             cols[f"tau_{i}"] = self.tau[:, i]
+        for i in self.motor_joints:
+            cols[f"link_torque_{i}"] = self.link_torques[:, i]
         for i in range(n):
             cols[f"reaction_{i}_x"] = self.reaction_forces[:, i, 0]
             cols[f"reaction_{i}_y"] = self.reaction_forces[:, i, 1]
@@ -152,7 +180,7 @@ class TrackingResult:
         """Write every array and the scalars to a NumPy .npz file (see :meth:`from_npz`)."""
         arrays = {k: getattr(self, k) for k in _ARRAYS}
         scalars = {k: np.asarray(getattr(self, k)) for k in _SCALARS}
-        extra = {}
+        extra = {"motor_joints": np.asarray(self.motor_joints, dtype=np.int64)}
         if self.metadata.get("mode_counts") is not None:
             extra["mode_counts"] = np.asarray(self.metadata["mode_counts"], dtype=np.int64)
         np.savez(path, **arrays, **scalars, **extra)
@@ -160,16 +188,19 @@ class TrackingResult:
     @classmethod
     def from_npz(cls, path: str | PathLike[str]) -> "TrackingResult":
         with np.load(path) as d:
-            kw = {k: np.array(d[k]) for k in _ARRAYS}
-            kw.update({k: d[k].item() for k in _SCALARS})
+            kw = {k: np.array(d[k]) for k in _ARRAYS if k in d.files}
+            kw.update({k: d[k].item() for k in _SCALARS if k in d.files})
+            if "motor_joints" in d.files:
+                kw["motor_joints"] = tuple(int(j) for j in d["motor_joints"])
             if "mode_counts" in d.files:
                 kw["metadata"] = {"mode_counts": [int(m) for m in d["mode_counts"]]}
         return cls(**kw)
 
 
 _ARRAYS = ("t", "q", "qd", "qdd", "tau", "reaction_forces", "tip_deflections", "end_effector", "end_effector_velocity",
-           "end_effector_acceleration", "commanded_end_effector", "com_position", "com_velocity", "com_acceleration")
-_SCALARS = ("dt", "record_every", "steps", "stable_step", "static_iterations")
+           "end_effector_acceleration", "commanded_end_effector", "com_position", "com_velocity", "com_acceleration",
+           "link_torques")
+_SCALARS = ("dt", "record_every", "steps", "stable_step", "static_iterations", "motor_torque_error")
 
 
 def tracking_step_limit(arm, joint_trajectory=None) -> float:
@@ -209,6 +240,12 @@ def track(arm, joint_trajectory, dt: float | None = None, *, record_every: int =
     ``error_estimate`` (per signal), ``error_time``, ``run_steps`` and ``total_steps``.
 
     Rigid links (0 modes) give exactly the rigid-arm inverse dynamics.
+
+    Elastic joints (docs/theory.md §21.6, reduced rotor model): the links are tracked with their
+    joints made rigid, which gives the link-side torques ``link_torques``; the motor angle is
+    q_m = θ + e with k e + d ė = link torque, and ``tau`` holds the motor torques
+    J_m r² q̈_m + b_m q̇_m + link torque. The trajectory must be C⁴ (profile 'nonic'; a task path
+    is refused), else ValueError.
     """
     given_tolerance = tolerance is not DEFAULT and tolerance is not None
     given_output_dt = output_dt is not DEFAULT and output_dt is not None
@@ -235,6 +272,10 @@ def track(arm, joint_trajectory, dt: float | None = None, *, record_every: int =
         raise ValueError(f"initial_modes = {initial_modes!r} is invalid: expected 'static' or 'zero'")
     metadata: dict[str, Any] = {"mode_counts": [int(arm.mode_count(i)) for i in range(arm.n_links)]}
     if isinstance(joint_trajectory, TaskPath):
+        if arm.n_elastic:
+            raise ValueError("joint_trajectory = a TaskPath is invalid for an arm with elastic joints "
+                             f"{list(arm.elastic_joints)}: its sampled joint motion is only C², and the motor "
+                             "torques need C⁴; give a JointTrajectory with profile='nonic'")
         metadata["path"] = joint_trajectory
         joint_trajectory = joint_trajectory_from_path(joint_trajectory, arm, dt_value, elbow)
     elif not isinstance(joint_trajectory, JointTrajectory):
@@ -257,7 +298,9 @@ def track(arm, joint_trajectory, dt: float | None = None, *, record_every: int =
         com_position=d["com_position"].reshape(K, n, 2), com_velocity=d["com_velocity"].reshape(K, n, 2),
         com_acceleration=d["com_acceleration"].reshape(K, n, 2),
         dt=d["dt"], record_every=d["record_every"], steps=d["steps"], stable_step=d["stable_step"],
-        static_iterations=d["static_iterations"], metadata={**metadata, "method": d["method"], "rho_inf": d["rho_inf"]},
+        static_iterations=d["static_iterations"], link_torques=d["link_torques"],
+        motor_joints=tuple(arm.elastic_joints), motor_torque_error=d["motor_torque_error"],
+        metadata={**metadata, "method": d["method"], "rho_inf": d["rho_inf"]},
     )
 
 

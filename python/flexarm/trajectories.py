@@ -254,7 +254,8 @@ def joint_trajectory_from_path(path: TaskPath, arm, dt: float, elbow: str = "dow
 
 
 def joint_rest_to_rest(start, end, duration: float, profile: str = "quintic", start_time: float = 0.0) -> JointTrajectory:
-    """Rest-to-rest joint move from `start` to `end` (n,) [rad]: profile "cubic" or "quintic"."""
+    """Rest-to-rest joint move from `start` to `end` (n,) [rad]: profile "cubic", "quintic" or "nonic"
+    (C⁴, degree 9: what tracking through elastic joints needs)."""
     return JointTrajectory.rest_to_rest(start, end, _positive("duration", duration), profile, start_time)
 
 

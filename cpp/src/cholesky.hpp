@@ -11,8 +11,9 @@
 namespace flexarm::detail {
 
 // M ← its lower Cholesky factor L (in the lower triangle; the upper is left).
-inline void cholesky_factor_in_place(Eigen::MatrixXd& M) {
-  const Eigen::Index N = M.rows();
+// size >= 0: factor only the leading size × size block (the rest untouched).
+inline void cholesky_factor_in_place(Eigen::MatrixXd& M, Eigen::Index size = -1) {
+  const Eigen::Index N = size < 0 ? M.rows() : size;
   for (Eigen::Index j = 0; j < N; ++j) {
     double d = M(j, j);
     for (Eigen::Index k = 0; k < j; ++k) d -= M(j, k) * M(j, k);
@@ -30,10 +31,11 @@ inline void cholesky_factor_in_place(Eigen::MatrixXd& M) {
   }
 }
 
-// b ← (L Lᵀ)⁻¹ b for every column of b (a vector or a matrix).
+// b ← (L Lᵀ)⁻¹ b for every column of b (a vector or a matrix); size >= 0: with
+// the leading size × size block of L on the first size rows of b only.
 template <class Mat>
-void cholesky_solve(const Eigen::MatrixXd& L, Mat&& b) {
-  const Eigen::Index N = L.rows();
+void cholesky_solve(const Eigen::MatrixXd& L, Mat&& b, Eigen::Index size = -1) {
+  const Eigen::Index N = size < 0 ? L.rows() : size;
   for (Eigen::Index c = 0; c < b.cols(); ++c) {
     for (Eigen::Index i = 0; i < N; ++i) {
       double v = b(i, c);

@@ -107,10 +107,29 @@ void forward_dynamics(const Arm& arm, Workspace& ws, const VectorRef& q, const V
   ws.rhs = -ws.bias - ws.rhs;
   if (arm.n_elastic() == 0) {
     ws.rhs.head(n) += tau;
-  } else {
-    for (int i = 0; i < n; ++i) ws.rhs[arm.input_index(i)] += tau[i];
+    detail::cholesky_solve_in_place(ws.mass, ws.rhs);
+    qdd = ws.rhs;
+    return;
   }
-  detail::cholesky_solve_in_place(ws.mass, ws.rhs);
+  for (int i = 0; i < n; ++i) ws.rhs[arm.input_index(i)] += tau[i];
+  if (arm.complete_rotors()) {
+    detail::cholesky_solve_in_place(ws.mass, ws.rhs);
+  } else {
+    // Reduced rotors: M = blockdiag(M_links, diag(J_m r²)) (docs/theory.md §21.3), so the motor rows
+    // decouple, q̈_m = rhs_m / (J_m r²), and the links' rows are the rigid-size Cholesky solve. ws.mass
+    // still ends as the whole factor (its motor rows 0 … 0 √(J_m r²)), as the derivatives read it.
+    const int links = arm.link_dof();
+    detail::cholesky_factor_in_place(ws.mass, links);
+    detail::cholesky_solve(ws.mass, ws.rhs, links);
+    for (int i : arm.elastic_joints()) {
+      const int m = arm.motor_index(i);
+      const double R = ws.mass(m, m);
+      if (!(R > 0.0))
+        throw std::domain_error("the reflected rotor inertia of joint " + std::to_string(i) + " is not positive");
+      ws.rhs[m] /= R;
+      ws.mass(m, m) = std::sqrt(R);
+    }
+  }
   qdd = ws.rhs;
 }
 

@@ -234,3 +234,32 @@ def test_bad_input_names_the_argument():
         arm.rollout(np.zeros(3), np.zeros((2, n)), 0.01)
     with pytest.raises(ValueError, match="substeps"):
         arm.rollout(x, np.zeros((2, n)), 0.01, substeps=-1)
+
+
+@pytest.mark.parametrize("rotor", ["reduced", "complete"])
+def test_forward_dynamics_derivatives_with_elastic_joints(rotor):
+    """Elastic joints (docs/theory.md §21): the exact derivatives read the mass matrix's factor left by
+    forward_dynamics (for reduced rotors, the links' block factored alone and the motor diagonal √(J_m r²));
+    against 4th-order central differences of forward_dynamics."""
+    links = [flexarm.Link(0.5, 0.2, 1.0, 2), flexarm.Link(0.5, 0.2, 1.0, 2)]
+    joints = [flexarm.ElasticJoint(stiffness=k, rotor_inertia=0.01, gear_ratio=2.0, damping=0.03, motor_friction=0.02,
+                                   rotor=rotor) for k in (4.0, 2.0)]
+    arm = flexarm.Arm(links, [flexarm.Hub(mass=0.0, inertia=0.1, joint=joints[0]),
+                              flexarm.Hub(mass=1.0, inertia=0.1, joint=joints[1])], flexarm.Payload(0.1, 5e-4))
+    rng = np.random.default_rng(7)
+    N = arm.dof
+    q, qd, tau = 0.3 * rng.normal(size=N), rng.normal(size=N), rng.normal(size=2)
+    aq, av, au = arm.forward_dynamics_derivatives(q, qd, tau)
+
+    def diff(f, x, h=1e-4):
+        cols = []
+        for k in range(x.size):
+            e = np.zeros(x.size)
+            e[k] = h
+            cols.append((-f(x + 2 * e) + 8 * f(x + e) - 8 * f(x - e) + f(x - 2 * e)) / (12 * h))
+        return np.column_stack(cols)
+
+    for exact, approx in ((aq, diff(lambda x: arm.forward_dynamics(x, qd, tau), q)),
+                          (av, diff(lambda x: arm.forward_dynamics(q, x, tau), qd)),
+                          (au, diff(lambda x: arm.forward_dynamics(q, qd, x), tau))):
+        assert np.max(np.abs(exact - approx)) < 1e-7 * max(1.0, np.max(np.abs(approx)))

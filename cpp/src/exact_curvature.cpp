@@ -88,28 +88,35 @@ CurvatureQuadrature::CurvatureQuadrature(const LinkModes& lm) {
 }
 
 namespace {
-// The node loop of the vectorised force for m = Fixed modes (column-major
-// tables P1, P2 of Q rows): b, then the two coefficients per node in one
-// loop the compiler vectorises, the reductions over the nodes after it.
+// The force for m = Fixed modes in one pass over the nodes (column-major tables
+// P1, P2 of Q rows, Q a multiple of 4): four nodes at a time in Eigen's
+// fixed-size packets, each lane with its own accumulators (a plain loop's sums
+// over the nodes are not vectorised without reassociation). Adds to out and
+// returns max |b| over the nodes; a NaN slope makes the force NaN (the caller
+// checks both).
+using Lanes = Eigen::Array4d;
+using LanesIn = Eigen::Map<const Lanes, Eigen::Unaligned>;
+static_assert(kCurvaturePointsPerPanel % 4 == 0, "the node loop takes four nodes at a time");
+
 template <int Fixed>
-void curvature_force_fixed(const double* P1, const double* P2, const double* W, int Q, const double* d, double* b,
-                           double* c1, double* c2, double* out) {
-  for (int q = 0; q < Q; ++q) {
-    double bq = 0.0, aq = 0.0;
-    for (int j = 0; j < Fixed; ++j) {
-      bq += P1[j * Q + q] * d[j];
-      aq += P2[j * Q + q] * d[j];
+double curvature_force_fixed(const double* P1, const double* P2, const double* W, int Q, const double* d,
+                             double* out) {
+  Lanes acc[Fixed], bmax = Lanes::Zero();
+  for (int j = 0; j < Fixed; ++j) acc[j].setZero();
+  for (int q0 = 0; q0 < Q; q0 += 4) {
+    Lanes b = LanesIn(P1 + q0) * d[0], a = LanesIn(P2 + q0) * d[0];
+    for (int j = 1; j < Fixed; ++j) {
+      b += LanesIn(P1 + j * Q + q0) * d[j];
+      a += LanesIn(P2 + j * Q + q0) * d[j];
     }
-    const double bb = bq * bq, g = 1.0 / (1.0 - bb);
-    b[q] = bq;
-    c2[q] = W[q] * aq * bb * g;       // W a (g − 1)
-    c1[q] = W[q] * aq * aq * bq * g * g;  // W a² b g²
+    // g = 1/(1 − b²): c2 = W a (g − 1) = W a b² g, c1 = W a² b g².
+    const Lanes bb = b.square(), g = (1.0 - bb).inverse(), wa = LanesIn(W + q0) * a;
+    const Lanes c2 = wa * bb * g, c1 = wa * a * b * g.square();
+    bmax = bmax.max(b.abs());
+    for (int j = 0; j < Fixed; ++j) acc[j] += c2 * LanesIn(P2 + j * Q + q0) + c1 * LanesIn(P1 + j * Q + q0);
   }
-  for (int j = 0; j < Fixed; ++j) {
-    double v = 0.0;
-    for (int q = 0; q < Q; ++q) v += c2[q] * P2[j * Q + q] + c1[q] * P1[j * Q + q];
-    out[j] += v;
-  }
+  for (int j = 0; j < Fixed; ++j) out[j] += acc[j].sum();
+  return bmax.maxCoeff();
 }
 }  // namespace
 
@@ -125,14 +132,20 @@ void CurvatureQuadrature::add_correction_force(const Eigen::Ref<const Eigen::Vec
     // before out is used (out is only added to once the check passed).
     Eigen::Vector4d force = Eigen::Vector4d::Zero();
     const double *P1 = slope_cols_.data(), *P2 = curv_cols_.data(), *W = weights_.data();
+    double bmax;
     switch (m) {
-      case 1: curvature_force_fixed<1>(P1, P2, W, Q, delta.data(), b.data(), c1.data(), c2.data(), force.data()); break;
-      case 2: curvature_force_fixed<2>(P1, P2, W, Q, delta.data(), b.data(), c1.data(), c2.data(), force.data()); break;
-      case 3: curvature_force_fixed<3>(P1, P2, W, Q, delta.data(), b.data(), c1.data(), c2.data(), force.data()); break;
-      default: curvature_force_fixed<4>(P1, P2, W, Q, delta.data(), b.data(), c1.data(), c2.data(), force.data());
+      case 1: bmax = curvature_force_fixed<1>(P1, P2, W, Q, delta.data(), force.data()); break;
+      case 2: bmax = curvature_force_fixed<2>(P1, P2, W, Q, delta.data(), force.data()); break;
+      case 3: bmax = curvature_force_fixed<3>(P1, P2, W, Q, delta.data(), force.data()); break;
+      default: bmax = curvature_force_fixed<4>(P1, P2, W, Q, delta.data(), force.data());
     }
-    Eigen::Index worst = 0;
-    if (!(b.cwiseAbs().maxCoeff(&worst) < 1.0)) throw SlopeError(link, b[worst], nodes_[worst]);
+    if (!(bmax < 1.0) || !force.allFinite()) {
+      b.noalias() = slope_cols_ * delta;
+      Eigen::Index worst = 0;  // the largest |b|, or the first NaN
+      for (Eigen::Index q = 0; q < Q && !std::isnan(b[worst]); ++q)
+        if (std::isnan(b[q]) || std::abs(b[q]) > std::abs(b[worst])) worst = q;
+      throw SlopeError(link, b[worst], nodes_[worst]);
+    }
     out += force.head(m);
     return;
   }

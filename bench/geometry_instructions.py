@@ -9,7 +9,7 @@ reports the difference per iteration, with the ratios exact/stiffened and
 exact/linear.
 
     python bench/geometry_instructions.py [--build build/dev] [--modes 2 5 12] \
-        [--iterations 20 120] [--json bench/data/geometry_instructions.json]
+        [--lib other/libflexarm.a] [--iterations 20 120] [--json bench/data/geometry_instructions.json]
 """
 
 from __future__ import annotations
@@ -25,12 +25,12 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 LEVELS = ("linear", "stiffened", "exact")
 
 
-def compile_driver(build: pathlib.Path, out: pathlib.Path) -> None:
+def compile_driver(build: pathlib.Path, lib: pathlib.Path, out: pathlib.Path) -> None:
     eigen = re.search(r"-isystem (\S*eigen3)", (build / "build.ninja").read_text())
     if eigen is None:
         raise SystemExit(f"no Eigen include directory in {build}/build.ninja; pass --build of a configured build")
     subprocess.run(["c++", "-O3", "-DNDEBUG", "-std=c++17", f"-I{ROOT / 'cpp/include'}", "-isystem", eigen.group(1),
-                    str(ROOT / "bench/geometry_instructions.cpp"), str(build / "libflexarm.a"), "-lbenchmark",
+                    str(ROOT / "bench/geometry_instructions.cpp"), str(lib), "-lbenchmark",
                     "-o", str(out)], check=True)
 
 
@@ -47,6 +47,7 @@ def count(driver: pathlib.Path, kind: str, modes: int, level: int, iterations: i
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--build", default=str(ROOT / "build/dev"), help="a configured, built dev build")
+    ap.add_argument("--lib", default=None, help="libflexarm.a to link (default: the build's)")
     ap.add_argument("--modes", type=int, nargs="+", default=[2, 5, 12])
     ap.add_argument("--iterations", type=int, nargs=2, default=[20, 120])
     ap.add_argument("--json", default=None)
@@ -56,7 +57,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as d:
         tmp = pathlib.Path(d)
         driver = tmp / "geometry_instructions"
-        compile_driver(pathlib.Path(args.build), driver)
+        build = pathlib.Path(args.build)
+        compile_driver(build, pathlib.Path(args.lib) if args.lib else build / "libflexarm.a", driver)
         print("| case | linear | stiffened | exact | exact / stiffened | exact / linear |")
         print("|---|---|---|---|---|---|")
         for kind, label in (("fd", "forward dynamics"), ("rk4", "RK4 step")):

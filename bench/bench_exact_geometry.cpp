@@ -35,7 +35,7 @@ BENCHMARK(geometry_forward_dynamics)->Apply(geometry_args);
 
 void geometry_rk4_step(benchmark::State& st) {
   const flexarm::Arm arm = arm_at(static_cast<int>(st.range(0)), static_cast<int>(st.range(1)));
-  flexarm_bench::FreeArm system(arm);
+  flexarm_bench::ConstantTorqueArm system(arm);
   flexarm::Rk4 rk4(arm.dof());
   const int N = arm.dof();
   Eigen::VectorXd x0(2 * N);

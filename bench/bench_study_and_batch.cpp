@@ -10,6 +10,7 @@
 #include <benchmark/benchmark.h>
 
 #include "bench_arms.hpp"
+#include "geometry_states.hpp"
 
 #include <cmath>
 #include <fstream>
@@ -33,27 +34,11 @@ flexarm::JointTorques bang_bang(int n) {
   return flexarm::JointTorques(inputs);
 }
 
-// q̈ = forward dynamics under constant torques: what one RK4 step costs
-// without the recording and breakpoint logic of simulate().
-class ArmUnderTorque final : public flexarm::SecondOrderSystem {
- public:
-  explicit ArmUnderTorque(const flexarm::Arm& arm)
-      : arm_(arm), ws_(arm), tau_(Eigen::VectorXd::Constant(arm.n_links(), 0.5)) {}
-  int dof() const override { return arm_.dof(); }
-  void acceleration(double, const flexarm::VectorRef& q, const flexarm::VectorRef& qd,
-                    Eigen::Ref<Eigen::VectorXd> qdd) override {
-    flexarm::unchecked::forward_dynamics(arm_, ws_, q, qd, tau_, qdd);
-  }
-
- private:
-  const flexarm::Arm& arm_;
-  flexarm::Workspace ws_;
-  Eigen::VectorXd tau_;
-};
-
 void rk4_step(benchmark::State& st) {
   const flexarm::Arm arm = arm_of(st);
-  ArmUnderTorque system(arm);
+  // q̈ under constant torques: what one RK4 step costs without the recording and
+  // breakpoint logic of simulate().
+  flexarm_bench::ConstantTorqueArm system(arm, 0.5);
   flexarm::Rk4 rk4(arm.dof());
   Eigen::VectorXd x0(2 * arm.dof());
   for (int k = 0; k < x0.size(); ++k) x0[k] = 0.01 * std::sin(1.0 + k);

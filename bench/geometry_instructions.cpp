@@ -22,7 +22,7 @@ int main(int argc, char** argv) {
   const int N = arm.dof();
   double checksum = 0.0;
   if (rk4_step) {
-    flexarm_bench::FreeArm system(arm);
+    flexarm_bench::ConstantTorqueArm system(arm);
     flexarm::Rk4 rk4(N);
     Eigen::VectorXd x(2 * N);
     x << flexarm_bench::bent_state(arm, 1.0), flexarm_bench::bent_state(arm, 3.0);

@@ -37,10 +37,11 @@ inline Eigen::VectorXd bent_state(const flexarm::Arm& arm, double size) {
   return q;
 }
 
-// The arm with zero torque as a second-order system for the integrators.
-class FreeArm final : public flexarm::SecondOrderSystem {
+// The arm under constant joint torques (zero: free) as a second-order system for the integrators.
+class ConstantTorqueArm final : public flexarm::SecondOrderSystem {
  public:
-  explicit FreeArm(const flexarm::Arm& arm) : arm_(arm), ws_(arm), tau_(Eigen::VectorXd::Zero(arm.n_links())) {}
+  explicit ConstantTorqueArm(const flexarm::Arm& arm, double torque = 0.0)
+      : arm_(arm), ws_(arm), tau_(Eigen::VectorXd::Constant(arm.n_links(), torque)) {}
   int dof() const override { return arm_.dof(); }
   void acceleration(double, const flexarm::VectorRef& q, const flexarm::VectorRef& qd,
                     Eigen::Ref<Eigen::VectorXd> qdd) override {

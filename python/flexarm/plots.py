@@ -87,16 +87,22 @@ def plot_hub_angles(traj, path=None, title: str | None = None) -> Figure:
     """Hub angles θ_i [deg] and velocities θ̇_i [deg/s] against time."""
     tr = _an.as_trajectory(traj)
     n = tr.tau.shape[1] if tr.tau is not None else _n_from(traj, tr)
-    fig, ax = _figure(2, 1, size=(7, 5), sharex=True)
-    for i in range(n):
-        ax[0, 0].plot(tr.t, np.degrees(tr.q[:, i]), label=f"θ{i}")
-        ax[1, 0].plot(tr.t, np.degrees(tr.qd[:, i]), label=f"θ̇{i}")
-    ax[0, 0].set_ylabel("hub angle [deg]")
-    ax[1, 0].set_ylabel("hub velocity [deg/s]")
+    top = [(np.degrees(tr.q[:, i]), f"θ{i}") for i in range(n)]
+    bottom = [(np.degrees(tr.qd[:, i]), f"θ̇{i}") for i in range(n)]
+    return _two_panels(tr.t, top, bottom, ("hub angle [deg]", "hub velocity [deg/s]"),
+                       title or "Hub angles and velocities", path, size=(7, 5))
+
+
+def _two_panels(t, top, bottom, ylabels, title, path, size) -> Figure:
+    """Two stacked time histories: `top` and `bottom` are lists of (values, label)."""
+    fig, ax = _figure(2, 1, size=size, sharex=True)
+    for row, curves in enumerate((top, bottom)):
+        for values, label in curves:
+            ax[row, 0].plot(t, values, label=label)
+        ax[row, 0].set_ylabel(ylabels[row])
+        _legend(ax[row, 0])
     ax[1, 0].set_xlabel("time [s]")
-    _legend(ax[0, 0])
-    _legend(ax[1, 0])
-    fig.suptitle(title or "Hub angles and velocities")
+    fig.suptitle(title)
     return _done(fig, path)
 
 
@@ -162,18 +168,11 @@ def plot_joint_torsions(traj, path=None, title: str | None = None) -> Figure:
     ids = list(getattr(traj, "elastic_joints", []))
     if not ids:
         raise ValueError("trajectory: has no elastic joints (no motor angles or joint torsions to plot)")
-    fig, ax = _figure(2, 1, size=(7.0, 5.5), sharex=True)
     lag = traj.motor_angles - traj.q[:, ids]
-    for c, i in enumerate(ids):
-        ax[0, 0].plot(traj.t, traj.joint_torsions[:, c], label=f"torsion {i}")
-        ax[1, 0].plot(traj.t, np.degrees(lag[:, c]), label=f"q_m{i} − θ{i}")
-    ax[0, 0].set_ylabel("joint torsion [N m]")
-    ax[1, 0].set_ylabel("motor − link angle [deg]")
-    ax[1, 0].set_xlabel("time [s]")
-    _legend(ax[0, 0])
-    _legend(ax[1, 0])
-    fig.suptitle(title or "Elastic joints")
-    return _done(fig, path)
+    top = [(traj.joint_torsions[:, c], f"torsion {i}") for c, i in enumerate(ids)]
+    bottom = [(np.degrees(lag[:, c]), f"q_m{i} − θ{i}") for c, i in enumerate(ids)]
+    return _two_panels(traj.t, top, bottom, ("joint torsion [N m]", "motor − link angle [deg]"),
+                       title or "Elastic joints", path, size=(7.0, 5.5))
 
 
 def plot_energy(traj, arm, path=None, title: str | None = None) -> Figure:

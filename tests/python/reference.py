@@ -124,6 +124,19 @@ def beam_element(length: float, rho: float, EI: float):
     return k, m
 
 
+def _assembled_beam(length: float, rho: float, EI: float, elements: int, n_dof: int):
+    """K, M (n_dof × n_dof, n_dof >= 2 (elements + 1)) of a uniform Hermite beam of `elements`
+    elements in the first 2 (elements + 1) coordinates (w, w' per node), the rest zero."""
+    K = np.zeros((n_dof, n_dof))
+    M = np.zeros((n_dof, n_dof))
+    ke, me = beam_element(length / elements, rho, EI)
+    for e in range(elements):
+        s = slice(2 * e, 2 * e + 4)
+        K[s, s] += ke
+        M[s, s] += me
+    return K, M
+
+
 def lowest_modes(K, M, count, shift=-1.0):
     """The `count` lowest eigenpairs of K v = ω² M v (K symmetric positive
     semi-definite, M positive definite, both banded) by shift-invert Lanczos
@@ -154,15 +167,7 @@ def fe_beam_frequencies(
     of about eps·ω_max²/ω² (1e-7 relative at 400 elements with dense eigh); the
     Rayleigh quotient is insensitive to it (error quadratic in the vector's).
     """
-    n_dof = 2 * (elements + 1)
-    h = length / elements
-    K = np.zeros((n_dof, n_dof))
-    M = np.zeros((n_dof, n_dof))
-    ke, me = beam_element(h, rho, EI)
-    for e in range(elements):
-        s = slice(2 * e, 2 * e + 4)
-        K[s, s] += ke
-        M[s, s] += me
+    K, M = _assembled_beam(length, rho, EI, elements, 2 * (elements + 1))
     M[-2, -2] += tip_mass
     M[-1, -1] += tip_inertia
     _, V = lowest_modes(K[2:, 2:], M[2:, 2:], count)
@@ -693,14 +698,7 @@ def fe_spring_root_beam_frequencies(
     n_beam = 2 * (elements + 1)
     free_motor = motor_inertia is not None
     n_dof = n_beam + (1 if free_motor else 0)
-    h = length / elements
-    K = np.zeros((n_dof, n_dof))
-    M = np.zeros((n_dof, n_dof))
-    ke, me = beam_element(h, rho, EI)
-    for e in range(elements):
-        s = slice(2 * e, 2 * e + 4)
-        K[s, s] += ke
-        M[s, s] += me
+    K, M = _assembled_beam(length, rho, EI, elements, n_dof)
     M[1, 1] += root_inertia
     M[n_beam - 2, n_beam - 2] += tip_mass
     M[n_beam - 1, n_beam - 1] += tip_inertia

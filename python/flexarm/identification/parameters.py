@@ -176,7 +176,7 @@ def _joint_dict(j) -> dict:
 
 
 def _make_joint(d: dict):
-    from .. import ElasticJoint
+    from .._core import ElasticJoint
 
     return ElasticJoint(**d)
 

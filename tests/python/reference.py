@@ -167,6 +167,7 @@ def fe_beam_frequencies(
     of about eps·ω_max²/ω² (1e-7 relative at 400 elements with dense eigh); the
     Rayleigh quotient is insensitive to it (error quadratic in the vector's).
     """
+    h = length / elements
     K, M = _assembled_beam(length, rho, EI, elements, 2 * (elements + 1))
     M[-2, -2] += tip_mass
     M[-1, -1] += tip_inertia
@@ -698,6 +699,7 @@ def fe_spring_root_beam_frequencies(
     n_beam = 2 * (elements + 1)
     free_motor = motor_inertia is not None
     n_dof = n_beam + (1 if free_motor else 0)
+    h = length / elements
     K, M = _assembled_beam(length, rho, EI, elements, n_dof)
     M[1, 1] += root_inertia
     M[n_beam - 2, n_beam - 2] += tip_mass

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "cholesky.hpp"
+#include "joint_pass.hpp"
 #include "dual.hpp"
 #include "exact_curvature.hpp"
 #include "flexarm/dynamics.hpp"
@@ -137,6 +138,14 @@ void idd_unchecked(const Arm& arm, Impl& im, const VectorRef& q, const VectorRef
       J(col, col) += dir < N ? K[col] : Dm[col];
     }
   }
+  // Elastic joints (docs/theory.md §21): the constant spring and damper blocks.
+  const ArmParameters<double>& par = arm.parameters();
+  for (int i : arm.elastic_joints()) {
+    const int m = arm.motor_index(i);
+    detail::add_joint_coupling(im.Jq, i, m, par.joint_stiffness(i));
+    detail::add_joint_coupling(im.Jqd, i, m, par.joint_damping(i));
+    im.Jqd(m, m) += par.motor_friction(i);
+  }
 }
 
 // q̈ into im.qdd, M's factor into im.L (inputs checked by the caller).
@@ -154,7 +163,7 @@ void fdd_unchecked(const Arm& arm, Impl& im, const VectorRef& q, const VectorRef
   im.Aq = -im.Jq;
   im.Av = -im.Jqd;
   im.Au.setZero();
-  for (int i = 0; i < im.n; ++i) im.Au(i, i) = 1.0;
+  for (int i = 0; i < im.n; ++i) im.Au(arm.input_index(i), i) = 1.0;
   detail::cholesky_solve(im.L, im.Aq);
   detail::cholesky_solve(im.L, im.Av);
   detail::cholesky_solve(im.L, im.Au);

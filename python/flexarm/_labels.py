@@ -35,6 +35,7 @@ def require_xarray():
 
 
 def _mode_counts(n_links: int, dof: int, metadata: dict, arm=None, mode_counts=None) -> list[int]:
+    dof -= len(metadata.get("elastic_joints", []))  # the motor coordinates come after the modal ones
     if mode_counts is None:
         mode_counts = metadata.get("mode_counts")
     if mode_counts is None and arm is not None:
@@ -153,8 +154,19 @@ def trajectory_to_xarray(traj, mode_counts: Sequence[int] | None = None):
         "end_effector": _var(("time", "axis"), traj.end_effector, "m", "end-effector position"),
         "tip_deflection": _var(("time", "link"), traj.tip_deflections, "m", "tip deflection w_i(l_i)"),
     }
-    return xr.Dataset(data_vars, coords=_coords(traj.t, n, max(counts, default=0)),
-                      attrs=_run_attrs(traj.metadata, counts, arm))
+    coords = _coords(traj.t, n, max(counts, default=0))
+    if traj.elastic_joints:  # only with elastic joints: a rigid-joint arm's Dataset is as before
+        data_vars.update(_motor_vars(traj))
+        coords["motor"] = ("motor", np.asarray(traj.elastic_joints),
+                           {"long_name": "joint index of each elastic joint's motor (docs/theory.md §21)"})
+    return xr.Dataset(data_vars, coords=coords, attrs=_run_attrs(traj.metadata, counts, arm))
+
+
+def _motor_vars(traj) -> dict[str, Any]:
+    """q_m, q̇_m and the joint torsion k (q_m − θ) of the elastic joints, dimension ``motor``."""
+    return {"q_m": _var(("time", "motor"), traj.motor_angles, "rad", "motor angle q_m (link side)"),
+            "q_m_dot": _var(("time", "motor"), traj.motor_velocities, "rad/s", "motor rate dq_m/dt"),
+            "torsion": _var(("time", "motor"), traj.joint_torsions, "N m", "joint torsion k (q_m − θ)")}
 
 
 def trajectory_fields_from_xarray(ds) -> tuple:
@@ -168,10 +180,16 @@ def trajectory_fields_from_xarray(ds) -> tuple:
     order = lambda name, dims: ds[name].transpose(*dims).to_numpy()  # noqa: E731
     q = _join_modal(order("theta", ("time", "joint")), order("delta", ("time", "link", "mode")), counts)
     qd = _join_modal(order("theta_dot", ("time", "joint")), order("delta_dot", ("time", "link", "mode")), counts)
+    if "q_m" in ds:  # elastic joints: the motor coordinates after the modal ones
+        q = np.concatenate([q, order("q_m", ("time", "motor"))], axis=1)
+        qd = np.concatenate([qd, order("q_m_dot", ("time", "motor"))], axis=1)
     energy = np.column_stack([ds["kinetic_energy"].to_numpy(), ds["potential_energy"].to_numpy()])
     metadata = {k: v for k, v in ds.attrs.items() if k not in ("arm", "arm_model", "flexarm_version")}
     metadata["mode_counts"] = counts
-    metadata["n_links"], metadata["dof"] = len(counts), len(counts) + sum(counts)
+    metadata["n_links"], metadata["dof"] = len(counts), q.shape[1]
+    if "q_m" in ds:
+        metadata["elastic_joints"] = [int(i) for i in ds["motor"].to_numpy()]
+        metadata["joint_stiffness"] = [float(k) for k in np.atleast_1d(ds.attrs["joint_stiffness"])]
     if "arm_model" in ds.attrs:
         metadata["arm"] = json.loads(ds.attrs["arm_model"])
     return (ds["time"].to_numpy(), q, qd, order("tau", ("time", "joint")), energy,
@@ -209,6 +227,10 @@ def trajectory_to_pandas(traj, mode_counts: Sequence[int] | None = None) -> pd.D
     cols["end_effector_x"] = (traj.end_effector[:, 0], "m")
     cols["end_effector_y"] = (traj.end_effector[:, 1], "m")
     cols.update({f"tip_deflection[{i}]": (traj.tip_deflections[:, i], "m") for i in range(n)})
+    for c, i in enumerate(traj.elastic_joints):  # elastic joints only
+        cols[f"q_m[{i}]"] = (traj.motor_angles[:, c], "rad")
+        cols[f"q_m_dot[{i}]"] = (traj.motor_velocities[:, c], "rad/s")
+        cols[f"torsion[{i}]"] = (traj.joint_torsions[:, c], "N m")
     return _wide(traj.t, cols, _run_attrs(traj.metadata, counts, arm))
 
 
@@ -227,7 +249,7 @@ def _tracking_metadata(res) -> dict[str, Any]:
 def tracking_to_xarray(res, mode_counts: Sequence[int] | None = None):
     """A :class:`flexarm.TrackingResult` as an :class:`xarray.Dataset` (layout: module docstring)."""
     xr = require_xarray()
-    n, N = res.n_links, res.q.shape[1]
+    n, N = res.n_links, res.link_dof
     meta = _tracking_metadata(res)
     counts = _mode_counts(n, N, meta, None, mode_counts)
     split = lambda x: _split_modal(x, n, counts)  # noqa: E731
@@ -256,18 +278,27 @@ def tracking_to_xarray(res, mode_counts: Sequence[int] | None = None):
         "com_acceleration": _var(("time", "link", "axis"), res.com_acceleration, "m/s^2",
                                  "link centre-of-mass acceleration"),
     }
-    return xr.Dataset(data_vars, coords=_coords(res.t, n, max(counts, default=0)), attrs=_run_attrs(meta, counts))
+    coords = _coords(res.t, n, max(counts, default=0))
+    if res.motor_joints:  # elastic joints (docs/theory.md §21.7)
+        coords = {**coords, "motor": list(res.motor_joints)}
+        data_vars["motor_angle"] = _var(("time", "motor"), res.motor_angles, "rad", "motor angle q_m (link side)")
+        data_vars["link_torque"] = _var(("time", "joint"), res.link_torques, "N m",
+                                        "torque on the link's hub (joint spring and damper if elastic)")
+    return xr.Dataset(data_vars, coords=coords, attrs=_run_attrs(meta, counts))
 
 
 def tracking_to_pandas(res, mode_counts: Sequence[int] | None = None) -> pd.DataFrame:
     """A :class:`flexarm.TrackingResult` as a wide DataFrame indexed by ``time`` (see the module docstring)."""
-    n, N = res.n_links, res.q.shape[1]
+    n, N = res.n_links, res.link_dof
     meta = _tracking_metadata(res)
     counts = _mode_counts(n, N, meta, None, mode_counts)
     cols = _q_columns("theta", "delta", res.q, n, counts, "rad", DELTA_UNIT)
     cols.update(_q_columns("theta_dot", "delta_dot", res.qd, n, counts, "rad/s", DELTA_UNIT + "/s"))
     cols.update(_q_columns("theta_ddot", "delta_ddot", res.qdd, n, counts, "rad/s^2", DELTA_UNIT + "/s^2"))
     cols.update({f"tau[{i}]": (res.tau[:, i], "N m") for i in range(n)})
+    for c, j in enumerate(res.motor_joints):  # elastic joints (docs/theory.md §21.7)
+        cols[f"motor_angle[{j}]"] = (res.motor_angles[:, c], "rad")
+        cols[f"link_torque[{j}]"] = (res.link_torques[:, j], "N m")
     for i in range(n):
         cols[f"reaction_force[{i}]_x"] = (res.reaction_forces[:, i, 0], "N")
         cols[f"reaction_force[{i}]_y"] = (res.reaction_forces[:, i, 1], "N")

@@ -13,6 +13,10 @@ Layout of :func:`trajectory_to_xarray` (``Trajectory.to_xarray()``) and
   NaN where a link has fewer modes than m_max (a rigid link: all NaN); the
   same for the rates (``theta_dot``, ``delta_dot``) and, for tracking, the
   accelerations (``theta_ddot``, ``delta_ddot``);
+- with elastic joints only (docs/theory.md §21): the coordinate ``motor`` (the
+  joint index of each elastic joint) and ``q_m``, ``q_m_dot`` (time, motor)
+  [rad, rad/s], the motor angles, and ``torsion`` (time, motor) [N m], the
+  joint-spring torque k (q_m − θ); a rigid-joint arm's Dataset has none of them;
 - the recorded quantities with their own dimensions (``tau`` (time, joint),
   ``tip_deflection`` (time, link), ``end_effector`` (time, axis), …);
 - every variable has the attributes ``units`` and ``long_name``; the Dataset
@@ -27,7 +31,8 @@ Layout of :func:`trajectory_to_xarray` (``Trajectory.to_xarray()``) and
 :func:`trajectory_to_pandas` / :func:`tracking_to_pandas` give one wide
 DataFrame: index ``time`` [s], one column per scalar signal, named
 ``theta[i]``, ``delta[i,j]`` (link i, mode j, 1-based like the ``mode``
-coordinate), ``tau[i]``, ``end_effector_x`` …; ``DataFrame.attrs`` holds
+coordinate), ``tau[i]``, ``end_effector_x`` … (with elastic joints also ``q_m[i]``,
+``q_m_dot[i]``, ``torsion[i]`` for each elastic joint i); ``DataFrame.attrs`` holds
 ``units`` (column → unit) and the same run metadata.
 
 :func:`sweep_to_xarray` turns a :func:`flexarm.sweep` table into a Dataset

@@ -171,6 +171,9 @@ torque_help = ("Torque of one joint, once per joint in order: TYPE[:key=value,..
 @click.option("--rho-inf", type=float, default=None,
               help="generalized_alpha's spectral radius at infinite frequency, in [0, 1] "
                    f"(default {settings_default('rho_inf')}).")
+@click.option("--clip-torques/--no-clip-torques", default=None,
+              help="Clip every joint torque to its hub's torque_limit during the run (default: the model's "
+                   "[simulation] clip_torques, else no clipping).")
 @click.option("--record-every", type=int, help="Record every k-th step.")
 @click.option("--out", "out_path", type=OutputPath("file", (".npz", ".csv")),
               help="Save the trajectory (.npz or .csv).")
@@ -183,8 +186,8 @@ torque_help = ("Torque of one joint, once per joint in order: TYPE[:key=value,..
 @_format_option
 @_quiet_option
 @_input_errors
-def simulate(model, torque_options, t_end, dt, tolerance, output_dt, method, rho_inf, record_every, out_path,
-             plot_path, figures_dir, anim_path, fmt, quiet):
+def simulate(model, torque_options, t_end, dt, tolerance, output_dt, method, rho_inf, clip_torques, record_every,
+             out_path, plot_path, figures_dir, anim_path, fmt, quiet):
     """Simulate the arm under joint torques and print summary statistics."""
     from .analysis import summary_statistics
     from .model_file import dumps_toml
@@ -193,7 +196,7 @@ def simulate(model, torque_options, t_end, dt, tolerance, output_dt, method, rho
     m = _load(model)
     specs, torques = _torques_for(m, torque_options, quiet)
     traj, settings = run_simulation(m, torques, t_end, dt, method, record_every, quiet, rho_inf=rho_inf,
-                                    tolerance=tolerance, output_dt=output_dt)
+                                    tolerance=tolerance, output_dt=output_dt, clip_torques=clip_torques)
     _echo_table(summary_statistics(traj, m.arm), fmt, f"# {m.name}: simulation summary ({_model_kind(m.arm)})", quiet)
     _echo_accuracy(traj, quiet, fmt)
     if out_path is not None:
@@ -367,13 +370,16 @@ def study(ctx, model, payloads, planes, cases, out_dir, no_plots, fmt, quiet):
 @click.option("--rho-inf", type=float, default=None,
               help="generalized_alpha's spectral radius at infinite frequency, in [0, 1] "
                    f"(default {settings_default('rho_inf')}).")
+@click.option("--clip-torques/--no-clip-torques", default=None,
+              help="Clip every joint torque to its hub's torque_limit (default: the model's, else no clipping).")
 @click.option("--signal", default="tip[0]", show_default=True, help="Signal whose PSD is shown.")
 @click.option("--convergence/--no-convergence", default=True, show_default=True,
               help="Include the mode-count convergence table (1…8 modes per link).")
 @click.option("--svg", is_flag=True, help="Embed SVG figures instead of PNG.")
 @_quiet_option
 @_input_errors
-def report(model, out_path, torque_options, t_end, dt, tolerance, method, rho_inf, signal, convergence, svg, quiet):
+def report(model, out_path, torque_options, t_end, dt, tolerance, method, rho_inf, clip_torques, signal, convergence,
+           svg, quiet):
     """A self-contained HTML report: modes, frequencies, bang-bang response, PSD."""
     from .report import build_report
 
@@ -382,7 +388,8 @@ def report(model, out_path, torque_options, t_end, dt, tolerance, method, rho_in
         raise InputError(f"-o {out_path}: expected a file name ending in .html")
     m = _load(model)
     specs, torques = _torques_for(m, torque_options, quiet)
-    traj, settings = run_simulation(m, torques, t_end, dt, method, None, quiet, rho_inf=rho_inf, tolerance=tolerance)
+    traj, settings = run_simulation(m, torques, t_end, dt, method, None, quiet, rho_inf=rho_inf, tolerance=tolerance,
+                                    clip_torques=clip_torques)
     html = build_report(m, traj, specs, settings, signal=signal, convergence=convergence,
                         figure_format="svg" if svg else "png", quiet=quiet)
     out_path.parent.mkdir(parents=True, exist_ok=True)

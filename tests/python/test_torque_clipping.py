@@ -80,3 +80,38 @@ def test_bad_input(arm):
     half = arm.with_torque_limits([0.5, None])
     tr = fa.simulate(half, [1.0, 1.0], 0.01, 1e-4, clip_torques=True)
     np.testing.assert_array_equal(tr.tau[-1], [0.5, 1.0])
+
+
+def test_model_file_and_cli_clip(arm, tmp_path):
+    """[simulation] clip_torques and --clip-torques reach simulate: the run equals the clipped
+    profile given directly, and --out writes the setting back."""
+    from click.testing import CliRunner
+
+    from flexarm.cli import cli
+
+    text = fa.load_model(PRESET).to_toml()
+    text = text.replace("[simulation]", "[simulation]\nclip_torques = true", 1)
+    assert "clip_torques = true" in text
+    model = tmp_path / "clip.toml"
+    model.write_text(text)
+    m = fa.load_model(model)
+    assert m.simulation["clip_torques"] is True
+    args = ["simulate", str(model), "--torque", "bang-bang:amplitude=0.8,switch_time=0.3,end_time=0.6",
+            "--torque", "bang-bang:amplitude=-2.0,switch_time=0.2,end_time=0.5",
+            "--t-end", "0.8", "--dt", "2e-4", "--quiet"]
+    out = tmp_path / "run.npz"
+    result = CliRunner().invoke(cli, args + ["--out", str(out)], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    run = fa.Trajectory.load(out)
+    direct = fa.simulate(arm, [fa.BangBang(0.5, 0.3, 0.6), fa.BangBang(-0.5, 0.2, 0.5)], 0.8, 2e-4)
+    np.testing.assert_allclose(run.q, direct.q, rtol=0, atol=1e-12)
+    assert np.max(np.abs(run.tau)) == 0.5
+    # --no-clip-torques overrides the file
+    out2 = tmp_path / "run2.npz"
+    result = CliRunner().invoke(cli, args + ["--no-clip-torques", "--out", str(out2)], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    assert np.max(np.abs(fa.Trajectory.load(out2).tau)) == 2.0
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace("clip_torques = true", "clip_torques = 3"))
+    with pytest.raises(fa.ModelFileError, match="simulation.clip_torques"):
+        fa.load_model(bad)

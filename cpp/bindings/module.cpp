@@ -14,4 +14,5 @@ PYBIND11_MODULE(_core, m) {
   flexarm::python::bind_vector_stepper(m);
   flexarm::python::bind_settings(m);
   flexarm::python::bind_regressor(m);
+  flexarm::python::bind_shooting(m);
 }

@@ -173,6 +173,134 @@ def test_nmpc_closed_loop_on_a_heavier_plant():
     assert len(cl.solve_times) == len(cl.u) == 120 and np.all(cl.solve_times > 0)
 
 
+def test_linearize_horizon_is_the_rollout_of_every_interval():
+    """Arm.linearize_horizon (one C++ call for the horizon) against one rollout per interval, the
+    per-interval Python loop it replaced: the same end states and sensitivities to round-off, for
+    every thread count; and central differences of the end states."""
+    arm = fa.Arm.from_toml("deluca-siciliano-1991")
+    N, n, K = arm.dof, arm.n_links, 9
+    rng = np.random.default_rng(5)
+    X = np.hstack([rng.uniform(-1, 1, (K, n)), 1e-3 * rng.normal(size=(K, N - n)), rng.normal(size=(K, n)),
+                   1e-2 * rng.normal(size=(K, N - n))])
+    U = 0.1 * rng.normal(size=(K, n))
+    for threads in (1, 2, 0):
+        ends, A, B = arm.linearize_horizon(X, U, 0.02, "rk4", 3, True, threads)
+        assert ends.shape == (K, 2 * N) and A.shape == (K, 2 * N, 2 * N) and B.shape == (K, 2 * N, n)
+        for k in range(K):
+            states, Ak, Bk = arm.rollout(X[k], U[k][None, :], 0.02, "rk4", 3, True, False)
+            assert np.max(np.abs(ends[k] - states[-1])) <= 1e-15 * np.max(np.abs(states[-1]))
+            assert np.max(np.abs(A[k] - Ak)) <= 1e-14 * np.max(np.abs(Ak))
+            assert np.max(np.abs(B[k] - Bk)) <= 1e-14 * np.max(np.abs(Bk))
+    e = 1e-6
+    for j in (0, 3, 8):
+        dX = np.zeros_like(X)
+        dX[:, j] = e
+        fd = (arm.linearize_horizon(X + dX, U, 0.02, "rk4", 3, False)
+              - arm.linearize_horizon(X - dX, U, 0.02, "rk4", 3, False)) / (2 * e)
+        assert np.max(np.abs(fd - A[:, :, j])) < 1e-6 * np.max(np.abs(A[:, :, j]))
+    flags = [k % 3 == 0 for k in range(K)]
+    ends_f, A_f, _ = arm.linearize_horizon(X, U, 0.02, "rk4", 3, flags)
+    assert np.array_equal(ends_f, ends) and np.array_equal(A_f[0], A[0]) and np.all(np.isnan(A_f[1]))
+    with pytest.raises(ValueError, match="X has shape"):
+        arm.linearize_horizon(X[:, :3], U, 0.02)
+    with pytest.raises(ValueError, match="U = "):
+        arm.linearize_horizon(X, U[:-1], 0.02)
+    with pytest.raises(ValueError, match="sensitivities"):
+        arm.linearize_horizon(X, U, 0.02, "rk4", 3, [True, False])
+    with pytest.raises(ValueError, match="dt = "):
+        arm.linearize_horizon(X, U, 0.02, "rk4", 1)  # one step of 20 ms: above RK4's stable step
+
+
+def test_condensing_is_the_eliminated_state_map():
+    """condense_horizon (C++) against the state map built by brute force: δx_{k+1} simulated from
+    every unit δu_j through the linear recursion, the cost's Hessian and gradient as dense products."""
+    from flexarm._core import condense_horizon as condense
+
+    rng = np.random.default_rng(2)
+    K, nx, n = 12, 6, 2
+    A = np.eye(nx) + 0.2 * rng.normal(size=(K, nx, nx))
+    B, d = rng.normal(size=(K, nx, n)), 0.1 * rng.normal(size=(K, nx))
+    dx0, e, r = rng.normal(size=nx), rng.normal(size=(K, nx)), rng.normal(size=(K, n))
+    W = np.stack([np.diag(rng.uniform(0, 3, nx)) for _ in range(K)])
+    M = rng.normal(size=(nx, nx))
+    W[-1] = M @ M.T
+    R = np.array([[2.0, 0.3], [0.3, 1.0]])
+
+    def states(dU):  # δx_1..δx_K of the linear recursion
+        x, out = dx0, []
+        for k in range(K):
+            x = A[k] @ x + B[k] @ dU[k] + d[k]
+            out.append(x)
+        return np.array(out)
+
+    c_ref = states(np.zeros((K, n)))
+    G_ref = np.stack([(states(np.eye(K * n)[j].reshape(K, n)) - c_ref) for j in range(K * n)], axis=-1)
+    H_ref = np.kron(np.eye(K), R) + sum(G_ref[k].T @ W[k] @ G_ref[k] for k in range(K))
+    g_ref = (r @ R.T).ravel() + sum(G_ref[k].T @ W[k] @ (e[k] + c_ref[k]) for k in range(K))
+    H, g, G, c = condense(A, B, d, dx0, W, R, e, r)
+    assert np.max(np.abs(c - c_ref)) < 1e-12 * np.max(np.abs(c_ref))
+    assert np.max(np.abs(G - G_ref)) < 1e-12 * np.max(np.abs(G_ref))
+    assert np.max(np.abs(H - H_ref)) < 1e-12 * np.max(np.abs(H_ref)) and np.array_equal(H, H.T)
+    assert np.max(np.abs(g - g_ref)) < 1e-12 * np.max(np.abs(g_ref))
+    with pytest.raises(ValueError, match="d = "):
+        condense(A, B, d[:-1], dx0, W, R, e, r)
+    with pytest.raises(ValueError, match="W must be a 3-D array"):
+        condense(A, B, d, dx0, W[0], R, e, r)
+
+
+class _PreviousNMPC(fa.NMPC):
+    """The NMPC step as it was before the horizon call: one rollout per interval from Python and the
+    dense condensing product — the reference the new code must reproduce to round-off."""
+
+    def _sqp_step(self, x):
+        from flexarm.optimal_control._nmpc import box_qp
+
+        K, n, nx = self.K, self.n, 2 * self.N
+        if self.X is None:
+            self.X = np.vstack([x] + [self._step(x, self.U[0])[0]] * K)
+        if self.refresh is not None and self._jac is None:
+            self._jac = [None] * K
+        fresh = self._fresh()
+        G, c = np.zeros((K, nx, K * n)), np.zeros((K, nx))
+        dx, P = x - self.X[0], np.zeros((nx, K * n))
+        for k in range(K):
+            if fresh is None or fresh[k]:
+                xn, A, B = self._step(self.X[k], self.U[k])
+                if fresh is not None:
+                    self._jac[k] = (A, B)
+            else:
+                xn = self.arm.rollout(self.X[k], self.U[k][None, :], self.dt, "rk4", self.m, False, False)[-1]
+                A, B = self._jac[k]
+            dx = A @ dx + (xn - self.X[k + 1])
+            P = A @ P
+            P[:, k * n:(k + 1) * n] += B
+            G[k], c[k] = P, dx
+        W = np.stack([self.Q] * (K - 1) + [self.P])
+        H = np.kron(np.eye(K), self.R)
+        g = H @ (self.U - self.u_ref).ravel()
+        WG = np.einsum("kij,kjl->kil", W, G)
+        H += G.reshape(K * nx, -1).T @ WG.reshape(K * nx, -1)
+        g += WG.reshape(K * nx, -1).T @ (self.X[1:] + c - self.x_ref).ravel()
+        lb, ub = (-self.tau - self.U).ravel(), (self.tau - self.U).ravel()
+        du, iters, self._active = box_qp(0.5 * (H + H.T), g, lb, ub, self._active)
+        self.U = np.clip(self.U + du.reshape(K, n), -self.tau, self.tau)
+        self.X = np.vstack([x] + [self.X[k + 1] + c[k] + G[k] @ du for k in range(K)])
+        return float(np.max(np.abs(du)))
+
+
+@pytest.mark.parametrize("refresh", [None, 2])
+def test_nmpc_closed_loop_is_the_previous_code_to_round_off(refresh):
+    arm = one_link(modes=2)
+    plant = fa.Arm(arm.links, arm.hubs, fa.Payload(1.2 * arm.payload.mass, 1.2 * arm.payload.inertia))
+    Q = np.diag([10.0, 1000.0, 1000.0, 1.0, 10.0, 10.0])
+    kw = dict(horizon=0.5, dt=0.05, Q=Q, R=[1.0], goal=[0.5], torque_limit=0.5, refresh=refresh)
+    new = fa.closed_loop(fa.NMPC(arm, threads=2, **kw), plant, 3.0)
+    old = fa.closed_loop(_PreviousNMPC(arm, **kw), plant, 3.0)
+    assert np.max(np.abs(new.u)) > 0.45  # the limits are active: the active-set logic is exercised
+    assert np.max(np.abs(new.u - old.u)) < 1e-10
+    assert np.max(np.abs(new.x - old.x)) < 1e-10
+
+
 def test_nmpc_bad_input():
     arm = one_link()
     with pytest.raises(ValueError, match="Q"):
@@ -185,6 +313,8 @@ def test_nmpc_bad_input():
         fa.NMPC(arm, 0.5, -0.05, Q=np.ones(4), R=[1.0], goal=[0.5], torque_limit=1.0)
     with pytest.raises(ValueError, match="mode"):
         fa.NMPC(arm, 0.5, 0.05, Q=np.ones(4), R=[1.0], goal=[0.5], torque_limit=1.0, mode="sqp")
+    with pytest.raises(ValueError, match="threads"):
+        fa.NMPC(arm, 0.5, 0.05, Q=np.ones(4), R=[1.0], goal=[0.5], torque_limit=1.0, threads=-1)
     ctl = fa.NMPC(arm, 0.5, 0.05, Q=np.ones(4), R=[1.0], goal=[0.5], torque_limit=1.0)
     with pytest.raises(ValueError, match="x has shape"):
         ctl.control(0.0, np.zeros(3))

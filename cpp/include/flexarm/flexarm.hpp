@@ -16,6 +16,7 @@
 #include "flexarm/parameters.hpp"
 #include "flexarm/input_shaper.hpp"
 #include "flexarm/regressor.hpp"
+#include "flexarm/shooting.hpp"
 #include "flexarm/simulate.hpp"
 #include "flexarm/stability.hpp"
 #include "flexarm/stability_monitor.hpp"

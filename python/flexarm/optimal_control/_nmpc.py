@@ -1,11 +1,12 @@
 """NMPC: receding-horizon control of the arm by real-time-iteration SQP (docs/optimal_control.md).
 
 Each sample linearises the multiple-shooting problem at the previous solution shifted by one
-interval (exact sensitivities of the C++ RK4 rollout, docs/theory.md §14), condenses the state
-deviations out (δx_{k+1} = A_k δx_k + B_k δu_k + d_k, d_k the shooting defects, δx_0 = the measured
-state − the predicted one) and solves one box-constrained QP in the torques (qpOASES, shipped in
-the CasADi wheel). mode="nlp" instead iterates the same SQP step to convergence every sample.
-"""
+interval (one C++ call for the whole horizon, ``Arm.linearize_horizon``: the end states and exact
+sensitivities of every interval's RK4 map, docs/theory.md §14), condenses the state deviations out
+(δx_{k+1} = A_k δx_k + B_k δu_k + d_k, d_k the shooting defects, δx_0 = the measured state − the
+predicted one; ``condense_horizon``, O(K²) in C++) and solves one box-constrained QP in the
+torques (an exact active-set method, or CasADi's qrqp / qpOASES). mode="nlp" instead iterates the
+same SQP step to convergence every sample."""
 
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
+from .. import _core
 from ._common import (casadi_modules, check_arm, hub_angles, per_joint, positive_float, positive_int,
                       rk4_stable_step, static_state, tip_deflections)
 
@@ -33,12 +35,13 @@ class NMPC:
     refresh: None (every interval's sensitivities recomputed every sample: exact RTI) or r (the
     first r intervals and r others in turn; the rest reuse earlier sensitivities, the defects stay
     exact, so a converged solution is still the NMPC's own).
+    threads: worker threads of the horizon linearisation (1: none; 0: one per hardware thread).
     ``.control(t, x)`` → u (n); ``.solve_times`` lists the wall time of every call [s].
     """
 
     def __init__(self, arm, horizon: float, dt: float, Q, R, goal, P=None, torque_limit=None, mode: str = "rti",
                  substeps: int | None = None, max_sqp: int = 10, qp_solver: str = "box",
-                 refresh: int | None = None, delay: bool = False):
+                 refresh: int | None = None, delay: bool = False, threads: int = 1):
         ca, _ = casadi_modules()
         check_arm(arm)
         self.arm, self.n, self.N = arm, arm.n_links, arm.dof
@@ -66,6 +69,7 @@ class NMPC:
         if not isinstance(delay, bool):
             raise ValueError(f"delay = {delay!r} is invalid: expected True or False")
         self.delay, self._u_now = delay, self.u_ref.copy()
+        self.threads = positive_int("threads", threads, 0)
         self._jac, self._turn = None, 0
         if qp_solver not in ("box", "qrqp", "qpoases"):
             raise ValueError(f"qp_solver = {qp_solver!r} is invalid: expected 'box', 'qrqp' or 'qpoases'")
@@ -80,49 +84,45 @@ class NMPC:
         states, A, B = self.arm.rollout(x, u[None, :], self.dt, "rk4", self.m, True, False)
         return states[-1], A, B
 
-    def _linearization(self, k):
-        """(Φ(x̄_k, ū_k), A_k, B_k): exact every time (refresh=None); otherwise A_k, B_k are recomputed
-        for the first `refresh` intervals and `refresh` more in turn, the others kept from earlier
-        samples (shifted with the horizon), while Φ — the defects — is always evaluated exactly."""
+    def _fresh(self):
+        """Which intervals get new A_k, B_k this sample: all (refresh=None); otherwise the first
+        `refresh` intervals and `refresh` more in turn, and any without stored ones."""
+        K = self.K
         if self.refresh is None:
-            return self._step(self.X[k], self.U[k])
+            return None
         r = self.refresh
-        groups = max(1, -(-(self.K - r) // r))  # the intervals after the first r, in groups of r
-        fresh = self._jac[k] is None or k < r or (k - r) // r == self._turn % groups
-        if fresh:
-            xn, A, B = self._step(self.X[k], self.U[k])
-            self._jac[k] = (A, B)
-            return xn, A, B
-        xn = self.arm.rollout(self.X[k], self.U[k][None, :], self.dt, "rk4", self.m, False, False)[-1]
-        return (xn,) + self._jac[k]
+        groups = max(1, -(-(K - r) // r))  # the intervals after the first r, in groups of r
+        return [self._jac[k] is None or k < r or (k - r) // r == self._turn % groups for k in range(K)]
+
+    def _linearization(self):
+        """(Φ(x̄_k, ū_k) (K, 2N), A (K, 2N, 2N), B (K, 2N, n)) in one call for the horizon: exact every
+        time (refresh=None); otherwise A_k, B_k of the intervals not in _fresh() are kept from earlier
+        samples (shifted with the horizon), while Φ — the defects — is always evaluated exactly."""
+        fresh = self._fresh()
+        ends, A, B = self.arm.linearize_horizon(self.X[:-1], self.U, self.dt, "rk4", self.m,
+                                                True if fresh is None else fresh, self.threads, False)
+        if fresh is not None:
+            for k in range(self.K):
+                if fresh[k]:
+                    self._jac[k] = (A[k], B[k])
+                else:
+                    A[k], B[k] = self._jac[k]
+        return ends, A, B
 
     def _sqp_step(self, x):
         """One condensed QP about (self.X, self.U) from the measured x; updates both."""
-        K, n, nx = self.K, self.n, 2 * self.N
+        K, n = self.K, self.n
         if self.X is None:
             self.X = np.vstack([x] + [self._step(x, self.U[0])[0]] * K)
-        G = np.zeros((K, nx, K * n))   # ∂δx_{k+1}/∂δU
-        c = np.zeros((K, nx))          # δx_{k+1} at δU = 0
-        dx, P = x - self.X[0], np.zeros((nx, K * n))
         if self.refresh is not None and self._jac is None:
             self._jac = [None] * K
-        for k in range(K):
-            xn, A, B = self._linearization(k)
-            dx = A @ dx + (xn - self.X[k + 1])
-            P = A @ P
-            P[:, k * n:(k + 1) * n] += B
-            G[k], c[k] = P, dx
+        ends, A, B = self._linearization()
         if getattr(self, "_W", None) is None:
             self._W = np.stack([self.Q] * (K - 1) + [self.P])
-        H = np.kron(np.eye(K), self.R)
-        g = H @ (self.U - self.u_ref).ravel()
-        WG = np.einsum("kij,kjl->kil", self._W, G)  # W_k G_k, all k at once
-        E = self.X[1:] + c - self.x_ref
-        H += G.reshape(K * nx, -1).T @ WG.reshape(K * nx, -1)
-        g += WG.reshape(K * nx, -1).T @ E.ravel()
+        H, g, G, c = _core.condense_horizon(A, B, ends - self.X[1:], x - self.X[0], self._W, self.R,
+                                            self.X[1:] - self.x_ref, self.U - self.u_ref)
         lb = (np.clip(-self.tau - self.U, -1e20, 1e20)).ravel()
         ub = (np.clip(self.tau - self.U, -1e20, 1e20)).ravel()
-        H = 0.5 * (H + H.T)
         if self._qp is None:
             du, iters, self._active = box_qp(H, g, lb, ub, self._active)
         if self._qp is not None or du is None:  # qrqp / qpOASES, or the active-set method did not settle
@@ -131,7 +131,7 @@ class NMPC:
             iters = int(self._qp_fallback().stats().get("iter_count", -1) or -1)
             self._active = None
         self.U = np.clip(self.U + du.reshape(K, n), -self.tau, self.tau)
-        self.X = np.vstack([x] + [self.X[k + 1] + c[k] + G[k] @ du for k in range(K)])
+        self.X = np.vstack([x[None, :], self.X[1:] + c + np.matmul(G, du)])
         self.qp_iterations.append(iters)
         return float(np.max(np.abs(du)))
 
@@ -169,7 +169,8 @@ class NMPC:
         if self._jac is not None:
             self._jac = self._jac[1:] + [None]
             self._turn += 1
-        self.X = np.vstack([self.X[1:], self._step(self.X[-1], self.U[-1])[0][None, :]])
+        last = self.arm.rollout(self.X[-1], self.U[-1][None, :], self.dt, "rk4", self.m, False, False)[-1]
+        self.X = np.vstack([self.X[1:], last[None, :]])
         self.solve_times.append(time.perf_counter() - t0)
         return u
 

@@ -34,4 +34,5 @@ SimulationOptions simulation_options(double t_end, double dt, const std::string&
                                      double tolerance, double output_dt);
 void bind_regressor(pybind11::module_& m);
 void bind_shooting(pybind11::module_& m);
+void bind_box_qp(pybind11::module_& m);
 }  // namespace flexarm::python

@@ -15,4 +15,5 @@ PYBIND11_MODULE(_core, m) {
   flexarm::python::bind_settings(m);
   flexarm::python::bind_regressor(m);
   flexarm::python::bind_shooting(m);
+  flexarm::python::bind_box_qp(m);
 }

@@ -3,6 +3,7 @@
 
 #include "flexarm/arm.hpp"
 #include "flexarm/batch.hpp"
+#include "flexarm/box_qp.hpp"
 #include "flexarm/dynamics.hpp"
 #include "flexarm/generalized_alpha.hpp"
 #include "flexarm/highest_frequency.hpp"

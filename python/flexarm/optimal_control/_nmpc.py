@@ -177,32 +177,12 @@ class NMPC:
 
 def box_qp(H, g, lb, ub, active=None, max_iter: int = 50):
     """min ½ uᵀHu + gᵀu subject to lb ≤ u ≤ ub (H positive definite) by the primal–dual active-set
-    method of Hintermüller, Ito and Kunisch (2002): guess the variables at their bounds, solve the
-    rest exactly (Cholesky), update the sets from u − μ (μ = Hu + g the gradient) until they repeat.
-    ``active``: the previous sample's sets (−1 lower, +1 upper, 0 free) as the first guess.
-    Returns (u, iterations, sets), or (None, iterations, None) when the sets do not settle."""
-    nv = g.size
-    s = np.zeros(nv, dtype=int) if active is None or active.size != nv else active.copy()
-    scale = np.maximum(np.abs(np.diag(H)), 1e-300)
-    for it in range(1, max_iter + 1):
-        u = np.where(s < 0, lb, np.where(s > 0, ub, 0.0))
-        free = s == 0
-        if np.any(free):
-            Hf = H[np.ix_(free, free)]
-            rhs = -(g[free] + H[np.ix_(free, ~free)] @ u[~free])
-            try:
-                c = scipy.linalg.cho_factor(Hf, check_finite=False)
-            except np.linalg.LinAlgError:
-                return None, it, None
-            u[free] = scipy.linalg.cho_solve(c, rhs, check_finite=False)
-        mu = H @ u + g
-        mu[free] = 0.0
-        trial = u - mu / scale
-        s_new = np.where(trial < lb, -1, np.where(trial > ub, 1, 0))
-        if np.array_equal(s_new, s):
-            return u, it, s
-        s = s_new
-    return None, max_iter, None
+    method of Hintermüller, Ito and Kunisch (2002), in C++ (``flexarm/box_qp.hpp``): guess the
+    variables at their bounds, solve the rest exactly (Cholesky), update the sets from u − μ (μ = Hu + g
+    the gradient) until they repeat. ``active``: the previous sample's sets (−1 lower, +1 upper, 0
+    free) as the first guess. Returns (u, iterations, sets), or (None, iterations, None) when the sets
+    do not settle."""
+    return _core.box_qp(H, g, lb, ub, active, max_iter)
 
 
 def _weight(name, W, size):

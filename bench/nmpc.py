@@ -5,6 +5,11 @@ per-step solve time (median, max) of the real-time iteration, 50 intervals of 20
 
     python bench/nmpc.py [--samples 500] [--no-check]
 
+Wall and CPU time (time.process_time: every thread of the process) per call are both reported: on a
+loaded machine a call longer than a scheduler slice is pre-empted, so its wall time grows with the
+load while its CPU time does not; OpenBLAS's worker threads (the previous step's dense products)
+keep spinning after a call and count towards whatever runs next, hence also the "alone" timing.
+
 The timing compares, sample by sample in one process (lockstep, so every controller sees the same
 machine load), the previous NMPC step — one C++ rollout per interval called from Python and the
 dense condensing product, kept below as `Previous` — with the current one (one C++ call for the
@@ -141,6 +146,23 @@ def lockstep(arm, plant, move, limits, Q, samples):
     return ctls
 
 
+def alone(arm, plant, move, limits, Q, samples):
+    """Each current controller by itself (no other controller's BLAS threads in the process)."""
+    N = arm.dof
+    kw = dict(horizon=1.0, dt=0.02, Q=Q, R=[10.0, 10.0], goal=move, torque_limit=limits)
+    msub = int(np.ceil(0.02 / (0.25 * fa.stable_step(plant))))
+    for label, extra in [("default", {}), ("threads=2", dict(threads=2)), ("refresh=5", dict(refresh=5))]:
+        c, x, wall, cpu = fa.NMPC(arm, **kw, **extra), np.zeros(2 * N), [], []
+        for k in range(samples):
+            t1, c1 = time.perf_counter(), time.process_time()
+            u = c.control(k * 0.02, x)
+            wall.append(time.perf_counter() - t1)
+            cpu.append(time.process_time() - c1)
+            x = plant.rollout(x, u[None, :], 0.02, "rk4", msub, False, True)[-1]
+        print(f"alone | {label} | median {1e3 * np.median(wall):.2f} ms | max {1e3 * np.max(wall):.2f} ms | "
+              f"CPU median {1e3 * np.median(cpu):.2f} ms | CPU max {1e3 * np.max(cpu):.2f} ms")
+
+
 def linearisation_alone(arm, ctl, repeats=30):
     K, m = ctl.K, ctl.m
     X = np.tile(np.asarray(ctl.x_ref), (K + 1, 1))
@@ -174,6 +196,8 @@ def main():
     if not args.no_check and HORIZON_CALL:
         check(arm, plant, move, kp, kd, shaper, limits, move_time_zvd, Q)
     ctls = lockstep(arm, plant, move, limits, Q, args.samples)
+    if HORIZON_CALL:
+        alone(arm, plant, move, limits, Q, min(args.samples, 250))
     linearisation_alone(arm, ctls[-1][1])
     print(f"load average at end: {os.getloadavg()[0]:.2f}")
 

@@ -49,6 +49,12 @@ void check_inputs(const Arm& arm, const Eigen::Ref<const Eigen::MatrixXd>& X,
             "'rk4' or 'semi_implicit_euler' (a fixed-step map with exact derivatives)");
 }
 
+// One interval's substeps from x (updated to the end state); with sens, its Jacobians into A, B.
+void integrate_interval(const Arm& arm, DerivativeWorkspace& dws, Eigen::VectorXd& x, const Eigen::VectorXd& u,
+                        double h, int substeps, Method method, bool sens, Eigen::VectorXd& xn, Eigen::MatrixXd& A,
+                        Eigen::MatrixXd& B, Eigen::MatrixXd& Ts, Eigen::MatrixXd& Ts_u, Eigen::MatrixXd& tmpA,
+                        Eigen::MatrixXd& tmpB);
+
 // Intervals [begin, end) with one workspace; the caller has checked the inputs.
 void linearize_block(const Arm& arm, const Eigen::Ref<const Eigen::MatrixXd>& X,
                      const Eigen::Ref<const Eigen::MatrixXd>& U, double h, int substeps,
@@ -68,24 +74,34 @@ void linearize_block(const Arm& arm, const Eigen::Ref<const Eigen::MatrixXd>& X,
     }
     x = X.row(k).transpose();
     u = U.row(k).transpose();
-    for (int s = 0; s < substeps; ++s) {
-      if (!sens) {
-        step(arm, dws, x, u, h, method, xn, false);
-      } else if (s == 0) {
-        step_derivatives(arm, dws, x, u, h, method, xn, A, B, false);
-      } else {
-        step_derivatives(arm, dws, x, u, h, method, xn, Ts, Ts_u, false);
-        tmpA.noalias() = Ts * A;
-        tmpB.noalias() = Ts * B;
-        A = tmpA;
-        B = tmpB + Ts_u;
-      }
-      if (!xn.allFinite())
-        throw std::domain_error("the horizon diverged in interval " + std::to_string(k) +
-                                " (non-finite state): use smaller steps (substeps) or smaller torques");
-      x = xn;
+    try {
+      integrate_interval(arm, dws, x, u, h, substeps, method, sens, xn, A, B, Ts, Ts_u, tmpA, tmpB);
+    } catch (const std::exception& e) {  // e.g. M not positive definite at a state gone non-finite
+      throw std::domain_error("the horizon diverged in interval " + std::to_string(k) + ": " + e.what() +
+                              " (use smaller steps (substeps) or smaller torques)");
     }
     r.end_states.row(k) = x.transpose();
+  }
+}
+
+void integrate_interval(const Arm& arm, DerivativeWorkspace& dws, Eigen::VectorXd& x, const Eigen::VectorXd& u,
+                        double h, int substeps, Method method, bool sens, Eigen::VectorXd& xn, Eigen::MatrixXd& A,
+                        Eigen::MatrixXd& B, Eigen::MatrixXd& Ts, Eigen::MatrixXd& Ts_u, Eigen::MatrixXd& tmpA,
+                        Eigen::MatrixXd& tmpB) {
+  for (int s = 0; s < substeps; ++s) {
+    if (!sens) {
+      step(arm, dws, x, u, h, method, xn, false);
+    } else if (s == 0) {
+      step_derivatives(arm, dws, x, u, h, method, xn, A, B, false);
+    } else {
+      step_derivatives(arm, dws, x, u, h, method, xn, Ts, Ts_u, false);
+      tmpA.noalias() = Ts * A;
+      tmpB.noalias() = Ts * B;
+      A = tmpA;
+      B = tmpB + Ts_u;
+    }
+    if (!xn.allFinite()) throw std::domain_error("a non-finite state");
+    x = xn;
   }
 }
 

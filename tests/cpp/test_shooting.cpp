@@ -174,7 +174,7 @@ TEST(Shooting, BadInputIsNamed) {
   o.check_stability = false;
   MatrixXd huge = U;
   huge.setConstant(1e200);  // diverges in the first interval
-  EXPECT_NE(call(X, huge, 1.0, {}, o).find("interval"), std::string::npos);
+  EXPECT_NE(call(X, huge, 1.0, {}, o).find("diverged in interval 0"), std::string::npos);
 }
 
 // The condensed QP against the state map built by brute force (the linear

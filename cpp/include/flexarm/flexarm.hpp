@@ -3,6 +3,7 @@
 
 #include "flexarm/arm.hpp"
 #include "flexarm/batch.hpp"
+#include "flexarm/box_qp.hpp"
 #include "flexarm/dynamics.hpp"
 #include "flexarm/generalized_alpha.hpp"
 #include "flexarm/highest_frequency.hpp"
@@ -16,6 +17,7 @@
 #include "flexarm/parameters.hpp"
 #include "flexarm/input_shaper.hpp"
 #include "flexarm/regressor.hpp"
+#include "flexarm/shooting.hpp"
 #include "flexarm/simulate.hpp"
 #include "flexarm/stability.hpp"
 #include "flexarm/stability_monitor.hpp"

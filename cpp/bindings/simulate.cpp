@@ -145,7 +145,7 @@ py::dict run(const BoundArm& arm, const py::object& torques, double t_end, doubl
              const py::object& qd0, const std::string& method, int record_every, double rtol, double atol,
              bool check_stability, double rho_inf, const std::string& jacobian_update, double tolerance,
              double output_dt, double angle_floor, double length_floor, double torque_floor, long monitor_interval,
-             long max_steps, bool clip_torques) {
+             long max_steps, bool clip_torques, const std::string& tangent) {
   const Arm& model = arm.model;
   const int n = model.n_links();
   if (tolerance != 0.0) {  // the output times of the tolerance mode (sampled torque arrays)
@@ -162,7 +162,10 @@ py::dict run(const BoundArm& arm, const py::object& torques, double t_end, doubl
   o.clip_torques = clip_torques;
   if (jacobian_update == "every_step") o.jacobian_update = JacobianUpdate::every_step;
   else if (jacobian_update == "when_slow") o.jacobian_update = JacobianUpdate::when_slow;
-  else throw py::value_error("jacobian_update = '" + jacobian_update + "' is invalid: expected 'when_slow' or 'every_step'");
+  else if (jacobian_update == "every_iteration") o.jacobian_update = JacobianUpdate::every_iteration;
+  else throw py::value_error("jacobian_update = '" + jacobian_update +
+                             "' is invalid: expected 'when_slow', 'every_step' or 'every_iteration'");
+  o.tangent = newton_tangent_from_name(tangent);
   if (!q0.is_none()) o.q0 = as_vector(q0, "q0", model.dof());
   if (!qd0.is_none()) o.qd0 = as_vector(qd0, "qd0", model.dof());
   // Ctrl-C: take the GIL (held already on the callable path) and ask Python.
@@ -507,6 +510,7 @@ limit that changes along the motion, and a Python callable's gains, are not seen
         py::arg("angle_floor") = defaults.angle_floor, py::arg("length_floor") = defaults.length_floor,
         py::arg("torque_floor") = defaults.torque_floor, py::arg("monitor_interval") = defaults.monitor_interval,
         py::arg("max_steps") = defaults.max_steps, py::arg("clip_torques") = defaults.clip_torques,
+        py::arg("tangent") = newton_tangent_name(defaults.tangent),
         "Low-level simulate: returns a dict of arrays and run information (use flexarm.simulate).");
 }
 

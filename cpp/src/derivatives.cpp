@@ -17,6 +17,7 @@
 #include "exact_curvature.hpp"
 #include "flexarm/dynamics.hpp"
 #include "flexarm/validation.hpp"
+#include "mass_matrix_pass.hpp"
 #include "recursive_pass.hpp"
 
 namespace flexarm {
@@ -45,6 +46,7 @@ struct DerivativeWorkspace::Impl {
         xqd(N),
         xqdd(N),
         out(N),
+        side(N),
         L(N, N),
         Jq(N, N),
         Jqd(N, N),
@@ -67,7 +69,7 @@ struct DerivativeWorkspace::Impl {
   std::vector<int> modes;
   Workspace ws;
   detail::PassResult<D> res;
-  std::vector<D> xq, xqd, xqdd, out;
+  std::vector<D> xq, xqd, xqdd, out, side;
   Eigen::MatrixXd L, Jq, Jqd;  // Cholesky factor of M (lower triangle); ∂f/∂q, ∂f/∂q̇
   Eigen::VectorXd qdd, rhs, zero;
   // Step scratch: stage state and derivative k = (q̇, q̈) of each stage with
@@ -145,6 +147,31 @@ void idd_unchecked(const Arm& arm, Impl& im, const VectorRef& q, const VectorRef
     detail::add_joint_coupling(im.Jq, i, m, par.joint_stiffness(i));
     detail::add_joint_coupling(im.Jqd, i, m, par.joint_damping(i));
     im.Jqd(m, m) += par.motor_friction(i);
+  }
+}
+
+// S = ∂f/∂q + c_qd ∂f/∂q̇ + c_qdd M (inputs checked by the caller): column j
+// is the dual part of f along (e_j, c_qd e_j, c_qdd e_j), the inertial forces
+// of the recursive pass plus the stiffness, damping and joint forces.
+void tangent_unchecked(const Arm& arm, Impl& im, const VectorRef& q, const VectorRef& qd, const VectorRef& qdd,
+                       double c_qd, double c_qdd, Eigen::Ref<Eigen::MatrixXd> S) {
+  const int N = im.N;
+  for (int first = 0; first < N; first += kDirections) {
+    for (int j = 0; j < N; ++j) {
+      im.xq[j] = D(q[j]);
+      im.xqd[j] = D(qd[j]);
+      im.xqdd[j] = D(qdd[j]);
+    }
+    const int count = std::min(kDirections, N - first);
+    for (int c = 0; c < count; ++c) {
+      im.xq[first + c].d[c] = 1.0;
+      im.xqd[first + c].d[c] = c_qd;
+      im.xqdd[first + c].d[c] = c_qdd;
+    }
+    detail::recursive_pass(arm, im.res, im.xq.data(), im.xqd.data(), im.xqdd.data(), true, im.out.data());
+    detail::stiffness_damping_forces(arm, arm.parameters(), im.xq.data(), im.xqd.data(), im.side.data());
+    for (int c = 0; c < count; ++c)
+      for (int r = 0; r < N; ++r) S(r, first + c) = im.out[r].d[c] + im.side[r].d[c];
   }
 }
 
@@ -282,6 +309,24 @@ void inverse_dynamics_derivatives(const Arm& arm, DerivativeWorkspace& dws, cons
   df_dq = im.Jq;
   df_dqd = im.Jqd;
 }
+
+void inverse_dynamics_tangent(const Arm& arm, DerivativeWorkspace& dws, const VectorRef& q, const VectorRef& qd,
+                              const VectorRef& qdd, double c_qd, double c_qdd, Eigen::Ref<Eigen::MatrixXd> S) {
+  check_state(arm, dws, q, qd);
+  require_vector("qdd", qdd, arm.dof());
+  if (!std::isfinite(c_qd)) invalid("c_qd", detail::format_value(c_qd), "a finite coefficient of the velocity derivative");
+  if (!std::isfinite(c_qdd))
+    invalid("c_qdd", detail::format_value(c_qdd), "a finite coefficient of the mass matrix");
+  require_output("S", S.rows(), S.cols(), arm.dof(), arm.dof());
+  tangent_unchecked(arm, dws.impl(), q, qd, qdd, c_qd, c_qdd, S);
+}
+
+namespace unchecked {
+void inverse_dynamics_tangent(const Arm& arm, DerivativeWorkspace& dws, const VectorRef& q, const VectorRef& qd,
+                              const VectorRef& qdd, double c_qd, double c_qdd, Eigen::Ref<Eigen::MatrixXd> S) {
+  tangent_unchecked(arm, dws.impl(), q, qd, qdd, c_qd, c_qdd, S);
+}
+}  // namespace unchecked
 
 void inverse_dynamics_derivatives(const Arm& arm, Workspace& ws, const VectorRef& q, const VectorRef& qd,
                                   const VectorRef& qdd, Eigen::Ref<Eigen::MatrixXd> df_dq,

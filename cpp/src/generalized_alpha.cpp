@@ -2,6 +2,7 @@
 #include "flexarm/generalized_alpha.hpp"
 
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -28,6 +29,8 @@ GeneralizedAlphaSettings checked(GeneralizedAlphaSettings s) {
     invalid("increment_tolerance", detail::format_value(s.increment_tolerance), "a relative tolerance in [0, 1)");
   if (s.max_iterations < 1)
     invalid("max_iterations", std::to_string(s.max_iterations), "a whole number >= 1");
+  if (s.max_halvings < 0) invalid("max_halvings", std::to_string(s.max_halvings), "a whole number >= 0");
+  if (s.max_rebuilds < 0) invalid("max_rebuilds", std::to_string(s.max_rebuilds), "a whole number >= 0");
   if (!(s.slow_rate > 0.0 && s.slow_rate < 1.0))
     invalid("slow_rate", detail::format_value(s.slow_rate), "a contraction rate in (0, 1)");
   return s;
@@ -37,7 +40,8 @@ GeneralizedAlphaSettings checked(GeneralizedAlphaSettings s) {
 GeneralizedAlpha::GeneralizedAlpha(int dof, GeneralizedAlphaSettings settings)
     : n_(dof), s_(checked(settings)), p_(settings.rho_inf), q_(Eigen::VectorXd::Zero(dof)),
       qd_(Eigen::VectorXd::Zero(dof)), qdd_(Eigen::VectorXd::Zero(dof)), a_(Eigen::VectorXd::Zero(dof)),
-      q0_(dof), qd0_(dof), qdd0_(dof), a0_(dof), r_(dof), dq_(dof), S_(dof, dof), lu_(dof) {}
+      q0_(dof), qd0_(dof), qdd0_(dof), a0_(dof), start_q_(dof), start_qd_(dof), start_qdd_(dof), start_a_(dof),
+      r_(dof), dq_(dof), S_(dof, dof), lu_(dof) {}
 
 void GeneralizedAlpha::initialize(ResidualSystem& system, double t, const VectorRef& q, const VectorRef& qd) {
   q_ = q;
@@ -76,7 +80,15 @@ bool GeneralizedAlpha::iterate(ResidualSystem& system, double t_eval, double h, 
   const double beta_p = (1.0 - p_.alpha_m) / (p_.beta * h * h * (1.0 - p_.alpha_f));
   const double gamma_p = p_.gamma / (p_.beta * h);
   const double a_p = (1.0 - p_.alpha_f) / (1.0 - p_.alpha_m) * beta_p;  // Δa per Δq
-  double previous = 0.0;
+  const double eps = std::numeric_limits<double>::epsilon();
+  auto update = [&](double sign) {
+    q_ -= sign * dq_;
+    qd_ -= (sign * gamma_p) * dq_;
+    qdd_ -= (sign * beta_p) * dq_;
+    a_ -= (sign * a_p) * dq_;
+  };
+  double previous = -1.0;  // ‖Δq‖ of the last update with the current matrix (< 0: none)
+  int rebuilds = 0;
   for (int k = 0; k < s_.max_iterations; ++k) {
     const double size = system.residual(t_eval, q_, qd_, qdd_, r_, left_limit);
     ++residuals_;
@@ -86,18 +98,28 @@ bool GeneralizedAlpha::iterate(ResidualSystem& system, double t_eval, double h, 
     if (res <= s_.tolerance * size) return true;
     dq_.noalias() = lu_.solve(r_);
     ++iterations_;
-    q_ -= dq_;
-    qd_ -= gamma_p * dq_;
-    qdd_ -= beta_p * dq_;
-    a_ -= a_p * dq_;
+    update(1.0);
     const double step = dq_.lpNorm<Eigen::Infinity>();
     if (!std::isfinite(step)) return false;
-    if (k > 0) {
+    const double scale = q_.lpNorm<Eigen::Infinity>() + h * qd_.lpNorm<Eigen::Infinity>() +
+                         h * h * qdd_.lpNorm<Eigen::Infinity>();
+    if (step <= 8.0 * eps * scale) return true;  // the round-off of q: r cannot fall further
+    if (s_.jacobian_update == JacobianUpdate::every_iteration) {
+      factorize(system, t_eval, h);
+      previous = -1.0;
+      continue;
+    }
+    if (previous > 0.0) {
       const double rate = step / previous;
+      if (rate > s_.slow_rate && s_.jacobian_update == JacobianUpdate::when_slow && rebuilds < s_.max_rebuilds) {
+        if (rate >= 1.0) update(-1.0);  // undo the diverging update, rebuild at the better iterate
+        factorize(system, t_eval, h);
+        ++rebuilds;
+        previous = -1.0;
+        continue;
+      }
       if (rate >= 1.0) return false;  // not contracting
       if (rate > s_.slow_rate) h_factored_ = -1.0;  // rebuild S before the next step
-      const double scale = q_.lpNorm<Eigen::Infinity>() + h * qd_.lpNorm<Eigen::Infinity>() +
-                           h * h * qdd_.lpNorm<Eigen::Infinity>();
       // Error left after this update, for a linear contraction of that rate.
       if (rate / (1.0 - rate) * step <= s_.increment_tolerance * scale) return true;
     }
@@ -106,7 +128,8 @@ bool GeneralizedAlpha::iterate(ResidualSystem& system, double t_eval, double h, 
   return false;
 }
 
-void GeneralizedAlpha::step(ResidualSystem& system, double t, double h, bool end_on_breakpoint) {
+bool GeneralizedAlpha::try_step(ResidualSystem& system, double t, double h, bool end_on_breakpoint,
+                                double& residual) {
   q0_ = q_;
   qd0_ = qd_;
   qdd0_ = qdd_;
@@ -116,28 +139,65 @@ void GeneralizedAlpha::step(ResidualSystem& system, double t, double h, bool end
   bool fresh = false;
   // A step that differs from the factorised one only by rounding (k·dt grids)
   // or by less than 0.1 % keeps the matrix: it only slows the contraction.
-  if (s_.jacobian_update == JacobianUpdate::every_step || !(std::abs(h - h_factored_) <= 1e-3 * h)) {
+  if (s_.jacobian_update != JacobianUpdate::when_slow || !(std::abs(h - h_factored_) <= 1e-3 * h)) {
     factorize(system, t1, h);
     fresh = true;
   }
-  double residual = 0.0;
   bool ok = iterate(system, t1, h, end_on_breakpoint, residual);
   if (!ok && !fresh) {  // retry once from the predictor with a new matrix
     predict(h);
     factorize(system, t1, h);
     ok = iterate(system, t1, h, end_on_breakpoint, residual);
   }
-  if (!ok) {
-    std::ostringstream m;
-    m.precision(6);
-    m << "generalized_alpha: the Newton iterations did not converge in the step from t = " << t << " s to t = " << t1
-      << " s (dt = " << h << " s): residual |r| = " << residual << " after " << s_.max_iterations
-      << " iterations at most (tolerance " << s_.tolerance
-      << " relative to the size of the terms of the equations). Try a smaller dt or a lower rho_inf; check that "
-         "the torques (e.g. the gains of a controller) are not stiffer than the step can follow";
-    throw std::domain_error(m.str());
+  if (!ok) {  // back to the start of the step
+    q_ = q0_;
+    qd_ = qd0_;
+    qdd_ = qdd0_;
+    a_ = a0_;
   }
-  ++steps_;
+  return ok;
+}
+
+void GeneralizedAlpha::step(ResidualSystem& system, double t, double h, bool end_on_breakpoint) {
+  double residual = 0.0;
+  if (try_step(system, t, h, end_on_breakpoint, residual)) {
+    ++steps_;
+    return;
+  }
+  start_q_ = q_;
+  start_qd_ = qd_;
+  start_qdd_ = qdd_;
+  start_a_ = a_;
+  // Newton's basin is smaller than the step (fast rotation, a sharp nonlinearity):
+  // the same interval in 2, 4, … equal steps, the last one ending on t + h.
+  for (int halvings = 1; halvings <= s_.max_halvings; ++halvings) {
+    const int parts = 1 << halvings;
+    const double sub = h / parts;
+    bool ok = true;
+    for (int j = 0; j < parts && ok; ++j) {
+      const double ta = t + j * sub, tb = j + 1 == parts ? t + h : t + (j + 1) * sub;
+      ok = try_step(system, ta, tb - ta, end_on_breakpoint && j + 1 == parts, residual);
+    }
+    if (ok) {
+      ++steps_;
+      ++split_steps_;
+      return;
+    }
+    // A part failed (the parts before it succeeded): back to the step's start.
+    q_ = start_q_;
+    qd_ = start_qd_;
+    qdd_ = start_qdd_;
+    a_ = start_a_;
+  }
+  std::ostringstream m;
+  m.precision(6);
+  m << "generalized_alpha: the Newton iterations did not converge in the step from t = " << t << " s to t = "
+    << t + h << " s (dt = " << h << " s, also split in up to " << (1 << s_.max_halvings)
+    << " parts): residual |r| = " << residual << " after " << s_.max_iterations
+    << " iterations at most (tolerance " << s_.tolerance
+    << " relative to the size of the terms of the equations). Try a smaller dt or a lower rho_inf; check that "
+       "the torques (e.g. the gains of a controller) are not stiffer than the step can follow";
+  throw std::domain_error(m.str());
 }
 
 }  // namespace flexarm

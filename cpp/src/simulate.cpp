@@ -200,10 +200,11 @@ void run_generalized_alpha(ArmResidual& system, Recorder& record, const Simulati
 
 }  // namespace
 
-ArmResidual::ArmResidual(const Arm& arm, Workspace& ws, const JointTorques& torques)
-    : arm_(arm), ws_(ws), torques_(torques), tau_(arm.n_links()), force_(arm.dof()),
-      dtau_dq_(arm.n_links(), arm.dof()), dtau_dqd_(arm.n_links(), arm.dof()), tangent_q_(arm.dof(), arm.dof()),
-      tangent_qd_(arm.dof(), arm.dof()) {}
+ArmResidual::ArmResidual(const Arm& arm, Workspace& ws, const JointTorques& torques, NewtonTangent tangent)
+    : arm_(arm), ws_(ws), torques_(torques), tangent_(tangent), tau_(arm.n_links()), force_(arm.dof()),
+      dtau_dq_(arm.n_links(), arm.dof()), dtau_dqd_(arm.n_links(), arm.dof()) {}
+
+ArmResidual::~ArmResidual() = default;
 
 double ArmResidual::residual(double t, const VectorRef& q, const VectorRef& qd, const VectorRef& qdd,
                              Eigen::Ref<Eigen::VectorXd> r, bool left_limit) {
@@ -240,22 +241,34 @@ void ArmResidual::mass_matrix(double /*t*/, const VectorRef& q, Eigen::Ref<Eigen
 void ArmResidual::iteration_matrix(double t, const VectorRef& q, const VectorRef& qd, const VectorRef& qdd,
                                    double beta_p, double gamma_p, Eigen::Ref<Eigen::MatrixXd> S) {
   const int n = arm_.n_links();
-  unchecked::mass_matrix(arm_, ws_, q, S);
-  S *= beta_p;
-  if (arm_.n_elastic() == 0)
-    S.diagonal() += gamma_p * arm_.damping_diagonal();
-  else
-    S += gamma_p * arm_.damping_matrix();  // joint dampers couple q_m and θ
-  unchecked::add_tangent_stiffness(arm_, q, S);  // K, or the exact-curvature tangent (docs/theory.md §19)
+  if (tangent_ == NewtonTangent::exact) {
+    // ∂f/∂q + γ' ∂f/∂q̇ + β' M of f = M q̈ + h + K q + D q̇ + G (+ the joints), by dual numbers.
+    if (!dws_) dws_ = std::make_unique<DerivativeWorkspace>(arm_);
+    unchecked::inverse_dynamics_tangent(arm_, *dws_, q, qd, qdd, gamma_p, beta_p, S);
+  } else {
+    unchecked::mass_matrix(arm_, ws_, q, S);
+    S *= beta_p;
+    if (arm_.n_elastic() == 0)
+      S.diagonal() += gamma_p * arm_.damping_diagonal();
+    else
+      S += gamma_p * arm_.damping_matrix();  // joint dampers couple q_m and θ
+    unchecked::add_tangent_stiffness(arm_, q, S);  // K, or the exact-curvature tangent (docs/theory.md §19)
+  }
   // −B ∂τ/∂q and −B ∂τ/∂q̇ (a Python callable reports none: zero).
   torques_.gradient(t, q, qd, dtau_dq_, dtau_dqd_);
   for (int i = 0; i < n; ++i) S.row(arm_.input_index(i)) -= dtau_dq_.row(i) + gamma_p * dtau_dqd_.row(i);
-  if (inertial_tangent) {
-    tangent_q_.setZero();
-    tangent_qd_.setZero();
-    inertial_tangent(q, qd, qdd, tangent_q_, tangent_qd_);
-    S += tangent_q_ + gamma_p * tangent_qd_;
-  }
+}
+
+NewtonTangent newton_tangent_from_name(const std::string& name) {
+  if (name == "exact") return NewtonTangent::exact;
+  if (name == "modified") return NewtonTangent::modified;
+  invalid("tangent", "'" + name + "'",
+          "'exact' (the Newton matrix of every term, the default) or 'modified' (without the inertial forces' "
+          "tangent)");
+}
+
+std::string newton_tangent_name(NewtonTangent tangent) {
+  return tangent == NewtonTangent::exact ? "exact" : "modified";
 }
 
 long step_count(double t_end, double dt) {
@@ -406,12 +419,7 @@ Trajectory simulate(const Arm& arm, Workspace& ws, const JointTorques& torques, 
     }
     case Method::dopri5: run_adaptive(system, record, o, breaks, times, x, omega_max, traj); break;
     case Method::generalized_alpha: {
-      ArmResidual residual(arm, ws, torques);
-      // residual.inertial_tangent is left empty (modified Newton). Measured:
-      // the exact tangent (inverse_dynamics_derivatives less K and D) did not
-      // reduce the iterations per step (3.5 either way with a fresh matrix
-      // every step, 2 × 4 modes) and, with the matrix kept over steps, made
-      // Newton diverge at a torque switch for dt = 4 ms on a 12-mode arm.
+      ArmResidual residual(arm, ws, torques, o.tangent);
       run_generalized_alpha(residual, record, o, breaks, x, omega_max, traj);
       system.evaluations = residual.evaluations;
       break;

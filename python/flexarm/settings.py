@@ -84,6 +84,8 @@ def simulation_settings(**given) -> dict:
                 s[name] = float(s[name])
             except (TypeError, ValueError):
                 raise ValueError(f"{name} = {s[name]!r} is invalid: expected a number") from None
+    if "tangent" in s and s["tangent"] not in ("exact", "modified"):
+        raise ValueError(f"tangent = {s['tangent']!r} is invalid: expected 'exact' (the default) or 'modified'")
     if "check_stability" in s:
         s["check_stability"] = bool(s["check_stability"])
     if "clip_torques" in s:

@@ -57,6 +57,7 @@ def simulate(
     monitor_interval: int = DEFAULT,
     max_steps: int = DEFAULT,
     clip_torques: bool = DEFAULT,
+    tangent: str = DEFAULT,
 ) -> "Trajectory":
     """Simulate the arm from t = 0 to t_end under joint torques (docs/theory.md §4).
 
@@ -100,6 +101,10 @@ def simulate(
     rho_inf: generalized_alpha's spectral radius at infinite frequency, in
         [0, 1] (default 0.8): 1 adds no numerical damping (energy conserved to
         second order), lower values damp the unresolved high modes faster.
+    tangent: generalized_alpha's Newton matrix: ``"exact"`` (default; every term of the
+        equations differentiated by dual numbers, quadratic convergence) or ``"modified"``
+        (without the inertial forces' tangent; converges linearly and fails on fast, light
+        arms; docs/theory.md §10). The solution is the same to the Newton tolerance.
     q0, qd0: initial q and q̇ (arm.dof entries each; default zero).
     record_every: record every record_every-th step (t_end is always recorded); fixed step only.
     check_stability: refuse a fixed dt of rk4 or semi_implicit_euler above the
@@ -123,12 +128,12 @@ def simulate(
                              check_stability=check_stability, rho_inf=rho_inf, tolerance=tolerance,
                              output_dt=output_dt, angle_floor=angle_floor, length_floor=length_floor,
                              torque_floor=torque_floor, monitor_interval=monitor_interval, max_steps=max_steps,
-                             clip_torques=clip_torques)
+                             clip_torques=clip_torques, tangent=tangent)
     dt_value = float(dt) if st["tolerance"] == 0.0 else 0.0
     run = _core.simulate(arm, torques, float(t_end), dt_value, q0, qd0, st["method"], st["record_every"],
                          st["rtol"], st["atol"], st["check_stability"], st["rho_inf"], "when_slow", st["tolerance"],
                          st["output_dt"], st["angle_floor"], st["length_floor"], st["torque_floor"],
-                         st["monitor_interval"], max(1, st["max_steps"]), st["clip_torques"])
+                         st["monitor_interval"], max(1, st["max_steps"]), st["clip_torques"], st["tangent"])
     return _trajectory_from_run(run, arm)
 
 

@@ -63,6 +63,16 @@ void inverse_dynamics_derivatives(const Arm& arm, Workspace& ws, const VectorRef
                                   const VectorRef& qdd, Eigen::Ref<Eigen::MatrixXd> df_dq,
                                   Eigen::Ref<Eigen::MatrixXd> df_dqd);
 
+// The Newton matrix of an implicit integrator (docs/theory.md §10, §14): the
+// derivative of f along (Δq, c_qd Δq, c_qdd Δq),
+//   S = ∂f/∂q + c_qd ∂f/∂q̇ + c_qdd M(q)   (N × N),
+// K, D, G, the exact-curvature Hessian and the elastic joints' springs,
+// dampers and rotors included. Column j is one dual direction (q, q̇, q̈ all
+// seeded), so ceil(N / directions_per_pass()) passes, half the passes of
+// inverse_dynamics_derivatives and no separate mass matrix.
+void inverse_dynamics_tangent(const Arm& arm, DerivativeWorkspace& dws, const VectorRef& q, const VectorRef& qd,
+                              const VectorRef& qdd, double c_qd, double c_qdd, Eigen::Ref<Eigen::MatrixXd> S);
+
 // Forward dynamics q̈ = M⁻¹(B τ − h − K q − D q̇ − G) and its derivatives at
 // (q, q̇, τ): ∂q̈/∂q, ∂q̈/∂q̇ = −M⁻¹ ∂f/∂(q, q̇) (at this q̈), ∂q̈/∂τ = M⁻¹ B
 // (N × n), B = [I_n; 0]. One Cholesky factorisation of M.
@@ -102,5 +112,12 @@ struct Rollout {
 // with_sensitivities = false leaves dxK_dx0 and dxK_dU empty (states only).
 Rollout rollout(const Arm& arm, const VectorRef& x0, const MatrixRef& U, double dt, Method method = Method::rk4,
                 int substeps = 0, bool with_sensitivities = true, bool check_stability = true);
+
+namespace unchecked {
+// inverse_dynamics_tangent without input checks (inner loops: the Newton
+// iterations of generalized_alpha, whose inputs are checked once).
+void inverse_dynamics_tangent(const Arm& arm, DerivativeWorkspace& dws, const VectorRef& q, const VectorRef& qd,
+                              const VectorRef& qdd, double c_qd, double c_qdd, Eigen::Ref<Eigen::MatrixXd> S);
+}  // namespace unchecked
 
 }  // namespace flexarm

@@ -13,8 +13,10 @@
 // The equations at t_{k+1} are solved by Newton iterations on the increment
 // Δq with the iteration matrix S = β' M + γ' C_t + K_t (β' = (1 − α_m)/(β h²
 // (1 − α_f)), γ' = γ/(β h)), C_t ≈ ∂r/∂q̇ and K_t ≈ ∂r/∂q supplied by the
-// system: q ← q + Δq, q̇ ← q̇ + γ' Δq, q̈ ← q̈ + β' Δq. An approximate S only
-// slows the convergence (modified Newton); the solution is the same.
+// system: q ← q + Δq, q̇ ← q̇ + γ' Δq, q̈ ← q̈ + β' Δq. An approximate S, or
+// one kept from an earlier iterate, only slows the convergence; the solution
+// is the same. They also stop when Δq reaches the round-off of q (a few ulps
+// of ‖q‖∞ + ‖h q̇‖∞ + ‖h² q̈‖∞), where the residual cannot fall further.
 //
 // Second-order accurate; unconditionally stable for linear problems; the
 // high frequencies are damped to ρ∞ per step (ρ∞ = 1: the trapezoidal rule,
@@ -54,9 +56,11 @@ class ResidualSystem {
 // When the iteration matrix is rebuilt and factorised.
 enum class JacobianUpdate {
   every_step,  // at the predictor of every step
-  when_slow,   // kept across steps; rebuilt when the step size changes (by more than 0.1 %), when
-               // the iterations contract slower than settings.slow_rate, or
-               // (once per step) when they fail
+  when_slow,   // kept across steps; rebuilt when the step size changes (by more than 0.1 %), and at
+               // the current iterate when the iterations contract slower than settings.slow_rate
+               // or diverge (at most settings.max_rebuilds times per step; a diverging update is
+               // undone first), or (once per step) from the predictor when they fail
+  every_iteration,  // at every iterate: Newton's method proper (quadratic with an exact matrix)
 };
 
 // The default spectral radius at infinite frequency of generalized_alpha: the
@@ -71,6 +75,10 @@ struct GeneralizedAlphaSettings {
   int max_iterations = 25;
   JacobianUpdate jacobian_update = JacobianUpdate::when_slow;
   double slow_rate = 0.3;  // contraction ‖Δ_k‖/‖Δ_{k−1}‖ above which S is rebuilt (when_slow)
+  int max_rebuilds = 4;    // when_slow: rebuilds at the iterate per step
+  // A step whose iterations fail is redone as 2, 4, … 2^max_halvings equal
+  // steps (Newton's basin can be smaller than the step: fast rotation).
+  int max_halvings = 3;
 };
 
 // The Chung–Hulbert parameters for rho_inf; std::invalid_argument naming
@@ -90,8 +98,9 @@ class GeneralizedAlpha {
   void initialize(ResidualSystem& system, double t, const VectorRef& q, const VectorRef& qd);
   // One step from t to t + h. end_on_breakpoint: the inputs jump at t + h;
   // the equations there use their left limit (call initialize() after it to
-  // continue with the right limit). Throws std::domain_error naming the
-  // time, the residual and a hint when Newton does not converge.
+  // continue with the right limit). When Newton does not converge, the
+  // interval is redone in 2, 4, … equal steps (settings.max_halvings); then
+  // throws std::domain_error naming the time, the residual and a hint.
   void step(ResidualSystem& system, double t, double h, bool end_on_breakpoint = false);
 
   const Eigen::VectorXd& q() const { return q_; }
@@ -105,8 +114,10 @@ class GeneralizedAlpha {
   long iterations() const { return iterations_; }           // Newton iterations (solves)
   long residual_evaluations() const { return residuals_; }
   long factorizations() const { return factorizations_; }
+  long split_steps() const { return split_steps_; }  // steps that were redone in parts
 
  private:
+  bool try_step(ResidualSystem& system, double t, double h, bool end_on_breakpoint, double& residual);
   void factorize(ResidualSystem& system, double t, double h);
   void predict(double h);
   bool iterate(ResidualSystem& system, double t_eval, double h, bool left_limit, double& last_residual);
@@ -115,12 +126,13 @@ class GeneralizedAlpha {
   GeneralizedAlphaSettings s_;
   GeneralizedAlphaParameters p_;
   Eigen::VectorXd q_, qd_, qdd_, a_;            // state at the start (then end) of the step
-  Eigen::VectorXd q0_, qd0_, qdd0_, a0_;        // state at the start of the step
+  Eigen::VectorXd q0_, qd0_, qdd0_, a0_;        // state at the start of the (part of the) step
+  Eigen::VectorXd start_q_, start_qd_, start_qdd_, start_a_;  // at the start of a step being split
   Eigen::VectorXd r_, dq_;
   Eigen::MatrixXd S_;
   Eigen::PartialPivLU<Eigen::MatrixXd> lu_;
   double h_factored_ = 0.0;  // step of the current factorisation (0: none)
-  long steps_ = 0, iterations_ = 0, residuals_ = 0, factorizations_ = 0;
+  long steps_ = 0, iterations_ = 0, residuals_ = 0, factorizations_ = 0, split_steps_ = 0;
 };
 
 }  // namespace flexarm

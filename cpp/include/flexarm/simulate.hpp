@@ -15,21 +15,25 @@
 //
 // generalized_alpha (docs/theory.md §10) solves the residual
 //   r = M(q) q̈ + h + K q + D q̇ + G − B τ(t, q, q̇) = 0
-// by Newton iterations on S = β' M + γ' C_t + K_t with C_t = D − B ∂τ/∂q̇ and
-// K_t = K − B ∂τ/∂q: the arm's stiffness and damping and the derivatives
-// the torque sources report (JointPD: kp, kd; StateFeedback: its gain). The
-// tangent of the inertial forces, ∂(M q̈ + h + G)/∂q and ∂h/∂q̇, can be added
-// through ArmResidual::inertial_tangent (e.g. from derivatives.hpp); simulate()
-// leaves it out (modified Newton), which measured as fast and more robust. A
-// Python callable contributes no torque derivatives.
+// by Newton iterations on the matrix S = ∂r/∂q + γ' ∂r/∂q̇ + β' ∂r/∂q̈.
+// NewtonTangent::exact (the default) differentiates every term: the inertial
+// forces, stiffness, damping and joints exactly by dual numbers
+// (inverse_dynamics_tangent, derivatives.hpp), the torques through the
+// derivatives their sources report (JointPD: kp, kd; StateFeedback: its
+// gain; a Python callable reports none). NewtonTangent::modified leaves out
+// the inertial forces' tangent ∂(M q̈ + h + G)/∂q, ∂h/∂q̇: S = β' M +
+// γ' (D − B ∂τ/∂q̇) + K_t − B ∂τ/∂q (modified Newton: linear convergence,
+// and failures for fast light arms, docs/theory.md §10).
 #pragma once
 
 #include <Eigen/Core>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "flexarm/arm.hpp"
+#include "flexarm/derivatives.hpp"
 #include "flexarm/generalized_alpha.hpp"
 #include "flexarm/integrators.hpp"
 #include "flexarm/stability.hpp"
@@ -39,6 +43,15 @@
 namespace flexarm {
 
 using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// The Newton matrix of generalized_alpha (see above).
+enum class NewtonTangent {
+  exact,     // every term differentiated (quadratic convergence)
+  modified,  // the inertial forces' tangent left out
+};
+// "exact" / "modified"; std::invalid_argument naming `tangent` otherwise.
+NewtonTangent newton_tangent_from_name(const std::string& name);
+std::string newton_tangent_name(NewtonTangent tangent);
 
 // The settings of a simulation: the one definition of their defaults and
 // checks (check()), used by simulate, simulate_batch, the Python entry points,
@@ -59,6 +72,7 @@ struct SimulationOptions {
   double rho_inf = default_rho_inf;
   double newton_tolerance = 1e-9;
   JacobianUpdate jacobian_update = JacobianUpdate::when_slow;
+  NewtonTangent tangent = NewtonTangent::exact;
   // Refuse a fixed step of an explicit method above its stability limit
   // (stable_step(arm, torques, method): the arm's highest mode with the
   // JointPD gains); never refuses generalized_alpha.
@@ -134,33 +148,31 @@ struct Trajectory {
 
 // The arm's equations as a residual for the implicit integrator (docs/theory.md §4):
 // r = M q̈ + h + K q + D q̇ + G − B τ(t, q, q̇), with the iteration matrix
-// described at the top of this file. Holds every buffer it needs.
+// described at the top of this file. Holds every buffer it needs (the dual
+// numbers' workspace of the exact tangent is built at its first use).
 class ArmResidual final : public ResidualSystem {
  public:
-  // Exact tangent of the inertial forces F = M(q) q̈ + h(q, q̇) + G(q) at
-  // (q, q̇, q̈): adds ∂F/∂q to dq and ∂F/∂q̇ to dqd (N × N each). Empty (the
-  // default) leaves them out of the iteration matrix (modified Newton).
-  using InertialTangent =
-      std::function<void(const VectorRef& q, const VectorRef& qd, const VectorRef& qdd,
-                         Eigen::Ref<Eigen::MatrixXd> dq, Eigen::Ref<Eigen::MatrixXd> dqd)>;
-
-  ArmResidual(const Arm& arm, Workspace& ws, const JointTorques& torques);
+  ArmResidual(const Arm& arm, Workspace& ws, const JointTorques& torques,
+              NewtonTangent tangent = NewtonTangent::exact);
+  ~ArmResidual() override;
   int dof() const override { return arm_.dof(); }
   double residual(double t, const VectorRef& q, const VectorRef& qd, const VectorRef& qdd,
                   Eigen::Ref<Eigen::VectorXd> r, bool left_limit) override;
   void mass_matrix(double t, const VectorRef& q, Eigen::Ref<Eigen::MatrixXd> M) override;
   void iteration_matrix(double t, const VectorRef& q, const VectorRef& qd, const VectorRef& qdd, double beta_p,
                         double gamma_p, Eigen::Ref<Eigen::MatrixXd> S) override;
+  NewtonTangent tangent() const { return tangent_; }
 
-  InertialTangent inertial_tangent;
   long evaluations = 0;  // residual evaluations
 
  private:
   const Arm& arm_;
   Workspace& ws_;
   const JointTorques& torques_;
+  NewtonTangent tangent_;
+  std::unique_ptr<DerivativeWorkspace> dws_;
   Eigen::VectorXd tau_, force_;
-  Eigen::MatrixXd dtau_dq_, dtau_dqd_, tangent_q_, tangent_qd_;
+  Eigen::MatrixXd dtau_dq_, dtau_dqd_;
 };
 
 // max_angular_frequency(arm, torques) and stable_step(arm, torques, method):

@@ -86,7 +86,7 @@ def reference(modes: int, store: Path | None, rk4_fraction: int = 0):
     t0 = time.perf_counter()
     arm, torques = ac.arm_b(modes), ac.arm_b_torques()
     if rk4_fraction:  # RK4 at stable_step / rk4_fraction on a grid landing on the outputs
-        k = int(np.ceil(OUTPUT * rk4_fraction / float(flexarm.stable_step(arm, torques, "rk4"))))
+        k = int(np.ceil(OUTPUT * rk4_fraction / float(flexarm.stable_step(arm, "rk4", torques))))
         tr = flexarm.simulate(arm, torques, T_END, OUTPUT / k, method="rk4", record_every=k)
     else:
         tr = flexarm.simulate(arm, torques, T_END, OUTPUT, method="dopri5", rtol=1e-10, atol=1e-12)
@@ -109,7 +109,7 @@ def accuracy_table(modes_list, store: Path | None, rk4_above: int, rk4_fraction:
         name = f"RK4 at stable step/{fraction}" if fraction else "DOPRI5 rtol 1e-10"
         print(f"| {label} | {name} (reference) | {ref['wall']:.1f}{' (cached)' if ref['cached'] else ''} "
               f"| — | |", flush=True)
-        h = float(flexarm.stable_step(arm, torques, "rk4"))
+        h = float(flexarm.stable_step(arm, "rk4", torques))
         t0 = time.perf_counter()
         tr = flexarm.simulate(arm, torques, T_END, OUTPUT, method="dopri5", rtol=1e-4, atol=1e-8)
         w = time.perf_counter() - t0

@@ -98,7 +98,7 @@ def reference(modes: int, store: Path | None, rk4_fraction: int = 0):
     return ref
 
 
-def accuracy_table(modes_list, store: Path | None, rk4_above: int, rk4_fraction: int) -> None:
+def accuracy_table(modes_list, store: Path | None, rk4_above: int, rk4_fraction: int, dopri_up_to: int = 6) -> None:
     print("\n| arm B | run | wall [s] | error (hub angles, tip deflections) | iterations / step |")
     print("|---|---|---|---|---|")
     for modes in modes_list:
@@ -110,11 +110,12 @@ def accuracy_table(modes_list, store: Path | None, rk4_above: int, rk4_fraction:
         print(f"| {label} | {name} (reference) | {ref['wall']:.1f}{' (cached)' if ref['cached'] else ''} "
               f"| — | |", flush=True)
         h = float(flexarm.stable_step(arm, "rk4", torques))
-        t0 = time.perf_counter()
-        tr = flexarm.simulate(arm, torques, T_END, OUTPUT, method="dopri5", rtol=1e-4, atol=1e-8)
-        w = time.perf_counter() - t0
-        print(f"| {label} | DOPRI5 rtol 1e-4 | {w:.2f} | {hub_tip_error(tr.q, tr.tip_deflections, ref):.1e} | |",
-              flush=True)
+        if modes <= dopri_up_to:  # stiff for DOPRI5 beyond: 12 modes ran over 4 min
+            t0 = time.perf_counter()
+            tr = flexarm.simulate(arm, torques, T_END, OUTPUT, method="dopri5", rtol=1e-4, atol=1e-8)
+            w = time.perf_counter() - t0
+            print(f"| {label} | DOPRI5 rtol 1e-4 | {w:.2f} | {hub_tip_error(tr.q, tr.tip_deflections, ref):.1e} | |",
+                  flush=True)
         # RK4 on a grid that lands on the 1 ms outputs: the largest h_k = 1 ms / k below the stable step.
         k = int(np.ceil(OUTPUT / h))
         t0 = time.perf_counter()

@@ -87,6 +87,9 @@ bool GeneralizedAlpha::iterate(ResidualSystem& system, double t_eval, double h, 
     qdd_ -= (sign * beta_p) * dq_;
     a_ -= (sign * a_p) * dq_;
   };
+  // The round-off test's scale at the predictor: a diverging iterate must not enlarge it.
+  const double scale0 = q_.lpNorm<Eigen::Infinity>() + h * qd_.lpNorm<Eigen::Infinity>() +
+                        h * h * qdd_.lpNorm<Eigen::Infinity>();
   double previous = -1.0;  // ‖Δq‖ of the last update with the current matrix (< 0: none)
   int rebuilds = 0;
   for (int k = 0; k < s_.max_iterations; ++k) {
@@ -103,7 +106,7 @@ bool GeneralizedAlpha::iterate(ResidualSystem& system, double t_eval, double h, 
     if (!std::isfinite(step)) return false;
     const double scale = q_.lpNorm<Eigen::Infinity>() + h * qd_.lpNorm<Eigen::Infinity>() +
                          h * h * qdd_.lpNorm<Eigen::Infinity>();
-    if (step <= 8.0 * eps * scale) return true;  // the round-off of q: r cannot fall further
+    if (step <= 8.0 * eps * std::min(scale, scale0)) return true;  // the round-off of q: r cannot fall further
     if (s_.jacobian_update == JacobianUpdate::every_iteration) {
       factorize(system, t_eval, h);
       previous = -1.0;

@@ -120,7 +120,10 @@ TEST(GeneralizedAlpha, NewtonFailureNamesTheTimeAndAHint) {
   Eigen::MatrixXd M = Eigen::MatrixXd::Identity(2, 2), C = Eigen::MatrixXd::Zero(2, 2),
                   K = Eigen::MatrixXd::Identity(2, 2);
   Oscillators sys(M, C, K, 1e6, false);
-  GeneralizedAlpha ga(2);
+  GeneralizedAlphaSettings s;
+  s.jacobian_update = JacobianUpdate::every_step;  // no rebuild at the iterate
+  s.max_halvings = 0;                              // no splitting of the failed step
+  GeneralizedAlpha ga(2, s);
   Eigen::VectorXd q0 = Eigen::VectorXd::Constant(2, 1.0), v0 = Eigen::VectorXd::Zero(2);
   ga.initialize(sys, 0.0, q0, v0);
   try {
@@ -131,6 +134,39 @@ TEST(GeneralizedAlpha, NewtonFailureNamesTheTimeAndAHint) {
     EXPECT_NE(m.find("t = 0 s"), std::string::npos) << m;
     EXPECT_NE(m.find("smaller dt or a lower rho_inf"), std::string::npos) << m;
   }
+}
+
+// A step whose iterations fail is redone in 2, 4 or 8 parts: the result is
+// that of the smaller steps (a second integrator making them itself), and
+// the steps that converge are not changed.
+TEST(GeneralizedAlpha, FailedStepIsRedoneInParts) {
+  Eigen::MatrixXd M = Eigen::MatrixXd::Identity(2, 2), C = Eigen::MatrixXd::Zero(2, 2),
+                  K = Eigen::MatrixXd::Identity(2, 2);
+  const double c3 = 1e3;  // fails at h = 0.1 (the matrix lacks its tangent), converges in parts
+  Oscillators sys(M, C, K, c3, false), fine_sys(M, C, K, c3, false);
+  GeneralizedAlphaSettings s;
+  s.jacobian_update = JacobianUpdate::every_step;
+  GeneralizedAlpha ga(2, s), fine(2, s);
+  Eigen::VectorXd q0 = Eigen::VectorXd::Constant(2, 1.0), v0 = Eigen::VectorXd::Zero(2);
+  ga.initialize(sys, 0.0, q0, v0);
+  ga.step(sys, 0.0, 0.1);
+  ASSERT_EQ(ga.split_steps(), 1);
+  EXPECT_EQ(ga.steps(), 1);
+  // The same interval by a second integrator in parts of 2^k (the first k that converges).
+  bool done = false;
+  for (int parts = 2; parts <= 8 && !done; parts *= 2) {
+    GeneralizedAlphaSettings f = s;
+    f.max_halvings = 0;
+    GeneralizedAlpha g(2, f);
+    g.initialize(fine_sys, 0.0, q0, v0);
+    try {
+      for (int j = 0; j < parts; ++j) g.step(fine_sys, j * (0.1 / parts), j + 1 == parts ? 0.1 - j * (0.1 / parts) : 0.1 / parts);
+      EXPECT_LT((g.q() - ga.q()).lpNorm<Eigen::Infinity>(), 1e-12) << parts << " parts";
+      done = true;
+    } catch (const std::domain_error&) {
+    }
+  }
+  EXPECT_TRUE(done);
 }
 
 }  // namespace

@@ -186,12 +186,14 @@ def test_newton_failure_names_the_time_and_the_fix():
     arm = light_arm(2)
 
     def damper(t, q, qd):  # a joint damper that the Newton matrix cannot see (a callable)
-        return [15.0 - qd[0], -4.0 - 0.5 * qd[1]]
+        return [15.0 - 100.0 * qd[0], -4.0 - 50.0 * qd[1]]
 
-    with pytest.raises(ValueError, match=r"t = 0 s to t = 0.001 s.*residual.*smaller dt or a lower rho_inf"):
+    # (A hundredth of that damper now runs: the failed step is redone in up to 8 parts.)
+    with pytest.raises(ValueError, match=r"t = 0 s to t = 0.001 s.*split in up to 8 parts.*residual.*smaller dt "
+                                         r"or a lower rho_inf"):
         flexarm.simulate(arm, damper, 0.01, 1e-3, method="generalized_alpha")
     # The same damper as JointPD sources: its kd is in the Newton matrix.
-    pd = [JointPD(0.0, 1.0, feedforward=15.0), JointPD(0.0, 0.5, feedforward=-4.0)]
+    pd = [JointPD(0.0, 100.0, feedforward=15.0), JointPD(0.0, 50.0, feedforward=-4.0)]
     tr = flexarm.simulate(arm, pd, 0.01, 1e-3, method="generalized_alpha")
     assert np.all(np.isfinite(tr.q))
 

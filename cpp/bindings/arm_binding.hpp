@@ -6,6 +6,7 @@
 #include <pybind11/pybind11.h>
 
 #include <Eigen/Core>
+#include <memory>
 #include <string>
 
 #include "flexarm/arm.hpp"
@@ -17,6 +18,16 @@ struct BoundArm {
   explicit BoundArm(Arm arm) : model(std::move(arm)), ws(model) {}
   Arm model;
   Workspace ws;
+  // One shared copy of the (immutable) model for the steppers: every copy of
+  // an environment reset with this arm reads the same Arm (one set of modal
+  // integrals in the caches, not one per copy), made at the first call.
+  std::shared_ptr<const Arm> shared() const {
+    if (!shared_) shared_ = std::make_shared<const Arm>(model);
+    return shared_;
+  }
+
+ private:
+  mutable std::shared_ptr<const Arm> shared_;
 };
 
 // A 1-D float array argument of the expected length, or ValueError naming it.

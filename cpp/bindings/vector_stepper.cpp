@@ -123,7 +123,7 @@ q, qd, tau, end effector (x, y), tip deflections, their rates, strains.)")
       .def(
           "reset",
           [](VectorStepper& v, int k, const BoundArm& arm, const py::object& q, const py::object& qd, int substeps) {
-            v.reset(k, std::make_shared<const Arm>(arm.model), as_vector(q, "q", v.dof()), as_vector(qd, "qd", v.dof()),
+            v.reset(k, arm.shared(), as_vector(q, "q", v.dof()), as_vector(qd, "qd", v.dof()),
                     substeps);
           },
           py::arg("copy"), py::arg("arm"), py::arg("q"), py::arg("qd"), py::arg("substeps") = 0,
@@ -203,7 +203,7 @@ action_delay=0, max_episode_steps=300, noise=None, reward={}, moving_target=Fals
           [](EnvBatch& e, int k, const BoundArm& arm, const py::object& q, const py::object& qd, const py::object& goal,
              std::uint64_t seed, int substeps) {
             const int N = e.stepper().dof();
-            e.reset(k, std::make_shared<const Arm>(arm.model), as_vector(q, "q", N), as_vector(qd, "qd", N),
+            e.reset(k, arm.shared(), as_vector(q, "q", N), as_vector(qd, "qd", N),
                     as_vector(goal, "goal", e.goal_size()), seed, substeps);
             return Eigen::Matrix<float, 1, Eigen::Dynamic>(e.observations().row(k));
           },

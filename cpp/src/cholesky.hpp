@@ -10,6 +10,11 @@
 
 namespace flexarm::detail {
 
+[[noreturn]] inline void throw_not_positive_definite(Eigen::Index j, double d) {
+  throw std::domain_error("the mass matrix is not positive definite at this state (pivot " + std::to_string(j) +
+                          " = " + std::to_string(d) + "): check the arm parameters and that the state is finite");
+}
+
 // M ← its lower Cholesky factor L (in the lower triangle; the upper is left).
 // size >= 0: factor only the leading size × size block (the rest untouched).
 inline void cholesky_factor_in_place(Eigen::MatrixXd& M, Eigen::Index size = -1) {
@@ -17,10 +22,7 @@ inline void cholesky_factor_in_place(Eigen::MatrixXd& M, Eigen::Index size = -1)
   for (Eigen::Index j = 0; j < N; ++j) {
     double d = M(j, j);
     for (Eigen::Index k = 0; k < j; ++k) d -= M(j, k) * M(j, k);
-    if (!(d > 0.0))
-      throw std::domain_error("the mass matrix is not positive definite at this state (pivot " +
-                              std::to_string(j) + " = " + std::to_string(d) +
-                              "): check the arm parameters and that the state is finite");
+    if (!(d > 0.0)) throw_not_positive_definite(j, d);
     const double ljj = std::sqrt(d);
     M(j, j) = ljj;
     for (Eigen::Index i = j + 1; i < N; ++i) {
@@ -50,10 +52,55 @@ void cholesky_solve(const Eigen::MatrixXd& L, Mat&& b, Eigen::Index size = -1) {
   }
 }
 
+// cholesky_factor_in_place then cholesky_solve for one vector, with the size
+// N a compile-time constant: the same operations in the same order (the same
+// result, bit for bit), on the column-major N × N array M and b, with loops
+// the compiler unrolls (the small mass matrices of the usual arms).
+template <int N>
+void cholesky_solve_fixed(double* M, double* b) {
+  for (int j = 0; j < N; ++j) {
+    double d = M[j + N * j];
+    for (int k = 0; k < j; ++k) d -= M[j + N * k] * M[j + N * k];
+    if (!(d > 0.0)) throw_not_positive_definite(j, d);
+    const double ljj = std::sqrt(d);
+    M[j + N * j] = ljj;
+    for (int i = j + 1; i < N; ++i) {
+      double v = M[i + N * j];
+      for (int k = 0; k < j; ++k) v -= M[i + N * k] * M[j + N * k];
+      M[i + N * j] = v / ljj;
+    }
+  }
+  for (int i = 0; i < N; ++i) {
+    double v = b[i];
+    for (int k = 0; k < i; ++k) v -= M[i + N * k] * b[k];
+    b[i] = v / M[i + N * i];
+  }
+  for (int i = N - 1; i >= 0; --i) {
+    double v = b[i];
+    for (int k = i + 1; k < N; ++k) v -= M[k + N * i] * b[k];
+    b[i] = v / M[i + N * i];
+  }
+}
+
 // Solves M x = b in place (M is overwritten by its factor).
 inline void cholesky_solve_in_place(Eigen::MatrixXd& M, Eigen::VectorXd& b) {
-  cholesky_factor_in_place(M);
-  cholesky_solve(M, b);
+  double* m = M.data();
+  double* v = b.data();
+  switch (M.rows()) {  // the unrolled solve for the sizes of the usual arms (1 to 4 links of 1 to 2 modes, ...)
+    case 2: return cholesky_solve_fixed<2>(m, v);
+    case 3: return cholesky_solve_fixed<3>(m, v);
+    case 4: return cholesky_solve_fixed<4>(m, v);
+    case 5: return cholesky_solve_fixed<5>(m, v);
+    case 6: return cholesky_solve_fixed<6>(m, v);
+    case 7: return cholesky_solve_fixed<7>(m, v);
+    case 8: return cholesky_solve_fixed<8>(m, v);
+    case 9: return cholesky_solve_fixed<9>(m, v);
+    case 10: return cholesky_solve_fixed<10>(m, v);
+    case 12: return cholesky_solve_fixed<12>(m, v);
+    default:
+      cholesky_factor_in_place(M);
+      cholesky_solve(M, b);
+  }
 }
 
 }  // namespace flexarm::detail

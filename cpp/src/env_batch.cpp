@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 
 #include "flexarm/validation.hpp"
@@ -182,21 +183,23 @@ void EnvBatch::step(const Eigen::Ref<const RowMatrix>& actions, const std::vecto
       applied_.row(k) = command_.row(k);
     }
   }
-  stepper_.step(applied_, moving);
-  for (int k = 0; k < C; ++k) {
+  // The observation and reward of each copy on the thread that advanced it,
+  // while its output row is in that core's cache; each touches copy k's own
+  // entries only.
+  const std::function<void(int)> finish = [this](int k) {
     const auto i = static_cast<std::size_t>(k);
-    if (!moving[i]) continue;
     ++steps_[i];
     diverged_[i] = stepper_.status(k) == VectorStepper::diverged;
     if (diverged_[i]) {  // keep the last (finite) observation; no reward for the failed step
       reward_[k] = 0.0;
       truncated_[i] = 1;
-      continue;
+      return;
     }
     observe(k, true);
     score(k);
     truncated_[i] = !terminated_[i] && steps_[i] >= spec_.max_episode_steps;
-  }
+  };
+  stepper_.step(applied_, moving, finish);
 }
 
 }  // namespace flexarm

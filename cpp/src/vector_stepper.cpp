@@ -136,14 +136,19 @@ VectorStepper::Copy::~Copy() = default;
 VectorStepper::Copy::Copy(Copy&&) noexcept = default;
 
 // Worker threads kept over the steps. run(count, job) calls job(i) for
-// every i < count, each once, on the caller and the workers (an atomic
-// counter hands out the indices), and returns when all calls have returned.
-// A worker that wakes after the work is gone takes none, so the caller never
-// waits for a thread the system has not scheduled yet.
+// every i < count, each once, on the caller and the workers, and returns when
+// all calls have returned. Participant t (the caller 0, worker w) owns the
+// contiguous block t·count/T … (t+1)·count/T − 1 of the indices and takes
+// them in order; a participant whose block is done takes the remaining
+// indices of the others' blocks. So a copy is advanced by the same thread
+// step after step (its arm, workspace and state stay in that core's cache,
+// and two threads write the same cache line only at a block's edge), and a
+// worker that the system has not scheduled yet costs no wall time: the
+// others do its block. A worker that wakes after the work is gone takes none.
 class VectorStepper::Pool {
  public:
-  explicit Pool(int threads) {
-    for (int w = 1; w < threads; ++w) workers_.emplace_back([this] { loop(); });
+  explicit Pool(int threads) : blocks_(static_cast<std::size_t>(threads)) {
+    for (int w = 1; w < threads; ++w) workers_.emplace_back([this, w] { loop(w); });
   }
   ~Pool() {
     {
@@ -153,31 +158,42 @@ class VectorStepper::Pool {
     wake_.notify_all();
     for (auto& t : workers_) t.join();
   }
-  int threads() const { return static_cast<int>(workers_.size()) + 1; }
+  int threads() const { return static_cast<int>(blocks_.size()); }
   void run(std::size_t count, const std::function<void(std::size_t)>& job) {
+    const std::size_t T = blocks_.size();
     {
       std::lock_guard<std::mutex> lock(mutex_);
+      for (std::size_t t = 0; t < T; ++t) {
+        blocks_[t].next.store(t * count / T, std::memory_order_relaxed);
+        blocks_[t].end = (t + 1) * count / T;
+      }
       job_ = &job;
-      count_ = count;
-      next_.store(0, std::memory_order_relaxed);
       ++generation_;
     }
     wake_.notify_all();
-    work(job, count);
+    work(job, 0);
     std::unique_lock<std::mutex> lock(mutex_);
     done_.wait(lock, [this] { return in_flight_ == 0; });
     job_ = nullptr;
   }
 
  private:
-  void work(const std::function<void(std::size_t)>& job, std::size_t count) {
-    for (std::size_t i; (i = next_.fetch_add(1, std::memory_order_relaxed)) < count;) job(i);
+  // The indices of a block still to take (padded: each block's counter on its own cache line).
+  struct alignas(64) Block {
+    std::atomic<std::size_t> next{0};
+    std::size_t end = 0;
+  };
+  void work(const std::function<void(std::size_t)>& job, std::size_t self) {
+    const std::size_t T = blocks_.size();
+    for (std::size_t b = 0; b < T; ++b) {  // its own block first, then the others'
+      Block& block = blocks_[(self + b) % T];
+      for (std::size_t i; (i = block.next.fetch_add(1, std::memory_order_relaxed)) < block.end;) job(i);
+    }
   }
-  void loop() {
+  void loop(int self) {
     long seen = 0;
     for (;;) {
       const std::function<void(std::size_t)>* job;
-      std::size_t count;
       {
         std::unique_lock<std::mutex> lock(mutex_);
         wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
@@ -185,10 +201,9 @@ class VectorStepper::Pool {
         seen = generation_;
         if (!job_) continue;  // that step is over already
         job = job_;
-        count = count_;
         ++in_flight_;
       }
-      work(*job, count);
+      work(*job, static_cast<std::size_t>(self));
       {
         std::lock_guard<std::mutex> lock(mutex_);
         --in_flight_;
@@ -197,12 +212,11 @@ class VectorStepper::Pool {
     }
   }
 
+  std::vector<Block> blocks_;
   std::vector<std::thread> workers_;
   std::mutex mutex_;
   std::condition_variable wake_, done_;
   const std::function<void(std::size_t)>* job_ = nullptr;
-  std::size_t count_ = 0;
-  std::atomic<std::size_t> next_{0};
   long generation_ = 0;
   int in_flight_ = 0;
   bool stop_ = false;
@@ -258,7 +272,11 @@ void VectorStepper::reset(int k, std::shared_ptr<const Arm> arm, const VectorRef
   require_vector("qd", qd, dof_);
   if (substeps < 0) invalid("substeps", std::to_string(substeps), "a whole number >= 1, or 0 to choose it");
   Copy& c = copies_[static_cast<std::size_t>(k)];
-  if (substeps == 0) {
+  // The choice depends on the arm alone (immutable): a copy restarted with the same arm keeps it.
+  const bool chosen = substeps == 0;
+  if (chosen && c.chosen_for == arm.get()) {
+    substeps = c.substeps;
+  } else if (chosen) {
     if (options_.method == Method::dopri5) {
       substeps = 1;
     } else {
@@ -281,6 +299,7 @@ void VectorStepper::reset(int k, std::shared_ptr<const Arm> arm, const VectorRef
   c.tau = Eigen::VectorXd::Zero(n_);
   c.qdd.resize(dof_);
   c.substeps = substeps;
+  c.chosen_for = chosen ? c.arm.get() : nullptr;
   c.control_steps = 0;
   c.evaluations = 0;
   c.status = ok;
@@ -414,6 +433,11 @@ void VectorStepper::record(Copy& c, Eigen::Index row) {
 }
 
 void VectorStepper::step(const Eigen::Ref<const RowMatrix>& tau, const std::vector<char>& active) {
+  step(tau, active, nullptr);
+}
+
+void VectorStepper::step(const Eigen::Ref<const RowMatrix>& tau, const std::vector<char>& active,
+                         const std::function<void(int)>& after) {
   if (tau.rows() != copies() || tau.cols() != n_)
     invalid("tau", "an array of shape (" + std::to_string(tau.rows()) + ", " + std::to_string(tau.cols()) + ")",
             "shape (" + std::to_string(copies()) + ", " + std::to_string(n_) + "): one torque per joint and copy");
@@ -453,6 +477,7 @@ void VectorStepper::step(const Eigen::Ref<const RowMatrix>& tau, const std::vect
                 detail::format_value(static_cast<double>(c.control_steps) * options_.control_dt) + " s: " + e.what();
       record(c, k);  // NaN rows of a diverged copy: no kinematics
     }
+    if (after) after(k);
   };
   if (batch_threads(options_.threads, todo_.size()) <= 1) {
     for (std::size_t i = 0; i < todo_.size(); ++i) run(i);  // no thread for one worker

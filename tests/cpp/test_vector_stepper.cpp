@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <vector>
 
 #include "flexarm/env_batch.hpp"
 #include "flexarm/simulate.hpp"
@@ -109,6 +110,53 @@ TEST(VectorStepper, ThreadsDoNotChangeABit) {
     out[threads - 1] = v.outputs();
   }
   EXPECT_TRUE(out[0] == out[1]);
+}
+
+TEST(VectorStepper, AfterRunsOncePerAdvancedCopyOnItsFilledRow) {
+  for (int threads : {1, 2}) {
+    VectorStepperOptions o;
+    o.threads = threads;
+    const int C = 9;
+    VectorStepper v(two_link(), C, o);
+    const auto arm = std::make_shared<const Arm>(two_link());
+    for (int k = 0; k < C; ++k) v.reset(k, arm, Eigen::VectorXd::Constant(6, 0.01 * k), Eigen::VectorXd::Zero(6));
+    std::vector<char> active(C, 1);
+    active[3] = active[7] = 0;
+    std::vector<int> calls(C, 0);
+    RowMatrix seen = RowMatrix::Zero(C, v.width());
+    const RowMatrix tau = RowMatrix::Constant(C, 2, 0.2);
+    v.step(tau, active, [&](int k) {
+      ++calls[k];
+      seen.row(k) = v.outputs().row(k);
+    });
+    for (int k = 0; k < C; ++k) {
+      EXPECT_EQ(calls[k], active[k] ? 1 : 0) << "copy " << k;
+      if (active[k]) EXPECT_TRUE(seen.row(k) == v.outputs().row(k));
+      EXPECT_EQ(v.control_steps(k), active[k] ? 1 : 0);
+    }
+  }
+}
+
+TEST(VectorStepper, ResetWithTheSameArmKeepsTheChosenSubstepsAndTheResults) {
+  const auto arm = std::make_shared<const Arm>(two_link());
+  const Eigen::VectorXd q = Eigen::VectorXd::Constant(6, 0.02), z = Eigen::VectorXd::Zero(6);
+  const RowMatrix tau = RowMatrix::Constant(1, 2, 0.3);
+  VectorStepper fresh(two_link(), 1, VectorStepperOptions{});
+  fresh.reset(0, std::make_shared<const Arm>(two_link()), q, z);
+  for (int s = 0; s < 5; ++s) fresh.step(tau);
+  VectorStepper again(two_link(), 1, VectorStepperOptions{});
+  again.reset(0, arm, z, z);
+  again.step(tau);
+  again.reset(0, arm, q, z);  // the same arm: the choice is reused
+  for (int s = 0; s < 5; ++s) again.step(tau);
+  EXPECT_EQ(again.substeps(0), fresh.substeps(0));
+  EXPECT_TRUE(again.outputs() == fresh.outputs());
+  again.reset(0, arm, q, z, 1);  // given, then chosen again
+  EXPECT_EQ(again.substeps(0), 1);
+  again.reset(0, arm, q, z);
+  EXPECT_EQ(again.substeps(0), fresh.substeps(0));
+  again.reset(0, std::make_shared<const Arm>(two_link(100.0)), q, z);  // stiffer: more substeps
+  EXPECT_GT(again.substeps(0), fresh.substeps(0));
 }
 
 TEST(VectorStepper, DivergenceStopsOnlyThatCopyWithTheReason) {

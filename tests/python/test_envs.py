@@ -168,6 +168,28 @@ def test_vector_results_do_not_depend_on_threads():
     assert np.array_equal(out[0], out[1])
 
 
+@pytest.mark.parametrize("randomize", [None, {"payload_mass": (0.0, 0.2)}])
+def test_vector_episodes_with_noise_and_autoresets_do_not_depend_on_threads(randomize):
+    # Observations (with their noise), rewards and the ends of episodes are computed on the threads
+    # that step the copies, and copies reset with one arm share it: none of that may change a bit.
+    C, steps = 7, 60
+    rng = np.random.default_rng(4)
+    actions = [rng.uniform(-0.5, 0.5, size=(C, 2)) for _ in range(steps)]
+    runs = []
+    for threads in (1, 2):
+        venv = FlexArmVectorEnv(C, "RestToRest", threads=threads, model=PRESET, observation_noise=1e-3,
+                                max_episode_steps=17, randomize=randomize)
+        obs, _ = venv.reset(seed=21)
+        rows = [np.hstack([obs, np.zeros((C, 3))])]
+        for a in actions:
+            obs, rew, term, trunc, _ = venv.step(a)
+            rows.append(np.hstack([obs, rew[:, None], term[:, None], trunc[:, None]]))
+        runs.append(np.array(rows))
+        assert venv.engine.core.steps(0) == steps - 3 * 18 and trunc.sum() == 0
+    assert np.array_equal(runs[0], runs[1])
+    assert np.any(runs[0][1:, :, -1])  # episodes ended by the time limit, and restarted
+
+
 # -- the dynamics: an episode equals simulate with a zero-order-hold table ------
 
 @pytest.mark.parametrize("method,geometry,action_type,substeps", [

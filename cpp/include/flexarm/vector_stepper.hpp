@@ -40,6 +40,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -101,6 +102,12 @@ class VectorStepper {
   // control interval under the torques tau.row(k) (copies × n), held
   // constant. Copies that are not active, diverged or unset keep their state.
   void step(const Eigen::Ref<const RowMatrix>& tau, const std::vector<char>& active = {});
+  // The same, then after(k) for every copy k it advanced, on the thread that
+  // advanced it, once its output row is filled (per-copy work of the caller,
+  // e.g. observations and rewards, on the threads; after(k) may touch copy
+  // k's own data only).
+  void step(const Eigen::Ref<const RowMatrix>& tau, const std::vector<char>& active,
+            const std::function<void(int)>& after);
 
   const RowMatrix& outputs() const { return outputs_; }  // copies × width()
   Status status(int k) const { return copies_.at(k).status; }
@@ -117,7 +124,8 @@ class VectorStepper {
  private:
   struct Implicit;  // generalized_alpha: the integrator and its residual of the held torque
   class Pool;       // the worker threads
-  struct Copy {
+  // Aligned to a cache line: the copies of two threads never share one.
+  struct alignas(64) Copy {
     Copy();
     ~Copy();
     Copy(Copy&&) noexcept;
@@ -129,6 +137,7 @@ class VectorStepper {
     Eigen::VectorXd x, tau, qdd;                // state (2N), held torque (n), scratch
     Eigen::MatrixXd strain_rows;                // strains = strain_rows · q (rows: strain points)
     int substeps = 1;
+    const Arm* chosen_for = nullptr;  // the arm `substeps` was chosen from (0 at reset), if any
     long control_steps = 0, evaluations = 0;
     Status status = unset;
     std::string error;

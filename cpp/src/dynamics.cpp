@@ -97,8 +97,13 @@ void forward_dynamics(const Arm& arm, Workspace& ws, const VectorRef& q, const V
   ws.tmp.setZero();
   // The frames of the mass matrix at this q: no trigonometry again.
   detail::recursive_pass(arm, par, ws.pass(), q.data(), qd.data(), ws.tmp.data(), true, ws.bias.data(), true);
-  detail::stiffness_damping_forces(arm, par, q.data(), qd.data(), ws.rhs.data());
-  ws.rhs = -ws.bias - ws.rhs;
+  if (arm.n_elastic() == 0 && !arm.exact_geometry()) {
+    // K q + D q̇ with the arm's diagonals: the products of stiffness_damping_forces, made once.
+    ws.rhs = -ws.bias - (arm.stiffness_diagonal().cwiseProduct(q) + arm.damping_diagonal().cwiseProduct(qd));
+  } else {
+    detail::stiffness_damping_forces(arm, par, q.data(), qd.data(), ws.rhs.data());
+    ws.rhs = -ws.bias - ws.rhs;
+  }
   if (arm.n_elastic() == 0) {
     ws.rhs.head(n) += tau;
     detail::cholesky_solve_in_place(ws.mass, ws.rhs);

@@ -21,7 +21,7 @@ process (all its threads), which a busy machine disturbs much less.
 Against another build of flexarm (e.g. the previous commit's, built in its own directory), in the
 same run: ``--compare OTHER/python --rounds 3`` runs this script's cases alternately under this
 build and the other one (a child process each, the other build first), and prints each case's
-median rate and the ratio this / other. ``--only SUBSTRING`` keeps the cases whose name contains
+median rates (per wall and per CPU second) and the ratios this / other. ``--only SUBSTRING`` keeps the cases whose name contains
 it (e.g. ``--only "256 copies, 1 thread"`` under callgrind, for instruction counts).
 """
 
@@ -89,7 +89,8 @@ def time_vector(venv, actions) -> float:
 def compare(args) -> None:
     """Alternate child runs under the other build and this one; median rates and their ratios."""
     here = os.environ.get("PYTHONPATH", "")
-    rates: dict[str, dict[str, list[float]]] = {"other": {}, "this": {}}
+    rates: dict[str, dict[str, list[tuple[float, float]]]] = {"other": {}, "this": {}}
+    loads = []
     for r in range(args.rounds):
         for label, path in (("other", args.compare), ("this", here)):
             with tempfile.NamedTemporaryFile(suffix=".json") as f:
@@ -99,14 +100,20 @@ def compare(args) -> None:
                 with open(f.name, encoding="utf-8") as g:
                     data = json.load(g)
             for name, (wall, cpu) in data["results"].items():
-                rates[label].setdefault(name, []).append(cpu if args.per_cpu else wall)
+                rates[label].setdefault(name, []).append((wall, cpu))
+            loads.append(data["load"][0])
             print(f"round {r + 1} {label}: load {data['load'][0]:.2f}", file=sys.stderr)
-    unit = "per CPU second" if args.per_cpu else "per wall second"
-    print(f"medians of {args.rounds} alternating rounds, {unit}; other = {args.compare}")
-    print(f"{'case':62s} {'other':>12s} {'this':>12s} {'this/other':>10s}")
+    print(f"medians of {args.rounds} alternating rounds (load average {min(loads):.2f} to {max(loads):.2f}, "
+          f"{os.cpu_count()} CPUs); other = {args.compare}")
+    print(f"{'case':58s} {'other/s':>10s} {'this/s':>10s} {'ratio':>6s}  {'per CPU s:':>10s} {'other':>9s} "
+          f"{'this':>9s} {'ratio':>6s}")
     for name in rates["this"]:
-        a, b = statistics.median(rates["other"].get(name, [float("nan")])), statistics.median(rates["this"][name])
-        print(f"{name:62s} {a:12,.0f} {b:12,.0f} {b / a:10.2f}")
+        line = f"{name:58s}"
+        for i in (0, 1):
+            a = statistics.median(x[i] for x in rates["other"].get(name, [(float("nan"),) * 2]))
+            b = statistics.median(x[i] for x in rates["this"][name])
+            line += (f" {a:10,.0f} {b:10,.0f} {b / a:6.2f}" if i == 0 else f"  {'':10s} {a:9,.0f} {b:9,.0f} {b / a:6.2f}")
+        print(line)
 
 
 def main() -> None:
@@ -116,7 +123,6 @@ def main() -> None:
     p.add_argument("--json", help="write the figures to this file")
     p.add_argument("--compare", metavar="PYTHONPATH", help="the other build's python directory (see above)")
     p.add_argument("--rounds", type=int, default=3, help="alternating rounds of --compare")
-    p.add_argument("--per-cpu", action="store_true", help="--compare the rates per CPU second instead of wall")
     p.add_argument("--only", help="only the cases whose name contains this")
     args = p.parse_args()
     if args.compare:

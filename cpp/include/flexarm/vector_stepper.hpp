@@ -36,7 +36,11 @@
 //
 // The copies run on worker threads started once (at the first step that has
 // work for more than one) and kept until the stepper is destroyed, so a
-// step starts no thread; the calling thread works too.
+// step starts no thread; the calling thread works too. Each thread owns a
+// contiguous block of the copies (the same copies step after step, so their
+// data stays in that core's cache) and helps with the others' blocks once its
+// own is done. Copies reset with the same std::shared_ptr<const Arm> share it
+// (read only), and keep the substep count chosen for it.
 #pragma once
 
 #include <Eigen/Core>

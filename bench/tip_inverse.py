@@ -1,7 +1,8 @@
 """tip_inverse_dynamics against track (docs/optimal_control.md): the torques for which the deflected
 tip follows the path, re-simulated open loop with flexarm.simulate (DOPRI5, rtol 1e-12), beside
 track()'s rigid-inverse-kinematics joints, on the steel arm's line of docs/study.md; and the
-De Luca arm (EI = 1 N m²), where the inversion of a 3 s line is attempted and its outcome printed.
+De Luca arm (EI = 1 N m²): the exact inversion refused (decoupling matrix), the regularised one
+(docs/theory.md §20.1) on a short line.
 
     python bench/tip_inverse.py
 """
@@ -41,7 +42,10 @@ def main():
     case("steel, study line (0.5, 0) - (0.699, 0) - back, 2 s, tol 1e-6", steel,
          fa.out_and_back([0.5, 0.0], [0.699, 0.0], 2.0), tol=1e-6)
     deluca = fa.Arm.from_toml("deluca-siciliano-1991")
-    case("De Luca, line (0.8, 0.1) - (0.7, 0.3), 3 s", deluca, fa.line([0.8, 0.1], [0.7, 0.3], 3.0), tol=1e-6)
+    case("De Luca, line (0.8, 0.1) - (0.7, 0.3), 3 s, exact", deluca, fa.line([0.8, 0.1], [0.7, 0.3], 3.0),
+         tol=1e-6, method="exact")
+    case("De Luca, line (0.75, 0.2) - (0.73, 0.22), 1 s, regularised, tip scale 1e-5 m, tol 1e-7", deluca,
+         fa.line([0.75, 0.2], [0.73, 0.22], 1.0), tol=1e-7, tip_scale=1e-5, pre_actuation=0.3, post_actuation=0.3)
 
 
 if __name__ == "__main__":

@@ -65,13 +65,34 @@ def test_steel_line_re_simulated_tip_stays_on_the_path(steel_line):
     assert np.max(tk.deviation_norm) > 5e-5 > 100 * dev
 
 
-def test_an_ill_posed_inversion_is_an_error():
+def test_deluca_line_regularised_re_simulated_tip_stays_near_the_path():
+    """The De Luca arm (decoupling matrix condition ~5e5): the regularised inversion (docs/theory.md
+    §20.1), re-simulated open loop by DOPRI5 from x0; a short line to keep the test fast."""
+    arm = deluca()
+    path = fa.line([0.75, 0.2], [0.74, 0.21], 0.5)
+    res = fa.tip_inverse_dynamics(arm, path, tol=1e-5, tip_scale=1e-4, pre_actuation=0.15, post_actuation=0.15)
+    assert res.stats["method"] == "regularised" and res.stats["status"] == 0
+    assert res.pre_actuation == 0.15 and res.post_actuation == 0.15
+    before = res.t < path.start_time  # non-causal: the torques move before the path starts
+    assert np.max(np.abs(res.u[before] - res.u[0])) > 1e-4
+    tr = res.simulate(arm, dt=1e-4)
+    dev = res.tip_deviation(tr)
+    assert dev < 1e-5, dev
+    hub_rate, tip_speed = check_rest_at_end(arm, res, tr)
+    assert hub_rate < 1e-5 and tip_speed < 1e-5, (hub_rate, tip_speed)
+    # track() with the rigid inverse kinematics leaves the path by far more on this arm
+    tk = fa.track(arm, fa.joint_trajectory_from_path(path, arm, 2e-4), 2e-4)
+    assert np.max(tk.deviation_norm) > 100 * dev
+
+
+def test_the_exact_inversion_of_an_ill_posed_case_is_an_error():
     arm = deluca()  # EI = 1 N m²: both torques accelerate the tip almost along one direction
-    with pytest.raises(fa.PlanningError, match="decoupling matrix"):
-        fa.tip_inverse_dynamics(arm, fa.line([0.8, 0.1], [0.7, 0.3], 3.0), tol=1e-4)
+    with pytest.raises(fa.PlanningError, match="decoupling matrix.*regularised"):
+        fa.tip_inverse_dynamics(arm, fa.line([0.8, 0.1], [0.7, 0.3], 3.0), tol=1e-4, method="exact")
     # allowed past the check, the solver diverges and says so
     with pytest.raises(fa.PlanningError, match="diverged"):
-        fa.tip_inverse_dynamics(arm, fa.line([0.8, 0.1], [0.7, 0.3], 3.0), tol=1e-4, max_condition=1e8)
+        fa.tip_inverse_dynamics(arm, fa.line([0.8, 0.1], [0.7, 0.3], 3.0), tol=1e-4, max_condition=1e8,
+                                method="exact")
 
 
 def test_bad_input():

@@ -277,7 +277,8 @@ class _Bump:
 
 def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elbow: str = "down", dt=None,
                          tol: float = 1e-8, decay: float = 1e-10, max_nodes: int = 200000, max_condition: float = 1e4,
-                         verbose: bool = False) -> TipInverseResult:
+                         verbose: bool = False, method: str = "auto", tip_scale: float = 1e-7,
+                         torque_scale=None) -> TipInverseResult:
     """Joint torques for which the deflected end effector of a two-joint arm follows `path` exactly.
 
     path: a :class:`flexarm.TaskPath` (e.g. :func:`flexarm.line`) or a table (times (K,), points (K, 2))
@@ -290,7 +291,11 @@ def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elb
     collocation residual tolerance of the boundary-value solver. A rigid arm (no modes) needs no
     pre- or post-actuation: the result is the rigid inverse kinematics and inverse dynamics.
 
-    max_condition: the largest condition number of the decoupling matrix J M⁻¹B at the path's ends.
+    max_condition: the largest condition number of the decoupling matrix J M⁻¹B at the path's ends
+    for the exact inversion. method: "exact" (the zero dynamics' boundary-value problem; refused above
+    max_condition), "regularised" (least-squares tip error plus a torque term over the whole window,
+    docs/theory.md §20.1, with tip_scale σ_y [m] and torque_scale σ_u [N m], default the peak rigid
+    torque), or "auto" (exact up to max_condition, regularised above).
 
     Raises ValueError for bad input, PlanningError when the inversion has no bounded solution
     (zero dynamics with eigenvalues on the imaginary axis: add modal damping) or the solver fails.
@@ -308,6 +313,10 @@ def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elb
     if decay >= 1:
         raise ValueError(f"decay = {decay!r} is invalid: expected a small fraction in (0, 1)")
     max_nodes = positive_int("max_nodes", max_nodes, 10)
+    if method not in ("auto", "exact", "regularised"):
+        raise ValueError(f"method = {method!r} is invalid: expected 'auto', 'exact' or 'regularised'")
+    tip_scale = positive_float("tip_scale", tip_scale)
+    torque_scale = positive_float("torque_scale", torque_scale, allow_none=True)
     t0, t1, fn = _path_function(path)
     inv = _Inversion(arm, fn, elbow)
     m = inv.m
@@ -321,14 +330,22 @@ def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elb
                         "nodes": t.size, "wall_time": time.perf_counter() - started})
     z_s, z_g = _static_modes(inv, t0), _static_modes(inv, t1)
     for tt, zz, where in ((t0, z_s, "start"), (t1, z_g, "end")):
+        if method == "regularised":
+            break
         theta, _ = inv.ik(zz[:m, None], fn(np.array([tt]))[0].T)
         cond = float(np.linalg.cond(np.asarray(inv.decoupling(np.r_[theta[:, 0], zz[:m]]))))
-        if cond > max_condition:
+        if cond > max_condition and method == "exact":
             raise PlanningError(f"the decoupling matrix J M⁻¹B (tip acceleration per unit torque) has condition "
                                 f"number {cond:.3g} at the path's {where} (limit max_condition = {max_condition:g}): "
                                 "the torques barely move the tip in one direction, so the exact inversion is "
                                 "ill-posed for this model (typical of very flexible links whose last mode "
-                                "dominates the tip's instantaneous response)")
+                                "dominates the tip's instantaneous response); use method='regularised'")
+        if cond > max_condition:
+            method = "regularised"
+    if method == "regularised":
+        return _regularised(inv, fn, t0, t1, elbow, tip_scale, torque_scale, pre_actuation, post_actuation, decay,
+                            tol, max_nodes, dt, verbose, tuple(np.asarray(getattr(path, "times", (t0, t1)),
+                                                                          dtype=float).tolist()))
     A_s, A_g = inv.linearization(t0 - 1.0, z_s), inv.linearization(t1 + 1.0, z_g)
     cr = 0.05  # |Re λ| ≤ 5 % of |λ|: oscillatory (lightly damped) zero dynamics, cancelled by the bump
     rows_s, lam_s = _conditions(A_s, "stable", cr)
@@ -369,6 +386,18 @@ def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elb
              "bump": inv.c.tolist(), "bump_duration": bump_T}
     p_path = fn(t)[0]
     return _result(inv, t, q, qd, u, p_path, t0, t1, pre, post, lam_s, stats)
+
+
+def _regularised(inv, fn, t0, t1, elbow, sigma_y, sigma_u, pre, post, decay, tol, max_nodes, dt, verbose, breaks):
+    from ._tip_regularised import solve_regularised
+
+    pre = None if pre is None else positive_float("pre_actuation", pre)
+    post = None if post is None else positive_float("post_actuation", post)
+    t, q, qd, u, tip, p, pre, post, lam, stats = solve_regularised(
+        inv.arm, fn, t0, t1, elbow, sigma_y, sigma_u, pre, post, decay, tol, max_nodes,
+        dt, verbose, breaks)
+    res = _result(inv, t, q, qd, u, p.T, t0, t1, pre, post, lam, stats)
+    return res
 
 
 def _grid(a, b, dt):

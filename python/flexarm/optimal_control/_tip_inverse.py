@@ -305,6 +305,10 @@ def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elb
     if arm.n_links != 2:
         raise ValueError(f"arm has {arm.n_links} joints: tip_inverse_dynamics needs two joints for the two tip "
                          "coordinates of a planar path (a square inversion)")
+    if len(arm.elastic_joints):
+        raise ValueError(f"arm has elastic joints {list(arm.elastic_joints)}: tip_inverse_dynamics needs rigid "
+                         "joints (the motor torques reach the tip only through the joint springs); for a tip path "
+                         "through elastic joints use track() with a C⁴ (nonic) joint trajectory, docs/theory.md §21.7")
     if elbow not in ("up", "down"):
         raise ValueError(f"elbow = {elbow!r} is invalid: expected 'up' or 'down'")
     dt = None if dt is None else positive_float("dt", dt)

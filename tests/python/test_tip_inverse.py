@@ -67,12 +67,12 @@ def test_steel_line_re_simulated_tip_stays_on_the_path(steel_line):
 
 def test_deluca_line_regularised_re_simulated_tip_stays_near_the_path():
     """The De Luca arm (decoupling matrix condition ~5e5): the regularised inversion (docs/theory.md
-    §20.1), re-simulated open loop by DOPRI5 from x0; a short line to keep the test fast."""
+    §20.1), re-simulated open loop by DOPRI5 from x0; a short line (the solve takes minutes)."""
     arm = deluca()
-    path = fa.line([0.75, 0.2], [0.74, 0.21], 0.5)
-    res = fa.tip_inverse_dynamics(arm, path, tol=1e-5, tip_scale=1e-4, pre_actuation=0.15, post_actuation=0.15)
+    path = fa.line([0.75, 0.2], [0.73, 0.22], 1.0)
+    res = fa.tip_inverse_dynamics(arm, path, tol=1e-6, tip_scale=1e-5, pre_actuation=0.3, post_actuation=0.3)
     assert res.stats["method"] == "regularised" and res.stats["status"] == 0
-    assert res.pre_actuation == 0.15 and res.post_actuation == 0.15
+    assert res.pre_actuation == 0.3 and res.post_actuation == 0.3
     before = res.t < path.start_time  # non-causal: the torques move before the path starts
     assert np.max(np.abs(res.u[before] - res.u[0])) > 1e-4
     tr = res.simulate(arm, dt=1e-4)

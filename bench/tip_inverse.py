@@ -44,8 +44,8 @@ def main():
     deluca = fa.Arm.from_toml("deluca-siciliano-1991")
     case("De Luca, line (0.8, 0.1) - (0.7, 0.3), 3 s, exact", deluca, fa.line([0.8, 0.1], [0.7, 0.3], 3.0),
          tol=1e-6, method="exact")
-    case("De Luca, line (0.75, 0.2) - (0.73, 0.22), 1 s, regularised, tip scale 1e-5 m, tol 1e-6", deluca,
-         fa.line([0.75, 0.2], [0.73, 0.22], 1.0), tol=1e-6, tip_scale=1e-5, pre_actuation=0.3, post_actuation=0.3)
+    case("De Luca, line (0.75, 0.2) - (0.73, 0.22), 1 s, regularised, tip scale 5e-5 m, tol 1e-6", deluca,
+         fa.line([0.75, 0.2], [0.73, 0.22], 1.0), tol=1e-6, tip_scale=5e-5, pre_actuation=0.3, post_actuation=0.3)
 
 
 if __name__ == "__main__":

@@ -277,7 +277,7 @@ class _Bump:
 
 def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elbow: str = "down", dt=None,
                          tol: float = 1e-8, decay: float = 1e-10, max_nodes: int = 200000, max_condition: float = 1e4,
-                         verbose: bool = False, method: str = "auto", tip_scale: float = 1e-7,
+                         verbose: bool = False, method: str = "auto", tip_scale: float = 5e-5,
                          torque_scale=None) -> TipInverseResult:
     """Joint torques for which the deflected end effector of a two-joint arm follows `path` exactly.
 

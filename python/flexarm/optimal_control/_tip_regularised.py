@@ -162,7 +162,9 @@ def solve_regularised(arm, path_fn, t0, t1, elbow, sigma_y, sigma_u, pre, post, 
         return Ja, Jb
 
     # continuation in the tip scale: from 1e-4 m (Newton converges from the rigid first guess) down to σ_y
-    scales = [s for s in 10.0 ** np.arange(-4, math.log10(sigma_y) - 1e-9, -1) if s > sigma_y] + [sigma_y]
+    # by factors of at most 2 (a decade at once leaves the old mesh far from the new boundary layers)
+    steps = max(0, math.ceil(math.log2(1e-4 / sigma_y) - 1e-9))
+    scales = [max(sigma_y, 1e-4 / 2.0**k) for k in range(steps + 1)] if sigma_y < 1e-4 else [sigma_y]
     for s in scales:
         ham.build(s, sigma_u)
         sol = solve_bvp(ham.rhs, bc, x, y, fun_jac=ham.jac, bc_jac=bc_jac, tol=tol, max_nodes=max_nodes,

@@ -32,6 +32,7 @@ inline V2<S> twist_velocity(const PassResult<S>& res, int a, const V2<S>& p) {
 template <int Fixed, class S, class P>
 void position_kinematics_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>& res, const S* q) {
   res.resize(arm);
+  res.shortening_ready = false;  // a new q: the mass matrix fills them (§8.9)
   const int n = arm.n_links();
   const bool stiffening = arm.geometric_stiffening(), exact = arm.exact_geometry();
   S alpha = S(0.0);

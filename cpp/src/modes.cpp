@@ -372,6 +372,7 @@ LinkModes::LinkModes(const Link& link, double tip_mass, double tip_inertia, bool
     for (int pp = 0; pp < P; ++pp) packed(pp, node) = Hx(pair_j_[pp], pair_k_[pp]);
   }
   H_inertia_ = packed * (rho_ * wq).asDiagonal() * packed.transpose();
+  factor_shortening(packed, wq, phi);
 }
 
 void LinkModes::add_shortening(double a, double b, Eigen::MatrixXd& H) const {

@@ -26,6 +26,7 @@
 #include "recursive_state.hpp"
 #include "exact_curvature.hpp"
 #include "joint_pass.hpp"
+#include "shortening_terms.hpp"
 
 namespace flexarm::detail {
 
@@ -92,7 +93,9 @@ inline void matvec(const Mat& A, const S* x, S* out, int m) {
 // δ, δ̇, δ̈ = d, dd, ddd, the frame joint acceleration Af and the frame rates
 // a1 = α̇, a2 = α̈. scratch: 8m + 4P + 2m² entries.
 // Fixed: the mode count as a compile-time constant (0: read it from lm), so
-// that the small loops of the usual 1–4 modes are unrolled.
+// that the small loops of the usual 1–4 modes are unrolled. Links of many modes
+// take add_stiffening_factored (shortening_terms.hpp, §8.9) instead: the same
+// terms at O(R m²) rather than the m⁴ of these tensor contractions.
 template <int Fixed, class S>
 void add_stiffening_n(const LinkModes& lm, const S* d, const S* dd, const S* ddd, const V2<S>& Af, const S& a1,
                       const S& a2, S* scratch, S* own, S& I_u, S& J_u, S& K_u) {
@@ -206,6 +209,9 @@ template <int Fixed, class S, class P>
 void recursive_pass_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>& res, const S* q, const S* qd,
                       const S* qdd, bool with_gravity, S* out, bool frames_ready) {
   res.resize(arm);
+  // The shortening coordinates of the frames' q are reused (§8.9).
+  const bool coords_ready = frames_ready && res.shortening_ready;
+  res.shortening_ready = false;
   const int n = arm.n_links();
   const bool stiff = arm.geometric_stiffening(), exact = arm.exact_geometry();
   S alpha = S(0.0), ad = S(0.0), add = S(0.0);
@@ -331,7 +337,11 @@ void recursive_pass_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>
       I_u = I_u + dot_s(d, Md, m);
       J_u = dot_s(dd, Md, m);
       K_u = dot(dmom, ddd, m);
-      if (stiff) add_stiffening_n<Fixed>(lm, d, dd, ddd, Af, a1, a2, b + 3 * m, own, I_u, J_u, K_u);
+      if (stiff && Fixed == 0 && factored_shortening(lm))
+        add_stiffening_factored(lm, d, dd, ddd, Af, a1, a2, res.shortening.data() + res.shortening_at[i],
+                                coords_ready, b + 3 * m, own, I_u, J_u, K_u);
+      else if (stiff)
+        add_stiffening_n<Fixed>(lm, d, dd, ddd, Af, a1, a2, b + 3 * m, own, I_u, J_u, K_u);
       for (int j = 0; j < m; ++j) own[j] = sr * own[j];
       // Distal part: δ_j moves joint i+1 by R[−(H(l)δ)_j, φ_j(l)] and turns it by
       // φ_j'(l) ∂ψ/∂w'(l) (1 below the exact level).
@@ -362,6 +372,7 @@ void recursive_pass_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>
     st.moment = N;
     out[i] = N;
   }
+  res.shortening_ready = true;
 }
 
 // The pass with the mode count as a compile-time constant when every link

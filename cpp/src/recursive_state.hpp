@@ -59,14 +59,22 @@ struct PassResult {
   std::vector<V2<S>> translation, center;
   std::vector<V2<S>> velocity_at, velocity_at_joint;  // scratch of M: twist velocities at joints b+1, b
   std::vector<S> buffer;
+  // The shortening coordinates of every link with factored stiffening terms
+  // (shortening_terms.hpp, docs/theory.md §8.9) from entry shortening_at[i]; they
+  // depend on q only, so the pass at the q of the frames (frames_ready) reuses
+  // those of the mass matrix (or of an earlier pass). shortening_ready: they hold q.
+  std::vector<S> shortening;
+  std::vector<int> shortening_at;
+  bool shortening_ready = false;
   // Sizes the buffers for `arm` (a no-op when they already fit: no allocation
   // in the hot path); the check covers every link's mode count, not only N.
   void resize(const Arm& arm) {
     int mmax = 0;
     for (int i = 0; i < arm.n_links(); ++i) mmax = std::max(mmax, arm.mode_count(i));
     const int pairs = mmax * (mmax + 1) / 2;
-    const std::size_t need = static_cast<std::size_t>(12 * mmax + 4 * pairs + 3 * mmax * mmax + 1);
+    std::size_t need = static_cast<std::size_t>(12 * mmax + 4 * pairs + 3 * mmax * mmax + 1);
     if (static_cast<int>(links.size()) != arm.n_links()) links.assign(arm.n_links(), PassFrame<S>{});
+    if (arm.geometric_stiffening()) need += resize_shortening(arm);
     if (buffer.size() < need) buffer.assign(need, S(0.0));
     const std::size_t N = static_cast<std::size_t>(arm.dof());
     if (omega.size() != N) {
@@ -74,6 +82,20 @@ struct PassResult {
       omega.assign(N, S(0.0));
       for (auto* v : {&translation, &center, &velocity_at, &velocity_at_joint}) v->assign(N, zero);
     }
+  }
+  // The offsets of the shortening coordinates (sized to fit); returns the extra
+  // scratch of the factored terms (docs/theory.md §8.9).
+  std::size_t resize_shortening(const Arm& arm) {
+    int extra = 0;
+    if (shortening_at.size() != links.size() + 1) shortening_at.assign(links.size() + 1, 0);
+    for (int i = 0; i < arm.n_links(); ++i) {
+      const int R = arm.modes(i).shortening_rank();
+      shortening_at[i + 1] = shortening_at[i] + R * (arm.mode_count(i) + 1);
+      extra = std::max(extra, 8 * R);
+    }
+    if (shortening.size() < static_cast<std::size_t>(shortening_at.back()))
+      shortening.assign(shortening_at.back(), S(0.0));
+    return static_cast<std::size_t>(extra);
   }
 };
 

@@ -92,6 +92,21 @@ class LinkModes {
   // The same integral unpacked: ∫ρ H_jk H_rs dx.
   double shortening_inertia(int j, int k, int r, int s) const;
 
+  // The shortening field in a basis of R functions (docs/theory.md §8.9): the
+  // truncated singular value decomposition of the packed H_p(x) at the nodes,
+  // H_jk(x) = Σ_r U_r,jk ψ_r(x) to round-off, with ψ_r orthonormal under ρ. Then
+  // ∫ρ H_jk H_rs dx = Σ_t U_t,jk U_t,rs and ∫ρ φ_l H_jk dx = Σ_t U_t,jk ∫ρ φ_l ψ_t dx,
+  // which the dynamics use for links of many modes (O(R m²) per call, R ≈ 3m).
+  // Computed for links of 5 modes and more with has_shortening() (else rank 0).
+  int shortening_rank() const { return static_cast<int>(shortening_factors_packed_.rows()); }
+  // U_r,jk as an (R·m) × m matrix: entry (r·m + j, k).
+  const Eigen::MatrixXd& shortening_factors() const { return shortening_factors_; }
+  // U_r,p over the packed pairs p = (j <= k): R × P.
+  const Eigen::MatrixXd& shortening_factors_packed() const { return shortening_factors_packed_; }
+  // ∫ρ φ_j ψ_r dx: m × R, and its transpose (R × m).
+  const Eigen::MatrixXd& shortening_projection() const { return shortening_projection_; }
+  const Eigen::MatrixXd& shortening_projection_transpose() const { return shortening_projection_t_; }
+
   // Backward error of the two tip conditions of mode j: the residuals of
   // EI phi2(l) = w^2 J_L phi1(l) and EI phi3(l) = -w^2 M_L phi(l), each divided by
   // the sum of the magnitudes of the basis terms that make it up.
@@ -113,6 +128,9 @@ class LinkModes {
   Eigen::MatrixXd tip_H_, H_mass_, H_first_, H_coupling_, H_inertia_;
   Eigen::VectorXi pair_j_, pair_k_;
   Eigen::MatrixXi pair_index_;
+  Eigen::MatrixXd shortening_factors_, shortening_factors_packed_, shortening_projection_, shortening_projection_t_;
+  // The factors above from the packed H_p(x_q) (P × q), the quadrature weights and φ(x_q) (m × q).
+  void factor_shortening(const Eigen::MatrixXd& packed, const Eigen::VectorXd& weights, const Eigen::MatrixXd& phi);
   // Adds ∫_a^b φ'φ'ᵀ ds to H.
   void add_shortening(double a, double b, Eigen::MatrixXd& H) const;
 };

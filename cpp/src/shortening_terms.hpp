@@ -34,36 +34,27 @@ inline S sum_products(const A* a, const S* x, int m) {
   return v;
 }
 
-// The dense kernels of the factored terms: generic loops over S, and for double
-// the same sums four columns at a time on unaliased arrays (vectorised; another
-// order of the same sums).
+// The dense kernels of the factored terms, one implementation for every S (the
+// tape and the double pass must run the same operations in the same order): four
+// columns at a time on unaliased arrays, so that the double instantiation vectorises.
 // out (+)= F x for a column-major rows × cols matrix F of leading dimension ld
 // (entries double or S).
 template <class T, class S>
-void gemv(const T* F, std::ptrdiff_t ld, int rows, int cols, const S* x, S* out, bool add) {
-  if (!add)
-    for (int i = 0; i < rows; ++i) out[i] = S(0.0);
-  for (int k = 0; k < cols; ++k) {
-    const T* col = F + k * ld;
-    const S xk = x[k];
-    for (int i = 0; i < rows; ++i) out[i] += col[i] * xk;
-  }
-}
-inline void gemv(const double* __restrict F, std::ptrdiff_t ld, int rows, int cols, const double* __restrict x,
-                 double* __restrict out, bool add) {
+void gemv(const T* __restrict F, std::ptrdiff_t ld, int rows, int cols, const S* __restrict x, S* __restrict out,
+          bool add) {
   int k = 0;
   if (!add) {  // the first columns assign (no separate zeroing)
     if (cols == 0) {
-      for (int i = 0; i < rows; ++i) out[i] = 0.0;
+      for (int i = 0; i < rows; ++i) out[i] = S(0.0);
       return;
     }
-    const double* __restrict c0 = F;
-    const double x0 = x[0];
+    const T* __restrict c0 = F;
+    const S x0 = x[0];
     if (cols >= 4) {
-      const double* __restrict c1 = c0 + ld;
-      const double* __restrict c2 = c1 + ld;
-      const double* __restrict c3 = c2 + ld;
-      const double x1 = x[1], x2 = x[2], x3 = x[3];
+      const T* __restrict c1 = c0 + ld;
+      const T* __restrict c2 = c1 + ld;
+      const T* __restrict c3 = c2 + ld;
+      const S x1 = x[1], x2 = x[2], x3 = x[3];
       for (int i = 0; i < rows; ++i) out[i] = (c0[i] * x0 + c1[i] * x1) + (c2[i] * x2 + c3[i] * x3);
       k = 4;
     } else {
@@ -72,16 +63,16 @@ inline void gemv(const double* __restrict F, std::ptrdiff_t ld, int rows, int co
     }
   }
   for (; k + 4 <= cols; k += 4) {
-    const double* __restrict c0 = F + k * ld;
-    const double* __restrict c1 = c0 + ld;
-    const double* __restrict c2 = c1 + ld;
-    const double* __restrict c3 = c2 + ld;
-    const double x0 = x[k], x1 = x[k + 1], x2 = x[k + 2], x3 = x[k + 3];
+    const T* __restrict c0 = F + k * ld;
+    const T* __restrict c1 = c0 + ld;
+    const T* __restrict c2 = c1 + ld;
+    const T* __restrict c3 = c2 + ld;
+    const S x0 = x[k], x1 = x[k + 1], x2 = x[k + 2], x3 = x[k + 3];
     for (int i = 0; i < rows; ++i) out[i] += (c0[i] * x0 + c1[i] * x1) + (c2[i] * x2 + c3[i] * x3);
   }
   for (; k < cols; ++k) {
-    const double* __restrict c = F + k * ld;
-    const double xk = x[k];
+    const T* __restrict c = F + k * ld;
+    const S xk = x[k];
     for (int i = 0; i < rows; ++i) out[i] += c[i] * xk;
   }
 }
@@ -100,37 +91,24 @@ void dots2(const T* F, int rows, int cols, const S* x, const S* y, S* out, S* ou
   }
 }
 // gram = A Aᵀ (m × m, symmetric) for the column-major m × R matrix A: the upper
-// triangle by rank-one updates Σ_r a_r a_rᵀ (four at a time for double), mirrored.
+// triangle by rank-one updates Σ_r a_r a_rᵀ, four at a time, mirrored.
 template <class S>
-void gram_of(const S* A, int m, int R, S* gram) {
-  for (int i = 0; i < m * m; ++i) gram[i] = S(0.0);
-  for (int r = 0; r < R; ++r) {
-    const S* ar = A + r * m;
-    for (int i = 0; i < m; ++i) {
-      const S ai = ar[i];
-      S* row = gram + i * m;
-      for (int j = i; j < m; ++j) row[j] += ai * ar[j];
-    }
-  }
-  for (int i = 0; i < m; ++i)
-    for (int j = 0; j < i; ++j) gram[i * m + j] = gram[j * m + i];
-}
-inline void gram_of(const double* __restrict A, int m, int R, double* __restrict gram) {
+void gram_of(const S* __restrict A, int m, int R, S* __restrict gram) {
   for (int i = 0; i < m; ++i) {
-    double* __restrict row = gram + i * m;
+    S* __restrict row = gram + i * m;
     int r = 0;
-    for (int j = i; j < m; ++j) row[j] = 0.0;
+    for (int j = i; j < m; ++j) row[j] = S(0.0);
     for (; r + 4 <= R; r += 4) {
-      const double* __restrict a0 = A + r * m;
-      const double* __restrict a1 = a0 + m;
-      const double* __restrict a2 = a1 + m;
-      const double* __restrict a3 = a2 + m;
-      const double b0 = a0[i], b1 = a1[i], b2 = a2[i], b3 = a3[i];
+      const S* __restrict a0 = A + r * m;
+      const S* __restrict a1 = a0 + m;
+      const S* __restrict a2 = a1 + m;
+      const S* __restrict a3 = a2 + m;
+      const S b0 = a0[i], b1 = a1[i], b2 = a2[i], b3 = a3[i];
       for (int j = i; j < m; ++j) row[j] += (a0[j] * b0 + a1[j] * b1) + (a2[j] * b2 + a3[j] * b3);
     }
     for (; r < R; ++r) {
-      const double* __restrict a0 = A + r * m;
-      const double b0 = a0[i];
+      const S* __restrict a0 = A + r * m;
+      const S b0 = a0[i];
       for (int j = i; j < m; ++j) row[j] += a0[j] * b0;
     }
     for (int j = 0; j < i; ++j) row[j] = gram[j * m + i];

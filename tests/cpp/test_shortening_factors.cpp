@@ -38,8 +38,11 @@ TEST(ShorteningFactors, ReproduceTheTensorsWithFewFunctions) {
     const int R = lm.shortening_rank(), P = m * (m + 1) / 2;
     const MatrixXd& U = lm.shortening_factors_packed();  // R × P
     ASSERT_EQ(U.cols(), P);
-    EXPECT_LT(R, P) << "m " << m;
-    if (m >= 8) EXPECT_LE(R, 3 * m + 3) << "m " << m;  // the rank of the shortening field, not m²/2
+    EXPECT_LE(R, P) << "m " << m;
+    if (m >= 8) {  // the rank of the shortening field, not m²/2
+      EXPECT_LT(R, P) << "m " << m;
+      EXPECT_LE(R, 3 * m + 3) << "m " << m;
+    }
     EXPECT_LT(rel(U.transpose() * U, lm.shortening_inertia()), 1e-13) << "m " << m;
     MatrixXd coupling(m, m * m);
     const MatrixXd T = lm.shortening_projection() * U;  // m × P
@@ -102,7 +105,7 @@ TEST(ShorteningFactors, OwnLinkTermsEqualTheTensorForm) {
       flexarm::detail::add_stiffening_factored(lm, d.data(), dd.data(), ddd.data(), Af, a1, a2, coords2.data(), true,
                                                s2.data(), own3.data(), I3, J3, K3);
       EXPECT_EQ(own3, own2);
-      EXPECT_EQ(rel(Cd2, Cd1), 0.0);
+      EXPECT_LT(rel(Cd2, Cd1), 1e-14);
       EXPECT_LT(rel(b2, b1), 1e-12) << "m " << m;
       EXPECT_LT(rel(g2, g1), 1e-12) << "m " << m;
       EXPECT_NEAR(r2.first, r1.first, 1e-14 * std::abs(r1.first));

@@ -42,7 +42,8 @@ struct Interrupted {};
 py::list run_batch(const py::sequence& arms, const py::sequence& torques, double t_end, double dt,
                    const py::sequence& q0, const py::sequence& qd0, const std::string& method, int record_every,
                    double rtol, double atol, bool check_stability, int threads, double rho_inf, double tolerance,
-                   double output_dt, bool clip_torques) {
+                   double output_dt, bool clip_torques, const std::string& tangent_name) {
+  const NewtonTangent tangent = newton_tangent_from_name(tangent_name);  // checked once for all cases
   const std::size_t count = py::len(arms);
   if (py::len(torques) != count || py::len(q0) != count || py::len(qd0) != count)
     throw py::value_error("arms, torques, q0 and qd0 must have one entry per case (" + std::to_string(count) + ")");
@@ -81,6 +82,7 @@ py::list run_batch(const py::sequence& arms, const py::sequence& torques, double
     SimulationOptions o = simulation_options(t_end, dt, method, record_every, rtol, atol, check_stability, rho_inf,
                                              tolerance, output_dt);
     o.clip_torques = clip_torques;
+    o.tangent = tangent;
     // Sizes are checked per case by simulate()'s validation (so that a
     // mismatch fails that case only); here only the conversion.
     auto vector_of = [](const py::handle& h, const std::string& name) -> Eigen::VectorXd {
@@ -141,6 +143,7 @@ void bind_batch(py::module_& m) {
         py::arg("atol") = defaults.atol, py::arg("check_stability") = defaults.check_stability,
         py::arg("threads") = 0, py::arg("rho_inf") = defaults.rho_inf, py::arg("tolerance") = defaults.tolerance,
         py::arg("output_dt") = defaults.output_dt, py::arg("clip_torques") = defaults.clip_torques,
+        py::arg("tangent") = newton_tangent_name(defaults.tangent),
         "Low-level batch: one entry per case in arms, torques (lists of torque inputs), q0, qd0 "
         "(None or arrays); returns per case the dict of _core.simulate or the error message "
         "(use flexarm.simulate_batch).");

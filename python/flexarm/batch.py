@@ -140,6 +140,7 @@ def simulate_batch(
     tolerance: float = DEFAULT,
     output_dt: float = DEFAULT,
     clip_torques: bool = DEFAULT,
+    tangent: str = DEFAULT,
 ) -> list:
     """Run many independent simulations in parallel (same arguments as :func:`flexarm.simulate`).
 
@@ -149,7 +150,8 @@ def simulate_batch(
         A list whose entries are all lists, tuples or 2-D arrays is read as one set
         per case; a sampled per-joint torque must therefore be a 1-D NumPy array.
         Python callables are refused (ValueError).
-    t_end, dt, method, record_every, rtol, atol, check_stability, rho_inf, tolerance, output_dt, clip_torques: as
+    t_end, dt, method, record_every, rtol, atol, check_stability, rho_inf, tolerance, output_dt, clip_torques,
+        tangent: as
         for ``simulate``, the same for every case (neither dt nor tolerance: the tolerance mode with
         tolerance 1e-3; each case chooses its own step).
     q0, qd0: None (zero), one vector for every case, or a list (or 2-D array) with
@@ -166,7 +168,7 @@ def simulate_batch(
     """
     s = simulation_settings(dt=dt, method=method, record_every=record_every, rtol=rtol, atol=atol,
                             check_stability=check_stability, rho_inf=rho_inf, tolerance=tolerance,
-                            output_dt=output_dt, clip_torques=clip_torques)
+                            output_dt=output_dt, clip_torques=clip_torques, tangent=tangent)
     method, record_every, rtol, atol = s["method"], s["record_every"], s["rtol"], s["atol"]
     check_stability, rho_inf, tol_value, out_dt = s["check_stability"], s["rho_inf"], s["tolerance"], s["output_dt"]
     if errors not in ("raise", "return"):
@@ -229,7 +231,8 @@ def simulate_batch(
     qd0s = _initial_states(qd0, count, "qd0")
 
     runs = _core.simulate_batch(arm_list, converted, t_end, dt, q0s, qd0s, method, record_every, rtol, atol,
-                                bool(check_stability), threads, rho_inf, tol_value, out_dt, s["clip_torques"])
+                                bool(check_stability), threads, rho_inf, tol_value, out_dt, s["clip_torques"],
+                                s["tangent"])
     results: list = []
     for k, run in enumerate(runs):
         if isinstance(run, str):

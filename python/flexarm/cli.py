@@ -171,6 +171,9 @@ torque_help = ("Torque of one joint, once per joint in order: TYPE[:key=value,..
 @click.option("--rho-inf", type=float, default=None,
               help="generalized_alpha's spectral radius at infinite frequency, in [0, 1] "
                    f"(default {settings_default('rho_inf')}).")
+@click.option("--tangent", type=click.Choice(["exact", "modified"]), default=None,
+              help="generalized_alpha's Newton matrix: exact (every term, the default) or modified (the "
+                   "inertial forces' tangent left out).")
 @click.option("--clip-torques/--no-clip-torques", default=None,
               help="Clip every joint torque to its hub's torque_limit during the run (default: the model's "
                    "[simulation] clip_torques, else no clipping).")
@@ -186,7 +189,8 @@ torque_help = ("Torque of one joint, once per joint in order: TYPE[:key=value,..
 @_format_option
 @_quiet_option
 @_input_errors
-def simulate(model, torque_options, t_end, dt, tolerance, output_dt, method, rho_inf, clip_torques, record_every,
+def simulate(model, torque_options, t_end, dt, tolerance, output_dt, method, rho_inf, tangent, clip_torques,
+             record_every,
              out_path, plot_path, figures_dir, anim_path, fmt, quiet):
     """Simulate the arm under joint torques and print summary statistics."""
     from .analysis import summary_statistics
@@ -196,7 +200,8 @@ def simulate(model, torque_options, t_end, dt, tolerance, output_dt, method, rho
     m = _load(model)
     specs, torques = _torques_for(m, torque_options, quiet)
     traj, settings = run_simulation(m, torques, t_end, dt, method, record_every, quiet, rho_inf=rho_inf,
-                                    tolerance=tolerance, output_dt=output_dt, clip_torques=clip_torques)
+                                    tolerance=tolerance, output_dt=output_dt, clip_torques=clip_torques,
+                                    tangent=tangent)
     _echo_table(summary_statistics(traj, m.arm), fmt, f"# {m.name}: simulation summary ({_model_kind(m.arm)})", quiet)
     _echo_accuracy(traj, quiet, fmt)
     if out_path is not None:
@@ -370,6 +375,8 @@ def study(ctx, model, payloads, planes, cases, out_dir, no_plots, fmt, quiet):
 @click.option("--rho-inf", type=float, default=None,
               help="generalized_alpha's spectral radius at infinite frequency, in [0, 1] "
                    f"(default {settings_default('rho_inf')}).")
+@click.option("--tangent", type=click.Choice(["exact", "modified"]), default=None,
+              help="generalized_alpha's Newton matrix (default exact).")
 @click.option("--clip-torques/--no-clip-torques", default=None,
               help="Clip every joint torque to its hub's torque_limit (default: the model's, else no clipping).")
 @click.option("--signal", default="tip[0]", show_default=True, help="Signal whose PSD is shown.")
@@ -378,8 +385,8 @@ def study(ctx, model, payloads, planes, cases, out_dir, no_plots, fmt, quiet):
 @click.option("--svg", is_flag=True, help="Embed SVG figures instead of PNG.")
 @_quiet_option
 @_input_errors
-def report(model, out_path, torque_options, t_end, dt, tolerance, method, rho_inf, clip_torques, signal, convergence,
-           svg, quiet):
+def report(model, out_path, torque_options, t_end, dt, tolerance, method, rho_inf, tangent, clip_torques, signal,
+           convergence, svg, quiet):
     """A self-contained HTML report: modes, frequencies, bang-bang response, PSD."""
     from .report import build_report
 
@@ -389,7 +396,7 @@ def report(model, out_path, torque_options, t_end, dt, tolerance, method, rho_in
     m = _load(model)
     specs, torques = _torques_for(m, torque_options, quiet)
     traj, settings = run_simulation(m, torques, t_end, dt, method, None, quiet, rho_inf=rho_inf, tolerance=tolerance,
-                                    clip_torques=clip_torques)
+                                    clip_torques=clip_torques, tangent=tangent)
     html = build_report(m, traj, specs, settings, signal=signal, convergence=convergence,
                         figure_format="svg" if svg else "png", quiet=quiet)
     out_path.parent.mkdir(parents=True, exist_ok=True)

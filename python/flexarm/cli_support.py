@@ -263,7 +263,7 @@ def _torques_for(model, torque_options: tuple[str, ...], quiet: bool):
 
 
 def run_simulation(model, torques, t_end=None, dt=None, method=None, record_every=None, quiet=True, rho_inf=None,
-                   tolerance=None, output_dt=None, clip_torques=None):
+                   tolerance=None, output_dt=None, clip_torques=None, tangent=None):
     """flexarm.simulate with the model's [simulation] settings overridden by the given ones.
 
     A step (--dt or [simulation] dt) runs the fixed-step mode; otherwise the tolerance-driven mode
@@ -286,7 +286,7 @@ def run_simulation(model, torques, t_end=None, dt=None, method=None, record_ever
             settings.pop(key, None)
     for key, value in (("t_end", t_end), ("dt", dt), ("method", method), ("record_every", record_every),
                        ("rho_inf", rho_inf), ("tolerance", tolerance), ("output_dt", output_dt),
-                       ("clip_torques", clip_torques)):
+                       ("clip_torques", clip_torques), ("tangent", tangent)):
         if value is not None:
             settings[key] = value
     if "dt" in settings and "tolerance" in settings:

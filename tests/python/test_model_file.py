@@ -237,6 +237,7 @@ SIMULATION_BAD = [
     ("method", '"leapfrog"', 'method = "leapfrog"'),
     ("record_every", 0, "record_every = 0"),
     ("tolerance", 1e-12, "tolerance = 1e-12"),
+    ("tangent", '"newton"', 'tangent = "newton"'),
 ]
 
 
@@ -257,10 +258,11 @@ def test_simulation_table_goes_through_the_settings_check(tmp_path, field, value
 
 
 def test_simulation_table_accepts_what_the_settings_accept(tmp_path):
-    text = BASE.replace('method = "rk4"', 'method = "generalized_alpha"\nrho_inf = 1.0\nrecord_every = 3')
+    text = BASE.replace('method = "rk4"', 'method = "generalized_alpha"\nrho_inf = 1.0\nrecord_every = 3\n'
+                        'tangent = "modified"')
     model = flexarm.load_model(write(tmp_path, text))
     assert model.simulation == {"t_end": 1.5, "dt": 0.001, "method": "generalized_alpha", "rho_inf": 1.0,
-                                "record_every": 3}
+                                "record_every": 3, "tangent": "modified"}
     tol = flexarm.load_model(write(tmp_path, BASE.replace("dt = 0.001\n", "tolerance = 1e-3\n").replace(
         'method = "rk4"', 'method = "auto"'), "tol.toml"))
     assert tol.simulation["tolerance"] == 1e-3 and tol.simulation["method"] == "auto"

@@ -83,6 +83,62 @@ def test_same_solution_as_the_modified_matrix_where_both_converge():
     assert a.metadata["newton_iterations"] < b.metadata["newton_iterations"]
 
 
+def _short_deluca():
+    model = flexarm.load_model("deluca-siciliano-1991")
+    return model, model.make_torques()
+
+
+def _ga(tangent, **kw):
+    model, torques = _short_deluca()
+    return flexarm.simulate(model.arm, torques, 0.6, 1e-2, method="generalized_alpha", tangent=tangent, **kw)
+
+
+def test_the_tangent_setting_reaches_the_cli_and_model_files(tmp_path):
+    from click.testing import CliRunner
+
+    from flexarm.cli import cli
+
+    exact, modified = _ga("exact"), _ga("modified")
+    # Both converge here (10 ms steps), to the same solution within the Newton tolerance (measured 7e-12
+    # apart), but not by the same iterations (measured 247 and 254).
+    assert exact.metadata["newton_iterations"] != modified.metadata["newton_iterations"]
+    out = tmp_path / "run.npz"
+    res = CliRunner().invoke(cli, ["-q", "simulate", "deluca-siciliano-1991", "--t-end", "0.6", "--dt", "0.01",
+                                   "--method", "generalized_alpha", "--tangent", "modified", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    run = flexarm.Trajectory.load(out)
+    np.testing.assert_array_equal(run.q, modified.q)
+    assert run.metadata["newton_iterations"] == modified.metadata["newton_iterations"]
+    bad = CliRunner().invoke(cli, ["-q", "simulate", "deluca-siciliano-1991", "--t-end", "0.6", "--dt", "0.01",
+                                   "--tangent", "newton"])
+    assert bad.exit_code == 2 and "--tangent" in bad.output
+    # A model file's [simulation] tangent is the run's (the CLI's summary runs through it).
+    doc = flexarm.load_model("deluca-siciliano-1991").to_dict()
+    doc["simulation"] = {"t_end": 0.6, "dt": 0.01, "method": "generalized_alpha", "tangent": "modified"}
+    path = tmp_path / "m.toml"
+    flexarm.model_file.model_from_dict(doc).to_toml(path)
+    out2 = tmp_path / "run2.npz"
+    res = CliRunner().invoke(cli, ["-q", "simulate", str(path), "--out", str(out2)])
+    assert res.exit_code == 0, res.output
+    np.testing.assert_array_equal(flexarm.Trajectory.load(out2).q, modified.q)
+
+
+def test_the_tangent_setting_reaches_batch_and_sweep():
+    model, torques = _short_deluca()
+    modified = _ga("modified")
+    runs = flexarm.simulate_batch([model.arm, model.arm], torques, 0.6, 1e-2, method="generalized_alpha",
+                                  tangent="modified", threads=2)
+    for r in runs:  # each case identical to simulate of that case alone
+        np.testing.assert_array_equal(r.q, modified.q)
+        assert r.metadata["newton_iterations"] == modified.metadata["newton_iterations"]
+    with pytest.raises(ValueError, match="tangent"):
+        flexarm.simulate_batch(model.arm, torques, 0.6, 1e-2, method="generalized_alpha", tangent="newton")
+    table = flexarm.sweep("deluca-siciliano-1991", {"payload.mass": [0.1]}, t_end=0.6, dt=1e-2,
+                          method="generalized_alpha", tangent="modified", trajectories=True, progress=False)
+    assert table["error"].isna().all(), table["error"].tolist()
+    np.testing.assert_array_equal(table["trajectory"][0].q, modified.q)
+
+
 gym = pytest.importorskip("gymnasium")
 
 

@@ -89,6 +89,8 @@ SIMULATION_FIELDS: dict[str, Field] = {
     "rtol": Field("positive", "", doc="relative tolerance of dopri5"),
     "atol": Field("positive", "", doc="absolute tolerance of dopri5"),
     "rho_inf": Field("non_negative", "", doc="spectral radius at infinite frequency of generalized_alpha, in [0, 1]"),
+    "tangent": Field("str", "", doc="Newton matrix of generalized_alpha: 'exact' (the default) or 'modified' "
+                     "(the inertial forces' tangent left out)"),
     "clip_torques": Field("bool", "", doc="clip every joint torque to its hub's torque_limit during the run "
                           "(default false: simulate never clips by itself)"),
 }

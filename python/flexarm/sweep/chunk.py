@@ -80,7 +80,7 @@ def _simulate_group(arms, torques_list, settings: Mapping, threads) -> list:
 
     common = dict(t_end=settings["t_end"], dt=settings.get("dt"), q0=settings.get("q0"), qd0=settings.get("qd0"),
                   **{k: settings.get(k, DEFAULT)
-                     for k in ("method", "record_every", "rtol", "atol", "rho_inf", "tolerance", "output_dt")})
+                     for k in ("method", "record_every", "rtol", "atol", "rho_inf", "tangent", "tolerance", "output_dt")})
     try:
         results = simulate_batch(arms, torques_list, threads=threads, errors="return", **common)
     except ValueError as err:  # settings shared by the group (a varied dt = -1 ...): each case fails

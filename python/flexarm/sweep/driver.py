@@ -55,6 +55,7 @@ def sweep(
     rtol: float | None = None,
     atol: float | None = None,
     rho_inf: float | None = None,
+    tangent: str | None = None,
     tolerance: float | None = None,
     output_dt: float | None = None,
     input_end: float | None = None,
@@ -86,7 +87,7 @@ def sweep(
     t_end, dt [s]: duration and step of each run (as :func:`flexarm.simulate`); tolerance,
         output_dt: the tolerance mode instead of dt (the default when neither the arguments nor the
         model give a dt: tolerance 1e-3, docs/theory.md §11.1);
-        q0, qd0, method, record_every, rtol, atol, rho_inf likewise (method
+        q0, qd0, method, record_every, rtol, atol, rho_inf, tangent likewise (method
         ``"generalized_alpha"`` also applies to tracking sweeps; any other
         method tracks with RK4).
     metrics: names of built-in metrics (:data:`METRICS`, optionally ``[i]``)
@@ -116,7 +117,7 @@ def sweep(
     ``name[k]``), ``error`` (None, or why that variant failed) and ``case_id``.
     """
     explicit = {"t_end": t_end, "dt": dt, "q0": q0, "qd0": qd0, "method": method, "record_every": record_every,
-                "rtol": rtol, "atol": atol, "rho_inf": rho_inf, "tolerance": tolerance, "output_dt": output_dt}
+                "rtol": rtol, "atol": atol, "rho_inf": rho_inf, "tangent": tangent, "tolerance": tolerance, "output_dt": output_dt}
     doc0 = _base_document(base)
     sim0 = _run_settings(doc0, explicit)
     metric_items = _normalise_metrics(metrics, len(doc0["links"]))

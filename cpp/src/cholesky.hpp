@@ -35,19 +35,27 @@ inline void cholesky_factor_in_place(Eigen::MatrixXd& M, Eigen::Index size = -1)
 
 // b ← (L Lᵀ)⁻¹ b for every column of b (a vector or a matrix); size >= 0: with
 // the leading size × size block of L on the first size rows of b only.
+// Row by row over all columns: every column sees the operations of a
+// one-column solve in the same order (the same result, bit for bit), while the
+// columns' independent chains of divisions overlap (a column at a time, each
+// chain of 2N dependent divisions was latency-bound: bench/README.md).
 template <class Mat>
 void cholesky_solve(const Eigen::MatrixXd& L, Mat&& b, Eigen::Index size = -1) {
-  const Eigen::Index N = size < 0 ? L.rows() : size;
-  for (Eigen::Index c = 0; c < b.cols(); ++c) {
-    for (Eigen::Index i = 0; i < N; ++i) {
+  const Eigen::Index N = size < 0 ? L.rows() : size, C = b.cols();
+  for (Eigen::Index i = 0; i < N; ++i) {
+    const double lii = L(i, i);
+    for (Eigen::Index c = 0; c < C; ++c) {
       double v = b(i, c);
       for (Eigen::Index k = 0; k < i; ++k) v -= L(i, k) * b(k, c);
-      b(i, c) = v / L(i, i);
+      b(i, c) = v / lii;
     }
-    for (Eigen::Index i = N - 1; i >= 0; --i) {
+  }
+  for (Eigen::Index i = N - 1; i >= 0; --i) {
+    const double lii = L(i, i);
+    for (Eigen::Index c = 0; c < C; ++c) {
       double v = b(i, c);
       for (Eigen::Index k = i + 1; k < N; ++k) v -= L(k, i) * b(k, c);
-      b(i, c) = v / L(i, i);
+      b(i, c) = v / lii;
     }
   }
 }

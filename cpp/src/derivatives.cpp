@@ -56,9 +56,7 @@ struct DerivativeWorkspace::Impl {
         xs(2 * N),
         x_next(2 * N),
         kq(N),
-        Aq(N, N),
-        Av(N, N),
-        Au(N, n),
+        Ax(N, 2 * N + n),
         S(2 * N, 2 * N + n),
         T(2 * N, 2 * N + n) {
     res.resize(arm);
@@ -74,9 +72,10 @@ struct DerivativeWorkspace::Impl {
   Eigen::VectorXd qdd, rhs, zero;
   // Step scratch: stage state and derivative k = (q̇, q̈) of each stage with
   // their Jacobians with respect to (x, u) of the step.
+  // Ax = [∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂u] (one block, solved with M in one pass over its columns).
   Eigen::VectorXd xs, x_next, kq;
   Eigen::VectorXd kstage[4];
-  Eigen::MatrixXd Aq, Av, Au, S, T;
+  Eigen::MatrixXd Ax, S, T;
   Eigen::MatrixXd Kstage[4];
 };
 
@@ -183,17 +182,17 @@ void fd_unchecked(const Arm& arm, Impl& im, const VectorRef& q, const VectorRef&
   im.L = im.ws.mass;
 }
 
-// q̈ and its derivatives into im.qdd, im.Aq, im.Av, im.Au.
+// q̈ and its derivatives into im.qdd, im.Ax = [∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂u].
 void fdd_unchecked(const Arm& arm, Impl& im, const VectorRef& q, const VectorRef& qd, const VectorRef& tau) {
   fd_unchecked(arm, im, q, qd, tau);
   idd_unchecked(arm, im, q, qd, im.qdd);
-  im.Aq = -im.Jq;
-  im.Av = -im.Jqd;
-  im.Au.setZero();
-  for (int i = 0; i < im.n; ++i) im.Au(arm.input_index(i), i) = 1.0;
-  detail::cholesky_solve(im.L, im.Aq);
-  detail::cholesky_solve(im.L, im.Av);
-  detail::cholesky_solve(im.L, im.Au);
+  const int N = im.N;
+  im.Ax.leftCols(N) = -im.Jq;
+  im.Ax.middleCols(N, N) = -im.Jqd;
+  auto Au = im.Ax.rightCols(im.n);
+  Au.setZero();
+  for (int i = 0; i < im.n; ++i) Au(arm.input_index(i), i) = 1.0;
+  detail::cholesky_solve(im.L, im.Ax);
 }
 
 void check_state(const Arm& arm, const DerivativeWorkspace& dws, const VectorRef& q, const VectorRef& qd) {
@@ -237,17 +236,16 @@ void stage(const Arm& arm, Impl& im, const Eigen::VectorXd& xs, const VectorRef&
   if (!with_jac) return;
   Eigen::MatrixXd& J = *Kjac;
   if (identity_stage) {
-    J.setZero();
+    J.topRows(N).setZero();
     J.block(0, N, N, N).setIdentity();
-    J.block(N, 0, N, N) = im.Aq;
-    J.block(N, N, N, N) = im.Av;
-    J.block(N, 2 * N, N, n) = im.Au;
+    J.bottomRows(N) = im.Ax;
     return;
   }
+  // ∂q̈/∂(x, u) = [Aq Av] S + [0 0 Au]: a coefficient-wise product (these
+  // small sizes are several times faster without the blocked GEMM kernel).
   J.topRows(N) = im.S.bottomRows(N);
-  J.bottomRows(N).noalias() = im.Aq * im.S.topRows(N);
-  J.bottomRows(N).noalias() += im.Av * im.S.bottomRows(N);
-  J.block(N, 2 * N, N, n) += im.Au;
+  J.bottomRows(N).noalias() = im.Ax.leftCols(2 * N).lazyProduct(im.S);
+  J.block(N, 2 * N, N, n) += im.Ax.rightCols(n);
 }
 
 // One step into im.x_next; with_jac: T = ∂x⁺/∂(x, u) into im.T.
@@ -264,10 +262,8 @@ void step_unchecked(const Arm& arm, Impl& im, const VectorRef& x, const VectorRe
     if (!with_jac) return;
     // ∂q̇⁺ = [dt Aq, I + dt Av, dt Au]; ∂q⁺ = [I, 0, 0] + dt ∂q̇⁺.
     auto Tv = im.T.bottomRows(N);
-    Tv.leftCols(N) = dt * im.Aq;
-    Tv.middleCols(N, N) = dt * im.Av;
+    Tv = dt * im.Ax;
     Tv.middleCols(N, N).diagonal().array() += 1.0;
-    Tv.rightCols(n) = dt * im.Au;
     auto Tq = im.T.topRows(N);
     Tq = dt * Tv;
     Tq.leftCols(N).diagonal().array() += 1.0;
@@ -350,9 +346,9 @@ void forward_dynamics_derivatives(const Arm& arm, DerivativeWorkspace& dws, cons
   Impl& im = dws.impl();
   fdd_unchecked(arm, im, q, qd, tau);
   qdd = im.qdd;
-  dqdd_dq = im.Aq;
-  dqdd_dqd = im.Av;
-  dqdd_dtau = im.Au;
+  dqdd_dq = im.Ax.leftCols(N);
+  dqdd_dqd = im.Ax.middleCols(N, N);
+  dqdd_dtau = im.Ax.rightCols(n);
 }
 
 void forward_dynamics_derivatives(const Arm& arm, DerivativeWorkspace& dws, const VectorRef& q, const VectorRef& qd,

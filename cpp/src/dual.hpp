@@ -7,7 +7,13 @@
 // assignments, and sin, cos found by argument-dependent lookup.
 //
 // Internal header. The directions are a fixed-size array, so a Dual never
-// allocates and the loops over k unroll and vectorise.
+// allocates and the loops over k unroll and vectorise. The array comes first
+// and the struct is 16-byte aligned: every d[] then starts on a 16-byte
+// boundary (also in arrays of Duals), and GCC turns the k loops into packed
+// SSE2 arithmetic; with v first (d at offset 8) it emitted mostly scalar code
+// and the 12-direction pass of the derivatives took 25 % longer
+// (bench/README.md). Same operations per direction, so the same results bit
+// for bit.
 #pragma once
 
 #include <cmath>
@@ -15,9 +21,9 @@
 namespace flexarm::detail {
 
 template <int K>
-struct Dual {
-  double v = 0.0;
+struct alignas(16) Dual {
   double d[K] = {};
+  double v = 0.0;
 
   Dual() = default;
   // Implicit from a double: a constant (zero derivatives), so S(0.0) and

@@ -47,6 +47,37 @@ TEST(Cholesky, SolveInPlaceEqualsEigenLltAndTheGenericLoopsForEverySize) {
   }
 }
 
+TEST(Cholesky, ManyColumnsAtOnceEqualOneColumnAtATimeAndEigenLlt) {
+  // The derivatives solve M X = B for the 2N + n columns of B in one call
+  // (row by row over the columns): every column must come out as its own
+  // one-column solve, bit for bit, and solve the system (Eigen's LLT).
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int N : {1, 3, 6, 13}) {
+    Eigen::MatrixXd L = random_spd(N, rng);
+    const Eigen::MatrixXd M = L;
+    flexarm::detail::cholesky_factor_in_place(L);
+    const int C = 2 * N + 2;
+    Eigen::MatrixXd B(N, C);
+    for (int i = 0; i < N; ++i)
+      for (int c = 0; c < C; ++c) B(i, c) = u(rng);
+    Eigen::MatrixXd X = B;
+    flexarm::detail::cholesky_solve(L, X);
+    const Eigen::MatrixXd truth = M.llt().solve(B);
+    EXPECT_LT((X - truth).norm(), 1e-12 * truth.norm()) << "N = " << N;
+    for (int c = 0; c < C; ++c) {
+      Eigen::VectorXd x = B.col(c);
+      flexarm::detail::cholesky_solve(L, x);
+      EXPECT_TRUE(x == X.col(c)) << "N = " << N << ", column " << c;
+    }
+    // A block of columns of a bigger matrix (how the derivatives call it).
+    Eigen::MatrixXd W = Eigen::MatrixXd::Zero(N, C + 3);
+    W.middleCols(1, C) = B;
+    flexarm::detail::cholesky_solve(L, W.middleCols(1, C));
+    EXPECT_TRUE(W.middleCols(1, C) == X) << "N = " << N;
+  }
+}
+
 TEST(Cholesky, NotPositiveDefiniteNamesThePivot) {
   for (int N : {3, 6, 13}) {
     Eigen::MatrixXd M = Eigen::MatrixXd::Identity(N, N);

@@ -15,12 +15,27 @@ machine load), the previous NMPC step — one C++ rollout per interval called fr
 dense condensing product, kept below as `Previous` — with the current one (one C++ call for the
 horizon's linearisation, the O(K²) condensing). Run against a build without
 ``Arm.linearize_horizon`` (an older build) it times what that build has.
+
+Against another build of flexarm (e.g. main's, built in its own directory), in the same run:
+
+    PYTHONPATH=build/dev/python python bench/nmpc.py --compare OTHER/python [--rounds 3] [--samples 250]
+
+alternates child runs under the other build and this one (the other first); each child times the
+current controllers alone (default, threads=2, refresh=5: closed loop against the plant, as in
+``alone``) and one ``linearize_horizon`` call; the parent prints the medians over the rounds of the
+per-step medians (wall and CPU) and the ratios this / other, and how far apart the two builds'
+final closed-loop states are (round-off of the Jacobians only).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import statistics
+import subprocess
+import sys
+import tempfile
 import time
 
 import numpy as np
@@ -151,6 +166,7 @@ def alone(arm, plant, move, limits, Q, samples):
     N = arm.dof
     kw = dict(horizon=1.0, dt=0.02, Q=Q, R=[10.0, 10.0], goal=move, torque_limit=limits)
     msub = int(np.ceil(0.02 / (0.25 * fa.stable_step(plant))))
+    out = {}
     for label, extra in [("default", {}), ("threads=2", dict(threads=2)), ("refresh=5", dict(refresh=5))]:
         c, x, wall, cpu = fa.NMPC(arm, **kw, **extra), np.zeros(2 * N), [], []
         for k in range(samples):
@@ -161,6 +177,50 @@ def alone(arm, plant, move, limits, Q, samples):
             x = plant.rollout(x, u[None, :], 0.02, "rk4", msub, False, True)[-1]
         print(f"alone | {label} | median {1e3 * np.median(wall):.2f} ms | max {1e3 * np.max(wall):.2f} ms | "
               f"CPU median {1e3 * np.median(cpu):.2f} ms | CPU max {1e3 * np.max(cpu):.2f} ms")
+        out[label] = dict(wall=float(np.median(wall)), cpu=float(np.median(cpu)), x=x.tolist())
+    return out
+
+
+def compare(args) -> None:
+    """Alternate child runs under the other build and this one; medians of the per-step medians, ratios."""
+    here = os.environ.get("PYTHONPATH", "")
+    runs: dict[str, list[dict]] = {"other": [], "this": []}
+    loads = []
+    for r in range(args.rounds):
+        for label, path in (("other", args.compare), ("this", here)):
+            with tempfile.NamedTemporaryFile(suffix=".json") as f:
+                cmd = [sys.executable, __file__, "--samples", str(args.samples), "--json", f.name]
+                subprocess.run(cmd, check=True, env=dict(os.environ, PYTHONPATH=path), stdout=subprocess.DEVNULL)
+                with open(f.name, encoding="utf-8") as g:
+                    data = json.load(g)
+            runs[label].append(data)
+            loads += [data["load"][0], data["load"][1]]
+            print(f"round {r + 1} {label}: load {data['load'][0]:.2f} -> {data['load'][1]:.2f}", file=sys.stderr)
+    print(f"medians of {args.rounds} alternating rounds, {args.samples} samples each (load average "
+          f"{min(loads):.2f} to {max(loads):.2f}, {os.cpu_count()} CPUs); other = {args.compare}")
+    print("| case | other wall [ms] | this wall [ms] | ratio | other CPU [ms] | this CPU [ms] | ratio | "
+          "final state this - other |")
+    print("|---|---|---|---|---|---|---|---|")
+    for name in runs["this"][0]["cases"]:
+        a = [statistics.median(d["cases"][name][key] for d in runs[lab]) for lab in ("other", "this")
+             for key in ("wall", "cpu")]
+        dev = np.max(np.abs(np.subtract(runs["this"][0]["cases"][name].get("x", 0.0),
+                                        runs["other"][0]["cases"][name].get("x", 0.0))))
+        print(f"| {name} | {1e3 * a[0]:.2f} | {1e3 * a[2]:.2f} | {a[2] / a[0]:.3f} | {1e3 * a[1]:.2f} | "
+              f"{1e3 * a[3]:.2f} | {a[3] / a[1]:.3f} | {dev:.1e} |")
+
+
+def horizon_call(arm, ctl, repeats=30):
+    """Wall and CPU medians of one exact linearize_horizon call (threads=1) at the reference."""
+    X = np.tile(np.asarray(ctl.x_ref), (ctl.K, 1))
+    U = np.tile(ctl.u_ref, (ctl.K, 1))
+    wall, cpu = [], []
+    for _ in range(repeats):
+        t1, c1 = time.perf_counter(), time.process_time()
+        arm.linearize_horizon(X, U, ctl.dt, "rk4", ctl.m, True, 1, False)
+        wall.append(time.perf_counter() - t1)
+        cpu.append(time.process_time() - c1)
+    return dict(wall=float(np.median(wall)), cpu=float(np.median(cpu)))
 
 
 def linearisation_alone(arm, ctl, repeats=30):
@@ -190,7 +250,22 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--samples", type=int, default=500, help="lockstep samples (500: the first 10 s)")
     ap.add_argument("--no-check", action="store_true", help="timing only (no 20 s check table)")
+    ap.add_argument("--compare", metavar="PYTHONPATH", help="the other build's python directory (see above)")
+    ap.add_argument("--rounds", type=int, default=3, help="alternating rounds of --compare")
+    ap.add_argument("--json", help="(child of --compare) time the controllers alone, write the figures here")
     args = ap.parse_args()
+    if args.compare:
+        compare(args)
+        return
+    if args.json:
+        load0 = os.getloadavg()[0]
+        arm, plant, move, kp, kd, shaper, limits, move_time_zvd, Q = setup()
+        cases = alone(arm, plant, move, limits, Q, args.samples)
+        kw = dict(horizon=1.0, dt=0.02, Q=Q, R=[10.0, 10.0], goal=move, torque_limit=limits)
+        cases["one linearize_horizon call (K = 50, threads=1)"] = horizon_call(arm, fa.NMPC(arm, **kw))
+        with open(args.json, "w", encoding="utf-8") as f:
+            json.dump(dict(cases=cases, load=[load0, os.getloadavg()[0]]), f)
+        return
     print(f"load average at start: {os.getloadavg()[0]:.2f}; horizon call in this build: {HORIZON_CALL}")
     arm, plant, move, kp, kd, shaper, limits, move_time_zvd, Q = setup()
     if not args.no_check and HORIZON_CALL:

@@ -95,8 +95,8 @@ void forward_dynamics(const Arm& arm, Workspace& ws, const VectorRef& q, const V
   const ArmParameters<double>& par = arm.parameters();
   detail::mass_matrix(arm, par, ws.pass(), q.data(), ws.mass);
   ws.tmp.setZero();
-  // The frames of the mass matrix at this q: no trigonometry again.
-  detail::recursive_pass(arm, par, ws.pass(), q.data(), qd.data(), ws.tmp.data(), true, ws.bias.data(), true);
+  // The frames of the mass matrix at this q: no trigonometry again; q̈ = 0 (its terms skipped).
+  detail::recursive_pass(arm, par, ws.pass(), q.data(), qd.data(), ws.tmp.data(), true, ws.bias.data(), true, true);
   if (arm.n_elastic() == 0 && !arm.exact_geometry()) {
     // K q + D q̇ with the arm's diagonals: the products of stiffness_damping_forces, made once.
     ws.rhs = -ws.bias - (arm.stiffness_diagonal().cwiseProduct(q) + arm.damping_diagonal().cwiseProduct(qd));

@@ -58,9 +58,21 @@ void position_kinematics_n(const Arm& arm, const ArmParameters<P>& par, PassResu
     const bool stiff = stiffening && m > 0;
     if (stiff) {
       // The tip shortens by s(l) = ½ δᵀH(l)δ (docs/theory.md §8).
-      matvec(lm.tip_shortening(), d, g, m);
+      if (Fixed == 0 && factored_shortening(lm)) {
+        // H(l)δ and Cδ straight into the link's shortening coordinates (§8.9; the mass
+        // matrix completes them).
+        S* coords = res.shortening.data() + res.shortening_at[i];
+        S* Cd = coords + lm.shortening_rank() * (m + 2);
+        g = Cd + 2 * m;
+        gemv(lm.shortening_mass().data(), m, m, m, d, Cd, false);
+        gemv(lm.tip_shortening().data(), m, m, m, d, g, false);
+        st.sx = par.density_scale(i) * (0.5 * dot_s(d, static_cast<const S*>(Cd), m));
+      } else {
+        g = res.buffer.data();
+        sym_matvec<Fixed>(lm.tip_shortening(), d, g, m);
+        st.sx = par.density_scale(i) * (0.5 * sym_quad<Fixed>(lm.shortening_mass(), d, d, g + m, m));
+      }
       st.sl = 0.5 * dot_s(g, d, m);
-      st.sx = par.density_scale(i) * (0.5 * quad(lm.shortening_mass(), d, d, m));
     }
     const V2<S> r_next = r + rotate(st.c, st.s, V2<S>{lm.length() - st.sl, st.wl});
     const V2<S> tangent{st.c, st.s}, normal{-st.s, st.c};

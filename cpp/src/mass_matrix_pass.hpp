@@ -31,8 +31,9 @@ struct CompositeInertia {
 // Own-link terms of a bent, shortening link for M (docs/theory.md §8), before
 // the density scale: Cd = ∫ρ (Hδ) dx, arm_b_j = ∫ρ [(Hδ)_j w − φ_j s] dx (the
 // moment arm of mode j's axial motion), gram = ∫ρ (Hδ)(Hδ)ᵀ dx (m × m, row
-// major). Returns (δᵀEδ, δᵀQδ) = (2∫ρ x s dx, 4∫ρ s² dx). The tensor form; links
-// of many modes take stiff_mass_terms_factored (shortening_terms.hpp, §8.9).
+// major; M reads its upper triangle, the only one the factored form fills).
+// Returns (δᵀEδ, δᵀQδ) = (2∫ρ x s dx, 4∫ρ s² dx). The tensor form; links of
+// many modes take stiff_mass_terms_factored (shortening_terms.hpp, §8.9).
 template <int Fixed, class S>
 std::pair<S, S> stiff_mass_terms(const LinkModes& lm, const S* d, S* Cd, S* arm_b, S* gram) {
   const int m = Fixed > 0 ? Fixed : lm.count();
@@ -92,7 +93,7 @@ void mass_matrix_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>& r
     std::pair<S, S> shortening{S(0.0), S(0.0)};
     if (stiff && Fixed == 0 && factored_shortening(lm))
       shortening = stiff_mass_terms_factored(lm, d, Cd, arm_b, gram, res.shortening.data() + res.shortening_at[b],
-                                             gram + m * m);
+                                             gram + m * m, true);  // Cδ, H(l)δ from the kinematics
     else if (stiff)
       shortening = stiff_mass_terms<Fixed>(lm, d, Cd, arm_b, gram);
     const V2<S> tangent{st.c, st.s}, normal{-st.s, st.c};

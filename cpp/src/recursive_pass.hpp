@@ -87,6 +87,27 @@ inline void matvec(const Mat& A, const S* x, S* out, int m) {
     out[j] = v;
   }
 }
+// out = A x for a symmetric double matrix A (H(l), ∫ρ H): with a compile-time
+// mode count the unrolled rows, else column by column (A(k, j) = A(j, k): the
+// vectorised kernel of shortening_terms.hpp).
+template <int Fixed, class S, class Mat>
+inline void sym_matvec(const Mat& A, const S* x, S* out, int m) {
+  if constexpr (Fixed > 0) {
+    matvec(A, x, out, m);
+  } else {
+    gemv(A.data(), A.rows(), m, m, x, out, false);
+  }
+}
+// xᵀ A y for a symmetric double matrix A; tmp: m entries of scratch.
+template <int Fixed, class S, class Mat>
+inline S sym_quad(const Mat& A, const S* x, const S* y, S* tmp, int m) {
+  if constexpr (Fixed > 0) {
+    return quad(A, x, y, m);
+  } else {
+    gemv(A.data(), A.rows(), m, m, y, tmp, false);
+    return dot_s(x, tmp, m);
+  }
+}
 
 // The own-link terms that the shortening adds (docs/theory.md §8) to the
 // modal forces `own` and to ∫ρ|u|², ∫ρ u·u̇ and ∫ρ u×ü of link lm, with
@@ -201,13 +222,15 @@ void add_stiffening_n(const LinkModes& lm, const S* d, const S* dd, const S* ddd
 // The pass. q, qd, qdd: N entries each; out: N entries. with_gravity adds G
 // (a uniform field is the base accelerating by −g). frames_ready: res.links[i].c
 // and .s already hold cos α_i, sin α_i for this q.
+// zero_qdd: qdd is zero (the bias of forward dynamics): its stiffening terms,
+// exact zeros, are skipped.
 // Fixed > 0: every link has exactly Fixed modes (compile-time loop bounds).
 // Long by design: the outward sweep and the inward sweep share each link's
 // local state and the compile-time mode count; it is the hot path of every
 // evaluation, and pieces would pass that state through calls.
 template <int Fixed, class S, class P>
 void recursive_pass_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>& res, const S* q, const S* qd,
-                      const S* qdd, bool with_gravity, S* out, bool frames_ready) {
+                      const S* qdd, bool with_gravity, S* out, bool frames_ready, bool zero_qdd) {
   res.resize(arm);
   // The shortening coordinates of the frames' q are reused (§8.9).
   const bool coords_ready = frames_ready && res.shortening_ready;
@@ -253,13 +276,28 @@ void recursive_pass_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>
     if (stiff && m > 0) {
       const auto& Hl = lm.tip_shortening();
       const auto& C = lm.shortening_mass();
-      matvec(Hl, d, gbuf, m);  // H(l)δ
-      st.sl = 0.5 * dot_s(gbuf, d, m);
-      st.sld = dot_s(gbuf, dd, m);
-      st.sldd = quad(Hl, dd, dd, m) + dot_s(gbuf, ddd, m);
-      st.sx = sr * (0.5 * quad(C, d, d, m));
-      st.sxd = sr * quad(C, d, dd, m);
-      st.sxdd = sr * (quad(C, dd, dd, m) + quad(C, d, ddd, m));
+      S* tmp = gbuf + m;
+      const S* Cd = tmp + m;  // C δ (H and C symmetric: δᵀC δ̇ = (Cδ)·δ̇)
+      const S* Hd = gbuf;     // H(l)δ
+      if (Fixed == 0 && factored_shortening(lm)) {
+        // The link's shortening coordinates at q (§8.9), for the inward sweep too.
+        S* coords = res.shortening.data() + res.shortening_at[i];
+        if (!coords_ready) shortening_coordinates(lm, d, coords);
+        Cd = shortening_coordinates_Cd(lm, static_cast<const S*>(coords));
+        Hd = shortening_coordinates_Hl(lm, static_cast<const S*>(coords));
+      } else {
+        sym_matvec<Fixed>(C, d, tmp + m, m);
+        sym_matvec<Fixed>(Hl, d, gbuf, m);
+      }
+      st.sl = 0.5 * dot_s(Hd, d, m);
+      st.sld = dot_s(Hd, dd, m);
+      st.sldd = sym_quad<Fixed>(Hl, dd, dd, tmp, m);
+      if (!zero_qdd) st.sldd += dot_s(Hd, ddd, m);
+      st.sx = sr * (0.5 * dot_s(d, Cd, m));
+      st.sxd = sr * dot_s(Cd, dd, m);
+      S sxdd = sym_quad<Fixed>(C, dd, dd, tmp, m);
+      if (!zero_qdd) sxdd += dot_s(Cd, ddd, m);
+      st.sxdd = sr * sxdd;
     }
     const double l = lm.length();
     // u(l) = [l − s(l), w(l)] in the frame; p̈ = r̈ + R(α̈ S u − α̇² u + 2α̇ S u̇ + ü).
@@ -337,9 +375,9 @@ void recursive_pass_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>
       I_u = I_u + dot_s(d, Md, m);
       J_u = dot_s(dd, Md, m);
       K_u = dot(dmom, ddd, m);
-      if (stiff && Fixed == 0 && factored_shortening(lm))
-        add_stiffening_factored(lm, d, dd, ddd, Af, a1, a2, res.shortening.data() + res.shortening_at[i],
-                                coords_ready, b + 3 * m, own, I_u, J_u, K_u);
+      if (stiff && Fixed == 0 && factored_shortening(lm))  // the coordinates from the outward sweep
+        add_stiffening_factored(lm, d, dd, ddd, Af, a1, a2, res.shortening.data() + res.shortening_at[i], true,
+                                b + 3 * m, own, I_u, J_u, K_u, zero_qdd);
       else if (stiff)
         add_stiffening_n<Fixed>(lm, d, dd, ddd, Af, a1, a2, b + 3 * m, own, I_u, J_u, K_u);
       for (int j = 0; j < m; ++j) own[j] = sr * own[j];
@@ -347,11 +385,15 @@ void recursive_pass_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>
       // φ_j'(l) ∂ψ/∂w'(l) (1 below the exact level).
       const auto& phi_l = lm.tip_value();
       const auto& slope = lm.tip_slope();
-      if (stiff) matvec(lm.tip_shortening(), d, g, m);
+      const S* Hd = g;  // H(l)δ: among the coordinates of a factored link (outward sweep)
+      if (stiff && Fixed == 0 && factored_shortening(lm))
+        Hd = shortening_coordinates_Hl(lm, static_cast<const S*>(res.shortening.data() + res.shortening_at[i]));
+      else if (stiff)
+        sym_matvec<Fixed>(lm.tip_shortening(), d, g, m);
       const S Nt = st.tip_turn * N;  // the distal moment times ∂ψ/∂w'(l)
       for (int j = 0; j < m; ++j) {
         S value = own[j] + phi_l[j] * Ff.y + slope[j] * Nt;
-        if (stiff) value -= g[j] * Ff.x;
+        if (stiff) value -= Hd[j] * Ff.x;
         out[k0 + j] = value;
       }
     }
@@ -380,13 +422,13 @@ void recursive_pass_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>
 // own, arm.parameters(), or any other of the same layout).
 template <class S, class P>
 void recursive_pass(const Arm& arm, const ArmParameters<P>& par, PassResult<S>& res, const S* q, const S* qd,
-                    const S* qdd, bool with_gravity, S* out, bool frames_ready = false) {
+                    const S* qdd, bool with_gravity, S* out, bool frames_ready = false, bool zero_qdd = false) {
   switch (uniform_mode_count(arm)) {
-    case 1: recursive_pass_n<1>(arm, par, res, q, qd, qdd, with_gravity, out, frames_ready); break;
-    case 2: recursive_pass_n<2>(arm, par, res, q, qd, qdd, with_gravity, out, frames_ready); break;
-    case 3: recursive_pass_n<3>(arm, par, res, q, qd, qdd, with_gravity, out, frames_ready); break;
-    case 4: recursive_pass_n<4>(arm, par, res, q, qd, qdd, with_gravity, out, frames_ready); break;
-    default: recursive_pass_n<0>(arm, par, res, q, qd, qdd, with_gravity, out, frames_ready); break;
+    case 1: recursive_pass_n<1>(arm, par, res, q, qd, qdd, with_gravity, out, frames_ready, zero_qdd); break;
+    case 2: recursive_pass_n<2>(arm, par, res, q, qd, qdd, with_gravity, out, frames_ready, zero_qdd); break;
+    case 3: recursive_pass_n<3>(arm, par, res, q, qd, qdd, with_gravity, out, frames_ready, zero_qdd); break;
+    case 4: recursive_pass_n<4>(arm, par, res, q, qd, qdd, with_gravity, out, frames_ready, zero_qdd); break;
+    default: recursive_pass_n<0>(arm, par, res, q, qd, qdd, with_gravity, out, frames_ready, zero_qdd); break;
   }
   // The rotors of elastic joints (docs/theory.md §21): no velocity-product or
   // gravity terms, their inertia only.

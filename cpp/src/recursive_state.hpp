@@ -29,6 +29,10 @@ inline S cross(const V2<S>& a, const V2<S>& b) {
   return a.x * b.y - a.y * b.x;
 }
 
+// Entries of the shortening coordinates of a link of m modes and shortening rank R
+// (shortening_terms.hpp): a_r (R m), σ_r, ω_r (R each), Cδ, Eδ and H(l)δ (m each), Σσ_r², δᵀEδ.
+inline int shortening_coordinate_count(int m, int R) { return R > 0 ? R * (m + 2) + 3 * m + 2 : 0; }
+
 // Per-link results of the pass.
 template <class S>
 struct PassFrame {
@@ -90,7 +94,7 @@ struct PassResult {
     if (shortening_at.size() != links.size() + 1) shortening_at.assign(links.size() + 1, 0);
     for (int i = 0; i < arm.n_links(); ++i) {
       const int R = arm.modes(i).shortening_rank();
-      shortening_at[i + 1] = shortening_at[i] + R * (arm.mode_count(i) + 1);
+      shortening_at[i + 1] = shortening_at[i] + shortening_coordinate_count(arm.mode_count(i), R);
       extra = std::max(extra, 8 * R);
     }
     if (shortening.size() < static_cast<std::size_t>(shortening_at.back()))

@@ -77,7 +77,8 @@ TEST(ShorteningFactors, OwnLinkTermsEqualTheTensorForm) {
       const flexarm::detail::V2<double> Af{normal(gen), normal(gen)};
       const double a1 = 3.0 * normal(gen), a2 = 10.0 * normal(gen);
       std::vector<double> s1(8 * m + 4 * P + 2 * m * m), s2(flexarm::detail::factored_pass_scratch(lm));
-      std::vector<double> coords(lm.shortening_rank() * (m + 1)), coords2(coords.size());
+      std::vector<double> coords(flexarm::detail::shortening_coordinate_count(m, lm.shortening_rank()));
+      std::vector<double> coords2(coords.size());
       VectorXd own1 = VectorXd::Zero(m), own2 = VectorXd::Zero(m);
       double I1 = 1.0, J1 = 0.0, K1 = 0.0, I2 = 1.0, J2 = 0.0, K2 = 0.0;
       flexarm::detail::add_stiffening_n<0>(lm, d.data(), dd.data(), ddd.data(), Af, a1, a2, s1.data(), own1.data(),
@@ -107,7 +108,9 @@ TEST(ShorteningFactors, OwnLinkTermsEqualTheTensorForm) {
       EXPECT_EQ(own3, own2);
       EXPECT_LT(rel(Cd2, Cd1), 1e-14);
       EXPECT_LT(rel(b2, b1), 1e-12) << "m " << m;
-      EXPECT_LT(rel(g2, g1), 1e-12) << "m " << m;
+      // gram is row major, upper triangle (j >= i): the lower one of the column-major view.
+      const MatrixXd l1 = g1.triangularView<Eigen::Lower>(), l2 = g2.triangularView<Eigen::Lower>();
+      EXPECT_LT(rel(l2, l1), 1e-12) << "m " << m;
       EXPECT_NEAR(r2.first, r1.first, 1e-14 * std::abs(r1.first));
       EXPECT_NEAR(r2.second, r1.second, 1e-12 * std::abs(r1.second)) << "m " << m;
     }

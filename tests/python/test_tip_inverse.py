@@ -38,6 +38,38 @@ def test_rigid_links_are_rigid_inverse_kinematics_and_inverse_dynamics():
     assert np.max(res.tip_error) < 1e-12
 
 
+def soft_arm():
+    """Two 0.5 m links of EI = 20 N m², one mode each: zero dynamics at ±150 1/s, a solve of seconds."""
+    links = [fa.Link(length=0.5, mass_per_length=1.0, flexural_rigidity=20.0, modes=1) for _ in range(2)]
+    return fa.Arm(links, [fa.Hub(0.0, 0.01), fa.Hub(0.5, 0.005)], fa.Payload(0.3, 1e-4))
+
+
+def test_soft_arm_line_re_simulated_tip_stays_on_the_path_and_the_arm_comes_to_rest():
+    """The fast check (seconds): exact inversion of a soft two-mode arm, re-simulated open loop by DOPRI5
+    from x0 with the returned torque tables; the tip within 1e-6 m of the path, at rest afterwards."""
+    arm = soft_arm()
+    path = fa.line([0.75, 0.2], [0.65, 0.35], 1.0)
+    res = fa.tip_inverse_dynamics(arm, path, tol=1e-6)
+    assert res.stats["status"] == 0 and res.stats.get("method") is None
+    assert np.any(res.eigenvalues.real > 0) and np.any(res.eigenvalues.real < 0)
+    sigma = np.min(np.abs(res.eigenvalues.real))
+    assert np.isclose(res.pre_actuation, np.log(1e10) / sigma) and res.post_actuation > 0
+    before = res.t < path.start_time  # non-causal: the torques move before the path starts
+    assert np.max(np.abs(res.u[before] - res.u[0])) > 1e-3
+    tr = res.simulate(arm, dt=1e-3)
+    dev = res.tip_deviation(tr)
+    assert dev < 1e-6, dev
+    hub_rate, tip_speed = check_rest_at_end(arm, res, tr)
+    assert hub_rate < 1e-6 and tip_speed < 1e-6, (hub_rate, tip_speed)
+    # the torque tables' linear interpolation is what is left: 4x coarser tables ring ~16x more
+    s, N = res.t - res.t_start, arm.dof
+    coarse = fa.simulate(arm, [fa.Table(s[::4], res.u[::4, i]) for i in range(2)], s[-1], 1e-3, q0=res.x0[:N],
+                         qd0=res.x0[N:], method="dopri5", rtol=1e-12, atol=1e-14)
+    assert check_rest_at_end(arm, res, coarse)[0] > 4 * hub_rate
+    tk = fa.track(arm, fa.joint_trajectory_from_path(path, arm, 1e-3), 1e-3)
+    assert np.max(tk.deviation_norm) > 1e4 * dev
+
+
 @pytest.fixture(scope="module")
 def steel_line():
     """The line of docs/study.md: (0.5, 0) m to (0.699, 0) m and back in 2 s, quintic per leg."""
@@ -46,6 +78,7 @@ def steel_line():
     return arm, path, fa.tip_inverse_dynamics(arm, path, tol=1e-6)
 
 
+@pytest.mark.skipif(not os.environ.get("FLEXARM_SLOW_TESTS"), reason="the solve takes ~1 min (FLEXARM_SLOW_TESTS=1)")
 def test_steel_line_re_simulated_tip_stays_on_the_path(steel_line):
     arm, path, res = steel_line
     assert res.stats["status"] == 0
@@ -60,8 +93,7 @@ def test_steel_line_re_simulated_tip_stays_on_the_path(steel_line):
     dev = res.tip_deviation(tr)
     assert dev < 1e-6, dev
     hub_rate, tip_speed = check_rest_at_end(arm, res, tr)
-    assert tip_speed < 1e-6, tip_speed
-    assert hub_rate < 1e-5, hub_rate
+    assert tip_speed < 1e-6 and hub_rate < 1e-6, (hub_rate, tip_speed)
     # track() prescribes the rigid inverse kinematics: its deflected tip leaves the path by ~0.07 mm
     tk = fa.track(arm, fa.joint_trajectory_from_path(path, arm, 2e-4), 2e-4)
     assert np.max(tk.deviation_norm) > 5e-5 > 100 * dev
@@ -95,8 +127,8 @@ def test_the_exact_inversion_of_an_ill_posed_case_is_an_error():
     with pytest.raises(fa.PlanningError, match="decoupling matrix.*regularised"):
         fa.tip_inverse_dynamics(arm, fa.line([0.8, 0.1], [0.7, 0.3], 3.0), tol=1e-4, method="exact")
     # allowed past the check, the solver diverges and says so
-    with pytest.raises(fa.PlanningError, match="diverged"):
-        fa.tip_inverse_dynamics(arm, fa.line([0.8, 0.1], [0.7, 0.3], 3.0), tol=1e-4, max_condition=1e8,
+    with pytest.raises(fa.PlanningError, match="diverged"):  # even on a 2.8 cm line
+        fa.tip_inverse_dynamics(arm, fa.line([0.8, 0.1], [0.78, 0.12], 1.0), tol=1e-4, max_condition=1e8,
                                 method="exact")
 
 
@@ -113,6 +145,8 @@ def test_bad_input():
         fa.tip_inverse_dynamics(fa.Arm.from_toml("deluca-siciliano-elastic-joints"), fa.line([0.8, 0.1], [0.7, 0.3], 1.0))
     with pytest.raises(ValueError, match="method"):
         fa.tip_inverse_dynamics(arm, fa.line([0.8, 0.1], [0.6, 0.45], 2.0), method="magic")
+    with pytest.raises(ValueError, match="compiled"):
+        fa.tip_inverse_dynamics(arm, fa.line([0.8, 0.1], [0.6, 0.45], 2.0), compiled="yes")
     with pytest.raises(ValueError, match="reach"):
         fa.tip_inverse_dynamics(arm, fa.line([0.8, 0.1], [1.2, 0.1], 1.0))
 
@@ -133,3 +167,31 @@ def test_a_table_path_is_a_quintic_spline_at_rest_at_both_ends():
     assert np.allclose(res.qd[[0, -1]], 0.0, atol=1e-12)
     with pytest.raises(ValueError, match="6 points"):
         fa.tip_inverse_dynamics(arm, (times[:4], points[:4]))
+
+
+@pytest.mark.skipif(not os.environ.get("FLEXARM_SLOW_TESTS"), reason="compiles C (~15 s; FLEXARM_SLOW_TESTS=1)")
+def test_compiled_optimality_system_is_the_virtual_machines(tmp_path, monkeypatch):
+    """compiled=True: the regularised method's right-hand side and Jacobian from C equal CasADi's own
+    evaluation of the same graph, and a second build reuses the cached library."""
+    import shutil
+
+    from flexarm.optimal_control._tip_inverse import _path_function
+    from flexarm.optimal_control._tip_regularised import _Hamiltonian
+
+    if not (os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")):
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("FLEXARM_CACHE_DIR", str(tmp_path))
+    arm = soft_arm()
+    fn = _path_function(fa.line([0.75, 0.2], [0.65, 0.35], 1.0))[2]
+    hams = []
+    for compiled in (False, True, True):
+        ham = _Hamiltonian(arm, fn, "down")
+        ham.build(compiled)
+        ham.scales(5e-5, 0.3)
+        hams.append(ham)
+    assert len(list((tmp_path / "casadi").glob("*.so"))) == 3  # rhs, Jacobian, controls; built once
+    rng = np.random.default_rng(1)
+    t, z = np.linspace(0.0, 1.0, 50), 0.1 * rng.standard_normal((4 * arm.dof, 50))
+    for ham in hams[1:]:
+        assert np.allclose(ham.jac(t, z), hams[0].jac(t, z), rtol=1e-12, atol=0)
+        assert np.allclose(ham.rhs(t, z), hams[0].rhs(t, z), rtol=1e-12, atol=0)

@@ -278,7 +278,7 @@ class _Bump:
 def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elbow: str = "down", dt=None,
                          tol: float = 1e-8, decay: float = 1e-10, max_nodes: int = 200000, max_condition: float = 1e4,
                          verbose: bool = False, method: str = "auto", tip_scale: float = 5e-5,
-                         torque_scale=None) -> TipInverseResult:
+                         torque_scale=None, compiled: bool = False) -> TipInverseResult:
     """Joint torques for which the deflected end effector of a two-joint arm follows `path` exactly.
 
     path: a :class:`flexarm.TaskPath` (e.g. :func:`flexarm.line`) or a table (times (K,), points (K, 2))
@@ -287,7 +287,8 @@ def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elb
     the motion before and after the path (default ln(1/decay)/σ, σ the slowest decay rate of the
     zero dynamics at the start and at the goal). elbow: the branch of the inverse kinematics
     ("down" / "up"). dt: the spacing of the returned samples and torque tables [s] (default
-    min(1 ms, 0.5/|λ|max), fine enough for the fastest zero dynamics' boundary layers). tol: the
+    min(0.1 ms, 0.125/|λ|max): the tables are linear, and their O(dt²) error is what the re-simulated arm
+    keeps ringing with after the path). tol: the
     collocation residual tolerance of the boundary-value solver. A rigid arm (no modes) needs no
     pre- or post-actuation: the result is the rigid inverse kinematics and inverse dynamics.
 
@@ -295,7 +296,9 @@ def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elb
     for the exact inversion. method: "exact" (the zero dynamics' boundary-value problem; refused above
     max_condition), "regularised" (least-squares tip error plus a torque term over the whole window,
     docs/theory.md §20.1, with tip_scale σ_y [m] and torque_scale σ_u [N m], default the peak rigid
-    torque), or "auto" (exact up to max_condition, regularised above).
+    torque), or "auto" (exact up to max_condition, regularised above). compiled: compile the
+    regularised method's optimality system and its Jacobian to C (a C compiler, ~15 s once per arm,
+    cached in $FLEXARM_CACHE_DIR or ~/.cache/flexarm; ~15× faster evaluations).
 
     Raises ValueError for bad input, PlanningError when the inversion has no bounded solution
     (zero dynamics with eigenvalues on the imaginary axis: add modal damping) or the solver fails.
@@ -320,6 +323,8 @@ def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elb
     if method not in ("auto", "exact", "regularised"):
         raise ValueError(f"method = {method!r} is invalid: expected 'auto', 'exact' or 'regularised'")
     tip_scale = positive_float("tip_scale", tip_scale)
+    if not isinstance(compiled, bool):
+        raise ValueError(f"compiled = {compiled!r} is invalid: expected True or False")
     torque_scale = positive_float("torque_scale", torque_scale, allow_none=True)
     t0, t1, fn = _path_function(path)
     inv = _Inversion(arm, fn, elbow)
@@ -349,7 +354,7 @@ def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elb
     if method == "regularised":
         return _regularised(inv, fn, t0, t1, elbow, tip_scale, torque_scale, pre_actuation, post_actuation, decay,
                             tol, max_nodes, dt, verbose, tuple(np.asarray(getattr(path, "times", (t0, t1)),
-                                                                          dtype=float).tolist()))
+                                                                          dtype=float).tolist()), compiled)
     A_s, A_g = inv.linearization(t0 - 1.0, z_s), inv.linearization(t1 + 1.0, z_g)
     cr = 0.05  # |Re λ| ≤ 5 % of |λ|: oscillatory (lightly damped) zero dynamics, cancelled by the bump
     rows_s, lam_s = _conditions(A_s, "stable", cr)
@@ -382,7 +387,9 @@ def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elb
     sol = _solve_bvp(inv, ta, tb, z_s, z_g, L_s, L_g, n_c, tol, max_nodes, verbose, float(np.max(np.abs(lam_s))),
                      breaks)
     inv.c = np.asarray(sol.p, dtype=float) if n_c else np.zeros(0)
-    t = _grid(ta, tb, min(1e-3, 0.5 / float(np.max(np.abs(lam_s)))) if dt is None else dt)
+    # the torque tables are linear between the samples: their error, O(dt²), is what the re-simulated arm
+    # keeps ringing with after the path (steel arm: end hub rate 1.05e-6 rad/s at 0.5/|λ|, 8e-8 at 0.125/|λ|)
+    t = _grid(ta, tb, min(1e-4, 0.125 / float(np.max(np.abs(lam_s)))) if dt is None else dt)
     z = sol.sol(t)
     q, qd, _, u, p = inv.full(t, z)
     stats = {"status": int(sol.status), "message": sol.message, "nodes": int(sol.x.size),
@@ -392,14 +399,15 @@ def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elb
     return _result(inv, t, q, qd, u, p_path, t0, t1, pre, post, lam_s, stats)
 
 
-def _regularised(inv, fn, t0, t1, elbow, sigma_y, sigma_u, pre, post, decay, tol, max_nodes, dt, verbose, breaks):
+def _regularised(inv, fn, t0, t1, elbow, sigma_y, sigma_u, pre, post, decay, tol, max_nodes, dt, verbose, breaks,
+                 compiled):
     from ._tip_regularised import solve_regularised
 
     pre = None if pre is None else positive_float("pre_actuation", pre)
     post = None if post is None else positive_float("post_actuation", post)
     t, q, qd, u, tip, p, pre, post, lam, stats = solve_regularised(
         inv.arm, fn, t0, t1, elbow, sigma_y, sigma_u, pre, post, decay, tol, max_nodes,
-        dt, verbose, breaks)
+        dt, verbose, breaks, compiled)
     res = _result(inv, t, q, qd, u, p.T, t0, t1, pre, post, lam, stats)
     return res
 

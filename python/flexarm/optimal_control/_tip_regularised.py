@@ -43,25 +43,35 @@ class _Hamiltonian:
         self.idyn = fc.inverse_dynamics(arm)
         self.joints = [int(i) for i in arm.elastic_joints]
         self.motors = [int(arm.motor_index(i)) for i in self.joints]
-        self._maps = {}
+        self._maps, self._refs = {}, {}
 
-    def build(self, sigma_y, sigma_u):
+    def build(self, compiled=False):
+        """The functions of (z, p, u_r, w), w = (1/σ_y², σ_u²) the scales (one build, and one
+        compilation, serves the whole continuation in σ_y)."""
         ca, fc = casadi_modules()
         arm, n, N = self.arm, self.n, self.N
-        self._maps = {k: v for k, v in self._maps.items() if not k[0].startswith("tip_ls")}
         x, lam, u = ca.SX.sym("x", 2 * N), ca.SX.sym("lam", 2 * N), ca.SX.sym("u", n)
-        p, ur = ca.SX.sym("p", 2), ca.SX.sym("ur", n)
+        p, ur, w = ca.SX.sym("p", 2), ca.SX.sym("ur", n), ca.SX.sym("w", 2)
         xdot = fc.dynamics(arm)(x, u)
         Bm = ca.substitute(ca.jacobian(xdot, u), u, ca.DM.zeros(n))  # ∂f/∂u (f affine in u)
         y = fc.kinematics(arm)(x[:N])[0]
-        wy, su2 = 1.0 / sigma_y**2, sigma_u**2
+        wy, su2 = w[0], w[1]
         H = 0.5 * wy * ca.sumsqr(y - p) + 0.5 * ca.sumsqr(u - ur) / su2 + ca.dot(lam, xdot)
         ustar = ur - su2 * ca.mtimes(Bm.T, lam)
         rhs = ca.substitute(ca.vertcat(xdot, -ca.gradient(H, x)), u, ustar)
         z = ca.vertcat(x, lam)
-        self.F = ca.Function("tip_ls_rhs", [z, p, ur], [rhs])
-        self.dF = ca.Function("tip_ls_jac", [z, p, ur], [ca.jacobian(rhs, z)])
-        self.U = ca.Function("tip_ls_u", [z, p, ur], [ustar, y])
+        self.F = ca.Function("tip_ls_rhs", [z, p, ur, w], [rhs])
+        self.dF = ca.Function("tip_ls_jac", [z, p, ur, w], [ca.jacobian(rhs, z)])
+        self.U = ca.Function("tip_ls_u", [z, p, ur, w], [ustar, y])
+        if compiled:
+            from ._codegen import compiled as compile_c
+
+            self.F, self.dF, self.U = (compile_c(f) for f in (self.F, self.dF, self.U))
+        self._maps = {}
+        self.w = None
+
+    def scales(self, sigma_y, sigma_u):
+        self.w = np.array([1.0 / sigma_y**2, sigma_u**2])
 
     def _mapped(self, f, P):
         key = (f.name(), P)
@@ -70,7 +80,17 @@ class _Hamiltonian:
         return self._maps[key]
 
     def reference(self, t):
-        """(p (2, P), u_r (n, P), θ_r (n, P), θ̇_r (n, P)): the path and the rigid arm's torques along it."""
+        """(p (2, P), u_r (n, P), θ_r (n, P), θ̇_r (n, P)): the path and the rigid arm's torques along it
+        (the last few meshes' kept: the solver evaluates the same points many times)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        key = t.tobytes()
+        if key not in self._refs:
+            if len(self._refs) >= 8:
+                self._refs.pop(next(iter(self._refs)))
+            self._refs[key] = self._reference(t)
+        return self._refs[key]
+
+    def _reference(self, t):
         p, v, a = self.path_fn(np.atleast_1d(t))
         th, thd, thdd = _core.two_link_ik_motion(self.lengths[0], self.lengths[1], p, v, a, self.elbow)
         th, thd, thdd = (np.array(z, dtype=float).T for z in (th, thd, thdd))
@@ -87,17 +107,17 @@ class _Hamiltonian:
 
     def rhs(self, t, z):
         p, ur, _, _ = self.reference(t)
-        return np.asarray(self._mapped(self.F, z.shape[1])(z, p, ur))
+        return np.asarray(self._mapped(self.F, z.shape[1])(z, p, ur, self.w))
 
     def jac(self, t, z):
         p, ur, _, _ = self.reference(t)
         k, P = z.shape
-        d = np.asarray(self._mapped(self.dF, P)(z, p, ur)).reshape(k, P, k)
+        d = np.asarray(self._mapped(self.dF, P)(z, p, ur, self.w)).reshape(k, P, k)
         return np.transpose(d, (0, 2, 1))
 
     def controls(self, t, z):
         p, ur, _, _ = self.reference(t)
-        u, y = self._mapped(self.U, z.shape[1])(z, p, ur)
+        u, y = self._mapped(self.U, z.shape[1])(z, p, ur, self.w)
         return np.asarray(u), np.asarray(y), p
 
 
@@ -117,7 +137,7 @@ def hamiltonian_eigenvalues(ham, t, x):
 
 
 def solve_regularised(arm, path_fn, t0, t1, elbow, sigma_y, sigma_u, pre, post, decay, tol, max_nodes, dt,
-                      verbose, breaks=()):
+                      verbose, breaks=(), compiled=False):
     """(t, q, qd, u, tip, path, pre, post, eigenvalues, stats) of the regularised inversion."""
     from scipy.integrate import solve_bvp
 
@@ -125,7 +145,8 @@ def solve_regularised(arm, path_fn, t0, t1, elbow, sigma_y, sigma_u, pre, post, 
     ham = _Hamiltonian(arm, path_fn, elbow)
     if sigma_u is None:  # the peak rigid torque along the path
         sigma_u = max(float(np.max(np.abs(ham.reference(np.linspace(t0, t1, 401))[1]))), 1e-6)
-    ham.build(sigma_y, sigma_u)
+    ham.build(compiled)
+    ham.scales(sigma_y, sigma_u)
     N = ham.N
     xs, xg = rest_state(ham, t0), rest_state(ham, t1)
     lam_s, lam_g = hamiltonian_eigenvalues(ham, t0, xs), hamiltonian_eigenvalues(ham, t1, xg)
@@ -166,7 +187,7 @@ def solve_regularised(arm, path_fn, t0, t1, elbow, sigma_y, sigma_u, pre, post, 
     steps = max(0, math.ceil(math.log2(1e-4 / sigma_y) - 1e-9))
     scales = [max(sigma_y, 1e-4 / 2.0**k) for k in range(steps + 1)] if sigma_y < 1e-4 else [sigma_y]
     for s in scales:
-        ham.build(s, sigma_u)
+        ham.scales(s, sigma_u)
         sol = solve_bvp(ham.rhs, bc, x, y, fun_jac=ham.jac, bc_jac=bc_jac, tol=tol, max_nodes=max_nodes,
                         verbose=2 if verbose else 0)
         if not sol.success:

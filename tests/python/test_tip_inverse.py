@@ -44,12 +44,16 @@ def soft_arm():
     return fa.Arm(links, [fa.Hub(0.0, 0.01), fa.Hub(0.5, 0.005)], fa.Payload(0.3, 1e-4))
 
 
-def test_soft_arm_line_re_simulated_tip_stays_on_the_path_and_the_arm_comes_to_rest():
+@pytest.fixture(scope="module")
+def soft_line():
+    arm, path = soft_arm(), fa.line([0.75, 0.2], [0.65, 0.35], 1.0)
+    return arm, path, fa.tip_inverse_dynamics(arm, path, tol=1e-6)
+
+
+def test_soft_arm_line_re_simulated_tip_stays_on_the_path_and_the_arm_comes_to_rest(soft_line):
     """The fast check (seconds): exact inversion of a soft two-mode arm, re-simulated open loop by DOPRI5
     from x0 with the returned torque tables; the tip within 1e-6 m of the path, at rest afterwards."""
-    arm = soft_arm()
-    path = fa.line([0.75, 0.2], [0.65, 0.35], 1.0)
-    res = fa.tip_inverse_dynamics(arm, path, tol=1e-6)
+    arm, path, res = soft_line
     assert res.stats["status"] == 0 and res.stats.get("method") is None
     assert np.any(res.eigenvalues.real > 0) and np.any(res.eigenvalues.real < 0)
     sigma = np.min(np.abs(res.eigenvalues.real))
@@ -68,6 +72,26 @@ def test_soft_arm_line_re_simulated_tip_stays_on_the_path_and_the_arm_comes_to_r
     assert check_rest_at_end(arm, res, coarse)[0] > 4 * hub_rate
     tk = fa.track(arm, fa.joint_trajectory_from_path(path, arm, 1e-3), 1e-3)
     assert np.max(tk.deviation_norm) > 1e4 * dev
+
+
+def test_soft_arm_regularised_inversion_is_near_the_exact_one_and_rests_at_the_end(soft_line):
+    """The fast check of the regularised method (docs/theory.md §20.1), on an arm where the exact
+    inversion exists (a second method): re-simulated open loop, the tip within ~σ_y/100 of the path,
+    the torques within a few per cent of the exact inversion's along the path, at rest afterwards."""
+    arm, path, exact = soft_line
+    res = fa.tip_inverse_dynamics(arm, path, tol=1e-6, method="regularised", tip_scale=1e-4)
+    assert res.stats["method"] == "regularised" and res.stats["status"] == 0
+    tr = res.simulate(arm, dt=1e-3)
+    dev = res.tip_deviation(tr)
+    assert dev < 1.5e-6, dev  # measured 8.5e-7 m
+    assert abs(dev - res.stats["plan_tip_error"]) < 0.2 * dev  # the plan's own bias, not a re-simulation drift
+    hub_rate, tip_speed = check_rest_at_end(arm, res, tr)
+    assert hub_rate < 1e-6 and tip_speed < 1e-6, (hub_rate, tip_speed)
+    inside = (res.t >= path.start_time) & (res.t <= path.end_time)
+    ue = np.column_stack([np.interp(res.t[inside], exact.t, exact.u[:, i]) for i in range(2)])
+    assert np.max(np.abs(res.u[inside] - ue)) < 0.05 * np.max(np.abs(ue))  # measured 2.7 %
+    tk = fa.track(arm, fa.joint_trajectory_from_path(path, arm, 1e-3), 1e-3)
+    assert np.max(tk.deviation_norm) > 1e3 * dev
 
 
 @pytest.fixture(scope="module")

@@ -46,20 +46,24 @@ class _Hamiltonian:
         self._maps, self._refs = {}, {}
 
     def build(self, compiled=False):
-        """The functions of (z, p, u_r, w), w = (1/σ_y², σ_u²) the scales (one build, and one
-        compilation, serves the whole continuation in σ_y)."""
+        """The functions of (z, p, u_r, w), z = (x, μ) with the scaled costate μ = σ_y σ_u λ and
+        w = (σ_y, σ_u) (one build, and one compilation, serves the whole continuation in σ_y). The
+        scaling balances the two coupling blocks of the Jacobian, ∂ẋ/∂μ = −(σ_u/σ_y) B Bᵀ and
+        ∂μ̇/∂x ∋ −(σ_u/σ_y) Jᵀ J, which with λ itself are σ_u² B Bᵀ and Jᵀ J / σ_y² (ten decades apart
+        for the De Luca arm at σ_y = 5e-5 m: the collocation matrix's LU then met exact zero pivots)."""
         ca, fc = casadi_modules()
         arm, n, N = self.arm, self.n, self.N
-        x, lam, u = ca.SX.sym("x", 2 * N), ca.SX.sym("lam", 2 * N), ca.SX.sym("u", n)
+        x, mu, u = ca.SX.sym("x", 2 * N), ca.SX.sym("mu", 2 * N), ca.SX.sym("u", n)
         p, ur, w = ca.SX.sym("p", 2), ca.SX.sym("ur", n), ca.SX.sym("w", 2)
         xdot = fc.dynamics(arm)(x, u)
         Bm = ca.substitute(ca.jacobian(xdot, u), u, ca.DM.zeros(n))  # ∂f/∂u (f affine in u)
         y = fc.kinematics(arm)(x[:N])[0]
-        wy, su2 = w[0], w[1]
-        H = 0.5 * wy * ca.sumsqr(y - p) + 0.5 * ca.sumsqr(u - ur) / su2 + ca.dot(lam, xdot)
-        ustar = ur - su2 * ca.mtimes(Bm.T, lam)
-        rhs = ca.substitute(ca.vertcat(xdot, -ca.gradient(H, x)), u, ustar)
-        z = ca.vertcat(x, lam)
+        sy, su = w[0], w[1]
+        lam = mu / (sy * su)
+        H = 0.5 * ca.sumsqr(y - p) / sy**2 + 0.5 * ca.sumsqr(u - ur) / su**2 + ca.dot(lam, xdot)
+        ustar = ur - su**2 * ca.mtimes(Bm.T, lam)
+        rhs = ca.substitute(ca.vertcat(xdot, -(sy * su) * ca.gradient(H, x)), u, ustar)
+        z = ca.vertcat(x, mu)
         self.F = ca.Function("tip_ls_rhs", [z, p, ur, w], [rhs])
         self.dF = ca.Function("tip_ls_jac", [z, p, ur, w], [ca.jacobian(rhs, z)])
         self.U = ca.Function("tip_ls_u", [z, p, ur, w], [ustar, y])
@@ -70,8 +74,11 @@ class _Hamiltonian:
         self._maps = {}
         self.w = None
 
-    def scales(self, sigma_y, sigma_u):
-        self.w = np.array([1.0 / sigma_y**2, sigma_u**2])
+    def scales(self, sigma_y, sigma_u, z=None):
+        """Set the scales; z (the previous solution, rows (x, μ)) rescaled in place to the same λ."""
+        if z is not None and self.w is not None:
+            z[2 * self.N:] *= sigma_y * sigma_u / (self.w[0] * self.w[1])
+        self.w = np.array([float(sigma_y), float(sigma_u)])
 
     def _mapped(self, f, P):
         key = (f.name(), P)
@@ -187,14 +194,14 @@ def solve_regularised(arm, path_fn, t0, t1, elbow, sigma_y, sigma_u, pre, post, 
     steps = max(0, math.ceil(math.log2(1e-4 / sigma_y) - 1e-9))
     scales = [max(sigma_y, 1e-4 / 2.0**k) for k in range(steps + 1)] if sigma_y < 1e-4 else [sigma_y]
     for s in scales:
-        ham.scales(s, sigma_u)
+        ham.scales(s, sigma_u, y)
         sol = solve_bvp(ham.rhs, bc, x, y, fun_jac=ham.jac, bc_jac=bc_jac, tol=tol, max_nodes=max_nodes,
                         verbose=2 if verbose else 0)
         if not sol.success:
             raise PlanningError(f"the regularised inversion's boundary-value solver failed at tip scale {s:g} m: "
                                 f"{sol.message} (status {sol.status}; raise max_nodes or tol, or raise tip_scale)",
                                 str(sol.status))
-        x, y = sol.x, sol.y
+        x, y = sol.x, sol.y.copy()
     rate = float(np.max(np.abs(hamiltonian_eigenvalues(ham, t0, xs))))
     dt = min(1e-4, 0.1 / rate) if dt is None else dt  # the linear torque table resolves the fastest layers
     K = max(2, int(math.ceil((tb - ta) / dt - 1e-9)) + 1)

@@ -2,7 +2,7 @@
 tip follows the path, re-simulated open loop with flexarm.simulate (DOPRI5, rtol 1e-12), beside
 track()'s rigid-inverse-kinematics joints, on the steel arm's line of docs/study.md; and the
 De Luca arm (EI = 1 N m²): the exact inversion refused (decoupling matrix), the regularised one
-(docs/theory.md §20.1) on a short line.
+(docs/theory.md §20.1) on a short line in 1 s and in 2 s (compiled=True: needs a C compiler).
 
     python bench/tip_inverse.py
 """
@@ -24,10 +24,11 @@ def case(label, arm, path, **kw):
         print(f"| {label} | not solved: {str(exc)[:160]} ({time.perf_counter() - t0:.0f} s) | | | | | |")
         return
     wall = time.perf_counter() - t0
-    tr = res.simulate(arm, dt=1e-4)
+    tr = res.simulate(arm, dt=1e-4, t_extra=0.2)  # 0.2 s past the end, the torques holding res.hold
     dev = res.tip_deviation(tr)
-    hub_rate = float(np.max(np.abs(tr.qd[-1, :arm.n_links])))
-    tip_speed = float(np.max(np.abs(np.diff(tr.end_effector[-2:], axis=0)))) / (tr.t[-1] - tr.t[-2])
+    after = tr.t >= res.t_end - res.t_start - 1e-12
+    hub_rate = float(np.max(np.abs(tr.qd[after, :arm.n_links])))
+    tip_speed = float(np.max(np.abs(np.diff(tr.end_effector[after], axis=0) / np.diff(tr.t[after])[:, None])))
     tk = fa.track(arm, fa.joint_trajectory_from_path(path, arm, 2e-4), 2e-4)
     print(f"| {label} | {1e3 * res.pre_actuation:.2f} / {1e3 * res.post_actuation:.2f} | {dev:.2e} | "
           f"{np.max(tk.deviation_norm):.2e} | {hub_rate:.1e} / {tip_speed:.1e} | "
@@ -36,7 +37,7 @@ def case(label, arm, path, **kw):
 
 def main():
     print("| case | pre / post-actuation [ms] | tip deviation, re-simulated [m] | track() deviation [m] | "
-          "hub rate / tip speed at the end [rad/s, m/s] | peak |u| [N m] | solve |")
+          "largest hub rate / tip speed from the end on (0.2 s) [rad/s, m/s] | peak |u| [N m] | solve |")
     print("|---|---|---|---|---|---|---|")
     steel = fa.Arm.from_toml("steel-two-link")
     case("steel, study line (0.5, 0) - (0.699, 0) - back, 2 s, tol 1e-6", steel,
@@ -44,8 +45,10 @@ def main():
     deluca = fa.Arm.from_toml("deluca-siciliano-1991")
     case("De Luca, line (0.8, 0.1) - (0.7, 0.3), 3 s, exact", deluca, fa.line([0.8, 0.1], [0.7, 0.3], 3.0),
          tol=1e-6, method="exact")
-    case("De Luca, line (0.75, 0.2) - (0.73, 0.22), 1 s, regularised, tip scale 5e-5 m, tol 1e-6", deluca,
-         fa.line([0.75, 0.2], [0.73, 0.22], 1.0), tol=1e-6, tip_scale=5e-5, pre_actuation=0.3, post_actuation=0.3)
+    for T, sy in ((1.0, 2.5e-5), (2.0, 3.125e-6)):
+        case(f"De Luca, line (0.75, 0.2) - (0.73, 0.22), {T:g} s, regularised, tip scale {sy:g} m, tol 1e-6, compiled",
+             deluca, fa.line([0.75, 0.2], [0.73, 0.22], T), tol=1e-6, tip_scale=sy, pre_actuation=0.3,
+             post_actuation=0.3, compiled=True)
 
 
 if __name__ == "__main__":

@@ -40,7 +40,8 @@ class TipInverseResult:
     q, qd (K, N) the planned coordinates and rates, tip (K, 2) the planned end effector, path (K, 2)
     the path (held at its end points outside it), tip_error (K,) |tip − path| of the plan;
     x0 (2N) the state at t_start (the re-simulation starts there); eigenvalues: the zero dynamics'
-    at the start; stats: the solver's status, nodes, residual and wall time."""
+    at the start; stats: the solver's status, nodes, residual and wall time; hold (n): the torque
+    that holds the arm at rest at the end (the torque tables step to it at t_end)."""
 
     t: np.ndarray
     u: np.ndarray
@@ -56,6 +57,7 @@ class TipInverseResult:
     x0: np.ndarray
     eigenvalues: np.ndarray
     stats: dict = field(default_factory=dict)
+    hold: np.ndarray = None
 
     @property
     def t_start(self) -> float:
@@ -68,9 +70,13 @@ class TipInverseResult:
     @property
     def torques(self) -> list:
         """One :class:`flexarm.Table` per joint (linear between the samples, spacing of t), in
-        *simulation* time s = t − t_start (simulate starts at s = 0), holding the last value."""
-        s = self.t - self.t[0]
-        return [_core.Table(s, self.u[:, i]) for i in range(self.u.shape[1])]
+        *simulation* time s = t − t_start (simulate starts at s = 0). After t_end they hold `hold`,
+        the torque of the final rest state (a step within 1 ns if it differs from the last sample:
+        the regularised inversion's torque at the end of its window is not the holding torque)."""
+        s, u = self.t - self.t[0], self.u
+        if self.hold is not None and np.any(self.hold != u[-1]):
+            s, u = np.append(s, s[-1] + 1e-9), np.vstack([u, self.hold])
+        return [_core.Table(s, u[:, i]) for i in range(u.shape[1])]
 
     def simulate(self, arm, dt: float = 1e-3, method: str = "dopri5", rtol: float = 1e-12, atol: float = 1e-14,
                  t_extra: float = 0.0):
@@ -409,6 +415,7 @@ def _regularised(inv, fn, t0, t1, elbow, sigma_y, sigma_u, pre, post, decay, tol
         inv.arm, fn, t0, t1, elbow, sigma_y, sigma_u, pre, post, decay, tol, max_nodes,
         dt, verbose, breaks, compiled)
     res = _result(inv, t, q, qd, u, p.T, t0, t1, pre, post, lam, stats)
+    res.hold = np.asarray(stats.pop("hold"), dtype=float)
     return res
 
 
@@ -495,7 +502,7 @@ def _result(inv, t, q, qd, u, p, t0, t1, pre, post, lam, stats):
     res = TipInverseResult(t=t, u=u.T.copy(), q=q.T.copy(), qd=qd.T.copy(), tip=y.T.copy(), path=p.copy(),
                            tip_error=np.linalg.norm(y.T - p, axis=1), path_start=t0, path_end=t1,
                            pre_actuation=pre, post_actuation=post, x0=np.concatenate([q[:, 0], qd[:, 0]]),
-                           eigenvalues=lam, stats=stats)
+                           eigenvalues=lam, stats=stats, hold=u[:, -1].copy())
     res._path_fn = lambda tt: inv.path_fn(tt)[0]
     res.stats["plan_tip_error"] = float(np.max(np.linalg.norm(y.T - inv.path(t)[0], axis=1)))
     return res

@@ -203,12 +203,15 @@ def solve_regularised(arm, path_fn, t0, t1, elbow, sigma_y, sigma_u, pre, post, 
                                 str(sol.status))
         x, y = sol.x, sol.y.copy()
     rate = float(np.max(np.abs(hamiltonian_eigenvalues(ham, t0, xs))))
-    dt = min(1e-4, 0.1 / rate) if dt is None else dt  # the linear torque table resolves the fastest layers
+    # the linear torque tables' O(dt²) error rings on after the path (De Luca, 1 s line: end hub rate 5.2e-6
+    # rad/s at 0.1 ms, 2.1e-7 at 20 µs), so the default is finer than the fastest layers need
+    dt = min(2.5e-5, 0.025 / rate) if dt is None else dt
     K = max(2, int(math.ceil((tb - ta) / dt - 1e-9)) + 1)
     t = np.linspace(ta, tb, K)
     z = sol.sol(t)
     u, tip, p = ham.controls(t, z)
     stats = {"status": int(sol.status), "message": sol.message, "nodes": int(sol.x.size),
              "max_residual": float(np.max(sol.rms_residuals)), "wall_time": time.perf_counter() - started,
-             "method": "regularised", "tip_scale": sigma_y, "torque_scale": sigma_u}
+             "method": "regularised", "tip_scale": sigma_y, "torque_scale": sigma_u,
+             "hold": ham.reference(np.array([tb]))[1][:, 0]}  # the rigid static torque at the end's rest state
     return t, z[:N], z[N:2 * N], u, tip, p, pre, post, lam_s, stats

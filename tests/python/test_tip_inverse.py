@@ -133,10 +133,11 @@ def has_compiler():
 
 
 @pytest.mark.skipif(not os.environ.get("FLEXARM_SLOW_TESTS"), reason="the solve takes ~2 min (FLEXARM_SLOW_TESTS=1)")
-def test_deluca_line_regularised_re_simulated_tip_stays_near_the_path():
+def test_deluca_line_regularised_re_simulated_tip_stays_near_the_path(tmp_path, monkeypatch):
     """The De Luca arm (decoupling matrix condition ~5e5): the regularised inversion (docs/theory.md
     §20.1), re-simulated open loop by DOPRI5 from x0, on the 2.8 cm line (0.75, 0.2) − (0.73, 0.22) in
     2 s; measured 9.7e-7 m (the 1 s line needs σ_y = 2.5e-5 m for 9.8e-6 m, 33 000 nodes)."""
+    monkeypatch.setenv("FLEXARM_CACHE_DIR", str(tmp_path))  # compiled here, not into the user's cache
     arm = deluca()
     path = fa.line([0.75, 0.2], [0.73, 0.22], 2.0)
     res = fa.tip_inverse_dynamics(arm, path, tol=1e-6, tip_scale=3.125e-6, pre_actuation=0.3, post_actuation=0.3,

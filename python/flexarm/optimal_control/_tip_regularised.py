@@ -43,25 +43,42 @@ class _Hamiltonian:
         self.idyn = fc.inverse_dynamics(arm)
         self.joints = [int(i) for i in arm.elastic_joints]
         self.motors = [int(arm.motor_index(i)) for i in self.joints]
-        self._maps = {}
+        self._maps, self._refs = {}, {}
 
-    def build(self, sigma_y, sigma_u):
+    def build(self, compiled=False):
+        """The functions of (z, p, u_r, w), z = (x, μ) with the scaled costate μ = σ_y σ_u λ and
+        w = (σ_y, σ_u) (one build, and one compilation, serves the whole continuation in σ_y). The
+        scaling balances the two coupling blocks of the Jacobian, ∂ẋ/∂μ = −(σ_u/σ_y) B Bᵀ and
+        ∂μ̇/∂x ∋ −(σ_u/σ_y) Jᵀ J, which with λ itself are σ_u² B Bᵀ and Jᵀ J / σ_y² (ten decades apart
+        for the De Luca arm at σ_y = 5e-5 m: the collocation matrix's LU then met exact zero pivots)."""
         ca, fc = casadi_modules()
         arm, n, N = self.arm, self.n, self.N
-        self._maps = {k: v for k, v in self._maps.items() if not k[0].startswith("tip_ls")}
-        x, lam, u = ca.SX.sym("x", 2 * N), ca.SX.sym("lam", 2 * N), ca.SX.sym("u", n)
-        p, ur = ca.SX.sym("p", 2), ca.SX.sym("ur", n)
+        x, mu, u = ca.SX.sym("x", 2 * N), ca.SX.sym("mu", 2 * N), ca.SX.sym("u", n)
+        p, ur, w = ca.SX.sym("p", 2), ca.SX.sym("ur", n), ca.SX.sym("w", 2)
         xdot = fc.dynamics(arm)(x, u)
         Bm = ca.substitute(ca.jacobian(xdot, u), u, ca.DM.zeros(n))  # ∂f/∂u (f affine in u)
         y = fc.kinematics(arm)(x[:N])[0]
-        wy, su2 = 1.0 / sigma_y**2, sigma_u**2
-        H = 0.5 * wy * ca.sumsqr(y - p) + 0.5 * ca.sumsqr(u - ur) / su2 + ca.dot(lam, xdot)
-        ustar = ur - su2 * ca.mtimes(Bm.T, lam)
-        rhs = ca.substitute(ca.vertcat(xdot, -ca.gradient(H, x)), u, ustar)
-        z = ca.vertcat(x, lam)
-        self.F = ca.Function("tip_ls_rhs", [z, p, ur], [rhs])
-        self.dF = ca.Function("tip_ls_jac", [z, p, ur], [ca.jacobian(rhs, z)])
-        self.U = ca.Function("tip_ls_u", [z, p, ur], [ustar, y])
+        sy, su = w[0], w[1]
+        lam = mu / (sy * su)
+        H = 0.5 * ca.sumsqr(y - p) / sy**2 + 0.5 * ca.sumsqr(u - ur) / su**2 + ca.dot(lam, xdot)
+        ustar = ur - su**2 * ca.mtimes(Bm.T, lam)
+        rhs = ca.substitute(ca.vertcat(xdot, -(sy * su) * ca.gradient(H, x)), u, ustar)
+        z = ca.vertcat(x, mu)
+        self.F = ca.Function("tip_ls_rhs", [z, p, ur, w], [rhs])
+        self.dF = ca.Function("tip_ls_jac", [z, p, ur, w], [ca.jacobian(rhs, z)])
+        self.U = ca.Function("tip_ls_u", [z, p, ur, w], [ustar, y])
+        if compiled:
+            from ._codegen import compiled as compile_c
+
+            self.F, self.dF, self.U = (compile_c(f) for f in (self.F, self.dF, self.U))
+        self._maps = {}
+        self.w = None
+
+    def scales(self, sigma_y, sigma_u, z=None):
+        """Set the scales; z (the previous solution, rows (x, μ)) rescaled in place to the same λ."""
+        if z is not None and self.w is not None:
+            z[2 * self.N:] *= sigma_y * sigma_u / (self.w[0] * self.w[1])
+        self.w = np.array([float(sigma_y), float(sigma_u)])
 
     def _mapped(self, f, P):
         key = (f.name(), P)
@@ -70,7 +87,17 @@ class _Hamiltonian:
         return self._maps[key]
 
     def reference(self, t):
-        """(p (2, P), u_r (n, P), θ_r (n, P), θ̇_r (n, P)): the path and the rigid arm's torques along it."""
+        """(p (2, P), u_r (n, P), θ_r (n, P), θ̇_r (n, P)): the path and the rigid arm's torques along it
+        (the last few meshes' kept: the solver evaluates the same points many times)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        key = t.tobytes()
+        if key not in self._refs:
+            if len(self._refs) >= 8:
+                self._refs.pop(next(iter(self._refs)))
+            self._refs[key] = self._reference(t)
+        return self._refs[key]
+
+    def _reference(self, t):
         p, v, a = self.path_fn(np.atleast_1d(t))
         th, thd, thdd = _core.two_link_ik_motion(self.lengths[0], self.lengths[1], p, v, a, self.elbow)
         th, thd, thdd = (np.array(z, dtype=float).T for z in (th, thd, thdd))
@@ -87,17 +114,17 @@ class _Hamiltonian:
 
     def rhs(self, t, z):
         p, ur, _, _ = self.reference(t)
-        return np.asarray(self._mapped(self.F, z.shape[1])(z, p, ur))
+        return np.asarray(self._mapped(self.F, z.shape[1])(z, p, ur, self.w))
 
     def jac(self, t, z):
         p, ur, _, _ = self.reference(t)
         k, P = z.shape
-        d = np.asarray(self._mapped(self.dF, P)(z, p, ur)).reshape(k, P, k)
+        d = np.asarray(self._mapped(self.dF, P)(z, p, ur, self.w)).reshape(k, P, k)
         return np.transpose(d, (0, 2, 1))
 
     def controls(self, t, z):
         p, ur, _, _ = self.reference(t)
-        u, y = self._mapped(self.U, z.shape[1])(z, p, ur)
+        u, y = self._mapped(self.U, z.shape[1])(z, p, ur, self.w)
         return np.asarray(u), np.asarray(y), p
 
 
@@ -117,7 +144,7 @@ def hamiltonian_eigenvalues(ham, t, x):
 
 
 def solve_regularised(arm, path_fn, t0, t1, elbow, sigma_y, sigma_u, pre, post, decay, tol, max_nodes, dt,
-                      verbose, breaks=()):
+                      verbose, breaks=(), compiled=False):
     """(t, q, qd, u, tip, path, pre, post, eigenvalues, stats) of the regularised inversion."""
     from scipy.integrate import solve_bvp
 
@@ -125,7 +152,8 @@ def solve_regularised(arm, path_fn, t0, t1, elbow, sigma_y, sigma_u, pre, post, 
     ham = _Hamiltonian(arm, path_fn, elbow)
     if sigma_u is None:  # the peak rigid torque along the path
         sigma_u = max(float(np.max(np.abs(ham.reference(np.linspace(t0, t1, 401))[1]))), 1e-6)
-    ham.build(sigma_y, sigma_u)
+    ham.build(compiled)
+    ham.scales(sigma_y, sigma_u)
     N = ham.N
     xs, xg = rest_state(ham, t0), rest_state(ham, t1)
     lam_s, lam_g = hamiltonian_eigenvalues(ham, t0, xs), hamiltonian_eigenvalues(ham, t1, xg)
@@ -166,21 +194,24 @@ def solve_regularised(arm, path_fn, t0, t1, elbow, sigma_y, sigma_u, pre, post, 
     steps = max(0, math.ceil(math.log2(1e-4 / sigma_y) - 1e-9))
     scales = [max(sigma_y, 1e-4 / 2.0**k) for k in range(steps + 1)] if sigma_y < 1e-4 else [sigma_y]
     for s in scales:
-        ham.build(s, sigma_u)
+        ham.scales(s, sigma_u, y)
         sol = solve_bvp(ham.rhs, bc, x, y, fun_jac=ham.jac, bc_jac=bc_jac, tol=tol, max_nodes=max_nodes,
                         verbose=2 if verbose else 0)
         if not sol.success:
             raise PlanningError(f"the regularised inversion's boundary-value solver failed at tip scale {s:g} m: "
                                 f"{sol.message} (status {sol.status}; raise max_nodes or tol, or raise tip_scale)",
                                 str(sol.status))
-        x, y = sol.x, sol.y
+        x, y = sol.x, sol.y.copy()
     rate = float(np.max(np.abs(hamiltonian_eigenvalues(ham, t0, xs))))
-    dt = min(1e-4, 0.1 / rate) if dt is None else dt  # the linear torque table resolves the fastest layers
+    # the linear torque tables' O(dt²) error rings on after the path (De Luca, 1 s line: end hub rate 5.2e-6
+    # rad/s at 0.1 ms, 2.1e-7 at 20 µs), so the default is finer than the fastest layers need
+    dt = min(2.5e-5, 0.025 / rate) if dt is None else dt
     K = max(2, int(math.ceil((tb - ta) / dt - 1e-9)) + 1)
     t = np.linspace(ta, tb, K)
     z = sol.sol(t)
     u, tip, p = ham.controls(t, z)
     stats = {"status": int(sol.status), "message": sol.message, "nodes": int(sol.x.size),
              "max_residual": float(np.max(sol.rms_residuals)), "wall_time": time.perf_counter() - started,
-             "method": "regularised", "tip_scale": sigma_y, "torque_scale": sigma_u}
+             "method": "regularised", "tip_scale": sigma_y, "torque_scale": sigma_u,
+             "hold": ham.reference(np.array([tb]))[1][:, 0]}  # the rigid static torque at the end's rest state
     return t, z[:N], z[N:2 * N], u, tip, p, pre, post, lam_s, stats

@@ -105,7 +105,6 @@ def steel_line():
     return arm, path, fa.tip_inverse_dynamics(arm, path, tol=1e-6)
 
 
-@pytest.mark.skipif(not os.environ.get("FLEXARM_SLOW_TESTS"), reason="the solve takes ~1 min (FLEXARM_SLOW_TESTS=1)")
 def test_steel_line_re_simulated_tip_stays_on_the_path(steel_line):
     arm, path, res = steel_line
     assert res.stats["status"] == 0
@@ -132,7 +131,6 @@ def has_compiler():
     return bool(os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc"))
 
 
-@pytest.mark.skipif(not os.environ.get("FLEXARM_SLOW_TESTS"), reason="the solve takes ~2 min (FLEXARM_SLOW_TESTS=1)")
 def test_deluca_line_regularised_re_simulated_tip_stays_near_the_path(tmp_path, monkeypatch):
     """The De Luca arm (decoupling matrix condition ~5e5): the regularised inversion (docs/theory.md
     §20.1), re-simulated open loop by DOPRI5 from x0, on the 2.8 cm line (0.75, 0.2) − (0.73, 0.22) in
@@ -205,7 +203,7 @@ def test_a_table_path_is_a_quintic_spline_at_rest_at_both_ends():
         fa.tip_inverse_dynamics(arm, (times[:4], points[:4]))
 
 
-@pytest.mark.skipif(not os.environ.get("FLEXARM_SLOW_TESTS"), reason="compiles C (~15 s; FLEXARM_SLOW_TESTS=1)")
+@pytest.mark.skipif(not has_compiler(), reason="needs a C compiler (cc, gcc or $CC)")
 def test_compiled_optimality_system_is_the_virtual_machines(tmp_path, monkeypatch):
     """compiled=True: the regularised method's right-hand side and Jacobian from C equal CasADi's own
     evaluation of the same graph, and a second build reuses the cached library."""

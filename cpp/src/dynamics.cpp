@@ -95,15 +95,26 @@ void forward_dynamics(const Arm& arm, Workspace& ws, const VectorRef& q, const V
   const ArmParameters<double>& par = arm.parameters();
   detail::mass_matrix(arm, par, ws.pass(), q.data(), ws.mass);
   ws.tmp.setZero();
-  // The frames of the mass matrix at this q: no trigonometry again.
-  detail::recursive_pass(arm, par, ws.pass(), q.data(), qd.data(), ws.tmp.data(), true, ws.bias.data(), true);
+  // h + G: the pass at q̈ = 0 (its q̈ terms left out at compile time, the same
+  // result bit for bit), on the position pass of the mass matrix at this q: no
+  // trigonometry, joint positions or first moments again.
+  detail::bias_pass(arm, par, ws.pass(), q.data(), qd.data(), ws.tmp.data(), true, ws.bias.data(), true);
   if (arm.n_elastic() == 0 && !arm.exact_geometry()) {
-    // K q + D q̇ with the arm's diagonals: the products of stiffness_damping_forces, made once.
-    ws.rhs = -ws.bias - (arm.stiffness_diagonal().cwiseProduct(q) + arm.damping_diagonal().cwiseProduct(qd));
-  } else {
-    detail::stiffness_damping_forces(arm, par, q.data(), qd.data(), ws.rhs.data());
-    ws.rhs = -ws.bias - ws.rhs;
+    // K q + D q̇ with the arm's diagonals: the products of stiffness_damping_forces, made once;
+    // τ on the joint rows. Plain loops over the entries (the same operations as the
+    // vector expressions, without their per-call overhead at these small N).
+    const double* K = arm.stiffness_diagonal().data();
+    const double* D = arm.damping_diagonal().data();
+    const double* b = ws.bias.data();
+    double* r = ws.rhs.data();
+    for (Eigen::Index k = 0; k < ws.rhs.size(); ++k) r[k] = -b[k] - (K[k] * q[k] + D[k] * qd[k]);
+    for (int i = 0; i < n; ++i) r[i] += tau[i];
+    detail::cholesky_solve_in_place(ws.mass, ws.rhs);
+    qdd = ws.rhs;
+    return;
   }
+  detail::stiffness_damping_forces(arm, par, q.data(), qd.data(), ws.rhs.data());
+  ws.rhs = -ws.bias - ws.rhs;
   if (arm.n_elastic() == 0) {
     ws.rhs.head(n) += tau;
     detail::cholesky_solve_in_place(ws.mass, ws.rhs);

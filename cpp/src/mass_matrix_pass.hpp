@@ -31,8 +31,9 @@ struct CompositeInertia {
 // Own-link terms of a bent, shortening link for M (docs/theory.md §8), before
 // the density scale: Cd = ∫ρ (Hδ) dx, arm_b_j = ∫ρ [(Hδ)_j w − φ_j s] dx (the
 // moment arm of mode j's axial motion), gram = ∫ρ (Hδ)(Hδ)ᵀ dx (m × m, row
-// major). Returns (δᵀEδ, δᵀQδ) = (2∫ρ x s dx, 4∫ρ s² dx). The tensor form; links
-// of many modes take stiff_mass_terms_factored (shortening_terms.hpp, §8.9).
+// major, in 2m² entries: the second m² hold δ δᵀ). Returns (δᵀEδ, δᵀQδ) =
+// (2∫ρ x s dx, 4∫ρ s² dx). The tensor form; links of many modes take
+// stiff_mass_terms_factored (shortening_terms.hpp, §8.9).
 template <int Fixed, class S>
 std::pair<S, S> stiff_mass_terms(const LinkModes& lm, const S* d, S* Cd, S* arm_b, S* gram) {
   const int m = Fixed > 0 ? Fixed : lm.count();
@@ -40,12 +41,15 @@ std::pair<S, S> stiff_mass_terms(const LinkModes& lm, const S* d, S* Cd, S* arm_
   const auto& W = lm.shortening_inertia();
   const auto& pairs = lm.pair_index();
   matvec(lm.shortening_mass(), d, Cd, m);
+  S* dd = gram + m * m;  // δ_l δ_k (m × m, row major), formed once
+  for (int l = 0; l < m; ++l)
+    for (int k = 0; k < m; ++k) dd[l * m + k] = d[l] * d[k];
   for (int j = 0; j < m; ++j) {
     S bd = S(0.0), pj = S(0.0);
     for (int l = 0; l < m; ++l)
       for (int k = 0; k < m; ++k) {
-        bd += T3(l, j * m + k) * (d[l] * d[k]);
-        pj += T3(j, l * m + k) * (d[l] * d[k]);
+        bd += T3(l, j * m + k) * dd[l * m + k];
+        pj += T3(j, l * m + k) * dd[l * m + k];
       }
     arm_b[j] = bd - 0.5 * pj;
   }
@@ -53,7 +57,7 @@ std::pair<S, S> stiff_mass_terms(const LinkModes& lm, const S* d, S* Cd, S* arm_
     for (int j = i; j < m; ++j) {
       S v = S(0.0);
       for (int r = 0; r < m; ++r)
-        for (int t = 0; t < m; ++t) v += W(pairs(i, r), pairs(j, t)) * (d[r] * d[t]);
+        for (int t = 0; t < m; ++t) v += W(pairs(i, r), pairs(j, t)) * dd[r * m + t];
       gram[i * m + j] = gram[j * m + i] = v;
     }
   const S eE = quad(lm.shortening_first_moment(), d, d, m);
@@ -78,11 +82,12 @@ void mass_matrix_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>& r
     const P& sr = par.density_scale(b);
     const S* d = q + k0;
     const V2<S> r_next = (b + 1 < n) ? res.links[b + 1].r : res.tip.r;
-    // Every coordinate before link b's modes: θ_0..θ_b and the modes of links < b.
+    // Every coordinate before link b's modes: θ_0..θ_b and the modes of links < b
+    // (contiguous: mode_index(0) … mode_index(b) − 1, link by link).
+    const int modes_begin = arm.mode_index(0), modes_end = k0;
     auto for_each_proximal = [&](auto&& f) {
       for (int a = 0; a <= b; ++a) f(a);
-      for (int c = 0; c < b; ++c)
-        for (int i = 0; i < arm.mode_count(c); ++i) f(arm.mode_index(c) + i);
+      for (int k = modes_begin; k < modes_end; ++k) f(k);
     };
     for_each_proximal([&](int a) { res.velocity_at_joint[a] = twist_velocity(res, a, st.r); });
     const bool stiff = arm.geometric_stiffening() && m > 0;

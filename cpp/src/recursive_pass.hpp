@@ -96,7 +96,9 @@ inline void matvec(const Mat& A, const S* x, S* out, int m) {
 // that the small loops of the usual 1–4 modes are unrolled. Links of many modes
 // take add_stiffening_factored (shortening_terms.hpp, §8.9) instead: the same
 // terms at O(R m²) rather than the m⁴ of these tensor contractions.
-template <int Fixed, class S>
+// ZeroQdd: δ̈ = 0 (ddd all zero, as in the bias pass of the forward dynamics):
+// the terms in δ̈ are left out, which changes no result (each is an exact 0 added).
+template <int Fixed, bool ZeroQdd = false, class S>
 void add_stiffening_n(const LinkModes& lm, const S* d, const S* dd, const S* ddd, const V2<S>& Af, const S& a1,
                       const S& a2, S* scratch, S* own, S& I_u, S& J_u, S& K_u) {
   const int m = Fixed > 0 ? Fixed : lm.count(), P = m * (m + 1) / 2;
@@ -153,10 +155,10 @@ void add_stiffening_n(const LinkModes& lm, const S* d, const S* dd, const S* ddd
     const int r = pj[q], s = pk[q];
     if (r == s) {
       wdd[q] = d[r] * d[r];
-      wcc[q] = dd[r] * dd[r] + d[r] * ddd[r];
+      wcc[q] = ZeroQdd ? dd[r] * dd[r] : dd[r] * dd[r] + d[r] * ddd[r];
     } else {
       wdd[q] = 2.0 * (d[r] * d[s]);
-      wcc[q] = 2.0 * (dd[r] * dd[s]) + d[r] * ddd[s] + d[s] * ddd[r];
+      wcc[q] = ZeroQdd ? 2.0 * (dd[r] * dd[s]) : 2.0 * (dd[r] * dd[s]) + d[r] * ddd[s] + d[s] * ddd[r];
     }
   }
   for (int q = 0; q < P; ++q) {
@@ -193,22 +195,34 @@ void add_stiffening_n(const LinkModes& lm, const S* d, const S* dd, const S* ddd
   for (int j = 0; j < m; ++j)
     for (int k = 0; k < m; ++k) {
       dBd += dd[j] * B[j * m + k] * dd[k];
-      dBdd += d[j] * B[j * m + k] * ddd[k];
+      if constexpr (!ZeroQdd) dBdd += d[j] * B[j * m + k] * ddd[k];
     }
-  K_u = K_u - 0.5 * dot_s(p, ddd, m) + dBd + dBdd;
+  if constexpr (ZeroQdd)
+    K_u = K_u + dBd;
+  else
+    K_u = K_u - 0.5 * dot_s(p, ddd, m) + dBd + dBdd;
 }
 
 // The pass. q, qd, qdd: N entries each; out: N entries. with_gravity adds G
-// (a uniform field is the base accelerating by −g). frames_ready: res.links[i].c
+// (a uniform field is the base accelerating by −g). kinematics_ready: res holds
+// the position pass (position_kinematics_n, e.g. of the mass matrix) at this q and
+// π, whose r, ∫ρw, w(l), s(l) and ∫ρs of every link are used as they are (the
+// same values this pass would compute, bit for bit). frames_ready: res.links[i].c
 // and .s already hold cos α_i, sin α_i for this q.
 // Fixed > 0: every link has exactly Fixed modes (compile-time loop bounds).
+// ZeroQdd: qdd is all zero (the bias h + G of the forward dynamics): every term
+// in q̈ is left out at compile time. Each of them is an exact zero added to or
+// subtracted from the others, so the outputs are those of the general pass, bit
+// for bit (qdd must still point to N zeros: the rotors' and the factored
+// stiffening terms read it).
 // Long by design: the outward sweep and the inward sweep share each link's
 // local state and the compile-time mode count; it is the hot path of every
 // evaluation, and pieces would pass that state through calls.
-template <int Fixed, class S, class P>
+template <int Fixed, bool ZeroQdd = false, class S, class P>
 void recursive_pass_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>& res, const S* q, const S* qd,
-                      const S* qdd, bool with_gravity, S* out, bool frames_ready) {
-  res.resize(arm);
+                      const S* qdd, bool with_gravity, S* out, bool frames_ready, bool kinematics_ready = false) {
+  frames_ready = frames_ready || kinematics_ready;
+  if (!frames_ready) res.resize(arm);  // frames_ready: sized by the pass that made them
   // The shortening coordinates of the frames' q are reused (§8.9).
   const bool coords_ready = frames_ready && res.shortening_ready;
   res.shortening_ready = false;
@@ -230,7 +244,7 @@ void recursive_pass_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>
     PassFrame<S>& st = res.links[i];
     alpha += q[i];
     ad += qd[i];
-    add += qdd[i];
+    if constexpr (!ZeroQdd) add += qdd[i];
     st.alpha = alpha;
     st.alpha_dot = ad;
     st.alpha_ddot = add;
@@ -238,28 +252,29 @@ void recursive_pass_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>
       st.c = cos(alpha);
       st.s = sin(alpha);
     }
-    st.r = r;
+    if (!kinematics_ready) st.r = r;
     st.v = v;
     st.a = A;
     const auto& phi_l = lm.tip_value();
-    st.wl = dot(phi_l, d, m);
+    if (!kinematics_ready) st.wl = dot(phi_l, d, m);
     st.wld = dot(phi_l, dd, m);
-    st.wldd = dot(phi_l, ddd, m);
+    st.wldd = ZeroQdd ? S(0.0) : dot(phi_l, ddd, m);
     const P& sr = par.density_scale(i);  // every ρ-weighted integral of link i is scaled by it
-    st.cw = sr * dot(lm.mass_integral(), d, m);
+    if (!kinematics_ready) st.cw = sr * dot(lm.mass_integral(), d, m);
     st.cwd = sr * dot(lm.mass_integral(), dd, m);
-    st.cwdd = sr * dot(lm.mass_integral(), ddd, m);
-    st.sl = st.sld = st.sldd = st.sx = st.sxd = st.sxdd = S(0.0);
+    st.cwdd = ZeroQdd ? S(0.0) : sr * dot(lm.mass_integral(), ddd, m);
+    if (!kinematics_ready) st.sl = st.sx = S(0.0);
+    st.sld = st.sldd = st.sxd = st.sxdd = S(0.0);
     if (stiff && m > 0) {
       const auto& Hl = lm.tip_shortening();
       const auto& C = lm.shortening_mass();
       matvec(Hl, d, gbuf, m);  // H(l)δ
-      st.sl = 0.5 * dot_s(gbuf, d, m);
+      if (!kinematics_ready) st.sl = 0.5 * dot_s(gbuf, d, m);
       st.sld = dot_s(gbuf, dd, m);
-      st.sldd = quad(Hl, dd, dd, m) + dot_s(gbuf, ddd, m);
-      st.sx = sr * (0.5 * quad(C, d, d, m));
+      st.sldd = ZeroQdd ? quad(Hl, dd, dd, m) : quad(Hl, dd, dd, m) + dot_s(gbuf, ddd, m);
+      if (!kinematics_ready) st.sx = sr * (0.5 * quad(C, d, d, m));
       st.sxd = sr * quad(C, d, dd, m);
-      st.sxdd = sr * (quad(C, dd, dd, m) + quad(C, d, ddd, m));
+      st.sxdd = ZeroQdd ? sr * quad(C, dd, dd, m) : sr * (quad(C, dd, dd, m) + quad(C, d, ddd, m));
     }
     const double l = lm.length();
     // u(l) = [l − s(l), w(l)] in the frame; p̈ = r̈ + R(α̈ S u − α̇² u + 2α̇ S u̇ + ü).
@@ -267,11 +282,14 @@ void recursive_pass_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>
     const V2<S> du{ux, uy};
     const V2<S> dv{-ad * uy + uxd, ad * ux + uyd};
     const V2<S> da{-add * uy - ad * ad * ux - 2.0 * ad * uyd + uxdd, add * ux - ad * ad * uy + 2.0 * ad * uxd + uydd};
-    r = r + rotate(st.c, st.s, du);
+    if (kinematics_ready)
+      r = i + 1 < n ? res.links[i + 1].r : res.tip.r;
+    else
+      r = r + rotate(st.c, st.s, du);
     v = v + rotate(st.c, st.s, dv);
     A = A + rotate(st.c, st.s, da);
     const auto& slope = lm.tip_slope();
-    const S ts = dot(slope, d, m), tsd = dot(slope, dd, m), tsdd = dot(slope, ddd, m);
+    const S ts = dot(slope, d, m), tsd = dot(slope, dd, m), tsdd = ZeroQdd ? S(0.0) : dot(slope, ddd, m);
     if (exact && m > 0) {
       // ψ = asin(s) of the tip slope s (docs/theory.md §19): ψ̇ = ṡ/c,
       // ψ̈ = s̈/c + s ṡ²/c³ with c = √(1 − s²).
@@ -281,12 +299,15 @@ void recursive_pass_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>
       st.tip_turn = ic;
       alpha += asin(ts);
       ad += tsd * ic;
-      add += tsdd * ic + ts * tsd * tsd * (ic * ic * ic);
+      if constexpr (ZeroQdd)
+        add += ts * tsd * tsd * (ic * ic * ic);
+      else
+        add += tsdd * ic + ts * tsd * tsd * (ic * ic * ic);
     } else {
       st.tip_turn = S(1.0);
       alpha += ts;
       ad += tsd;
-      add += tsdd;
+      if constexpr (!ZeroQdd) add += tsdd;
     }
   }
   res.tip.r = r;
@@ -330,18 +351,22 @@ void recursive_pass_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>
       S* g = b + 2 * m;      // H(l)δ (stiff only)
       matvec(Mphi, d, Md, m);
       for (int j = 0; j < m; ++j) {
-        S v1 = S(0.0);
-        for (int k = 0; k < m; ++k) v1 += Mphi(j, k) * ddd[k];
-        own[j] = c[j] * Af.y + a2 * dmom[j] + v1 - a1 * a1 * Md[j];
+        if constexpr (ZeroQdd) {
+          own[j] = c[j] * Af.y + a2 * dmom[j] - a1 * a1 * Md[j];
+        } else {
+          S v1 = S(0.0);
+          for (int k = 0; k < m; ++k) v1 += Mphi(j, k) * ddd[k];
+          own[j] = c[j] * Af.y + a2 * dmom[j] + v1 - a1 * a1 * Md[j];
+        }
       }
       I_u = I_u + dot_s(d, Md, m);
       J_u = dot_s(dd, Md, m);
-      K_u = dot(dmom, ddd, m);
+      K_u = ZeroQdd ? S(0.0) : dot(dmom, ddd, m);
       if (stiff && Fixed == 0 && factored_shortening(lm))
         add_stiffening_factored(lm, d, dd, ddd, Af, a1, a2, res.shortening.data() + res.shortening_at[i],
                                 coords_ready, b + 3 * m, own, I_u, J_u, K_u);
       else if (stiff)
-        add_stiffening_n<Fixed>(lm, d, dd, ddd, Af, a1, a2, b + 3 * m, own, I_u, J_u, K_u);
+        add_stiffening_n<Fixed, ZeroQdd>(lm, d, dd, ddd, Af, a1, a2, b + 3 * m, own, I_u, J_u, K_u);
       for (int j = 0; j < m; ++j) own[j] = sr * own[j];
       // Distal part: δ_j moves joint i+1 by R[−(H(l)δ)_j, φ_j(l)] and turns it by
       // φ_j'(l) ∂ψ/∂w'(l) (1 below the exact level).
@@ -393,6 +418,27 @@ void recursive_pass(const Arm& arm, const ArmParameters<P>& par, PassResult<S>& 
   if (arm.n_elastic() == 0) return;
   for (int k = arm.link_dof(); k < arm.dof(); ++k) out[k] = S(0.0);
   add_joint_inertial_forces(arm, par, res, qdd, out);
+}
+
+// The pass at q̈ = 0: out = h(q, q̇) (+ G), the bias of the forward dynamics,
+// equal bit for bit to recursive_pass with zero accelerations but without
+// their terms. zeros: N zero entries (read by the rotors' terms only).
+// kinematics_ready: res holds the position pass at this q with this π (as
+// mass_matrix leaves it), whose frames, joint positions and first moments are reused.
+template <class S, class P>
+void bias_pass(const Arm& arm, const ArmParameters<P>& par, PassResult<S>& res, const S* q, const S* qd,
+               const S* zeros, bool with_gravity, S* out, bool kinematics_ready = false) {
+  const bool k = kinematics_ready;
+  switch (uniform_mode_count(arm)) {
+    case 1: recursive_pass_n<1, true>(arm, par, res, q, qd, zeros, with_gravity, out, k, k); break;
+    case 2: recursive_pass_n<2, true>(arm, par, res, q, qd, zeros, with_gravity, out, k, k); break;
+    case 3: recursive_pass_n<3, true>(arm, par, res, q, qd, zeros, with_gravity, out, k, k); break;
+    case 4: recursive_pass_n<4, true>(arm, par, res, q, qd, zeros, with_gravity, out, k, k); break;
+    default: recursive_pass_n<0, true>(arm, par, res, q, qd, zeros, with_gravity, out, k, k); break;
+  }
+  if (arm.n_elastic() == 0) return;
+  for (int k = arm.link_dof(); k < arm.dof(); ++k) out[k] = S(0.0);
+  add_joint_inertial_forces(arm, par, res, zeros, out);
 }
 
 // The arm's own parameters.

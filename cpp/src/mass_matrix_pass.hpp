@@ -31,9 +31,8 @@ struct CompositeInertia {
 // Own-link terms of a bent, shortening link for M (docs/theory.md §8), before
 // the density scale: Cd = ∫ρ (Hδ) dx, arm_b_j = ∫ρ [(Hδ)_j w − φ_j s] dx (the
 // moment arm of mode j's axial motion), gram = ∫ρ (Hδ)(Hδ)ᵀ dx (m × m, row
-// major, in 2m² entries: the second m² hold δ δᵀ). Returns (δᵀEδ, δᵀQδ) =
-// (2∫ρ x s dx, 4∫ρ s² dx). The tensor form; links of many modes take
-// stiff_mass_terms_factored (shortening_terms.hpp, §8.9).
+// major). Returns (δᵀEδ, δᵀQδ) = (2∫ρ x s dx, 4∫ρ s² dx). The tensor form; links
+// of many modes take stiff_mass_terms_factored (shortening_terms.hpp, §8.9).
 template <int Fixed, class S>
 std::pair<S, S> stiff_mass_terms(const LinkModes& lm, const S* d, S* Cd, S* arm_b, S* gram) {
   const int m = Fixed > 0 ? Fixed : lm.count();
@@ -41,15 +40,23 @@ std::pair<S, S> stiff_mass_terms(const LinkModes& lm, const S* d, S* Cd, S* arm_
   const auto& W = lm.shortening_inertia();
   const auto& pairs = lm.pair_index();
   matvec(lm.shortening_mass(), d, Cd, m);
-  S* dd = gram + m * m;  // δ_l δ_k (m × m, row major), formed once
-  for (int l = 0; l < m; ++l)
-    for (int k = 0; k < m; ++k) dd[l * m + k] = d[l] * d[k];
+  // δ_l δ_k: formed once when m is a compile-time constant (the same products).
+  S dd_fixed[Fixed > 0 ? Fixed * Fixed : 1];
+  if constexpr (Fixed > 0)
+    for (int l = 0; l < m; ++l)
+      for (int k = 0; k < m; ++k) dd_fixed[l * m + k] = d[l] * d[k];
+  auto dd = [&](int l, int k) -> S {
+    if constexpr (Fixed > 0)
+      return dd_fixed[l * m + k];
+    else
+      return d[l] * d[k];
+  };
   for (int j = 0; j < m; ++j) {
     S bd = S(0.0), pj = S(0.0);
     for (int l = 0; l < m; ++l)
       for (int k = 0; k < m; ++k) {
-        bd += T3(l, j * m + k) * dd[l * m + k];
-        pj += T3(j, l * m + k) * dd[l * m + k];
+        bd += T3(l, j * m + k) * dd(l, k);
+        pj += T3(j, l * m + k) * dd(l, k);
       }
     arm_b[j] = bd - 0.5 * pj;
   }
@@ -57,7 +64,7 @@ std::pair<S, S> stiff_mass_terms(const LinkModes& lm, const S* d, S* Cd, S* arm_
     for (int j = i; j < m; ++j) {
       S v = S(0.0);
       for (int r = 0; r < m; ++r)
-        for (int t = 0; t < m; ++t) v += W(pairs(i, r), pairs(j, t)) * dd[r * m + t];
+        for (int t = 0; t < m; ++t) v += W(pairs(i, r), pairs(j, t)) * dd(r, t);
       gram[i * m + j] = gram[j * m + i] = v;
     }
   const S eE = quad(lm.shortening_first_moment(), d, d, m);

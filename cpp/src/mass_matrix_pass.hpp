@@ -89,12 +89,11 @@ void mass_matrix_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>& r
     const P& sr = par.density_scale(b);
     const S* d = q + k0;
     const V2<S> r_next = (b + 1 < n) ? res.links[b + 1].r : res.tip.r;
-    // Every coordinate before link b's modes: θ_0..θ_b and the modes of links < b
-    // (contiguous: mode_index(0) … mode_index(b) − 1, link by link).
-    const int modes_begin = arm.mode_index(0), modes_end = k0;
+    // Every coordinate before link b's modes: θ_0..θ_b and the modes of links < b.
     auto for_each_proximal = [&](auto&& f) {
       for (int a = 0; a <= b; ++a) f(a);
-      for (int k = modes_begin; k < modes_end; ++k) f(k);
+      for (int c = 0; c < b; ++c)
+        for (int i = 0; i < arm.mode_count(c); ++i) f(arm.mode_index(c) + i);
     };
     for_each_proximal([&](int a) { res.velocity_at_joint[a] = twist_velocity(res, a, st.r); });
     const bool stiff = arm.geometric_stiffening() && m > 0;

@@ -87,6 +87,27 @@ inline void matvec(const Mat& A, const S* x, S* out, int m) {
     out[j] = v;
   }
 }
+// out = A x for a symmetric double matrix A (H(l), ∫ρ H): with a compile-time
+// mode count the unrolled rows, else column by column (A(k, j) = A(j, k): the
+// vectorised kernel of shortening_terms.hpp).
+template <int Fixed, class S, class Mat>
+inline void sym_matvec(const Mat& A, const S* x, S* out, int m) {
+  if constexpr (Fixed > 0) {
+    matvec(A, x, out, m);
+  } else {
+    gemv(A.data(), A.rows(), m, m, x, out, false);
+  }
+}
+// xᵀ A y for a symmetric double matrix A; tmp: m entries of scratch.
+template <int Fixed, class S, class Mat>
+inline S sym_quad(const Mat& A, const S* x, const S* y, S* tmp, int m) {
+  if constexpr (Fixed > 0) {
+    return quad(A, x, y, m);
+  } else {
+    gemv(A.data(), A.rows(), m, m, y, tmp, false);
+    return dot_s(x, tmp, m);
+  }
+}
 
 // The own-link terms that the shortening adds (docs/theory.md §8) to the
 // modal forces `own` and to ∫ρ|u|², ∫ρ u·u̇ and ∫ρ u×ü of link lm, with
@@ -268,13 +289,28 @@ void recursive_pass_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>
     if (stiff && m > 0) {
       const auto& Hl = lm.tip_shortening();
       const auto& C = lm.shortening_mass();
-      matvec(Hl, d, gbuf, m);  // H(l)δ
-      if (!kinematics_ready) st.sl = 0.5 * dot_s(gbuf, d, m);
-      st.sld = dot_s(gbuf, dd, m);
-      st.sldd = ZeroQdd ? quad(Hl, dd, dd, m) : quad(Hl, dd, dd, m) + dot_s(gbuf, ddd, m);
-      if (!kinematics_ready) st.sx = sr * (0.5 * quad(C, d, d, m));
-      st.sxd = sr * quad(C, d, dd, m);
-      st.sxdd = ZeroQdd ? sr * quad(C, dd, dd, m) : sr * (quad(C, dd, dd, m) + quad(C, d, ddd, m));
+      S* tmp = gbuf + m;
+      const S* Cd = tmp + m;  // C δ (H and C symmetric: δᵀC δ̇ = (Cδ)·δ̇)
+      const S* Hd = gbuf;     // H(l)δ
+      if (Fixed == 0 && factored_shortening(lm)) {
+        // The link's shortening coordinates at q (§8.9), for the inward sweep too.
+        S* coords = res.shortening.data() + res.shortening_at[i];
+        if (!coords_ready) shortening_coordinates(lm, d, coords);
+        Cd = shortening_coordinates_Cd(lm, static_cast<const S*>(coords));
+        Hd = shortening_coordinates_Hl(lm, static_cast<const S*>(coords));
+      } else {
+        sym_matvec<Fixed>(C, d, tmp + m, m);
+        sym_matvec<Fixed>(Hl, d, gbuf, m);
+      }
+      if (!kinematics_ready) st.sl = 0.5 * dot_s(Hd, d, m);
+      st.sld = dot_s(Hd, dd, m);
+      st.sldd = sym_quad<Fixed>(Hl, dd, dd, tmp, m);
+      if constexpr (!ZeroQdd) st.sldd += dot_s(Hd, ddd, m);
+      if (!kinematics_ready) st.sx = sr * (0.5 * dot_s(d, Cd, m));
+      st.sxd = sr * dot_s(Cd, dd, m);
+      S sxdd = sym_quad<Fixed>(C, dd, dd, tmp, m);
+      if constexpr (!ZeroQdd) sxdd += dot_s(Cd, ddd, m);
+      st.sxdd = sr * sxdd;
     }
     const double l = lm.length();
     // u(l) = [l − s(l), w(l)] in the frame; p̈ = r̈ + R(α̈ S u − α̇² u + 2α̇ S u̇ + ü).
@@ -362,9 +398,9 @@ void recursive_pass_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>
       I_u = I_u + dot_s(d, Md, m);
       J_u = dot_s(dd, Md, m);
       K_u = ZeroQdd ? S(0.0) : dot(dmom, ddd, m);
-      if (stiff && Fixed == 0 && factored_shortening(lm))
-        add_stiffening_factored(lm, d, dd, ddd, Af, a1, a2, res.shortening.data() + res.shortening_at[i],
-                                coords_ready, b + 3 * m, own, I_u, J_u, K_u);
+      if (stiff && Fixed == 0 && factored_shortening(lm))  // the coordinates from the outward sweep
+        add_stiffening_factored(lm, d, dd, ddd, Af, a1, a2, res.shortening.data() + res.shortening_at[i], true,
+                                b + 3 * m, own, I_u, J_u, K_u, ZeroQdd);
       else if (stiff)
         add_stiffening_n<Fixed, ZeroQdd>(lm, d, dd, ddd, Af, a1, a2, b + 3 * m, own, I_u, J_u, K_u);
       for (int j = 0; j < m; ++j) own[j] = sr * own[j];
@@ -372,11 +408,15 @@ void recursive_pass_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>
       // φ_j'(l) ∂ψ/∂w'(l) (1 below the exact level).
       const auto& phi_l = lm.tip_value();
       const auto& slope = lm.tip_slope();
-      if (stiff) matvec(lm.tip_shortening(), d, g, m);
+      const S* Hd = g;  // H(l)δ: among the coordinates of a factored link (outward sweep)
+      if (stiff && Fixed == 0 && factored_shortening(lm))
+        Hd = shortening_coordinates_Hl(lm, static_cast<const S*>(res.shortening.data() + res.shortening_at[i]));
+      else if (stiff)
+        sym_matvec<Fixed>(lm.tip_shortening(), d, g, m);
       const S Nt = st.tip_turn * N;  // the distal moment times ∂ψ/∂w'(l)
       for (int j = 0; j < m; ++j) {
         S value = own[j] + phi_l[j] * Ff.y + slope[j] * Nt;
-        if (stiff) value -= g[j] * Ff.x;
+        if (stiff) value -= Hd[j] * Ff.x;
         out[k0 + j] = value;
       }
     }

@@ -40,7 +40,8 @@ class TipInverseResult:
     q, qd (K, N) the planned coordinates and rates, tip (K, 2) the planned end effector, path (K, 2)
     the path (held at its end points outside it), tip_error (K,) |tip − path| of the plan;
     x0 (2N) the state at t_start (the re-simulation starts there); eigenvalues: the zero dynamics'
-    at the start; stats: the solver's status, nodes, residual and wall time."""
+    at the start; stats: the solver's status, nodes, residual and wall time; hold (n): the torque
+    that holds the arm at rest at the end (the torque tables step to it at t_end)."""
 
     t: np.ndarray
     u: np.ndarray
@@ -56,6 +57,7 @@ class TipInverseResult:
     x0: np.ndarray
     eigenvalues: np.ndarray
     stats: dict = field(default_factory=dict)
+    hold: np.ndarray = None
 
     @property
     def t_start(self) -> float:
@@ -68,9 +70,13 @@ class TipInverseResult:
     @property
     def torques(self) -> list:
         """One :class:`flexarm.Table` per joint (linear between the samples, spacing of t), in
-        *simulation* time s = t − t_start (simulate starts at s = 0), holding the last value."""
-        s = self.t - self.t[0]
-        return [_core.Table(s, self.u[:, i]) for i in range(self.u.shape[1])]
+        *simulation* time s = t − t_start (simulate starts at s = 0). After t_end they hold `hold`,
+        the torque of the final rest state (a step within 1 ns if it differs from the last sample:
+        the regularised inversion's torque at the end of its window is not the holding torque)."""
+        s, u = self.t - self.t[0], self.u
+        if self.hold is not None and np.any(self.hold != u[-1]):
+            s, u = np.append(s, s[-1] + 1e-9), np.vstack([u, self.hold])
+        return [_core.Table(s, u[:, i]) for i in range(u.shape[1])]
 
     def simulate(self, arm, dt: float = 1e-3, method: str = "dopri5", rtol: float = 1e-12, atol: float = 1e-14,
                  t_extra: float = 0.0):
@@ -278,7 +284,7 @@ class _Bump:
 def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elbow: str = "down", dt=None,
                          tol: float = 1e-8, decay: float = 1e-10, max_nodes: int = 200000, max_condition: float = 1e4,
                          verbose: bool = False, method: str = "auto", tip_scale: float = 5e-5,
-                         torque_scale=None) -> TipInverseResult:
+                         torque_scale=None, compiled: bool = False) -> TipInverseResult:
     """Joint torques for which the deflected end effector of a two-joint arm follows `path` exactly.
 
     path: a :class:`flexarm.TaskPath` (e.g. :func:`flexarm.line`) or a table (times (K,), points (K, 2))
@@ -287,7 +293,8 @@ def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elb
     the motion before and after the path (default ln(1/decay)/σ, σ the slowest decay rate of the
     zero dynamics at the start and at the goal). elbow: the branch of the inverse kinematics
     ("down" / "up"). dt: the spacing of the returned samples and torque tables [s] (default
-    min(1 ms, 0.5/|λ|max), fine enough for the fastest zero dynamics' boundary layers). tol: the
+    min(0.1 ms, 0.125/|λ|max): the tables are linear, and their O(dt²) error is what the re-simulated arm
+    keeps ringing with after the path). tol: the
     collocation residual tolerance of the boundary-value solver. A rigid arm (no modes) needs no
     pre- or post-actuation: the result is the rigid inverse kinematics and inverse dynamics.
 
@@ -295,7 +302,9 @@ def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elb
     for the exact inversion. method: "exact" (the zero dynamics' boundary-value problem; refused above
     max_condition), "regularised" (least-squares tip error plus a torque term over the whole window,
     docs/theory.md §20.1, with tip_scale σ_y [m] and torque_scale σ_u [N m], default the peak rigid
-    torque), or "auto" (exact up to max_condition, regularised above).
+    torque), or "auto" (exact up to max_condition, regularised above). compiled: compile the
+    regularised method's optimality system and its Jacobian to C (a C compiler, ~15 s once per arm,
+    cached in $FLEXARM_CACHE_DIR or ~/.cache/flexarm; ~15× faster evaluations).
 
     Raises ValueError for bad input, PlanningError when the inversion has no bounded solution
     (zero dynamics with eigenvalues on the imaginary axis: add modal damping) or the solver fails.
@@ -320,6 +329,8 @@ def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elb
     if method not in ("auto", "exact", "regularised"):
         raise ValueError(f"method = {method!r} is invalid: expected 'auto', 'exact' or 'regularised'")
     tip_scale = positive_float("tip_scale", tip_scale)
+    if not isinstance(compiled, bool):
+        raise ValueError(f"compiled = {compiled!r} is invalid: expected True or False")
     torque_scale = positive_float("torque_scale", torque_scale, allow_none=True)
     t0, t1, fn = _path_function(path)
     inv = _Inversion(arm, fn, elbow)
@@ -349,7 +360,7 @@ def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elb
     if method == "regularised":
         return _regularised(inv, fn, t0, t1, elbow, tip_scale, torque_scale, pre_actuation, post_actuation, decay,
                             tol, max_nodes, dt, verbose, tuple(np.asarray(getattr(path, "times", (t0, t1)),
-                                                                          dtype=float).tolist()))
+                                                                          dtype=float).tolist()), compiled)
     A_s, A_g = inv.linearization(t0 - 1.0, z_s), inv.linearization(t1 + 1.0, z_g)
     cr = 0.05  # |Re λ| ≤ 5 % of |λ|: oscillatory (lightly damped) zero dynamics, cancelled by the bump
     rows_s, lam_s = _conditions(A_s, "stable", cr)
@@ -382,7 +393,9 @@ def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elb
     sol = _solve_bvp(inv, ta, tb, z_s, z_g, L_s, L_g, n_c, tol, max_nodes, verbose, float(np.max(np.abs(lam_s))),
                      breaks)
     inv.c = np.asarray(sol.p, dtype=float) if n_c else np.zeros(0)
-    t = _grid(ta, tb, min(1e-3, 0.5 / float(np.max(np.abs(lam_s)))) if dt is None else dt)
+    # the torque tables are linear between the samples: their error, O(dt²), is what the re-simulated arm
+    # keeps ringing with after the path (steel arm: end hub rate 1.05e-6 rad/s at 0.5/|λ|, 8e-8 at 0.125/|λ|)
+    t = _grid(ta, tb, min(1e-4, 0.125 / float(np.max(np.abs(lam_s)))) if dt is None else dt)
     z = sol.sol(t)
     q, qd, _, u, p = inv.full(t, z)
     stats = {"status": int(sol.status), "message": sol.message, "nodes": int(sol.x.size),
@@ -392,15 +405,17 @@ def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elb
     return _result(inv, t, q, qd, u, p_path, t0, t1, pre, post, lam_s, stats)
 
 
-def _regularised(inv, fn, t0, t1, elbow, sigma_y, sigma_u, pre, post, decay, tol, max_nodes, dt, verbose, breaks):
+def _regularised(inv, fn, t0, t1, elbow, sigma_y, sigma_u, pre, post, decay, tol, max_nodes, dt, verbose, breaks,
+                 compiled):
     from ._tip_regularised import solve_regularised
 
     pre = None if pre is None else positive_float("pre_actuation", pre)
     post = None if post is None else positive_float("post_actuation", post)
     t, q, qd, u, tip, p, pre, post, lam, stats = solve_regularised(
         inv.arm, fn, t0, t1, elbow, sigma_y, sigma_u, pre, post, decay, tol, max_nodes,
-        dt, verbose, breaks)
+        dt, verbose, breaks, compiled)
     res = _result(inv, t, q, qd, u, p.T, t0, t1, pre, post, lam, stats)
+    res.hold = np.asarray(stats.pop("hold"), dtype=float)
     return res
 
 
@@ -487,7 +502,7 @@ def _result(inv, t, q, qd, u, p, t0, t1, pre, post, lam, stats):
     res = TipInverseResult(t=t, u=u.T.copy(), q=q.T.copy(), qd=qd.T.copy(), tip=y.T.copy(), path=p.copy(),
                            tip_error=np.linalg.norm(y.T - p, axis=1), path_start=t0, path_end=t1,
                            pre_actuation=pre, post_actuation=post, x0=np.concatenate([q[:, 0], qd[:, 0]]),
-                           eigenvalues=lam, stats=stats)
+                           eigenvalues=lam, stats=stats, hold=u[:, -1].copy())
     res._path_fn = lambda tt: inv.path_fn(tt)[0]
     res.stats["plan_tip_error"] = float(np.max(np.linalg.norm(y.T - inv.path(t)[0], axis=1)))
     return res

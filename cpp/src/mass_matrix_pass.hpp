@@ -41,12 +41,23 @@ std::pair<S, S> stiff_mass_terms(const LinkModes& lm, const S* d, S* Cd, S* arm_
   const auto& W = lm.shortening_inertia();
   const auto& pairs = lm.pair_index();
   matvec(lm.shortening_mass(), d, Cd, m);
+  // δ_l δ_k: formed once when m is a compile-time constant (the same products).
+  S dd_fixed[Fixed > 0 ? Fixed * Fixed : 1];
+  if constexpr (Fixed > 0)
+    for (int l = 0; l < m; ++l)
+      for (int k = 0; k < m; ++k) dd_fixed[l * m + k] = d[l] * d[k];
+  auto dd = [&](int l, int k) -> S {
+    if constexpr (Fixed > 0)
+      return dd_fixed[l * m + k];
+    else
+      return d[l] * d[k];
+  };
   for (int j = 0; j < m; ++j) {
     S bd = S(0.0), pj = S(0.0);
     for (int l = 0; l < m; ++l)
       for (int k = 0; k < m; ++k) {
-        bd += T3(l, j * m + k) * (d[l] * d[k]);
-        pj += T3(j, l * m + k) * (d[l] * d[k]);
+        bd += T3(l, j * m + k) * dd(l, k);
+        pj += T3(j, l * m + k) * dd(l, k);
       }
     arm_b[j] = bd - 0.5 * pj;
   }
@@ -54,7 +65,7 @@ std::pair<S, S> stiff_mass_terms(const LinkModes& lm, const S* d, S* Cd, S* arm_
     for (int j = i; j < m; ++j) {
       S v = S(0.0);
       for (int r = 0; r < m; ++r)
-        for (int t = 0; t < m; ++t) v += W(pairs(i, r), pairs(j, t)) * (d[r] * d[t]);
+        for (int t = 0; t < m; ++t) v += W(pairs(i, r), pairs(j, t)) * dd(r, t);
       gram[i * m + j] = gram[j * m + i] = v;
     }
   const S eE = quad(lm.shortening_first_moment(), d, d, m);

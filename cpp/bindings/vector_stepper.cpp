@@ -40,7 +40,8 @@ std::vector<StrainPoint> to_strain(const py::object& points) {
 
 // The stepper settings both bound classes take.
 VectorStepperOptions stepper_options(double control_dt, const std::string& method, double safety, double rtol,
-                                     double atol, const py::object& strain, int threads, double rho_inf) {
+                                     double atol, const py::object& strain, int threads, double rho_inf,
+                                     const std::string& tangent) {
   VectorStepperOptions o;
   o.control_dt = control_dt;
   o.method = method_from_name(method);
@@ -48,6 +49,7 @@ VectorStepperOptions stepper_options(double control_dt, const std::string& metho
   o.rtol = rtol;
   o.atol = atol;
   o.rho_inf = rho_inf;
+  o.tangent = newton_tangent_from_name(tangent);
   o.strain = to_strain(strain);
   o.threads = threads;
   return o;
@@ -100,20 +102,22 @@ void bind_vector_stepper(py::module_& m) {
   py::class_<VectorStepper>(m, "VectorStepper", R"(Copies of an arm stepped one control interval per call, torques held.
 
 VectorStepper(arm, copies, control_dt, method="rk4", substep_safety=0.25, rtol=1e-8, atol=1e-10,
-clip_torques=False, strain=(), threads=0, rho_inf=0.8): `arm` sets the shape (links, modes) every copy must
+clip_torques=False, strain=(), threads=0, rho_inf=0.8, tangent="exact"): `arm` sets the shape (links, modes) every copy must
 have; strain: (link, x [m], depth [m]) points whose bending strain is an output. See
 flexarm.envs and cpp/include/flexarm/vector_stepper.hpp; the output row of a copy is
 q, qd, tau, end effector (x, y), tip deflections, their rates, strains.)")
       .def(py::init([](const BoundArm& arm, int copies, double control_dt, const std::string& method, double safety,
-                       double rtol, double atol, bool clip, const py::object& strain, int threads, double rho_inf) {
-             VectorStepperOptions o = stepper_options(control_dt, method, safety, rtol, atol, strain, threads, rho_inf);
+                       double rtol, double atol, bool clip, const py::object& strain, int threads, double rho_inf,
+                       const std::string& tangent) {
+             VectorStepperOptions o =
+                 stepper_options(control_dt, method, safety, rtol, atol, strain, threads, rho_inf, tangent);
              o.clip_torques = clip;
              return VectorStepper(arm.model, copies, std::move(o));
            }),
            py::arg("arm"), py::arg("copies"), py::arg("control_dt"), py::arg("method") = "rk4",
            py::arg("substep_safety") = 0.25, py::arg("rtol") = 1e-8, py::arg("atol") = 1e-10,
            py::arg("clip_torques") = false, py::arg("strain") = py::none(), py::arg("threads") = 0,
-           py::arg("rho_inf") = default_rho_inf)
+           py::arg("rho_inf") = default_rho_inf, py::arg("tangent") = "exact")
       .def_property_readonly("copies", &VectorStepper::copies)
       .def_property_readonly("n_links", &VectorStepper::n_links)
       .def_property_readonly("dof", &VectorStepper::dof)
@@ -166,13 +170,15 @@ q, qd, tau, end effector (x, y), tip deflections, their rates, strains.)")
 
 EnvBatch(arm, copies, control_dt, task, torque_limits, obs_columns, method="rk4", substep_safety=0.25,
 rtol=1e-8, atol=1e-10, strain=None, threads=0, rate_action=False, torque_rate_limits=None,
-action_delay=0, max_episode_steps=300, noise=None, reward={}, moving_target=False, rho_inf=0.8).)")
+action_delay=0, max_episode_steps=300, noise=None, reward={}, moving_target=False, rho_inf=0.8, tangent="exact").)")
       .def(py::init([](const BoundArm& arm, int copies, double control_dt, const std::string& task,
                        const Eigen::VectorXd& torque_limits, const std::vector<int>& obs_columns,
                        const std::string& method, double safety, double rtol, double atol, const py::object& strain,
                        int threads, bool rate_action, const py::object& rate_limits, int delay, long max_steps,
-                       const py::object& noise, const py::dict& reward, bool moving, double rho_inf) {
-             VectorStepperOptions o = stepper_options(control_dt, method, safety, rtol, atol, strain, threads, rho_inf);
+                       const py::object& noise, const py::dict& reward, bool moving, double rho_inf,
+                       const std::string& tangent) {
+             VectorStepperOptions o =
+                 stepper_options(control_dt, method, safety, rtol, atol, strain, threads, rho_inf, tangent);
              EnvSpec spec;
              if (task == "rest_to_rest") spec.task = EnvTask::rest_to_rest;
              else if (task == "tip_reach") spec.task = EnvTask::tip_reach;
@@ -193,7 +199,7 @@ action_delay=0, max_episode_steps=300, noise=None, reward={}, moving_target=Fals
            py::arg("rtol") = 1e-8, py::arg("atol") = 1e-10, py::arg("strain") = py::none(), py::arg("threads") = 0,
            py::arg("rate_action") = false, py::arg("torque_rate_limits") = py::none(), py::arg("action_delay") = 0,
            py::arg("max_episode_steps") = 300, py::arg("noise") = py::none(), py::arg("reward") = py::dict(),
-           py::arg("moving_target") = false, py::arg("rho_inf") = default_rho_inf)
+           py::arg("moving_target") = false, py::arg("rho_inf") = default_rho_inf, py::arg("tangent") = "exact")
       .def_property_readonly("copies", &EnvBatch::copies)
       .def_property_readonly("obs_size", &EnvBatch::obs_size)
       .def_property_readonly("goal_size", &EnvBatch::goal_size)

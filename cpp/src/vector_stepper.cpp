@@ -124,8 +124,9 @@ bool same_shape(const Arm& a, const std::vector<int>& modes) {
 // under the held torque (a function reading Copy::tau, whose address stays
 // fixed: the copies are sized once, in the constructor).
 struct VectorStepper::Implicit {
-  Implicit(const Arm& arm, Workspace& ws, const Eigen::VectorXd* tau, const GeneralizedAlphaSettings& s)
-      : torques(held_torques(arm.n_links(), tau)), residual(arm, ws, torques), integrator(arm.dof(), s) {}
+  Implicit(const Arm& arm, Workspace& ws, const Eigen::VectorXd* tau, const GeneralizedAlphaSettings& s,
+           NewtonTangent tangent)
+      : torques(held_torques(arm.n_links(), tau)), residual(arm, ws, torques, tangent), integrator(arm.dof(), s) {}
   JointTorques torques;
   ArmResidual residual;
   GeneralizedAlpha integrator;
@@ -315,7 +316,7 @@ void VectorStepper::reset(int k, std::shared_ptr<const Arm> arm, const VectorRef
     s.rho_inf = options_.rho_inf;
     s.tolerance = defaults.newton_tolerance;
     s.jacobian_update = defaults.jacobian_update;
-    c.implicit = std::make_unique<Implicit>(*c.arm, *c.ws, &c.tau, s);
+    c.implicit = std::make_unique<Implicit>(*c.arm, *c.ws, &c.tau, s, options_.tangent);
   } else if (options_.method == Method::semi_implicit_euler && !c.euler) {  // rk4: buffers on the stack
     c.euler = std::make_unique<SemiImplicitEuler>(dof_);
   }

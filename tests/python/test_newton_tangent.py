@@ -173,3 +173,34 @@ def test_env_episode_of_random_full_range_torques_equals_simulate(seed):
     scale = np.abs(states).max(axis=0) + 1e-3
     assert np.max(np.abs(sim - states) / scale) < 1e-11
     assert np.abs(taus).max() > 0.9 * lim.max()  # full-range torques
+
+
+def test_the_tangent_setting_reaches_the_environments():
+    from flexarm.envs import FlexArmEnv
+
+    model, _ = _short_deluca()
+    arm = model.arm
+    modified = []
+    for tangent in ("exact", "modified"):
+        env = FlexArmEnv("RestToRest", model="deluca-siciliano-1991", method="generalized_alpha",
+                         max_episode_steps=20, tangent=tangent)
+        env.reset(seed=3)
+        q0, qd0 = env.state
+        rng = np.random.default_rng(3)
+        taus, states = [], []
+        for _ in range(20):
+            env.step(rng.uniform(-env.action_space.high, env.action_space.high).astype(np.float32))
+            taus.append(env.torque)
+            states.append(np.concatenate(env.state))
+        m, dt = env.engine.core.substeps(0), env.substep
+        taus = np.array(taus)
+        times = np.arange(len(taus)) * m * dt
+        traj = flexarm.simulate(arm, [flexarm.Table(times, taus[:, j], hold=True) for j in range(arm.n_links)],
+                                t_end=len(taus) * m * dt, dt=dt, q0=q0, qd0=qd0, method="generalized_alpha",
+                                record_every=m, tangent=tangent)
+        # an episode equals simulate with the same Newton matrix, to round-off
+        np.testing.assert_allclose(np.hstack([traj.q, traj.qd])[1:], np.array(states), rtol=0, atol=1e-12)
+        modified.append(np.array(states))
+    assert not np.array_equal(modified[0], modified[1])  # the two matrices take other iterates
+    with pytest.raises(ValueError, match="tangent"):
+        FlexArmEnv("RestToRest", model="deluca-siciliano-1991", method="generalized_alpha", tangent="newton")

@@ -71,6 +71,7 @@ struct VectorStepperOptions {
   double safety = 0.25;      // substep = h/m <= safety · stable step, in (0, 1]
   double rtol = 1e-8, atol = 1e-10;  // dopri5
   double rho_inf = default_rho_inf;  // generalized_alpha, in [0, 1]
+  NewtonTangent tangent = NewtonTangent::exact;  // generalized_alpha's Newton matrix (simulate.hpp)
   bool clip_torques = false;  // clip τ_i to ±hubs[i].torque_limit before applying it
   // A copy whose |q_k| or |q̇_k| exceeds this (rad, m, rad/s, m/s) has diverged
   // (long before the state overflows; an arm never gets there physically).

@@ -27,7 +27,8 @@ Keywords of every environment (all optional):
 ``randomize``: per-episode parameter distributions (:class:`flexarm.envs.model.Randomization`);
 ``observation_noise``: Gaussian standard deviation on the sensor entries; ``action_delay``: whole
 control steps; ``method``: ``"rk4"`` (default), ``"semi_implicit_euler"``, ``"generalized_alpha"``
-(with ``rho_inf``, default that of :class:`flexarm.SimulationOptions`) or ``"dopri5"``;
+(with ``rho_inf`` and ``tangent``, ``"exact"`` or ``"modified"``, defaults those of
+:class:`flexarm.SimulationOptions`) or ``"dopri5"``;
 ``substep_safety`` (0.25) or ``substeps``; ``rtol``, ``atol`` (dopri5); ``geometry`` (``"linear"``,
 ``"stiffened"``, ``"exact"``) or ``geometric_stiffening``;
 ``joint_range``, ``reward_weights``, ``tolerances``, ``terminate_on_success``; TipReach:

@@ -42,7 +42,7 @@ class Engine:
                  sensors: Sequence[str] = DEFAULT_SENSORS, strain_points: Sequence = (),
                  randomize: Mapping[str, Any] | None = None, observation_noise=0.0, action_delay: int = 0,
                  method: str = "rk4", substep_safety: float = 0.25, substeps: int | None = None,
-                 rtol: float = 1e-8, atol: float = 1e-10, rho_inf: float | None = None,
+                 rtol: float = 1e-8, atol: float = 1e-10, rho_inf: float | None = None, tangent: str | None = None,
                  geometric_stiffening: bool | None = None, geometry: str | None = None,
                  threads: int = 0, **task_options):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
@@ -103,7 +103,8 @@ class Engine:
             threads=int(threads), rate_action=action_type == "torque_rate", torque_rate_limits=self.torque_rate_limits,
             action_delay=self.delay, max_episode_steps=self.max_episode_steps, noise=noise,
             reward=self._reward_settings(), moving_target=bool(getattr(self.task, "moving", False)),
-            rho_inf=float(default("rho_inf") if rho_inf is None else rho_inf))
+            rho_inf=float(default("rho_inf") if rho_inf is None else rho_inf),
+            tangent=str(default("tangent") if tangent is None else tangent))
         self.rngs = [_seed_rng(None) for _ in range(C)]
         self.arms = [arm] * C
         self.parameters: list[dict[str, float]] = [{} for _ in range(C)]

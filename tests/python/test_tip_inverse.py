@@ -41,6 +41,26 @@ def test_rigid_links_are_rigid_inverse_kinematics_and_inverse_dynamics():
     assert np.max(res.tip_error) < 1e-12
 
 
+def check_exact_inversion(arm, path, res, dt):
+    """The checks every exact (stable) inversion meets, re-simulated open loop by DOPRI5 from x0 with
+    the returned torque tables at output spacing dt: zero dynamics with eigenvalues in both half
+    planes (the reason for the non-causal form), pre-actuation from the slowest zero and torques
+    before the path starts, the tip within 1e-6 m of the path, at rest after the end. Returns the
+    re-simulation and the tip's deviation."""
+    assert res.stats["status"] == 0 and res.stats.get("method") is None
+    assert np.any(res.eigenvalues.real > 0) and np.any(res.eigenvalues.real < 0)
+    sigma = np.min(np.abs(res.eigenvalues.real))
+    assert np.isclose(res.pre_actuation, np.log(1e10) / sigma) and res.post_actuation > 0
+    before = res.t < path.start_time  # non-causal: the torques move before the path starts
+    assert np.max(np.abs(res.u[before] - res.u[0])) > 1e-3
+    tr = res.simulate(arm, dt=dt, t_extra=0.2)
+    dev = res.tip_deviation(tr)
+    assert dev < 1e-6, dev
+    hub_rate, tip_speed = check_rest_at_end(arm, res, tr)
+    assert hub_rate < 1e-6 and tip_speed < 1e-6, (hub_rate, tip_speed)
+    return tr, dev
+
+
 def soft_arm():
     """Two 0.5 m links of EI = 20 N m², one mode each: zero dynamics at ±150 1/s, a solve of seconds."""
     links = [fa.Link(length=0.5, mass_per_length=1.0, flexural_rigidity=20.0, modes=1) for _ in range(2)]
@@ -57,17 +77,8 @@ def test_soft_arm_line_re_simulated_tip_stays_on_the_path_and_the_arm_comes_to_r
     """The fast check (seconds): exact inversion of a soft two-mode arm, re-simulated open loop by DOPRI5
     from x0 with the returned torque tables; the tip within 1e-6 m of the path, at rest afterwards."""
     arm, path, res = soft_line
-    assert res.stats["status"] == 0 and res.stats.get("method") is None
-    assert np.any(res.eigenvalues.real > 0) and np.any(res.eigenvalues.real < 0)
-    sigma = np.min(np.abs(res.eigenvalues.real))
-    assert np.isclose(res.pre_actuation, np.log(1e10) / sigma) and res.post_actuation > 0
-    before = res.t < path.start_time  # non-causal: the torques move before the path starts
-    assert np.max(np.abs(res.u[before] - res.u[0])) > 1e-3
-    tr = res.simulate(arm, dt=1e-3, t_extra=0.2)
-    dev = res.tip_deviation(tr)
-    assert dev < 1e-6, dev
-    hub_rate, tip_speed = check_rest_at_end(arm, res, tr)
-    assert hub_rate < 1e-6 and tip_speed < 1e-6, (hub_rate, tip_speed)
+    tr, dev = check_exact_inversion(arm, path, res, 1e-3)
+    hub_rate = check_rest_at_end(arm, res, tr)[0]
     # the torque tables' linear interpolation is what is left: 4x coarser tables ring ~16x more
     s, N = res.t - res.t_start, arm.dof
     coarse = fa.simulate(arm, [fa.Table(s[::4], res.u[::4, i]) for i in range(2)], s[-1] + 0.2, 1e-3, q0=res.x0[:N],
@@ -107,19 +118,7 @@ def steel_line():
 
 def test_steel_line_re_simulated_tip_stays_on_the_path(steel_line):
     arm, path, res = steel_line
-    assert res.stats["status"] == 0
-    # the zero dynamics have eigenvalues in both half planes (the reason for the inversion's form)
-    assert np.any(res.eigenvalues.real > 0) and np.any(res.eigenvalues.real < 0)
-    # non-causal: pre- and post-actuation lengths from the slowest zero, torques before the path starts
-    sigma = np.min(np.abs(res.eigenvalues.real))
-    assert np.isclose(res.pre_actuation, np.log(1e10) / sigma) and res.post_actuation > 0
-    before = res.t < path.start_time
-    assert np.max(np.abs(res.u[before] - res.u[0])) > 1e-3
-    tr = res.simulate(arm, dt=1e-4, t_extra=0.2)
-    dev = res.tip_deviation(tr)
-    assert dev < 1e-6, dev
-    hub_rate, tip_speed = check_rest_at_end(arm, res, tr)
-    assert tip_speed < 1e-6 and hub_rate < 1e-6, (hub_rate, tip_speed)
+    tr, dev = check_exact_inversion(arm, path, res, 1e-4)
     # track() prescribes the rigid inverse kinematics: its deflected tip leaves the path by ~0.07 mm
     tk = fa.track(arm, fa.joint_trajectory_from_path(path, arm, 2e-4), 2e-4)
     assert np.max(tk.deviation_norm) > 5e-5 > 100 * dev

@@ -31,15 +31,16 @@ import argparse
 import json
 import os
 import statistics
-import subprocess
 import sys
-import tempfile
 import time
 
 import gymnasium as gym
 import numpy as np
 
 import flexarm.envs  # noqa: F401  (registers the environments)
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from alternate import alternate  # noqa: E402
 
 ENV_ID = "flexarm/RestToRest-v0"
 MODEL = "deluca-siciliano-1991"
@@ -88,21 +89,13 @@ def time_vector(venv, actions) -> float:
 
 def compare(args) -> None:
     """Alternate child runs under the other build and this one; median rates and their ratios."""
-    here = os.environ.get("PYTHONPATH", "")
+    child = ["--steps", str(args.steps), "--repeats", str(args.repeats)] + (["--only", args.only] if args.only else [])
+    runs, loads = alternate(__file__, child, args.compare, args.rounds)
     rates: dict[str, dict[str, list[tuple[float, float]]]] = {"other": {}, "this": {}}
-    loads = []
-    for r in range(args.rounds):
-        for label, path in (("other", args.compare), ("this", here)):
-            with tempfile.NamedTemporaryFile(suffix=".json") as f:
-                cmd = [sys.executable, __file__, "--steps", str(args.steps), "--repeats", str(args.repeats),
-                       "--json", f.name] + (["--only", args.only] if args.only else [])
-                subprocess.run(cmd, check=True, env=dict(os.environ, PYTHONPATH=path), stdout=subprocess.DEVNULL)
-                with open(f.name, encoding="utf-8") as g:
-                    data = json.load(g)
+    for label, datas in runs.items():
+        for data in datas:
             for name, (wall, cpu) in data["results"].items():
                 rates[label].setdefault(name, []).append((wall, cpu))
-            loads.append(data["load"][0])
-            print(f"round {r + 1} {label}: load {data['load'][0]:.2f}", file=sys.stderr)
     print(f"medians of {args.rounds} alternating rounds (load average {min(loads):.2f} to {max(loads):.2f}, "
           f"{os.cpu_count()} CPUs); other = {args.compare}")
     print(f"{'case':58s} {'other/s':>10s} {'this/s':>10s} {'ratio':>6s}  {'per CPU s:':>10s} {'other':>9s} "
@@ -174,7 +167,7 @@ def main() -> None:
         print(f"{name:62s} {wall:15,.0f} {wall / base:8.2f} {cpu:12,.0f}")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
-            json.dump({"results": results, "substeps": m, "substep": substep, "load": load}, f, indent=2)
+            json.dump({"results": results, "substeps": m, "substep": substep, "load": [load[0]]}, f, indent=2)
 
 
 if __name__ == "__main__":

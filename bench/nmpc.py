@@ -33,9 +33,7 @@ import argparse
 import json
 import os
 import statistics
-import subprocess
 import sys
-import tempfile
 import time
 
 import numpy as np
@@ -43,6 +41,9 @@ import numpy as np
 import flexarm as fa
 from flexarm.control import compare_moves
 from flexarm.optimal_control._nmpc import box_qp
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from alternate import alternate  # noqa: E402
 
 HORIZON_CALL = hasattr(fa.Arm, "linearize_horizon")
 
@@ -183,19 +184,7 @@ def alone(arm, plant, move, limits, Q, samples):
 
 def compare(args) -> None:
     """Alternate child runs under the other build and this one; medians of the per-step medians, ratios."""
-    here = os.environ.get("PYTHONPATH", "")
-    runs: dict[str, list[dict]] = {"other": [], "this": []}
-    loads = []
-    for r in range(args.rounds):
-        for label, path in (("other", args.compare), ("this", here)):
-            with tempfile.NamedTemporaryFile(suffix=".json") as f:
-                cmd = [sys.executable, __file__, "--samples", str(args.samples), "--json", f.name]
-                subprocess.run(cmd, check=True, env=dict(os.environ, PYTHONPATH=path), stdout=subprocess.DEVNULL)
-                with open(f.name, encoding="utf-8") as g:
-                    data = json.load(g)
-            runs[label].append(data)
-            loads += [data["load"][0], data["load"][1]]
-            print(f"round {r + 1} {label}: load {data['load'][0]:.2f} -> {data['load'][1]:.2f}", file=sys.stderr)
+    runs, loads = alternate(__file__, ["--samples", str(args.samples)], args.compare, args.rounds)
     print(f"medians of {args.rounds} alternating rounds, {args.samples} samples each (load average "
           f"{min(loads):.2f} to {max(loads):.2f}, {os.cpu_count()} CPUs); other = {args.compare}")
     print("| case | other wall [ms] | this wall [ms] | ratio | other CPU [ms] | this CPU [ms] | ratio | "

@@ -2,8 +2,10 @@
 
 A task-space path is a polyline of end-effector points visited at given
 times; the end effector moves along each straight segment with a
-rest-to-rest time scaling s(t) ("cubic", "quintic" or "trapezoidal"
-velocity), so it stops at every via point. :func:`joint_trajectory_from_path`
+rest-to-rest time scaling s(t) ("cubic", "quintic", "nonic" or "trapezoidal"
+velocity), so it stops at every via point. "nonic" (degree 9, its first four
+derivatives zero at both ends) makes the path C⁴: what a tip path through
+elastic joints needs (docs/theory.md §21.8). :func:`joint_trajectory_from_path`
 turns a path into a :class:`JointTrajectory` by the C++ inverse kinematics of
 the rigid arm (analytic for two links, damped least squares for n links).
 
@@ -32,7 +34,14 @@ import numpy as np
 
 from ._core import JointTrajectory, dls_ik, rigid_end_effector, rigid_jacobian, two_link_ik, two_link_ik_motion
 
-TIME_SCALINGS = ("cubic", "quintic", "trapezoidal")
+TIME_SCALINGS = ("cubic", "quintic", "nonic", "trapezoidal")
+
+# the polynomial rest-to-rest scalings s(τ) (coefficients of τ⁰ … τ⁹) and their continuity at the ends
+_POLYNOMIAL_SCALINGS = {
+    "cubic": ((0, 0, 3, -2), 1),
+    "quintic": ((0, 0, 0, 10, -15, 6), 2),
+    "nonic": ((0, 0, 0, 0, 0, 126, -420, 540, -315, 70), 4),
+}
 
 
 def _positive(name: str, value) -> float:
@@ -54,8 +63,8 @@ def _check_scaling(time_scaling: str) -> str:
 def time_scaling(kind: str, tau, blend: float = 0.25):
     """Rest-to-rest scaling s(τ) on τ ∈ [0, 1] and its derivatives ds/dτ, d²s/dτ².
 
-    kind: "cubic" (3τ² − 2τ³), "quintic" (10τ³ − 15τ⁴ + 6τ⁵) or
-    "trapezoidal" (constant acceleration for a fraction `blend` ∈ (0, 0.5]
+    kind: "cubic" (3τ² − 2τ³), "quintic" (10τ³ − 15τ⁴ + 6τ⁵), "nonic"
+    (τ⁵ (126 − 420τ + 540τ² − 315τ³ + 70τ⁴), C⁴) or "trapezoidal" (constant acceleration for a fraction `blend` ∈ (0, 0.5]
     of the time at each end, constant speed between). τ outside [0, 1] is
     clamped (at rest). Returns three arrays shaped like τ.
     """
@@ -69,6 +78,8 @@ def time_scaling(kind: str, tau, blend: float = 0.25):
             30 * tau**2 - 60 * tau**3 + 30 * tau**4,
             60 * tau - 180 * tau**2 + 120 * tau**3,
         )
+    if kind == "nonic":
+        return tuple(time_scaling_derivatives(kind, tau, 2))
     b = float(blend)
     if not np.isfinite(b) or not 0.0 < b <= 0.5:
         raise ValueError(f"blend = {blend!r} is invalid: expected a fraction of the segment time in (0, 0.5]")
@@ -79,6 +90,31 @@ def time_scaling(kind: str, tau, blend: float = 0.25):
     sd = np.where(rising, a * tau, np.where(falling, a * (1.0 - tau), v))
     sdd = np.where(rising, a, np.where(falling, -a, 0.0))
     return s, sd, sdd
+
+
+def time_scaling_derivatives(kind: str, tau, order: int) -> list:
+    """[s, ds/dτ, …, dᵏs/dτᵏ] (k = order) of a polynomial scaling ("cubic", "quintic", "nonic") at τ
+    (clamped to [0, 1]: at rest outside, where the derivatives are 0). A derivative beyond the
+    scaling's continuity is the one-sided value inside; "trapezoidal" has none beyond the second."""
+    from numpy.polynomial import Polynomial
+
+    _check_scaling(kind)
+    if kind not in _POLYNOMIAL_SCALINGS:
+        raise ValueError(f"time_scaling = {kind!r} has no derivatives beyond the second: use 'nonic' (C⁴)")
+    raw = np.asarray(tau, dtype=float)
+    t = np.clip(raw, 0.0, 1.0)
+    inside = (raw > 0.0) & (raw < 1.0)
+    poly = Polynomial(_POLYNOMIAL_SCALINGS[kind][0])
+    out = [poly(t)]
+    for k in range(1, int(order) + 1):
+        out.append(np.where(inside, poly.deriv(k)(t), 0.0))
+    return out
+
+
+def scaling_continuity(kind: str) -> int:
+    """How many times a path with this time scaling is continuously differentiable (trapezoidal: 1)."""
+    _check_scaling(kind)
+    return _POLYNOMIAL_SCALINGS[kind][1] if kind in _POLYNOMIAL_SCALINGS else 1
 
 
 @dataclass(frozen=True)
@@ -152,6 +188,22 @@ class TaskPath:
         if scalar:
             return p[0], v[0], a[0]
         return p, v, a
+
+    @property
+    def continuity(self) -> int:
+        """k of C^k: 4 for "nonic", 2 "quintic", 1 "cubic" and "trapezoidal"."""
+        return scaling_continuity(self.time_scaling)
+
+    def derivatives(self, t, order: int = 4) -> list:
+        """[p, ṗ, p̈, …, p⁽ᵏ⁾] (k = order, each (K, 2)) at times t within the path, for the polynomial
+        scalings (the segment that starts at a via point is used there)."""
+        t_arr = np.atleast_1d(np.asarray(t, dtype=float))
+        self.evaluate(t_arr)  # validates t
+        seg = np.clip(np.searchsorted(self.times, t_arr, side="right") - 1, 0, len(self.times) - 2)
+        t0, T = self.times[seg], self.times[seg + 1] - self.times[seg]
+        ss = time_scaling_derivatives(self.time_scaling, (t_arr - t0) / T, order)
+        d = self.points[seg + 1] - self.points[seg]
+        return [self.points[seg] + ss[0][:, None] * d] + [(ss[k] / T**k)[:, None] * d for k in range(1, order + 1)]
 
 
 def line(start, end, duration: float, time_scaling: str = "quintic", start_time: float = 0.0,
@@ -317,6 +369,7 @@ __all__ = [
     "spin_up",
     "TaskPath",
     "TIME_SCALINGS",
+    "time_scaling_derivatives",
     "dls_ik",
     "joint_rest_to_rest",
     "joint_trajectory_from_path",

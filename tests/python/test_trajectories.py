@@ -9,7 +9,7 @@ from flexarm import trajectories as tj
 L0, L1 = 0.3, 0.4
 
 
-@pytest.mark.parametrize("kind", ["cubic", "quintic", "trapezoidal"])
+@pytest.mark.parametrize("kind", ["cubic", "quintic", "nonic", "trapezoidal"])
 def test_time_scaling_rest_to_rest_and_derivatives(kind):
     tau = np.linspace(0.0, 1.0, 2001)
     s, sd, sdd = tj.time_scaling(kind, tau, blend=0.2)
@@ -20,6 +20,31 @@ def test_time_scaling_rest_to_rest_and_derivatives(kind):
     np.testing.assert_allclose(np.gradient(s, h)[5:-5], sd[5:-5], atol=1e-3 if kind == "trapezoidal" else 2e-5)
     np.testing.assert_allclose(np.trapezoid(sdd, tau), sd[-1] - sd[0], atol=1e-2 if kind == "trapezoidal" else 1e-3)
     assert np.all(np.diff(s) >= -1e-15)
+
+
+def test_nonic_scaling_is_c4_with_exact_derivatives():
+    """The nonic scaling's first four derivatives vanish at both ends (a C⁴ path where it is held) and
+    are the derivatives of s: the joint trajectory's rest-to-rest nonic profile (C++) at the same τ, and
+    central differences."""
+    tau = np.linspace(0.0, 1.0, 1001)
+    ders = tj.time_scaling_derivatives("nonic", tau, 5)
+    near = tj.time_scaling_derivatives("nonic", np.array([1e-7, 1 - 1e-7]), 4)
+    for k in range(1, 5):  # |dᵏs/dτᵏ| ≤ C ε^(5−k) within ε of the ends
+        assert np.max(np.abs(near[k])) < 2e-3 * 1e-7 ** (4 - k), (k, near[k])
+    assert abs(ders[5][1]) > 1.0  # the fifth derivative does not vanish: exactly C⁴
+    h = tau[1] - tau[0]
+    for k in range(1, 5):
+        np.testing.assert_allclose(np.gradient(ders[k - 1], h)[3:-3], ders[k][3:-3], rtol=0, atol=2e-3 * 10**k)
+    jt = tj.joint_rest_to_rest([0.0], [1.0], 1.0, profile="nonic")
+    for k in range(3):
+        np.testing.assert_allclose(np.ravel(jt.evaluate(0.37)[k]), ders[k][370], atol=1e-11)
+    path = tj.line((0.5, 0.0), (0.6, 0.1), 2.0, time_scaling="nonic")
+    assert path.continuity == 4 and tj.line((0, 0), (1, 0), 1.0).continuity == 2
+    p, v, a, j, s = path.derivatives(np.linspace(0, 2, 5), 4)
+    np.testing.assert_allclose(p, path.evaluate(np.linspace(0, 2, 5))[0], atol=1e-15)
+    np.testing.assert_allclose(j[2], np.array([0.1, 0.1]) * ders[3][500] / 8, atol=1e-12)
+    with pytest.raises(ValueError, match="nonic"):
+        tj.time_scaling_derivatives("trapezoidal", tau, 3)
 
 
 def test_time_scaling_bad_input():

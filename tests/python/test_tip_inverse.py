@@ -174,7 +174,7 @@ def test_bad_input():
     three = fa.Arm.from_toml("three-link-aluminium")
     with pytest.raises(ValueError, match="two joints"):
         fa.tip_inverse_dynamics(three, fa.line([0.3, 0.1], [0.3, 0.3], 1.0))
-    with pytest.raises(ValueError, match="elastic joints"):
+    with pytest.raises(ValueError, match="nonic"):  # through elastic joints the path must be C⁴
         fa.tip_inverse_dynamics(fa.Arm.from_toml("deluca-siciliano-elastic-joints"), fa.line([0.8, 0.1], [0.7, 0.3], 1.0))
     with pytest.raises(ValueError, match="method"):
         fa.tip_inverse_dynamics(arm, fa.line([0.8, 0.1], [0.6, 0.45], 2.0), method="magic")

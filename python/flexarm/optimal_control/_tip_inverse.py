@@ -31,6 +31,8 @@ import numpy as np
 
 from .. import _core
 from ._common import PlanningError, casadi_modules, check_arm, positive_float, positive_int
+from ._tip_elastic import check_reduced, link_side_torques, motor_side, rigid_joint_arm
+from ._tip_paths import _Bump, _path_function
 
 
 @dataclass
@@ -41,7 +43,9 @@ class TipInverseResult:
     the path (held at its end points outside it), tip_error (K,) |tip − path| of the plan;
     x0 (2N) the state at t_start (the re-simulation starts there); eigenvalues: the zero dynamics'
     at the start; stats: the solver's status, nodes, residual and wall time; hold (n): the torque
-    that holds the arm at rest at the end (the torque tables step to it at t_end)."""
+    that holds the arm at rest at the end (the torque tables step to it at t_end). With elastic
+    joints q, qd include the motor coordinates, u holds the motor torques and link_torques (K, n)
+    the torques the joints pass to the links (None without elastic joints)."""
 
     t: np.ndarray
     u: np.ndarray
@@ -58,6 +62,7 @@ class TipInverseResult:
     eigenvalues: np.ndarray
     stats: dict = field(default_factory=dict)
     hold: np.ndarray = None
+    link_torques: np.ndarray = None
 
     @property
     def t_start(self) -> float:
@@ -101,54 +106,6 @@ class TipInverseResult:
     _path_fn: object = field(default=None, repr=False)
 
 
-def _path_function(path):
-    """(t0, t1, f(t) → (p, v, a) each (K, 2)) of a TaskPath or a (times, points) table (quintic
-    spline at rest at both ends, C⁴), held at the end points outside [t0, t1]."""
-    from ..trajectories import TaskPath
-
-    if isinstance(path, TaskPath):
-        t0, t1 = path.start_time, path.end_time
-
-        def f(t):
-            t = np.atleast_1d(np.asarray(t, dtype=float))
-            p, v, a = path.evaluate(np.clip(t, t0, t1))
-            out = (t < t0) | (t > t1)
-            v[out] = 0.0
-            a[out] = 0.0
-            return p, v, a
-
-        return t0, t1, f
-    try:
-        times, points = path
-        times = np.asarray(times, dtype=float)
-        points = np.asarray(points, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"path = {path!r} is invalid: expected a flexarm.TaskPath or a (times, points) table") from None
-    if times.ndim != 1 or times.size < 2 or points.shape != (times.size, 2) or not np.all(np.isfinite(points)):
-        raise ValueError(f"path is invalid: expected times (K,) and finite points (K, 2), got shapes {times.shape} "
-                         f"and {points.shape}")
-    if not np.all(np.isfinite(times)) or np.any(np.diff(times) <= 0):
-        raise ValueError("path times are invalid: expected finite, strictly increasing times [s]")
-    from scipy.interpolate import make_interp_spline
-
-    if times.size < 6:
-        raise ValueError("path is invalid: a table needs at least 6 points for its quintic (C⁴) spline")
-    rest = [(1, np.zeros(2)), (2, np.zeros(2))]
-    spl = make_interp_spline(times, points, k=5, bc_type=(rest, rest))
-    t0, t1 = float(times[0]), float(times[-1])
-
-    def f(t):
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        tc = np.clip(t, t0, t1)
-        p, v, a = spl(tc), spl(tc, 1), spl(tc, 2)
-        out = (t < t0) | (t > t1)
-        v[out] = 0.0
-        a[out] = 0.0
-        return p, v, a
-
-    return t0, t1, f
-
-
 class _Inversion:
     """The deflected arm's inverse kinematics and the zero dynamics ż = f(t, z), vectorised over
     time points by mapped CasADi functions of the library's tape."""
@@ -175,12 +132,11 @@ class _Inversion:
         self._maps = {}
         self.bump, self.c = None, np.zeros(0)
 
-    def path(self, t):
-        p, v, a = self.path_fn(t)
+    def path(self, t, order=2):
+        ders = self.path_fn(t, order) if order != 2 else self.path_fn(t)
         if self.bump is not None and self.c.size:
-            dp, dv, da = self.bump(t, self.c)
-            p, v, a = p + dp, v + dv, a + da
-        return p, v, a
+            ders = tuple(d + b for d, b in zip(ders, self.bump(t, self.c, order)))
+        return ders
 
     def _mapped(self, name, P):
         key = (name, P)
@@ -254,33 +210,6 @@ def _conditions(A, keep, center_ratio):
     return np.array(rows).reshape(-1, A.shape[0]), lam
 
 
-class _Bump:
-    """Small tip excursions after the path that cancel the oscillatory part of the zero dynamics:
-    Σ_j c_j b_j(s) d on [t1, t1 + T] (s = (t − t1)/T), b_j = s⁵(1−s)⁵ P_j(2s − 1) / max (P_j the
-    Legendre polynomials), along the direction d; zero with four derivatives at both ends (C⁴)."""
-
-    def __init__(self, t1, T, count, direction):
-        from numpy.polynomial import Legendre, Polynomial
-
-        self.t1, self.T, self.d = t1, T, np.asarray(direction, dtype=float)
-        base = Polynomial([0, 0, 0, 0, 0, 1]) * Polynomial([1, -1]) ** 5
-        self.polys = []
-        for j in range(count):
-            pj = base * Legendre.basis(j, domain=[0, 1]).convert(kind=Polynomial)
-            ss = np.linspace(0, 1, 2001)
-            self.polys.append(pj / np.max(np.abs(pj(ss))))
-
-    def __call__(self, t, c):
-        """(p, v, a) offsets (K, 2) at times t for coefficients c [m]."""
-        s = (np.asarray(t, dtype=float) - self.t1) / self.T
-        inside = (s > 0) & (s < 1)
-        out = []
-        for k in range(3):
-            val = sum(cj * np.where(inside, pj.deriv(k)(s) if k else pj(s), 0.0) for cj, pj in zip(c, self.polys))
-            out.append(np.outer(np.atleast_1d(val) / self.T**k, self.d) if len(c) else np.zeros((np.size(t), 2)))
-        return out
-
-
 def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elbow: str = "down", dt=None,
                          tol: float = 1e-8, decay: float = 1e-10, max_nodes: int = 200000, max_condition: float = 1e4,
                          verbose: bool = False, method: str = "auto", tip_scale: float = 5e-5,
@@ -306,6 +235,13 @@ def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elb
     regularised method's optimality system and its Jacobian to C (a C compiler, ~15 s once per arm,
     cached in $FLEXARM_CACHE_DIR or ~/.cache/flexarm; ~15× faster evaluations).
 
+    Elastic joints (reduced rotor model, docs/theory.md §21.8): the path must be C⁴ (a TaskPath with
+    time_scaling='nonic'; a table becomes a degree-9 spline at rest to the fourth derivative). The exact
+    method inverts the links' side (the arm with its joints made rigid) and adds the motor side from
+    the link torques' exact time derivatives; the regularised one optimises the whole arm's motor
+    torques. u is then the motor torques, q and qd include the motor coordinates, and link_torques the
+    torques the joints pass to the links.
+
     Raises ValueError for bad input, PlanningError when the inversion has no bounded solution
     (zero dynamics with eigenvalues on the imaginary axis: add modal damping) or the solver fails.
     """
@@ -314,10 +250,9 @@ def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elb
     if arm.n_links != 2:
         raise ValueError(f"arm has {arm.n_links} joints: tip_inverse_dynamics needs two joints for the two tip "
                          "coordinates of a planar path (a square inversion)")
-    if len(arm.elastic_joints):
-        raise ValueError(f"arm has elastic joints {list(arm.elastic_joints)}: tip_inverse_dynamics needs rigid "
-                         "joints (the motor torques reach the tip only through the joint springs); for a tip path "
-                         "through elastic joints use track() with a C⁴ (nonic) joint trajectory, docs/theory.md §21.7")
+    elastic = len(arm.elastic_joints) > 0
+    if elastic:
+        check_reduced(arm)
     if elbow not in ("up", "down"):
         raise ValueError(f"elbow = {elbow!r} is invalid: expected 'up' or 'down'")
     dt = None if dt is None else positive_float("dt", dt)
@@ -332,8 +267,8 @@ def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elb
     if not isinstance(compiled, bool):
         raise ValueError(f"compiled = {compiled!r} is invalid: expected True or False")
     torque_scale = positive_float("torque_scale", torque_scale, allow_none=True)
-    t0, t1, fn = _path_function(path)
-    inv = _Inversion(arm, fn, elbow)
+    t0, t1, fn = _path_function(path, 4 if elastic else 2)
+    inv = _Inversion(rigid_joint_arm(arm) if elastic else arm, fn, elbow)  # the links' side (§21.8)
     m = inv.m
     started = time.perf_counter()
     if m == 0:
@@ -342,7 +277,7 @@ def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elb
         q, qd, _, u, p = inv.full(t, np.zeros((0, t.size)))
         return _result(inv, t, q, qd, u, p, t0, t1, pre, post, np.zeros(0),
                        {"status": 0, "message": "rigid arm: inverse kinematics and inverse dynamics",
-                        "nodes": t.size, "wall_time": time.perf_counter() - started})
+                        "nodes": t.size, "wall_time": time.perf_counter() - started}, arm)
     z_s, z_g = _static_modes(inv, t0), _static_modes(inv, t1)
     for tt, zz, where in ((t0, z_s, "start"), (t1, z_g, "end")):
         if method == "regularised":
@@ -358,9 +293,9 @@ def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elb
         if cond > max_condition:
             method = "regularised"
     if method == "regularised":
-        return _regularised(inv, fn, t0, t1, elbow, tip_scale, torque_scale, pre_actuation, post_actuation, decay,
-                            tol, max_nodes, dt, verbose, tuple(np.asarray(getattr(path, "times", (t0, t1)),
-                                                                          dtype=float).tolist()), compiled)
+        return _regularised(arm, inv, fn, t0, t1, elbow, tip_scale, torque_scale, pre_actuation, post_actuation,
+                            decay, tol, max_nodes, dt, verbose, tuple(np.asarray(getattr(path, "times", (t0, t1)),
+                                                                               dtype=float).tolist()), compiled)
     A_s, A_g = inv.linearization(t0 - 1.0, z_s), inv.linearization(t1 + 1.0, z_g)
     cr = 0.05  # |Re λ| ≤ 5 % of |λ|: oscillatory (lightly damped) zero dynamics, cancelled by the bump
     rows_s, lam_s = _conditions(A_s, "stable", cr)
@@ -402,19 +337,20 @@ def tip_inverse_dynamics(arm, path, pre_actuation=None, post_actuation=None, elb
              "max_residual": float(np.max(sol.rms_residuals)), "wall_time": time.perf_counter() - started,
              "bump": inv.c.tolist(), "bump_duration": bump_T}
     p_path = fn(t)[0]
-    return _result(inv, t, q, qd, u, p_path, t0, t1, pre, post, lam_s, stats)
+    return _result(inv, t, q, qd, u, p_path, t0, t1, pre, post, lam_s, stats, arm)
 
 
-def _regularised(inv, fn, t0, t1, elbow, sigma_y, sigma_u, pre, post, decay, tol, max_nodes, dt, verbose, breaks,
+def _regularised(arm, inv, fn, t0, t1, elbow, sigma_y, sigma_u, pre, post, decay, tol, max_nodes, dt, verbose, breaks,
                  compiled):
+    """The regularised inversion of the whole arm (with elastic joints: their motor torques are the controls)."""
     from ._tip_regularised import solve_regularised
 
     pre = None if pre is None else positive_float("pre_actuation", pre)
     post = None if post is None else positive_float("post_actuation", post)
     t, q, qd, u, tip, p, pre, post, lam, stats = solve_regularised(
-        inv.arm, fn, t0, t1, elbow, sigma_y, sigma_u, pre, post, decay, tol, max_nodes,
+        arm, fn, t0, t1, elbow, sigma_y, sigma_u, pre, post, decay, tol, max_nodes,
         dt, verbose, breaks, compiled)
-    res = _result(inv, t, q, qd, u, p.T, t0, t1, pre, post, lam, stats)
+    res = _result(inv, t, q, qd, u, p.T, t0, t1, pre, post, lam, stats, arm)
     res.hold = np.asarray(stats.pop("hold"), dtype=float)
     return res
 
@@ -497,12 +433,20 @@ def _solve_bvp(inv, ta, tb, z_s, z_g, L_s, L_g, n_c, tol, max_nodes, verbose, ra
     return sol
 
 
-def _result(inv, t, q, qd, u, p, t0, t1, pre, post, lam, stats):
-    y = np.asarray(inv._mapped("kin", t.size)(q)[0])
+def _result(inv, t, q, qd, u, p, t0, t1, pre, post, lam, stats, arm=None):
+    """The result; `arm` with elastic joints: q, qd, u are the links' side's, and the motor side follows."""
+    link_torques = None
+    if arm is not None and len(arm.elastic_joints):
+        if q.shape[0] == inv.N:  # the exact inversion of the links' side: the motors' follow
+            q, qd, u, link_torques = motor_side(arm, inv, t, q, qd, u)
+        else:  # the regularised inversion of the whole arm
+            link_torques = link_side_torques(arm, q, qd, u)
+    y = np.asarray(inv._mapped("kin", t.size)(q[:inv.N])[0])
     res = TipInverseResult(t=t, u=u.T.copy(), q=q.T.copy(), qd=qd.T.copy(), tip=y.T.copy(), path=p.copy(),
                            tip_error=np.linalg.norm(y.T - p, axis=1), path_start=t0, path_end=t1,
                            pre_actuation=pre, post_actuation=post, x0=np.concatenate([q[:, 0], qd[:, 0]]),
-                           eigenvalues=lam, stats=stats, hold=u[:, -1].copy())
+                           eigenvalues=lam, stats=stats, hold=u[:, -1].copy(),
+                           link_torques=None if link_torques is None else link_torques.T.copy())
     res._path_fn = lambda tt: inv.path_fn(tt)[0]
     res.stats["plan_tip_error"] = float(np.max(np.linalg.norm(y.T - inv.path(t)[0], axis=1)))
     return res

@@ -413,3 +413,21 @@ def test_one_sample_delay_shifts_the_torques_and_nmpc_compensates():
     late = cl.t >= 4.0
     assert np.max(np.abs(cl.hub_angles[late, 0] - 0.5)) < 0.01 * 0.5
     assert np.max(np.abs(cl.u)) <= 0.5 + 1e-9
+
+
+def test_minimum_time_through_an_elastic_joint_rests_at_the_goal_when_re_simulated():
+    """One flexible link on an elastic joint (docs/theory.md §21): the torque limit is on the motor
+    torque, the move ends with motor, spring and link at rest at the goal (re-simulated), and the
+    minimum time is at least the rigid bound of the motor and link turning together."""
+    link = fa.Link(length=1.0, mass_per_length=0.5, flexural_rigidity=5.0, modes=1)
+    joint = fa.ElasticJoint(20.0, 5e-6, 100.0)  # J_m r² = 0.05 kg m²
+    arm = fa.Arm([link], [fa.Hub(0.0, 0.1, 0.0, float("inf"), joint)], fa.Payload(0.1, 1e-3))
+    r = fa.plan_move(arm, [1.0], torque_limit=1.0, intervals=20, max_step=0.025 * rk4_stable_step(arm))
+    assert r.duration >= 2.0 * math.sqrt((rigid_inertia(arm) + joint.reflected_inertia) * 1.0 / 1.0)
+    tr = r.simulate(arm, t_end=2 * r.duration, dt=1e-3)
+    assert r.residual_vibration(tr) <= 1e-6
+    after = tr.t >= r.duration
+    m = arm.motor_index(0)
+    assert np.max(np.abs(tr.q[after][:, [0, m]] - 1.0)) < 1e-6  # link and motor at the goal: no torsion
+    assert np.max(np.abs(tr.qd[after])) < 1e-5
+    assert np.max(np.abs(r.u)) <= 1.0 + 1e-6 and np.max(np.abs(tr.tau)) <= 1.0 + 1e-6

@@ -16,10 +16,16 @@ import flexarm
 OUTPUT_DT = 1e-3  # the default output spacing of the tolerance mode
 
 
-def arm_b(modes: int, damping: float = 0.0, stiffening: bool = True) -> flexarm.Arm:
+GEOMETRIES = ("linear", "stiffened", "exact")
+
+
+def arm_b(modes: int, damping: float = 0.0, stiffening: bool = True, geometry: str | None = None) -> flexarm.Arm:
+    """Arm B; `geometry` ('linear', 'stiffened', 'exact') overrides `stiffening`."""
     link = flexarm.Link(0.5, 0.2, 1.0, modes=modes, damping_ratio=damping)
-    return flexarm.Arm([link, link], [flexarm.Hub(0.0, 0.01), flexarm.Hub(0.1, 0.01)], flexarm.Payload(0.05, 1e-5),
-                       geometric_stiffening=stiffening)
+    hubs, payload = [flexarm.Hub(0.0, 0.01), flexarm.Hub(0.1, 0.01)], flexarm.Payload(0.05, 1e-5)
+    if geometry is not None:
+        return flexarm.Arm([link, link], hubs, payload, geometry=geometry)
+    return flexarm.Arm([link, link], hubs, payload, geometric_stiffening=stiffening)
 
 
 def arm_b_torques():
@@ -27,12 +33,14 @@ def arm_b_torques():
 
 
 def case(name: str, t_end: float | None = None):
-    """(arm, torques, t_end) of a named case: 'arm-b-<m>' (m modes, undamped),
-    'arm-b-<m>-damped' (2 % modal damping), or a preset name (its own torques)."""
+    """(arm, torques, t_end) of a named case: 'arm-b-<m>' (m modes, undamped, stiffened),
+    'arm-b-<m>-damped' (2 % modal damping), either with a geometric level appended
+    ('arm-b-12-linear', 'arm-b-12-damped-exact'; default stiffened), or a preset name (its own torques)."""
     if name.startswith("arm-b-"):
         parts = name.split("-")
-        modes, damping = int(parts[2]), 0.02 if name.endswith("-damped") else 0.0
-        return arm_b(modes, damping), arm_b_torques(), 3.0 if t_end is None else t_end
+        geometry = parts.pop() if parts[-1] in GEOMETRIES else "stiffened"
+        modes, damping = int(parts[2]), 0.02 if parts[-1] == "damped" else 0.0
+        return arm_b(modes, damping, geometry=geometry), arm_b_torques(), 3.0 if t_end is None else t_end
     model = flexarm.load_model(name)
     return model.arm, model.make_torques(), float(model.simulation["t_end"]) if t_end is None else t_end
 

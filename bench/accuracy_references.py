@@ -41,8 +41,11 @@ BENCH_DIR = ROOT / "bench" / "data"
 # The short cases of the test suite: (name, t_end).
 TEST_CASES = [("arm-b-2", 1.5), ("arm-b-6", 1.0), ("deluca-siciliano-1991", 3.0), ("steel-two-link", 0.3),
               ("three-link-aluminium", 1.0)]
-# The benchmark cases (3 s of arm B; the steel preset's own 1 s).
-BENCH_CASES = [("arm-b-6", 3.0), ("arm-b-12", 3.0), ("arm-b-12-damped", 3.0), ("steel-two-link", 1.0)]
+# The benchmark cases (3 s of arm B, 12 modes undamped and damped at every geometric level; the steel
+# preset's own 1 s).
+BENCH_CASES = [("arm-b-6", 3.0), ("arm-b-12", 3.0), ("arm-b-12-damped", 3.0), ("arm-b-12-linear", 3.0),
+               ("arm-b-12-damped-linear", 3.0), ("arm-b-12-exact", 3.0), ("arm-b-12-damped-exact", 3.0),
+               ("steel-two-link", 1.0)]
 
 
 def dopri(arm, torques, t_end, rtol):
@@ -56,14 +59,14 @@ def rk4_halving(arm, torques, t_end, divisor):
     return runs, f"rk4 at output_dt/{k} and output_dt/{2 * k}"
 
 
-def reference(name: str, t_end: float, method: str):
+def reference(name: str, t_end: float, method: str, divisor: int = 8):
     arm, torques, t_end = ac.case(name, t_end)
     t0 = time.perf_counter()
     if method == "dopri5":
         coarse, fine = dopri(arm, torques, t_end, 1e-11), dopri(arm, torques, t_end, 1e-12)
         how, factor = "dopri5 rtol 1e-12 (error: difference to rtol 1e-11)", 1.0
     else:
-        (coarse, fine), how = rk4_halving(arm, torques, t_end, 8)
+        (coarse, fine), how = rk4_halving(arm, torques, t_end, divisor)
         factor = 1.0 / 15.0
     seconds = time.perf_counter() - t0
     sf, sc = ac.signals(fine), ac.signals(coarse)
@@ -91,13 +94,15 @@ def main(argv=None) -> None:
     p.add_argument("--cases", nargs="*", help="only these case names")
     p.add_argument("--method", choices=["dopri5", "rk4"], default=None,
                    help="reference method (default: dopri5, rk4 halving for 12 modes)")
+    p.add_argument("--divisor", type=int, default=8,
+                   help="rk4 halving: the coarse run's step is the stable step / this (rounded to the output grid)")
     a = p.parse_args(argv)
     cases = BENCH_CASES if a.bench else TEST_CASES
     for name, t_end in cases:
         if a.cases and name not in a.cases:
             continue
         method = a.method or ("rk4" if "-12" in name else "dopri5")
-        t, sig, err, how, seconds = reference(name, t_end, method)
+        t, sig, err, how, seconds = reference(name, t_end, method, a.divisor)
         path = (BENCH_DIR if a.bench else TEST_DIR) / f"{name}-{t_end:g}s.npz"
         write(path, t, sig, err, how, seconds, name, t_end)
         print(f"{path.relative_to(ROOT)}: {how}, {seconds:.1f} s, largest reference error "

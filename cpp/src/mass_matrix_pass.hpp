@@ -75,29 +75,56 @@ std::pair<S, S> stiff_mass_terms(const LinkModes& lm, const S* d, S* Cd, S* arm_
   return {eE, qQ};
 }
 
+// The loops of the assembly run over a handful of coordinates (1 to ~N): left
+// scalar, since their vectorised forms (with their prologues, epilogues and
+// trip-count checks) cost more instructions than they save at these lengths.
+#if defined(__GNUC__) && !defined(__clang__)
+#define FLEXARM_SCALAR_LOOPS __attribute__((optimize("no-tree-vectorize")))
+#else
+#define FLEXARM_SCALAR_LOOPS
+#endif
+
 // M(q) into M (anything with M(i, j) = value for S values). Runs the position
 // kinematics first (res then holds the frames and twists at q).
+// The coordinates proximal to link b's modes are θ_0..θ_b and the modes of the
+// links before b, which are the contiguous rows n .. mode_index(b) − 1: two plain
+// ranges. Every entry is formed by the same operations in the same order as a
+// coordinate-by-coordinate assembly (the same M, bit for bit); the loops read the
+// twists through local pointers and the link's values from locals, so that the
+// stores into M (which may alias any S) force no reloads.
 template <int Fixed, class S, class P, class Mat>
-void mass_matrix_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>& res, const S* q, Mat& M) {
+FLEXARM_SCALAR_LOOPS void mass_matrix_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>& res, const S* q, Mat& M) {
   position_kinematics_n<Fixed>(arm, par, res, q);
   const int n = arm.n_links();
+  const bool stiffening = arm.geometric_stiffening();
+  const S* omega = res.omega.data();
+  const V2<S>* translation = res.translation.data();
+  const V2<S>* center = res.center.data();
+  V2<S>* vel_next = res.velocity_at.data();       // twist velocities at r_{b+1}
+  V2<S>* vel_joint = res.velocity_at_joint.data();  // and at r_b
   CompositeInertia<S> composite{S(par.payload_mass()), S(par.payload_inertia()), V2<S>{S(0.0), S(0.0)}};
   for (int b = n - 1; b >= 0; --b) {
     const LinkModes& lm = arm.modes(b);
     const PassFrame<S>& st = res.links[b];
     const int m = Fixed > 0 ? Fixed : lm.count(), k0 = arm.mode_index(b);
     const double rho = lm.mass_per_length(), l = lm.length();
-    const P& sr = par.density_scale(b);
+    const P sr = par.density_scale(b);
     const S* d = q + k0;
-    const V2<S> r_next = (b + 1 < n) ? res.links[b + 1].r : res.tip.r;
-    // Every coordinate before link b's modes: θ_0..θ_b and the modes of links < b.
+    const V2<S> rb = st.r, r_next = (b + 1 < n) ? res.links[b + 1].r : res.tip.r;
+    // Every coordinate before link b's modes: θ_0..θ_b, then rows n .. k0 − 1.
     auto for_each_proximal = [&](auto&& f) {
       for (int a = 0; a <= b; ++a) f(a);
-      for (int c = 0; c < b; ++c)
-        for (int i = 0; i < arm.mode_count(c); ++i) f(arm.mode_index(c) + i);
+      for (int a = n; a < k0; ++a) f(a);
     };
-    for_each_proximal([&](int a) { res.velocity_at_joint[a] = twist_velocity(res, a, st.r); });
-    const bool stiff = arm.geometric_stiffening() && m > 0;
+    const bool stiff = stiffening && m > 0;
+    for_each_proximal([&](int a) {
+      const V2<S> lever{rb.x - center[a].x, rb.y - center[a].y};
+      vel_joint[a] = translation[a] + omega[a] * perp(lever);
+      if (m > 0) {
+        const V2<S> lever_next{r_next.x - center[a].x, r_next.y - center[a].y};
+        vel_next[a] = translation[a] + omega[a] * perp(lever_next);
+      }
+    });
     S* Cd = res.buffer.data();
     S* arm_b = Cd + m;
     S* gram = arm_b + m;
@@ -109,30 +136,34 @@ void mass_matrix_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>& r
       shortening = stiff_mass_terms<Fixed>(lm, d, Cd, arm_b, gram);
     const V2<S> tangent{st.c, st.s}, normal{-st.s, st.c};
     if (m > 0) {
-      for_each_proximal([&](int a) { res.velocity_at[a] = twist_velocity(res, a, r_next); });
       const V2<S> Sh = perp(composite.h);
+      const double* c_int = lm.mass_integral().data();
+      const double* d_int = lm.first_moment_integral().data();
+      const auto& Mphi = lm.beam_mass_matrix();
       for (int j = 0; j < m; ++j) {
         const int k = k0 + j;
         // δ_bj turns about r_{b+1} itself: its velocity there is the translation.
-        const V2<S>& vk = res.translation[k];
-        const S& wk = res.omega[k];
+        const V2<S> vk = translation[k];
+        const S wk = omega[k];
         // Momentum (linear Pm, angular L about r_{b+1}) of C_{b+1} under the twist of δ_bj.
         const V2<S> Pm = composite.m * vk + wk * Sh;
         const S L = dot2(vk, Sh) + wk * composite.I;
-        const P cj = sr * lm.mass_integral()[j], dj = sr * lm.first_moment_integral()[j];
+        const P cj = sr * c_int[j], dj = sr * d_int[j];
+        const S Cdj = stiff ? Cd[j] : S(0.0), armj = stiff ? arm_b[j] : S(0.0);
         for_each_proximal([&](int a) {
-          const S& wa = res.omega[a];
+          const S wa = omega[a];
+          const V2<S> vj = vel_joint[a];
           // ∫ρ φ_j n_b·(velocity of twist a at p) = c_j n_b·v_a(r_b) + ω_a d_j.
-          S own = cj * dot2(normal, res.velocity_at_joint[a]) + wa * dj;
+          S own = cj * dot2(normal, vj) + wa * dj;
           // Shortening: the axial motion −(H(x)δ)_j along the tangent.
-          if (stiff) own += sr * (-Cd[j] * dot2(tangent, res.velocity_at_joint[a]) + wa * arm_b[j]);
-          const S value = own + dot2(res.velocity_at[a], Pm) + wa * L;
+          if (stiff) own += sr * (-Cdj * dot2(tangent, vj) + wa * armj);
+          const S value = own + dot2(vel_next[a], Pm) + wa * L;
           M(a, k) = value;
           M(k, a) = value;
         });
         for (int i = 0; i <= j; ++i) {
           const int a = k0 + i;
-          S value = sr * lm.beam_mass_matrix()(i, j) + dot2(res.translation[a], Pm) + res.omega[a] * L;
+          S value = sr * Mphi(i, j) + dot2(translation[a], Pm) + omega[a] * L;
           if (stiff) value += sr * gram[i * m + j];
           M(a, k) = value;
           M(k, a) = value;
@@ -152,7 +183,7 @@ void mass_matrix_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>& r
     const V2<S> Pm = perp(composite.h);
     const S L = composite.I;
     for_each_proximal([&](int a) {
-      const S value = dot2(res.velocity_at_joint[a], Pm) + res.omega[a] * L;
+      const S value = dot2(vel_joint[a], Pm) + omega[a] * L;
       M(a, b) = value;
       M(b, a) = value;
     });

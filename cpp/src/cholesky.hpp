@@ -62,31 +62,54 @@ void cholesky_solve(const Eigen::MatrixXd& L, Mat&& b, Eigen::Index size = -1) {
 
 // cholesky_factor_in_place then cholesky_solve for one vector, with the size
 // N a compile-time constant: the same operations in the same order (the same
-// result, bit for bit), on the column-major N × N array M and b, with loops
-// the compiler unrolls (the small mass matrices of the usual arms).
+// result, bit for bit), on the column-major N × N array M and b. The lower
+// triangle and b are worked on in local arrays (no store into M can alias the
+// entries still to be read, so they stay in registers) with loops unrolled in
+// full; the factor is stored back into M's lower triangle (the upper is left).
 template <int N>
 void cholesky_solve_fixed(double* M, double* b) {
+  double L[N * N], x[N];
+#pragma GCC unroll 16
   for (int j = 0; j < N; ++j) {
-    double d = M[j + N * j];
-    for (int k = 0; k < j; ++k) d -= M[j + N * k] * M[j + N * k];
+#pragma GCC unroll 16
+    for (int i = j; i < N; ++i) L[i + N * j] = M[i + N * j];
+    x[j] = b[j];
+  }
+#pragma GCC unroll 16
+  for (int j = 0; j < N; ++j) {
+    double d = L[j + N * j];
+#pragma GCC unroll 16
+    for (int k = 0; k < j; ++k) d -= L[j + N * k] * L[j + N * k];
     if (!(d > 0.0)) throw_not_positive_definite(j, d);
     const double ljj = std::sqrt(d);
-    M[j + N * j] = ljj;
+    L[j + N * j] = ljj;
+#pragma GCC unroll 16
     for (int i = j + 1; i < N; ++i) {
-      double v = M[i + N * j];
-      for (int k = 0; k < j; ++k) v -= M[i + N * k] * M[j + N * k];
-      M[i + N * j] = v / ljj;
+      double v = L[i + N * j];
+#pragma GCC unroll 16
+      for (int k = 0; k < j; ++k) v -= L[i + N * k] * L[j + N * k];
+      L[i + N * j] = v / ljj;
     }
   }
+#pragma GCC unroll 16
   for (int i = 0; i < N; ++i) {
-    double v = b[i];
-    for (int k = 0; k < i; ++k) v -= M[i + N * k] * b[k];
-    b[i] = v / M[i + N * i];
+    double v = x[i];
+#pragma GCC unroll 16
+    for (int k = 0; k < i; ++k) v -= L[i + N * k] * x[k];
+    x[i] = v / L[i + N * i];
   }
+#pragma GCC unroll 16
   for (int i = N - 1; i >= 0; --i) {
-    double v = b[i];
-    for (int k = i + 1; k < N; ++k) v -= M[k + N * i] * b[k];
-    b[i] = v / M[i + N * i];
+    double v = x[i];
+#pragma GCC unroll 16
+    for (int k = i + 1; k < N; ++k) v -= L[k + N * i] * x[k];
+    x[i] = v / L[i + N * i];
+  }
+#pragma GCC unroll 16
+  for (int j = 0; j < N; ++j) {
+#pragma GCC unroll 16
+    for (int i = j; i < N; ++i) M[i + N * j] = L[i + N * j];
+    b[j] = x[j];
   }
 }
 

@@ -156,6 +156,8 @@ Arm::Arm(std::vector<Link> links, std::vector<Hub> hubs, Payload payload, Eigen:
       damping_[mode_index_[i] + j] = parameters_.modal_damping(i, j);
     }
   }
+  static std::atomic<std::uint64_t> next_shape_id{1};
+  shape_id_ = next_shape_id.fetch_add(1, std::memory_order_relaxed);
 }
 
 Eigen::MatrixXd Arm::stiffness_matrix() const {

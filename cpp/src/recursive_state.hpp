@@ -5,6 +5,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cstdint>
 #include <vector>
 
 #include "flexarm/arm.hpp"
@@ -70,9 +71,17 @@ struct PassResult {
   std::vector<S> shortening;
   std::vector<int> shortening_at;
   bool shortening_ready = false;
+  // Arm::shape_id() of the arm the buffers were last sized for (0: none yet).
+  std::uint64_t sized_for = 0;
   // Sizes the buffers for `arm` (a no-op when they already fit: no allocation
-  // in the hot path); the check covers every link's mode count, not only N.
+  // in the hot path); the check covers every link's mode count, not only N. For
+  // the arm of the last call (its shape_id) it returns at once: nothing to check.
   void resize(const Arm& arm) {
+    if (arm.shape_id() == sized_for) return;
+    resize_for(arm);
+    sized_for = arm.shape_id();
+  }
+  void resize_for(const Arm& arm) {
     int mmax = 0;
     for (int i = 0; i < arm.n_links(); ++i) mmax = std::max(mmax, arm.mode_count(i));
     const int pairs = mmax * (mmax + 1) / 2;

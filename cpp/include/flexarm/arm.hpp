@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <atomic>
+#include <cstdint>
 #include <limits>
 #include <memory>
 #include <optional>
@@ -88,6 +89,10 @@ class Arm {
   // Whether any elastic joint uses the complete rotor model.
   bool complete_rotors() const { return complete_rotors_; }
   int mode_count(int link) const { return links_[link].modes; }
+  // A number that identifies this arm's construction (nonzero; copies share it, a
+  // new arm gets a new one): scratch sized for an arm of this id fits it, so the
+  // evaluations skip their size checks on every later call.
+  std::uint64_t shape_id() const { return shape_id_; }
   // Index in q of the first modal coordinate of `link`.
   int mode_index(int link) const { return mode_index_[link]; }
 
@@ -160,6 +165,7 @@ class Arm {
   std::vector<int> mode_index_, motor_index_, elastic_;
   int dof_ = 0, link_dof_ = 0;
   bool complete_rotors_ = false;
+  std::uint64_t shape_id_ = 0;
   Eigen::VectorXd stiffness_, damping_;
   // < 0: not computed yet (see max_angular_frequency).
   std::shared_ptr<std::atomic<double>> max_omega_ = std::make_shared<std::atomic<double>>(-1.0);

@@ -93,7 +93,8 @@ std::pair<S, S> stiff_mass_terms(const LinkModes& lm, const S* d, S* Cd, S* arm_
 // twists through local pointers and the link's values from locals, so that the
 // stores into M (which may alias any S) force no reloads.
 template <int Fixed, class S, class P, class Mat>
-FLEXARM_SCALAR_LOOPS void mass_matrix_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>& res, const S* q, Mat& M) {
+FLEXARM_SCALAR_LOOPS void mass_matrix_n(const Arm& arm, const ArmParameters<P>& par, PassResult<S>& res, const S* q,
+                                        Mat& M) {
   position_kinematics_n<Fixed>(arm, par, res, q);
   const int n = arm.n_links();
   const bool stiffening = arm.geometric_stiffening();

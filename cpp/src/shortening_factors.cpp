@@ -43,7 +43,7 @@ void LinkModes::factor_shortening(const Eigen::MatrixXd& packed, const Eigen::Ve
   shortening_factors_.resize(R * m, m);
   for (int r = 0; r < R; ++r)
     for (int j = 0; j < m; ++j)
-      for (int k = 0; k < m; ++k) shortening_factors_(r * m + j, k) = shortening_factors_packed_(r, pair_index_(j, k));
+      for (int k = 0; k < m; ++k) shortening_factors_(j * R + r, k) = shortening_factors_packed_(r, pair_index_(j, k));
 }
 
 }  // namespace flexarm

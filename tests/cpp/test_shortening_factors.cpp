@@ -53,7 +53,7 @@ TEST(ShorteningFactors, ReproduceTheTensorsWithFewFunctions) {
     const MatrixXd& F = lm.shortening_factors();
     for (int r = 0; r < R; ++r)
       for (int j = 0; j < m; ++j)
-        for (int k = 0; k < m; ++k) ASSERT_EQ(F(r * m + j, k), U(r, lm.pair_index()(j, k)));
+        for (int k = 0; k < m; ++k) ASSERT_EQ(F(j * R + r, k), U(r, lm.pair_index()(j, k)));
   }
 }
 

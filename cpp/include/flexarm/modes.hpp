@@ -99,7 +99,7 @@ class LinkModes {
   // which the dynamics use for links of many modes (O(R m²) per call, R ≈ 3m).
   // Computed for links of 5 modes and more with has_shortening() (else rank 0).
   int shortening_rank() const { return static_cast<int>(shortening_factors_packed_.rows()); }
-  // U_r,jk as an (R·m) × m matrix: entry (r·m + j, k).
+  // U_r,jk as an (R·m) × m matrix: entry (j·R + r, k) (the R factors of mode j in a row).
   const Eigen::MatrixXd& shortening_factors() const { return shortening_factors_; }
   // U_r,p over the packed pairs p = (j <= k): R × P.
   const Eigen::MatrixXd& shortening_factors_packed() const { return shortening_factors_packed_; }

@@ -9,7 +9,7 @@ counts. --time also runs each driver natively and reports the best of --repeats 
 per call (the loops of the two levels alternate, so both see the same machine).
 
     python bench/stiffening_cost.py [--build build/dev] [--baseline-lib main/build/libflexarm.a] \
-        [--modes 2 6 12] [--time] [--json bench/data/stiffening_cost.json]
+        [--modes 2 6 12] [--time [--time-calls 40000]] [--json bench/data/stiffening_cost.json]
 """
 
 from __future__ import annotations
@@ -54,7 +54,7 @@ def measure(driver: pathlib.Path, modes: list[int], args, tmp: pathlib.Path) -> 
         per = [(count(driver, "fd", m, g, n2, tmp) - count(driver, "fd", m, g, n1, tmp)) / (n2 - n1) for g in (0, 1)]
         row = {"modes": m, "linear": per[0], "stiffened": per[1], "ratio": per[1] / per[0]}
         if args.time:
-            reps = 200000 // (m * m)
+            reps = (args.time_calls if args.time_calls else 200000 // (m * m) * 4) // 4
             best = [min(cpu_time_per_call(driver, m, g, (reps, 5 * reps)) for _ in range(args.repeats)) for g in (0, 1)]
             row.update({"linear_s": best[0], "stiffened_s": best[1], "time_ratio": best[1] / best[0]})
         rows.append(row)
@@ -71,6 +71,8 @@ def main() -> None:
     ap.add_argument("--iterations", type=int, nargs=2, default=[20, 120])
     ap.add_argument("--time", action="store_true", help="also CPU times of native runs")
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--time-calls", type=int, default=None,
+                    help="calls timed per repeat with --time (default 800000 / modes²; more: less noise)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     build = pathlib.Path(args.build)

@@ -38,9 +38,8 @@ def check_reduced(arm):
     q̈_m into the links' rows, which are then no longer those of a rigid-joint arm."""
     for i in arm.elastic_joints:
         rotor = arm.hubs[i].joint.rotor
-        name = getattr(rotor, "name", str(rotor)).split(".")[-1]
-        if name != "reduced":
-            raise ValueError(f"hubs[{i}].joint.rotor = {name!r} is invalid for tip_inverse_dynamics: the complete "
+        if rotor != "reduced":
+            raise ValueError(f"hubs[{i}].joint.rotor = {rotor!r} is invalid for tip_inverse_dynamics: the complete "
                              "rotor model couples the motor with its carrier's acceleration, so the links' equations "
                              "are not those of a rigid-joint arm (docs/theory.md §21.8); use rotor='reduced'")
 

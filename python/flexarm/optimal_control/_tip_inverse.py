@@ -133,7 +133,7 @@ class _Inversion:
         self.bump, self.c = None, np.zeros(0)
 
     def path(self, t, order=2):
-        ders = self.path_fn(t, order) if order != 2 else self.path_fn(t)
+        ders = self.path_fn(t, order)
         if self.bump is not None and self.c.size:
             ders = tuple(d + b for d, b in zip(ders, self.bump(t, self.c, order)))
         return ders

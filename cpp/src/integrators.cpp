@@ -14,11 +14,13 @@ const std::vector<std::pair<std::string, Method>>& method_names() {
       {"semi_implicit_euler", Method::semi_implicit_euler},
       {"dopri5", Method::dopri5},
       {"generalized_alpha", Method::generalized_alpha},
+      {"exponential_rosenbrock", Method::exponential_rosenbrock},
       {"euler", Method::semi_implicit_euler},
       {"symplectic_euler", Method::semi_implicit_euler},
       {"rk45", Method::dopri5},
       {"genalpha", Method::generalized_alpha},
       {"generalized-alpha", Method::generalized_alpha},
+      {"exprb32", Method::exponential_rosenbrock},
   };
   return names;
 }
@@ -37,6 +39,7 @@ std::string method_name(Method method) {
     case Method::semi_implicit_euler: return "semi_implicit_euler";
     case Method::dopri5: return "dopri5";
     case Method::generalized_alpha: return "generalized_alpha";
+    case Method::exponential_rosenbrock: return "exponential_rosenbrock";
   }
   return "unknown";
 }
@@ -48,7 +51,8 @@ double stable_step_limit(Method method, double omega_max) {
     case Method::rk4: return rk4_stability_factor / omega_max;
     case Method::semi_implicit_euler: return semi_implicit_euler_stability_factor / omega_max;
     case Method::dopri5:
-    case Method::generalized_alpha: return inf;
+    case Method::generalized_alpha:
+    case Method::exponential_rosenbrock: return inf;
   }
   return inf;
 }

@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "flexarm/dynamics.hpp"
+#include "flexarm/exponential_rosenbrock.hpp"
 #include "flexarm/stability_monitor.hpp"
 #include "flexarm/tolerance.hpp"
 #include "flexarm/validation.hpp"
@@ -397,7 +398,8 @@ Trajectory simulate(const Arm& arm, Workspace& ws, const JointTorques& torques, 
   ArmSystem system(arm, ws, torques);
   Recorder record(arm, ws, torques, traj);
   record(0, 0.0, x);
-  const double omega_max = o.method == Method::generalized_alpha || o.method == Method::dopri5
+  const double omega_max = o.method == Method::generalized_alpha || o.method == Method::dopri5 ||
+                                   o.method == Method::exponential_rosenbrock
                                ? arm.max_angular_frequency()
                                : max_angular_frequency(arm, torques);
   // The run-time stability monitor of the explicit fixed-step methods
@@ -418,6 +420,17 @@ Trajectory simulate(const Arm& arm, Workspace& ws, const JointTorques& torques, 
       break;
     }
     case Method::dopri5: run_adaptive(system, record, o, breaks, times, x, omega_max, traj); break;
+    case Method::exponential_rosenbrock: {
+      ExponentialRosenbrock stepper(arm, torques);
+      traj.steps = march_fixed_grid(
+          o, breaks, record, x,
+          [&](double s, double t1, bool left) { stepper.step(system, s, t1 - s, x, left); },
+          [&](double tb) {
+            if (!x.allFinite()) diverged(tb, o, omega_max, system.failure);
+          });
+      system.evaluations += stepper.jacobians();  // the first stage's q̈ comes with the Jacobian
+      break;
+    }
     case Method::generalized_alpha: {
       ArmResidual residual(arm, ws, torques, o.tangent);
       run_generalized_alpha(residual, record, o, breaks, x, omega_max, traj);

@@ -79,7 +79,8 @@ double max_angular_frequency(const Arm& arm, const JointTorques& torques) {
 
 double stable_step(const Arm& arm, const JointTorques& torques, Method method) {
   const double inf = std::numeric_limits<double>::infinity();
-  if (method == Method::dopri5 || method == Method::generalized_alpha) return inf;
+  if (method == Method::dopri5 || method == Method::generalized_alpha || method == Method::exponential_rosenbrock)
+    return inf;
   if (undamped_open_loop(arm, torques)) return stable_step_limit(method, arm.max_angular_frequency());
   const Eigen::VectorXcd ev = closed_loop_eigenvalues(arm, torques);
   if (method == Method::semi_implicit_euler) return stable_step_limit(method, ev.cwiseAbs().maxCoeff());

@@ -56,6 +56,7 @@ int method_order(Method m) {
     case Method::rk4: return 4;
     case Method::generalized_alpha: return 2;
     case Method::semi_implicit_euler: return 1;
+    case Method::exponential_rosenbrock: return 3;
     default: return 0;
   }
 }
@@ -269,7 +270,8 @@ Trajectory simulate_to_tolerance(const Arm& arm, Workspace& ws, const JointTorqu
   if (!o.auto_method) {
     if (method_order(o.method) == 0)
       invalid("method", method_name(o.method) + " with a tolerance",
-              "'rk4' or 'generalized_alpha' (or none: chosen for the tolerance); dopri5 takes rtol and atol "
+              "'rk4', 'exponential_rosenbrock' or 'generalized_alpha' (or none: chosen for the tolerance); "
+              "dopri5 takes rtol and atol "
               "with a dt instead of a tolerance");
     m = o.method;
   }

@@ -20,6 +20,9 @@
 // - GeneralizedAlpha (generalized_alpha.hpp): implicit, order 2, fixed step,
 //   unconditionally stable for linear problems (no stability limit), high
 //   frequencies damped to rho_inf per step.
+// - ExponentialRosenbrock (exponential_rosenbrock.hpp): exprb32, order 3,
+//   fixed step, exact for the linearisation over each step (no stability
+//   limit, no numerical damping of the fast modes).
 //
 // A step that ends on a breakpoint of the inputs (a time where τ(t) jumps)
 // evaluates its last stages just before the breakpoint (the left limit), so
@@ -37,17 +40,18 @@ namespace flexarm {
 
 using VectorRef = Eigen::Ref<const Eigen::VectorXd>;
 
-enum class Method { rk4, semi_implicit_euler, dopri5, generalized_alpha };
+enum class Method { rk4, semi_implicit_euler, dopri5, generalized_alpha, exponential_rosenbrock };
 
 // Every accepted method name with the method it selects, canonical names
-// first: "rk4", "semi_implicit_euler", "dopri5", "generalized_alpha", then
-// the aliases "euler", "symplectic_euler", "rk45", "genalpha",
-// "generalized-alpha". The one list every entry point (C++, Python, CLI) uses.
+// first: "rk4", "semi_implicit_euler", "dopri5", "generalized_alpha",
+// "exponential_rosenbrock", then the aliases "euler", "symplectic_euler",
+// "rk45", "genalpha", "generalized-alpha", "exprb32". The one list every entry point (C++, Python, CLI) uses.
 const std::vector<std::pair<std::string, Method>>& method_names();
 // The method of a name of method_names(); throws std::invalid_argument naming
 // `method` otherwise.
 Method method_from_name(const std::string& name);
-// Canonical name: "rk4", "semi_implicit_euler", "dopri5", "generalized_alpha".
+// Canonical name: "rk4", "semi_implicit_euler", "dopri5", "generalized_alpha",
+// "exponential_rosenbrock".
 std::string method_name(Method method);
 
 // ω h limits of the fixed-step methods for an undamped mode of angular frequency ω.
@@ -55,7 +59,8 @@ constexpr double rk4_stability_factor = 2.78;
 constexpr double semi_implicit_euler_stability_factor = 2.0;
 // Largest stable fixed step [s] for a highest angular frequency omega_max
 // [rad/s]: factor / ω_max; +inf for dopri5 (adaptive), generalized_alpha
-// (implicit, unconditionally stable) or omega_max = 0.
+// (implicit, unconditionally stable), exponential_rosenbrock (exact for the
+// linearisation over a step) or omega_max = 0.
 double stable_step_limit(Method method, double omega_max);
 
 // q̈ = f(t, q, q̇).

@@ -115,14 +115,18 @@ long march_fixed_grid(const SimulationOptions& o, const std::vector<double>& bre
   Eigen::Index row = 1;
   for (long k = 0; k < n_steps; ++k) {
     const double ta = grid(k), tb = grid(k + 1);
+    // A breakpoint within eps of a grid time is on it: k·dt can miss it by
+    // rounding (0.4 = 1200 · (1 ms/3) + 5.6e-17), and the stages must then
+    // see the inputs' right limit at the step's start and their left limit at
+    // its end, or a jump enters the step with an O(h) error.
     double s = ta;
-    while (p < breaks.size() && breaks[p] <= s + eps) ++p;
+    for (; p < breaks.size() && breaks[p] <= s + eps; ++p) s = std::max(s, breaks[p]);
     while (p < breaks.size() && breaks[p] < tb - eps) {
       step(s, breaks[p], true);
       s = breaks[p++];
     }
     const bool end_on_break = p < breaks.size() && std::abs(breaks[p] - tb) <= eps;
-    step(s, tb, end_on_break);
+    step(s, end_on_break ? std::min(tb, breaks[p]) : tb, end_on_break);
     after(tb);
     if ((k + 1) % o.record_every == 0 || k + 1 == n_steps) record(row++, tb, x);
     if (o.poll && (k + 1) % o.poll_interval == 0) o.poll();

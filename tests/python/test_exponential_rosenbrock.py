@@ -91,3 +91,36 @@ def test_environments_and_tracking_refuse_it():
     arm, torques, _ = ac.case("arm-b-2")
     with pytest.raises(ValueError, match="method"):
         flexarm.track(arm, flexarm.JointTrajectory.rest_to_rest([0.0, 0.0], [0.1, 0.1], 0.2), dt=1e-4, method=METHOD)
+    from flexarm.envs import FlexArmEnv
+
+    with pytest.raises(ValueError, match="stepped environments"):
+        FlexArmEnv("RestToRest", model="deluca-siciliano-1991", method=METHOD)
+
+
+@pytest.mark.parametrize("geometry", ["linear", "stiffened", "exact"])
+def test_every_geometric_level_converges_at_order_three(geometry):
+    # The exact level adds the nonlinear curvature stiffness (its tangent enters the Jacobian).
+    arm = ac.arm_b(2, geometry=geometry)
+    torques = ac.arm_b_torques()
+    ref = flexarm.simulate(arm, torques, 0.6, dt=1e-3, method="dopri5", rtol=1e-12, atol=1e-14)
+    errors = []
+    for k in (1, 2, 4):
+        tr = flexarm.simulate(arm, torques, 0.6, dt=4e-3 / k, method=METHOD, record_every=k)
+        errors.append(np.max(np.abs(tr.q - ref.q[::4])))
+    assert errors[0] / errors[1] > 6.0 and errors[1] / errors[2] > 6.0, errors
+
+
+def test_a_switch_that_the_grid_misses_by_rounding_is_on_one_side_of_every_step():
+    # dt = 1 ms / 3: 1200 dt = 0.39999999999999997 misses the switch at 0.4 s by rounding.
+    # The error must still fall with the step, for exprb32 and for RK4 (before the fix the
+    # step after the switch saw the old torque at its start: k = 3 was 5,000x worse than k = 2).
+    arm = ac.arm_b(2)
+    torques = [flexarm.BangBang(0.1, 0.4, 0.8), flexarm.BangBang(0.05, 0.4, 0.8)]
+    assert 1200 * (1e-3 / 3) < 0.4
+    ref = flexarm.simulate(arm, torques, 0.9, dt=1e-3, method="dopri5", rtol=1e-12, atol=1e-14)
+    for method in (METHOD, "rk4"):
+        errors = {}
+        for k in (2, 3, 4):
+            tr = flexarm.simulate(arm, torques, 0.9, dt=1e-3 / k, method=method, record_every=k)
+            errors[k] = np.max(np.abs(tr.q - ref.q))
+        assert errors[2] > errors[3] > errors[4], (method, errors)

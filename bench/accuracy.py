@@ -4,7 +4,7 @@ DOPRI5 and generalized-α, on the benchmark cases of bench/accuracy_cases.py, ag
 converged references of bench/accuracy_references.py (the data folder beside the benchmark scripts, written with --bench).
 
 For each case, in one process:
-- the tolerance mode at 1e-3: wall time (the estimate's runs included), true error (largest over
+- the tolerance mode at 1e-3 (with --bases, on each named base method): wall time (the estimate's runs included), true error (largest over
   the signals of max |s − r| / max(range(r), floor)), its estimate, the steps of every run;
 - RK4 at its stable step (on the output grid: the largest limit/k dividing 1 ms) and at
   limit/2^k until it meets 1e-3 (the largest such step);
@@ -48,7 +48,8 @@ def worst(errors: dict) -> tuple[str, float]:
     return k, errors[k]
 
 
-def measure(name: str, t_end: float, dopri: bool, genalpha: bool, short: bool = False) -> dict:
+def measure(name: str, t_end: float, dopri: bool, genalpha: bool, short: bool = False,
+            bases: tuple[str, ...] = ("default",)) -> dict:
     path = (refs.TEST_DIR if short else refs.BENCH_DIR) / f"{name}-{t_end:g}s.npz"
     _, ref, ref_err, how = refs.load(path)
     arm, torques, t_end = ac.case(name, t_end)
@@ -67,10 +68,14 @@ def measure(name: str, t_end: float, dopri: bool, genalpha: bool, short: bool = 
         return err
 
     print(f"{name}, {t_end:g} s (reference: {how}, its error {max(ref_err.values()):.1e})", flush=True)
-    tr, s, fail = timed(lambda: flexarm.simulate(arm, torques, t_end, tolerance=TOL))
-    row("tolerance 1e-3", tr, s, fail, None if tr is None else {
-        "estimate": tr.max_error_estimate, "dt": tr.dt, "run_steps": tr.metadata["run_steps"],
-        "total_steps": tr.metadata["total_steps"]})
+    for base in bases:
+        kw = {} if base == "default" else {"method": base}
+        if base == "generalized_alpha":
+            kw["rho_inf"] = 1.0
+        tr, s, fail = timed(lambda: flexarm.simulate(arm, torques, t_end, tolerance=TOL, **kw))
+        row(f"tolerance 1e-3 ({base})", tr, s, fail, None if tr is None else {
+            "estimate": tr.max_error_estimate, "dt": tr.dt, "run_steps": tr.metadata["run_steps"],
+            "total_steps": tr.metadata["total_steps"], "method": tr.method})
     limit = flexarm.stable_step(arm, "rk4", torques)
     k0 = math.ceil(ac.OUTPUT_DT / limit)
     for j in range(0, 8):
@@ -103,10 +108,14 @@ def main(argv=None) -> None:
     p.add_argument("--genalpha", action="store_true")
     p.add_argument("--short", action="store_true",
                    help="the short cases of the tests (references in tests/python/data/accuracy/)")
+    p.add_argument("--bases", nargs="*", default=["default"],
+                   help="base methods of the tolerance mode to time: default (chosen by simulate), rk4, "
+                        "exponential_rosenbrock, generalized_alpha (with rho_inf 1)")
     p.add_argument("--json")
     a = p.parse_args(argv)
     cases = refs.TEST_CASES if a.short else refs.BENCH_CASES
-    out = [measure(n, t, a.dopri, a.genalpha, a.short) for n, t in cases if not a.cases or n in a.cases]
+    out = [measure(n, t, a.dopri, a.genalpha, a.short, tuple(a.bases)) for n, t in cases
+           if not a.cases or n in a.cases]
     if a.json:
         Path(a.json).write_text(json.dumps(out, indent=1))
 

@@ -74,10 +74,13 @@ def simulate(
       and the steps used. Output every ``output_dt`` seconds (default 1 ms, or
       t_end/100 below 0.1 s; made slightly smaller when t_end is not a whole
       number of spacings). ``method`` may be None (chosen: rk4 at steps H/k with
-      the global estimate of docs/theory.md §11.1), ``"rk4"`` or ``"generalized_alpha"``. ``max_steps``: the most
+      the global estimate of docs/theory.md §11.1), ``"rk4"``, ``"exponential_rosenbrock"``
+      (docs/theory.md §11.3: no stability limit, the fast modes integrated exactly; fewer, dearer
+      steps) or ``"generalized_alpha"``. ``max_steps``: the most
       steps one run may take (a target needing more is an error naming the signal).
     - **fixed step** (``dt=...``, exactly as before): dt is the fixed step of
-      ``"rk4"`` (default), ``"semi_implicit_euler"`` and ``"generalized_alpha"``;
+      ``"rk4"`` (default), ``"semi_implicit_euler"``, ``"generalized_alpha"`` and
+      ``"exponential_rosenbrock"``;
       for ``"dopri5"`` (adaptive Dormand–Prince 5(4) with tolerances rtol, atol)
       only the spacing of the output times. No error estimate.
 
@@ -97,7 +100,11 @@ def simulate(
         ``"generalized-alpha"``): the implicit Chung–Hulbert method, order 2,
         without a stability limit. Its Newton matrix includes M, K, D and the
         JointPD gains; a Python callable contributes no derivatives (it still
-        works, converging more slowly if it is stiff).
+        works, converging more slowly if it is stiff). ``"exponential_rosenbrock"``
+        (``"exprb32"``): exprb32, order 3, on the exact Jacobian (docs/theory.md §11.3); exact
+        for the arm's linearisation over each step, so no stability limit and no numerical
+        damping or phase error of the fast modes; each step costs one Jacobian and two small
+        matrix exponentials (about 7x an RK4 step at 2 modes per link, 20x at 12).
     rho_inf: generalized_alpha's spectral radius at infinite frequency, in
         [0, 1] (default 0.8): 1 adds no numerical damping (energy conserved to
         second order), lower values damp the unresolved high modes faster.

@@ -258,6 +258,22 @@ class Driver {
 
 }  // namespace
 
+bool damped_and_stiff(const Arm& arm, const JointTorques& torques, double H) {
+  const double limit = stable_step(arm, torques, Method::rk4);
+  if (!(std::isfinite(limit) && H >= stiff_steps_per_output * limit)) return false;
+  for (int j = 0; j < arm.n_links(); ++j)
+    if (arm.is_elastic(j) && !(arm.elastic_joint(j).damping > 0.0)) return false;
+  const auto& k = arm.stiffness_diagonal();
+  const auto& d = arm.damping_diagonal();
+  for (int i = 0; i < arm.n_links(); ++i)
+    for (int r = 0; r < arm.mode_count(i); ++r) {
+      const int c = arm.mode_index(i) + r;
+      const double omega = std::sqrt(std::max(k[c], 0.0));
+      if (omega * H >= 1.0 && !(d[c] >= 2.0 * minimum_fast_damping * omega)) return false;
+    }
+  return true;
+}
+
 Trajectory simulate_to_tolerance(const Arm& arm, Workspace& ws, const JointTorques& torques,
                                  const SimulationOptions& o) {
   if (!(o.tolerance >= minimum_tolerance && o.tolerance < 1.0))
@@ -267,6 +283,13 @@ Trajectory simulate_to_tolerance(const Arm& arm, Workspace& ws, const JointTorqu
   o.check();  // the floors, max_steps, output_dt, ... (the settings object's own checks)
   const double H = output_spacing(o.t_end, o.output_dt);
   Method m = Method::rk4;
+  if (o.auto_method && damped_and_stiff(arm, torques, H)) {
+    // generalized-α without numerical damping (docs/theory.md §11.3): the
+    // fast modes RK4 pays for are physically damped.
+    SimulationOptions g = o;
+    g.rho_inf = 1.0;
+    return Driver(arm, ws, torques, g, Method::generalized_alpha, H).solve();
+  }
   if (!o.auto_method) {
     if (method_order(o.method) == 0)
       invalid("method", method_name(o.method) + " with a tolerance",

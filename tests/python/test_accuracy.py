@@ -173,3 +173,30 @@ def test_stability_monitor_leaves_a_stable_run_unchanged():
     a = flexarm.simulate(arm, torques, 0.5, h)
     b = flexarm.simulate(arm, torques, 0.5, h, monitor_interval=0)
     np.testing.assert_array_equal(a.q, b.q)
+
+
+BENCH_DATA = ROOT / "bench" / "data"
+
+
+@pytest.mark.parametrize("case", ["arm-b-12-damped-linear", "arm-b-12-damped", "arm-b-12-damped-exact"])
+def test_a_damped_stiff_arm_gets_generalized_alpha_and_meets_the_target(case):
+    # Arm B with 12 modes per link and 2 % modal damping: RK4's stable step is 1 ms/26, its
+    # fast modes decay within milliseconds, so the default is generalized-α with ρ∞ = 1
+    # (docs/theory.md §11.3); checked against the stored RK4-halving references of bench/data.
+    t_ref, ref, ref_err, meta = load_reference(BENCH_DATA / f"{case}-3s.npz")
+    arm, torques, t_end = ac.case(meta["name"], meta["t_end"])
+    tr = flexarm.simulate(arm, torques, t_end)  # neither dt nor tolerance: 1e-3, method chosen
+    assert tr.method == "generalized_alpha" and tr.metadata["rho_inf"] == 1.0
+    np.testing.assert_allclose(tr.t, t_ref, rtol=0, atol=1e-12)
+    for name, e in ac.relative_errors(ac.signals(tr), ref).items():
+        assert e <= TOL, f"{name}: true error {e:.3g} above the tolerance"
+        assert tr.error_estimate[name] >= e / 3 - ref_err[name], name
+        if e >= max(10 * ref_err[name], 0.1 * TOL):
+            assert tr.error_estimate[name] <= 3 * e, name
+
+
+def test_an_undamped_or_resolved_arm_keeps_rk4():
+    # Undamped fast modes (their phase matters) and arms whose RK4 step is near the output spacing.
+    for name in ("arm-b-12", "three-link-aluminium", "arm-b-6-damped"):
+        arm, torques, _ = ac.case(name)
+        assert flexarm.simulate(arm, torques, 0.02, tolerance=1e-3).method == "rk4", name

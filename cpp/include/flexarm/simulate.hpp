@@ -84,7 +84,9 @@ struct SimulationOptions {
   // and positions, torque_floor [N m] for the torques); dt and
   // record_every are then not used; output_dt is the output spacing (0: the
   // default of default_output_spacing(t_end)). auto_method: choose the base
-  // method; false: use `method` (rk4 or generalized_alpha) as given.
+  // method (rk4, or generalized_alpha with rho_inf = 1 for a damped, stiff arm:
+  // damped_and_stiff of tolerance.hpp); false: use `method` (rk4,
+  // exponential_rosenbrock or generalized_alpha) as given.
   double tolerance = 0.0;
   double output_dt = 0.0;
   double angle_floor = 1e-6;

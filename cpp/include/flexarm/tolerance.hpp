@@ -5,8 +5,8 @@
 // error of at most `tolerance` relative to max(range of the signal, floor).
 //
 // Method: fixed-step runs of a base method (rk4, order 4, by default;
-// generalized_alpha, order 2, or semi_implicit_euler, order 1, when asked
-// for) on steps h = H/k that divide the output spacing H, compared on the
+// exponential_rosenbrock, order 3, generalized_alpha, order 2, or
+// semi_implicit_euler, order 1, when asked for) on steps h = H/k that divide the output spacing H, compared on the
 // output times. The last three runs k_cc < k_c < k_f give, signal by signal,
 // the observed order p_obs (clamped to [0.5, p]) and Richardson's estimate of
 // the finest run's global error D_2 / ((k_f/k_c)^p_e − 1), D_2 = max|y_f − y_c|:
@@ -47,6 +47,18 @@ std::vector<std::string> error_signal_names(int n_links);
 RowMatrix error_signals(const Trajectory& traj);
 // Floor of each signal's scale (angle_floor, length_floor, torque_floor).
 Eigen::VectorXd error_signal_floors(int n_links, const SimulationOptions& options);
+
+// The base method chosen when none is named (auto_method): generalized_alpha
+// with rho_inf = 1 when the arm is damped and stiff — RK4's stable step at
+// least stiff_steps_per_output times finer than the output spacing H, every
+// mode with ω H >= 1 damped by at least minimum_fast_damping (ζ = c/(2ω)),
+// every elastic joint with a damper — else rk4 (docs/theory.md §11.3: the
+// fast modes RK4 resolves have decayed; measured 14x faster on arm B with 12
+// modes and 2 % damping, and never chosen for an undamped mode, whose phase
+// generalized-α loses).
+constexpr double stiff_steps_per_output = 16.0;
+constexpr double minimum_fast_damping = 0.01;
+bool damped_and_stiff(const Arm& arm, const JointTorques& torques, double H);
 
 // The tolerance mode (simulate() calls it when options.tolerance > 0).
 // std::invalid_argument for a tolerance <= 0, NaN, below minimum_tolerance or

@@ -88,8 +88,11 @@ std::pair<S, S> stiff_mass_terms(const LinkModes& lm, const S* d, S* Cd, S* arm_
 // kinematics first (res then holds the frames and twists at q).
 // The coordinates proximal to link b's modes are θ_0..θ_b and the modes of the
 // links before b, which are the contiguous rows n .. mode_index(b) − 1: two plain
-// ranges. Every entry is formed by the same operations in the same order as a
-// coordinate-by-coordinate assembly (the same M, bit for bit); the loops read the
+// ranges. Every entry of the linear model is formed by the same operations in the
+// same order as a coordinate-by-coordinate assembly (the same M, bit for bit); with
+// stiffening, the axial motion of a mode is folded into its coefficients once (nj, wj:
+// the same sums, rounded differently), so that its entries cost the same products as
+// the linear ones; the loops read the
 // twists through local pointers and the link's values from locals, so that the
 // stores into M (which may alias any S) force no reloads.
 template <int Fixed, class S, class P, class Mat>
@@ -149,15 +152,21 @@ FLEXARM_SCALAR_LOOPS void mass_matrix_n(const Arm& arm, const ArmParameters<P>& 
         // Momentum (linear Pm, angular L about r_{b+1}) of C_{b+1} under the twist of δ_bj.
         const V2<S> Pm = composite.m * vk + wk * Sh;
         const S L = dot2(vk, Sh) + wk * composite.I;
+        // ∫ρ φ_j n_b·(velocity of twist a at p) = c_j n_b·v_a(r_b) + ω_a d_j; stiffened, the
+        // axial motion −(H(x)δ)_j along the tangent adds −(Cδ)_j t_b·v_a(r_b) + ω_a arm_j,
+        // folded into the mode's coefficients once: nj·v_a(r_b) + ω_a wj.
         const P cj = sr * c_int[j], dj = sr * d_int[j];
-        const S Cdj = stiff ? Cd[j] : S(0.0), armj = stiff ? arm_b[j] : S(0.0);
+        V2<S> nj{S(0.0), S(0.0)};
+        S wj = S(0.0);
+        if (stiff) {
+          const S sCd = sr * Cd[j];
+          nj = {cj * normal.x - sCd * tangent.x, cj * normal.y - sCd * tangent.y};
+          wj = dj + sr * arm_b[j];
+        }
         for_each_proximal([&](int a) {
           const S wa = omega[a];
           const V2<S> vj = vel_joint[a];
-          // ∫ρ φ_j n_b·(velocity of twist a at p) = c_j n_b·v_a(r_b) + ω_a d_j.
-          S own = cj * dot2(normal, vj) + wa * dj;
-          // Shortening: the axial motion −(H(x)δ)_j along the tangent.
-          if (stiff) own += sr * (-Cdj * dot2(tangent, vj) + wa * armj);
+          const S own = stiff ? dot2(nj, vj) + wa * wj : cj * dot2(normal, vj) + wa * dj;
           const S value = own + dot2(vel_next[a], Pm) + wa * L;
           M(a, k) = value;
           M(k, a) = value;

@@ -21,6 +21,32 @@ inline S sum_products(const A* a, const S* x, int m) {
   return v;
 }
 
+// out = x_j x_k for the pairs j <= k row by row (LinkModes::pair_first), the
+// off-diagonal ones doubled as x_j (2 x_k) (the same value as 2 (x_j x_k): the factor
+// two is exact); twice: m entries of scratch (2x). Unaliased arrays, each row in
+// pairs of entries, which the double instantiation computes as vectors of two.
+template <class S>
+void packed_pair_products(const S* __restrict x, int m, S* __restrict twice, S* __restrict out) {
+  for (int k = 0; k < m; ++k) twice[k] = 2.0 * x[k];
+  for (int j = 0; j < m; ++j) {
+    const S xj = x[j];
+    out[0] = xj * xj;
+    int k = j + 1;
+    for (; k + 2 <= m; k += 2) {  // in pairs (short rows: a vector loop's set-up would cost more)
+      out[k - j] = xj * twice[k];
+      out[k - j + 1] = xj * twice[k + 1];
+    }
+    if (k < m) out[k - j] = xj * twice[k];
+    out += m - j;
+  }
+}
+
+// out = −x (n entries).
+template <class S>
+void negated(const S* __restrict x, int n, S* __restrict out) {
+  for (int i = 0; i < n; ++i) out[i] = -x[i];
+}
+
 // out (+)= F x for a column-major rows × cols matrix F of leading dimension ld
 // (entries double or S): twelve, eight or four columns per sweep over unaliased
 // arrays, so that the double instantiation vectorises.

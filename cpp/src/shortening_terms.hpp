@@ -69,7 +69,20 @@ const S* shortening_coordinates_Hl(const LinkModes& lm, const S* coords) {
 // Scratch entries of add_stiffening_factored.
 inline int factored_pass_scratch(const LinkModes& lm) {
   const int m = lm.count();
-  return 6 * lm.shortening_rank() + m * (m + 1) / 2;
+  return 6 * lm.shortening_rank() + m * (m + 1) / 2 + m;
+}
+
+// The factors of a_r and of −∫ρφψ_r in the own forces of add_stiffening_factored:
+// coef_r = α̈ ω_r − α̇² σ_r + 2α̇ ω̇_r + σ̈_r, e_r = −(α̈ σ_r + 2α̇ σ̇_r) (a11 = α̇²); over
+// unaliased arrays, so that the double instantiation vectorises.
+template <class S>
+void own_factors(int R, const S a1, const S a2, const S a11, const S* __restrict w0, const S* __restrict sg,
+                 const S* __restrict w1, const S* __restrict sgd, const S* __restrict sgdd, S* __restrict coef,
+                 S* __restrict e) {
+  for (int r = 0; r < R; ++r) {
+    coef[r] = a2 * w0[r] - a11 * sg[r] + 2.0 * (a1 * w1[r]) + sgdd[r];
+    e[r] = -(a2 * sg[r] + 2.0 * (a1 * sgd[r]));
+  }
 }
 
 // The terms of add_stiffening_n (recursive_pass.hpp) from the factors: with
@@ -99,11 +112,7 @@ void add_stiffening_factored(const LinkModes& lm, const S* d, const S* dd, const
   S* coef = w2 + R;  // the factors of a_r and of −∫ρφψ_r in own
   S* e = coef + R;
   S* vel = e + R;  // packed δ̇_j δ̇_k, off-diagonal pairs doubled
-  for (int j = 0, q = 0; j < m; ++j) {  // the pairs (j, k >= j) row by row (LinkModes::pair_first)
-    const S dj = dd[j];
-    vel[q++] = dj * dj;
-    for (int k = j + 1; k < m; ++k) vel[q++] = 2.0 * (dj * dd[k]);
-  }
+  packed_pair_products(dd, m, vel + P, vel);  // (scratch: 2δ̇ after them)
   gemv(lm.shortening_factors_packed().data(), R, R, P, vel, sgdd, false);  // δ̇ᵀU_rδ̇
   const double* PhiT = lm.shortening_projection_transpose().data();  // R × m
   gemv(PhiT, R, R, m, dd, w1, false);
@@ -115,10 +124,8 @@ void add_stiffening_factored(const LinkModes& lm, const S* d, const S* dd, const
   }
   const S a11 = a1 * a1;
   for (int j = 0; j < m; ++j) own[j] += -Af.x * Cd[j] + a11 * Ed[j];
-  for (int r = 0; r < R; ++r) {
-    coef[r] = a2 * w0[r] - a11 * sg[r] + 2.0 * (a1 * w1[r]) + sgdd[r];
-    e[r] = -(a2 * sg[r] + 2.0 * (a1 * sgd[r]));
-  }
+  own_factors(R, a1, a2, a11, w0, sg, static_cast<const S*>(w1), static_cast<const S*>(sgd),
+              static_cast<const S*>(sgdd), coef, e);
   S ssd = S(0.0), kk = S(0.0);
   for (int r = 0; r < R; ++r) {
     ssd += sg[r] * sgd[r];
@@ -150,7 +157,7 @@ std::pair<S, S> stiff_mass_terms_factored(const LinkModes& lm, const S* d, S* Cd
   const S* Ed = Cdc + m;
   for (int j = 0; j < m; ++j) Cd[j] = Cdc[j];
   S* nsg = scratch;  // −σ_r
-  for (int r = 0; r < R; ++r) nsg[r] = -sg[r];
+  negated(sg, R, nsg);
   column_sums(a, lm.shortening_projection_transpose().data(), R, m, w, static_cast<const S*>(nsg), arm_b, false);
   gram_of(a, m, R, gram);
   return {Ed[2 * m + 1], 4.0 * Ed[2 * m]};  // δᵀEδ, 4Σσ_r² (after H(l)δ)

@@ -48,7 +48,21 @@ def test_terms_match_the_stored_values_to_round_off(arm_name):
             expected = np.asarray(row[name], dtype=float)
             got = np.asarray(evaluate(arm, row, name), dtype=float)
             scale = np.max(np.abs(expected))
-            assert np.max(np.abs(got - expected)) <= 1e-13 * scale, (arm_name, name)
+            tolerance = 1e-13
+            if name == "forward_dynamics":
+                # q̈ solves M q̈ = B τ − h − K q − D q̇ − G: round-off in the terms is amplified by
+                # cond(M) (up to 2e7 for the five-link arm), so the forward error of a
+                # backward-stable solve is bounded by cond(M) eps; its backward error (the
+                # residual of the equations at the q̈ found) must stay at round-off.
+                q, qd, tau = (np.asarray(row[k]) for k in ("q", "qd", "tau"))
+                tolerance = max(1e-13, 4 * np.finfo(float).eps * np.linalg.cond(arm.mass_matrix(q)))
+                force = np.zeros(len(q))
+                force[[arm.input_index(i) for i in range(arm.n_links)]] = tau
+                residual = arm.inverse_dynamics(q, qd, got) - force
+                force_scale = np.max(np.abs(arm.mass_matrix(q))) * np.max(np.abs(got)) + np.max(np.abs(force))
+                assert np.max(np.abs(residual)) <= 1e-13 * max(force_scale, np.max(np.abs(row["inverse_dynamics"]))), (
+                    arm_name, "forward_dynamics residual")
+            assert np.max(np.abs(got - expected)) <= tolerance * scale, (arm_name, name)
 
 
 def test_the_stored_arms_cover_both_models_and_rigid_links():

@@ -1,7 +1,6 @@
 #include "flexarm/exponential_rosenbrock.hpp"
 
 #include <Eigen/LU>
-#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <unsupported/Eigen/MatrixFunctions>
@@ -13,8 +12,6 @@ namespace flexarm {
 ExponentialRosenbrock::ExponentialRosenbrock(const Arm& arm, const JointTorques& torques)
     : arm_(arm), torques_(torques), dws_(std::make_unique<DerivativeWorkspace>(arm)), N_(arm.dof()) {
   const int N = N_, n = arm.n_links();
-  const double inf = std::numeric_limits<double>::infinity();
-  breaks_ = torques.breakpoints(-inf, inf);
   J_ = Eigen::MatrixXd::Zero(2 * N, 2 * N);
   J_.topRightCorner(N, N).setIdentity();
   aq_.resize(N, N);
@@ -94,23 +91,10 @@ void ExponentialRosenbrock::step(SecondOrderSystem& system, double t, double h, 
   // from this step's side of any jump (the right limit at t, the left limit at
   // t + h on a breakpoint), so that the method keeps its order 3 (a secant
   // through interior points would leave an O(h²) torque error: order 2).
-  // A grid time k·dt can miss a breakpoint by rounding (the fixed-step loop
-  // treats a breakpoint within 1e-6 dt of a step's end as that end): a jump
-  // that close to either end is moved onto it, so that the three torques
-  // come from one smooth piece.
-  const double close = 1e-6 * h, lower = -std::numeric_limits<double>::infinity();
-  double t0 = t, te = t + h;
-  bool left = end_on_breakpoint;
-  auto it = std::upper_bound(breaks_.begin(), breaks_.end(), t - close);
-  for (; it != breaks_.end() && *it <= t + h + close; ++it) {
-    if (*it <= t + close) t0 = std::max(t0, *it);  // the step starts on the jump's right
-    if (*it >= t + h - close) {                    // and ends on its left
-      te = std::min(te, *it);
-      left = true;
-    }
-  }
-  const double t1 = left ? std::nextafter(te, lower) : te;
-  torques_.evaluate(t0, q, v, tau_);
+  // The fixed-step loop puts a step's ends on the breakpoints (march_fixed_grid):
+  // a jump is only ever at t (right limit: evaluated at t) or at t + h.
+  const double t1 = end_on_breakpoint ? std::nextafter(t + h, -std::numeric_limits<double>::infinity()) : t + h;
+  torques_.evaluate(t, q, v, tau_);
   torques_.evaluate(t + 0.5 * h, q, v, ta_);
   torques_.evaluate(t1, q, v, tb_);
   slope_ = (4.0 * ta_ - 3.0 * tau_ - tb_) / h;

@@ -22,7 +22,6 @@
 
 #include <Eigen/Core>
 #include <memory>
-#include <vector>
 
 #include "flexarm/arm.hpp"
 #include "flexarm/integrators.hpp"
@@ -57,7 +56,6 @@ class ExponentialRosenbrock {
   const JointTorques& torques_;
   std::unique_ptr<DerivativeWorkspace> dws_;
   int N_;
-  std::vector<double> breaks_;  // the torques' breakpoints
   Eigen::MatrixXd J_, aq_, av_, au_, dtq_, dtqd_, T_, E_, B1_, B3_;
   Eigen::VectorXd qdd_, f0_, g_, U_, f1_, D_, ta_, tb_, tau_, slope_, scale_;
   long evaluations_ = 0, jacobians_ = 0;

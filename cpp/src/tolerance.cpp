@@ -188,6 +188,14 @@ class Driver {
     throw std::domain_error(s.str());
   }
 
+  // The climb (docs/theory.md §11.1): k doubles from k0 until the last three
+  // runs give a trusted estimate; once the observed order is near the
+  // method's, the next run jumps to the k predicted to meet half the
+  // tolerance (at most 4x). A triple that meets the tolerance while its
+  // worst signal still converges more than one order slower than the method
+  // (outside the asymptotic range: the estimate is then conservative, up to
+  // 4x too large) gets one more run between its two finest, k_m = √(k_c k_f),
+  // and the asymptotic triple (k_c, k_m, k_f) gives the sharp estimate.
   Trajectory solve() {
     const int p = method_order(method_);
     long k0 = 1;
@@ -195,35 +203,44 @@ class Driver {
       const double limit = stable_step(arm_, torques_, method_);
       if (std::isfinite(limit)) k0 = std::max(1L, static_cast<long>(std::ceil(H_ / limit - 1e-9)));
     }
-    const auto next = [](long k) { return std::max(k + 1, static_cast<long>(std::ceil(1.5 * static_cast<double>(k)))); };
+    const auto grow = [](long k, double by) {
+      return std::max(k + 1, static_cast<long>(std::ceil(by * static_cast<double>(k))));
+    };
     Run cc = run(k0);
-    Run coarse = run(next(cc.k));
-    Run fine = run(next(coarse.k));
+    Run coarse = run(grow(cc.k, 2.0));
+    Run fine = run(grow(coarse.k, 2.0));
+    bool verified = false;
     for (;;) {
       last_ = estimate(cc, coarse, fine, p, floors_);
       have_estimate_ = true;
-      const bool trusted = last_.coarse <= 0.05;
-      if (trusted && last_.worst <= o_.tolerance) break;
-      // The next finest run: the k that meets half the tolerance at the
-      // method's order (the estimate itself used the observed order).
-      long target = 2 * fine.k;
-      if (std::isfinite(last_.worst) && last_.worst > 0.5 * o_.tolerance)
-        target = std::max(fine.k + 1, static_cast<long>(std::ceil(static_cast<double>(fine.k) *
-                                                      std::pow(last_.worst / (0.5 * o_.tolerance), 1.0 / p))));
-      // At most 3× finer per refinement: a low observed order predicts badly.
-      target = std::min(target, 3 * fine.k);
-      check_budget(target);
-      if (static_cast<double>(target) <= 2.5 * static_cast<double>(fine.k)) {
-        cc = std::move(coarse);
-        coarse = std::move(fine);
-        fine = run(target);
-      } else {  // a new triple ending on target
-        const long kc = std::max(fine.k + 1, static_cast<long>(std::ceil(static_cast<double>(target) / 1.5)));
-        const long kcc = std::max(fine.k, static_cast<long>(std::ceil(static_cast<double>(kc) / 1.5)));
-        cc = kcc == fine.k ? std::move(fine) : run(kcc);
-        coarse = run(std::max(kc, cc.k + 1));
-        fine = run(next(coarse.k) > target ? next(coarse.k) : target);
+      const bool trusted = last_.coarse <= 0.05;  // a pair more than 5 % apart is not trusted
+      long target = 0;
+      if (trusted && last_.worst <= o_.tolerance) {
+        if (verified || last_.order_used >= p - 1.0) break;
+        // A run between the last two replaces the pre-asymptotic coarsest:
+        // the triple (k_c, k_m, k_f) estimates the same finest run.
+        verified = true;
+        const auto mid = static_cast<long>(std::lround(std::sqrt(static_cast<double>(coarse.k * fine.k))));
+        if (mid > coarse.k && mid < fine.k) {
+          check_budget(mid);
+          cc = std::move(coarse);
+          coarse = run(mid);
+          continue;
+        }
+        target = grow(fine.k, 1.25);
+      } else if (trusted && std::isfinite(last_.worst) && last_.order_used >= 0.75 * p) {
+        // The k that meets half the tolerance at the observed order.
+        target = std::max(fine.k + 1, static_cast<long>(std::ceil(
+                                          static_cast<double>(fine.k) *
+                                          std::pow(last_.worst / (0.5 * o_.tolerance), 1.0 / last_.order_used))));
+        target = std::min(target, 4 * fine.k);
+      } else {
+        target = grow(fine.k, 2.0);
       }
+      check_budget(target);
+      cc = std::move(coarse);
+      coarse = std::move(fine);
+      fine = run(target);
     }
     Trajectory tr = std::move(fine.traj);
     tr.tolerance = o_.tolerance;

@@ -195,6 +195,25 @@ def test_a_damped_stiff_arm_gets_generalized_alpha_and_meets_the_target(case):
             assert tr.error_estimate[name] <= 3 * e, name
 
 
+def test_a_triple_with_a_pre_asymptotic_run_gets_a_sharp_estimate():
+    # Arm B, six modes, 3 s: RK4's error stays near 1 % from its stable step (k = 2 steps per ms)
+    # down to k = 9, then falls as h^4 (docs/theory.md §11.1). The climb doubles k; the triple
+    # (8, 16, 32) meets 1e-3 at an observed order near 2, its estimate (5.7e-4) is 3.7x the true
+    # error, so a run between its two finest, k = sqrt(16 * 32) = 23, replaces the pre-asymptotic
+    # coarsest and the triple (16, 23, 32) estimates the same finest run within the bounds below.
+    t_ref, ref, ref_err, meta = load_reference(BENCH_DATA / "arm-b-6-3s.npz")
+    arm, torques, t_end = ac.case(meta["name"], meta["t_end"])
+    tr = flexarm.simulate(arm, torques, t_end)
+    steps = [round(1e-3 / h) for h in tr.metadata["run_steps"]]
+    assert steps[:5] == [2, 4, 8, 16, 32] and steps[-1] not in (2, 4, 8, 16, 32), steps
+    assert 16 < steps[-1] < 32 and tr.dt == pytest.approx(1e-3 / 32)
+    for name, e in ac.relative_errors(ac.signals(tr), ref).items():
+        assert e <= TOL, name
+        assert tr.error_estimate[name] >= e / 3 - ref_err[name], name
+        if e >= max(10 * ref_err[name], 0.1 * TOL):
+            assert tr.error_estimate[name] <= 3 * e, (name, tr.error_estimate[name], e)
+
+
 def test_an_undamped_or_resolved_arm_keeps_rk4():
     # Undamped fast modes (their phase matters) and arms whose RK4 step is near the output spacing.
     for name in ("arm-b-12", "three-link-aluminium", "arm-b-6-damped"):

@@ -12,9 +12,12 @@
 // the finest run's global error D_2 / ((k_f/k_c)^p_e − 1), D_2 = max|y_f − y_c|:
 // conservative outside the asymptotic range; a pair more than 5 % apart is not
 // trusted. Starting from the stability limit (rk4) or one step per output
-// interval, k grows by 1.5 and then jumps to the k predicted to meet half the
-// tolerance (at most 3× per refinement) until the estimate meets it. The
-// finest run is returned with the estimate (the cost of every run in
+// interval, k doubles until the triple is trusted and its observed order is
+// at least 3/4 of p, then jumps to the k predicted to meet half the
+// tolerance (at most 4× per refinement) until the estimate meets it; a triple
+// that meets it at an observed order below p − 1 (the estimate conservative)
+// gets one more run between its two finest, k_m = √(k_c k_f), for the triple
+// (k_c, k_m, k_f). The finest run is returned with the estimate (the cost of every run in
 // Trajectory::total_steps, their steps in run_steps).
 #pragma once
 

@@ -49,6 +49,9 @@ the field for a bad value; .fields() lists the settings' names; .to_dict() gives
                      "generalized_alpha spectral radius at infinite frequency, in [0, 1]")
       .def_readwrite("newton_tolerance", &SimulationOptions::newton_tolerance,
                      "generalized_alpha Newton tolerance, relative, in (0, 1)")
+      .def_readwrite("newton_increment_tolerance", &SimulationOptions::newton_increment_tolerance,
+                     "generalized_alpha: stop Newton when the increment still to come is at most this, relative "
+                     "to |q| + |h qd| + |h^2 qdd|, in [0, 1) (0: iterate to round-off)")
       .def_property(
           "tangent", [](const SimulationOptions& o) { return newton_tangent_name(o.tangent); },
           [](SimulationOptions& o, const std::string& name) { o.tangent = newton_tangent_from_name(name); },
@@ -76,7 +79,7 @@ the field for a bad value; .fields() lists the settings' names; .to_dict() gives
       .def("check", &SimulationOptions::check, "ValueError naming the field for a bad value.")
       .def_static("fields", [] {
         return std::vector<std::string>{"t_end", "dt", "method", "record_every", "rtol", "atol", "rho_inf",
-                                        "newton_tolerance", "tangent", "check_stability", "tolerance", "output_dt", "angle_floor",
+                                        "newton_tolerance", "newton_increment_tolerance", "tangent", "check_stability", "tolerance", "output_dt", "angle_floor",
                                         "length_floor", "torque_floor", "auto_method", "max_steps", "monitor_interval",
                                         "clip_torques"};
       }, "Names of the settings, in order.")

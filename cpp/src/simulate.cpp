@@ -183,6 +183,7 @@ void run_generalized_alpha(ArmResidual& system, Recorder& record, const Simulati
   GeneralizedAlphaSettings settings;
   settings.rho_inf = o.rho_inf;
   settings.tolerance = o.newton_tolerance;
+  settings.increment_tolerance = o.newton_increment_tolerance;
   settings.jacobian_update = o.jacobian_update;
   GeneralizedAlpha ga(N, settings);
   ga.initialize(system, 0.0, x.head(N), x.tail(N));
@@ -308,6 +309,9 @@ void SimulationOptions::check() const {
   GeneralizedAlphaParameters{rho_inf};  // checks rho_inf
   if (!(newton_tolerance > 0.0 && newton_tolerance < 1.0))
     invalid("newton_tolerance", detail::format_value(newton_tolerance), "a relative tolerance in (0, 1), e.g. 1e-9");
+  if (!(newton_increment_tolerance >= 0.0 && newton_increment_tolerance < 1.0))
+    invalid("newton_increment_tolerance", detail::format_value(newton_increment_tolerance),
+            "a relative tolerance in [0, 1), e.g. 1e-12 (0: iterate to round-off)");
   if (poll_interval < 1) invalid("poll_interval", std::to_string(poll_interval), "a whole number >= 1");
   if (tolerance != 0.0 && !(tolerance >= minimum_tolerance && tolerance < 1.0))  // NaN and < 0 too
     invalid("tolerance", detail::format_value(tolerance),

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -141,11 +142,13 @@ class Driver {
       o.method = method_;
       o.dt = H_ / static_cast<double>(k);
       o.record_every = static_cast<int>(k);
+      if (method_ == Method::generalized_alpha) o.newton_increment_tolerance = newton_budget(k);
       try {
         Run r{k, simulate(arm_, ws_, torques_, o), {}};
         exact_output_times(r.traj);
         r.y = error_signals(r.traj);
         steps_.push_back(o.dt);
+        note_scales(r);
         total_steps_ += r.traj.steps;
         total_evaluations_ += r.traj.evaluations;
         return r;
@@ -154,6 +157,33 @@ class Driver {
         failed_ = e.what();
         k = static_cast<long>(std::ceil(1.5 * static_cast<double>(k)));
       }
+    }
+  }
+
+  // Generalized-α's Newton iterations stop when the increment still to come
+  // is below newton_increment_tolerance · ‖q‖∞ (about): an error of that size
+  // per step, which adds up over the k·intervals steps of a run. On the steel
+  // preset at 3599 steps/ms it left 2.5e-3 of a tip deflection's range (the
+  // truncation error: 4.9e-4), and a tighter 1.4e-14 still 1.9e-3: the
+  // contraction's prediction of the remaining increment is not good enough
+  // to meter. So a run whose budget — a tenth of the tolerance of the smallest
+  // signal scale seen so far (hub angles, deflections, end effector) spread
+  // over its steps, relative to the largest |q| — falls below the default
+  // iterates to round-off (0); the damped arms of the default (k <= 10) keep
+  // the default.
+  double newton_budget(long k) const {
+    if (!(q_scale_ > 0.0)) return o_.newton_increment_tolerance;  // before the first run
+    const double steps = static_cast<double>(k) * static_cast<double>(intervals_);
+    const double budget = 0.1 * o_.tolerance * signal_scale_ / (steps * q_scale_);
+    return budget >= o_.newton_increment_tolerance ? o_.newton_increment_tolerance : 0.0;
+  }
+  void note_scales(const Run& r) {
+    const auto n = arm_.n_links();
+    q_scale_ = std::max(q_scale_, r.traj.q.cwiseAbs().maxCoeff());
+    signal_scale_ = std::numeric_limits<double>::infinity();
+    for (Eigen::Index s = 0; s < 2 * n + 2; ++s) {  // not the torques: the state's error
+      const auto col = r.y.col(s);
+      signal_scale_ = std::min(signal_scale_, std::max(col.maxCoeff() - col.minCoeff(), floors_[s]));
     }
   }
 
@@ -270,6 +300,7 @@ class Driver {
   long total_steps_ = 0, total_evaluations_ = 0;
   Estimate last_;
   bool have_estimate_ = false;
+  double q_scale_ = 0.0, signal_scale_ = 0.0;  // for newton_budget
   std::string failed_;
 };
 

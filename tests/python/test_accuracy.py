@@ -131,6 +131,40 @@ def test_generalized_alpha_base_method_and_the_batch():
         assert b.error_estimate == rk.error_estimate
 
 
+def test_generalized_alpha_sequence_is_not_stopped_by_its_newton_floor():
+    # Steel preset, 0.3 s, generalized-α with rho_inf = 1 as the base: its finest runs take over
+    # a million steps, and the default Newton stop (remaining increment below 1e-12 of |q|, the
+    # hub angles, 4,000x the tip deflections) left 2.5e-3 of a tip deflection's range where the
+    # truncation error is 4.9e-4, returned with an estimate of 6e-4 (docs/theory.md §11.1). The
+    # tolerance mode now iterates such runs to round-off: the target is met and estimated.
+    # (The end effector's x, 5e-8 off — 20,000x below the target — is estimated at 1.4e-8: below
+    # 1e-6 an error of this method no longer converges at its order, and the lower bound is
+    # checked from there up.)
+    t_ref, ref, ref_err, meta = load_reference(DATA / "steel-two-link-0.3s.npz")
+    arm, torques, t_end = ac.case(meta["name"], meta["t_end"])
+    tr = flexarm.simulate(arm, torques, t_end, tolerance=TOL, method="generalized_alpha", rho_inf=1.0)
+    assert tr.method == "generalized_alpha"
+    true = ac.relative_errors(ac.signals(tr), ref)
+    assert max(true.values()) >= 0.1 * TOL  # the worst signal is estimated, and sharply (below)
+    for name, e in true.items():
+        assert e <= TOL, f"{name}: true error {e:.3g} above the tolerance"
+        if e >= 1e-3 * TOL:
+            assert tr.error_estimate[name] >= e / 3 - ref_err[name], name
+        if e >= max(10 * ref_err[name], 0.1 * TOL):
+            assert tr.error_estimate[name] <= 3 * e, name
+
+
+def test_newton_increment_tolerance_is_checked_and_reaches_the_run():
+    o = flexarm.SimulationOptions()
+    assert o.newton_increment_tolerance == 1e-12 and "newton_increment_tolerance" in o.fields()
+    for bad in (-1e-12, 1.0, float("nan")):
+        o.newton_increment_tolerance = bad
+        with pytest.raises(ValueError, match="newton_increment_tolerance"):
+            o.check()
+    o.newton_increment_tolerance = 0.0
+    o.check()
+
+
 def test_track_tolerance_mode_meets_the_target_on_its_torques():
     arm = ac.arm_b(2)
     jt = flexarm.JointTrajectory.rest_to_rest([0.0, 0.0], [0.6, -0.4], 0.4)

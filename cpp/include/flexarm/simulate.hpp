@@ -68,9 +68,13 @@ struct SimulationOptions {
   // generalized_alpha: spectral radius at infinite frequency, in [0, 1]
   // (1: no numerical damping; lower values damp the modes above about
   // 1/(2 dt) Hz faster); the Newton tolerance on the residual relative to
-  // the size of its terms, and when the iteration matrix is rebuilt.
+  // the size of its terms, or on the increment (the iterations stop when the
+  // increment still to come, predicted from their contraction, is at most
+  // newton_increment_tolerance · (‖q‖∞ + ‖h q̇‖∞ + ‖h² q̈‖∞); 0: only at
+  // round-off), and when the iteration matrix is rebuilt.
   double rho_inf = default_rho_inf;
   double newton_tolerance = 1e-9;
+  double newton_increment_tolerance = 1e-12;
   JacobianUpdate jacobian_update = JacobianUpdate::when_slow;
   NewtonTangent tangent = NewtonTangent::exact;
   // Refuse a fixed step of an explicit method above its stability limit

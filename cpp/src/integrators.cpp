@@ -168,6 +168,11 @@ void DormandPrince54::advance(SecondOrderSystem& system, double& t, double t_tar
                               Eigen::Ref<Eigen::VectorXd> x, bool target_is_breakpoint) {
   using namespace dp;
   if (!(t_target > t)) return;
+  if (t_target - t <= 1e-14 * std::max(1.0, std::abs(t))) {  // t's rounding: see below
+    t = t_target;
+    if (target_is_breakpoint) have_k1_ = false;
+    return;
+  }
   x0_ = x;
   if (!have_k1_) {
     evaluate(system, t, x0_, k1_);
@@ -181,11 +186,20 @@ void DormandPrince54::advance(SecondOrderSystem& system, double& t, double t_tar
       throw std::runtime_error("dopri5: more than max_steps = " + std::to_string(s_.max_steps) +
                                " steps before t = " + detail::format_value(t_target) +
                                " s; loosen rtol/atol or use a fixed-step method");
+    // A remainder of the order of t's rounding is the target itself: a step
+    // that short is below the underflow limit (a run at rtol 1e-12 ended a
+    // step 11 ulps before its breakpoint at t = 1 s and stopped there).
+    const double rounding = 1e-14 * std::max(1.0, std::abs(t));
+    if (t_target - t <= rounding) {
+      t = t_target;
+      break;
+    }
     double h = std::min(h_, s_.max_step);
-    // Clip onto the target; a remainder below 1% of h would waste a step.
-    const bool last = t + 1.01 * h >= t_target;
+    // Clip onto the target; a remainder below 1% of h, or of the order of
+    // t's rounding, would waste a step.
+    const bool last = t + 1.01 * h >= t_target || t_target - (t + h) <= rounding;
     if (last) h = t_target - t;
-    if (!(h > 1e-14 * std::max(1.0, std::abs(t))))
+    if (!(h > rounding))
       throw std::domain_error("dopri5: step size underflow (h = " + detail::format_value(h) + " s) at t = " +
                               detail::format_value(t) +
                               " s; the equations are too stiff or the state diverged — loosen rtol/atol "

@@ -1,8 +1,8 @@
 """Tolerance-driven runs of a fixed-step loop driven from Python (docs/theory.md §11.1).
 
-The same rule as the C++ tolerance mode of :func:`flexarm.simulate`
-(cpp/src/tolerance.cpp), for loops that have no C++ driver (:func:`flexarm.track`):
-runs at h = H/k (H the output spacing) compared on the output times give
+The pair form of the C++ tolerance mode of :func:`flexarm.simulate`
+(cpp/src/tolerance.cpp, which climbs with triples and the observed order), for
+loops that have no C++ driver (:func:`flexarm.track`): runs at h = H/k (H the output spacing) compared on the output times give
 Richardson's estimate of the finer run's global error per signal,
 (y_f − y_c)/(r^p − 1) with r = k_f/k_c, relative to max(range, floor); the pair
 is refined (predicting the k that meets half the tolerance) until the estimate

@@ -214,6 +214,26 @@ TEST(Integrators, DormandPrinceMeetsItsToleranceAndLandsOnTargets) {
   EXPECT_LT(order, 6.0);
 }
 
+TEST(Integrators, DormandPrinceTakesATargetWithinRoundingAsReached) {
+  // A run can end a step a few ulps short of a breakpoint (t = 1 − 2.4e-15 at
+  // rtol 1e-12); the remainder is t's rounding, not a step to take: the
+  // target is reached with the state unchanged instead of a step-size
+  // underflow. A remainder above rounding is still integrated.
+  Oscillator osc;
+  DormandPrince54 dp(1);
+  Eigen::VectorXd x(2);
+  x << 1.0, 0.0;
+  double t = 1.0 - 2.4e-15;
+  EXPECT_NO_THROW(dp.advance(osc, t, 1.0, x, true));
+  EXPECT_EQ(t, 1.0);
+  EXPECT_EQ(x[0], 1.0);
+  EXPECT_EQ(x[1], 0.0);
+  dp.advance(osc, t, 1.0 + 1e-9, x);
+  EXPECT_EQ(t, 1.0 + 1e-9);
+  EXPECT_NEAR(x[1], -3.0 * std::sin(3.0 * 1e-9), 1e-15);  // −9e-9: the step was taken
+  EXPECT_LT(x[1], -8e-9);
+}
+
 TEST(Integrators, MethodNames) {
   EXPECT_EQ(method_from_name("rk4"), Method::rk4);
   EXPECT_EQ(method_from_name("euler"), Method::semi_implicit_euler);

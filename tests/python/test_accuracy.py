@@ -40,6 +40,8 @@ def test_every_case_has_a_reference():
     for preset in flexarm.presets.names() if hasattr(flexarm.presets, "names") else []:
         assert preset in names
     assert {"arm-b-2", "arm-b-6", "deluca-siciliano-1991", "steel-two-link", "three-link-aluminium"} <= names
+    # arm B at every geometric level (stiffened is the default of the names above)
+    assert {f"arm-b-{m}-{level}" for m in (2, 6) for level in ("linear", "exact")} <= names
 
 
 @pytest.mark.parametrize("path", REFERENCES, ids=lambda p: p.stem)

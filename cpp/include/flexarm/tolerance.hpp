@@ -56,9 +56,9 @@ Eigen::VectorXd error_signal_floors(int n_links, const SimulationOptions& option
 // least stiff_steps_per_output times finer than the output spacing H, every
 // mode with ω H >= 1 damped by at least minimum_fast_damping (ζ = c/(2ω)),
 // every elastic joint with a damper — else rk4 (docs/theory.md §11.3: the
-// fast modes RK4 resolves have decayed; measured 14x faster on arm B with 12
-// modes and 2 % damping, and never chosen for an undamped mode, whose phase
-// generalized-α loses).
+// fast modes RK4 resolves have decayed; on arm B with 12 modes and 2 % damping
+// 0.6 s against 8.1 s for the largest fixed RK4 step that meets 1e-3, and
+// never chosen for an undamped mode, whose phase generalized-α loses).
 constexpr double stiff_steps_per_output = 16.0;
 constexpr double minimum_fast_damping = 0.01;
 bool damped_and_stiff(const Arm& arm, const JointTorques& torques, double H);

@@ -319,6 +319,7 @@ void VectorStepper::reset(int k, std::shared_ptr<const Arm> arm, const VectorRef
     GeneralizedAlphaSettings s;
     s.rho_inf = options_.rho_inf;
     s.tolerance = defaults.newton_tolerance;
+    s.increment_tolerance = defaults.newton_increment_tolerance;
     s.jacobian_update = defaults.jacobian_update;
     c.implicit = std::make_unique<Implicit>(*c.arm, *c.ws, &c.tau, s, options_.tangent);
   } else if (options_.method == Method::semi_implicit_euler && !c.euler) {  // rk4: buffers on the stack

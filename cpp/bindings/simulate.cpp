@@ -483,8 +483,9 @@ and generalized_alpha. `torques`: None, one entry per joint, or a StateFeedback.
 (JointPD gains kp, kd; a StateFeedback's K) is seen through the eigenvalues λ of the closed loop
 A + B ∂τ/∂x, linearised exactly about a StateFeedback's reference (at t = 0) or q = 0, q̇ = 0
 (D and the gravity stiffness included). rk4: 0.983 (= 2.78/2√2) times the largest h with every
-h λ inside RK4's stability region; semi_implicit_euler: 2/|λ|_max. Without damping, gravity or
-feedback this is 2.78/ω_max and 2/ω_max of the straight arm. A linearisation at the start: a
+h λ inside RK4's stability region; rk8: 5.86/5.96 times the same for RK8's region; inf for
+exponential_rosenbrock; semi_implicit_euler: 2/|λ|_max. Without damping, gravity or feedback
+this is 2.78/ω_max, 5.86/ω_max and 2/ω_max of the straight arm. A linearisation at the start: a
 limit that changes along the motion, and a Python callable's gains, are not seen.)");
 
   m.def("generalized_alpha_parameters", [](double rho_inf) {

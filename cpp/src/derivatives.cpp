@@ -207,8 +207,9 @@ void check_step_inputs(const Arm& arm, const DerivativeWorkspace& dws, const Vec
   require_vector("x", x, 2 * arm.dof());
   require_vector("u", u, arm.n_links());
   require_positive("dt", dt);
-  if (method == Method::dopri5)
-    invalid("method", "'dopri5'", "'rk4' or 'semi_implicit_euler' (a fixed-step map with exact derivatives)");
+  if (method != Method::rk4 && method != Method::semi_implicit_euler)
+    invalid("method", "'" + method_name(method) + "'",
+            "'rk4' or 'semi_implicit_euler' (a fixed-step map with exact derivatives)");
   if (check_stability) {
     const double limit = stable_step_limit(method, arm.max_angular_frequency());
     if (dt > limit)
@@ -398,8 +399,9 @@ Rollout rollout(const Arm& arm, const VectorRef& x0, const MatrixRef& U, double 
                 "a finite number");
   require_positive("dt", dt);
   if (substeps < 0) invalid("substeps", std::to_string(substeps), "a whole number >= 0 (0: automatic)");
-  if (method == Method::dopri5)
-    invalid("method", "'dopri5'", "'rk4' or 'semi_implicit_euler' (a fixed-step map with exact derivatives)");
+  if (method != Method::rk4 && method != Method::semi_implicit_euler)
+    invalid("method", "'" + method_name(method) + "'",
+            "'rk4' or 'semi_implicit_euler' (a fixed-step map with exact derivatives)");
   if (substeps == 0) {
     const double limit = stable_step_limit(method, arm.max_angular_frequency());
     const double need = std::ceil(dt / limit);

@@ -1,6 +1,7 @@
 #include "flexarm/integrators.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <stdexcept>
 
@@ -15,6 +16,7 @@ const std::vector<std::pair<std::string, Method>>& method_names() {
       {"dopri5", Method::dopri5},
       {"generalized_alpha", Method::generalized_alpha},
       {"exponential_rosenbrock", Method::exponential_rosenbrock},
+      {"rk8", Method::rk8},
       {"euler", Method::semi_implicit_euler},
       {"symplectic_euler", Method::semi_implicit_euler},
       {"rk45", Method::dopri5},
@@ -40,6 +42,7 @@ std::string method_name(Method method) {
     case Method::dopri5: return "dopri5";
     case Method::generalized_alpha: return "generalized_alpha";
     case Method::exponential_rosenbrock: return "exponential_rosenbrock";
+    case Method::rk8: return "rk8";
   }
   return "unknown";
 }
@@ -50,11 +53,75 @@ double stable_step_limit(Method method, double omega_max) {
   switch (method) {
     case Method::rk4: return rk4_stability_factor / omega_max;
     case Method::semi_implicit_euler: return semi_implicit_euler_stability_factor / omega_max;
+    case Method::rk8: return rk8_stability_factor / omega_max;
     case Method::dopri5:
     case Method::generalized_alpha:
     case Method::exponential_rosenbrock: return inf;
   }
   return inf;
+}
+
+bool is_explicit_fixed_step(Method method) {
+  return method == Method::rk4 || method == Method::rk8 || method == Method::semi_implicit_euler;
+}
+
+// The 12 stages of Dormand & Prince's 8(5,3) pair with its order-8 weights b,
+// as in Hairer's DOP853 code (the digits of scipy.integrate's copy of it).
+namespace dop853 {
+constexpr double c[12] = {0.0, 0.05260015195876773, 0.0789002279381516, 0.1183503419072274, 0.2816496580927726, 0.3333333333333333, 0.25, 0.3076923076923077, 0.6512820512820513, 0.6, 0.8571428571428571, 1.0};
+constexpr double b[12] = {0.054293734116568765, 0.0, 0.0, 0.0, 0.0, 4.450312892752409, 1.8915178993145003, -5.801203960010585, 0.3111643669578199, -0.1521609496625161, 0.20136540080403034, 0.04471061572777259};
+// a[i][j], j < i (row i: stage i+1)
+constexpr double a[12][11] = {
+    {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0},
+    {0.05260015195876773, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0},
+    {0.0197250569845379, 0.0591751709536137, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0},
+    {0.02958758547680685, 0.0, 0.08876275643042054, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0},
+    {0.2413651341592667, 0.0, -0.8845494793282861, 0.924834003261792, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0},
+    {0.037037037037037035, 0.0, 0.0, 0.17082860872947386, 0.12546768756682242, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0},
+    {0.037109375, 0.0, 0.0, 0.17025221101954405, 0.06021653898045596, -0.017578125, 0.0, 0.0, 0.0, 0.0, 0.0},
+    {0.03709200011850479, 0.0, 0.0, 0.17038392571223998, 0.10726203044637328, -0.015319437748624402, 0.008273789163814023, 0.0, 0.0, 0.0, 0.0},
+    {0.6241109587160757, 0.0, 0.0, -3.3608926294469414, -0.868219346841726, 27.59209969944671, 20.154067550477894, -43.48988418106996, 0.0, 0.0, 0.0},
+    {0.47766253643826434, 0.0, 0.0, -2.4881146199716677, -0.590290826836843, 21.230051448181193, 15.279233632882423, -33.28821096898486, -0.020331201708508627, 0.0, 0.0},
+    {-0.9371424300859873, 0.0, 0.0, 5.186372428844064, 1.0914373489967295, -8.149787010746927, -18.52006565999696, 22.739487099350505, 2.4936055526796523, -3.0467644718982196, 0.0},
+    {2.273310147516538, 0.0, 0.0, -10.53449546673725, -2.0008720582248625, -17.9589318631188, 27.94888452941996, -2.8589982771350235, -8.87285693353063, 12.360567175794303, 0.6433927460157636},
+};
+}  // namespace dop853
+
+namespace {
+// Coefficients γ_k of R(z) = Σ_k γ_k z^k for RK8, from its tableau:
+// γ_0 = 1, γ_{k+1} = bᵀ A^k 1.
+const std::array<double, 13>& rk8_polynomial() {
+  static const std::array<double, 13> g = [] {
+    std::array<double, 13> out{};
+    std::array<double, 12> v{}, w{};
+    v.fill(1.0);
+    out[0] = 1.0;
+    for (int k = 0; k < 12; ++k) {
+      double s = 0.0;
+      for (int i = 0; i < 12; ++i) s += dop853::b[i] * v[i];
+      out[k + 1] = s;
+      for (int i = 0; i < 12; ++i) {
+        double r = 0.0;
+        for (int j = 0; j < i; ++j) r += dop853::a[i][j] * v[j];
+        w[i] = r;
+      }
+      v = w;
+    }
+    return out;
+  }();
+  return g;
+}
+}  // namespace
+
+std::complex<double> amplification_factor(Method method, std::complex<double> z) {
+  if (method == Method::rk4) return 1.0 + z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)));
+  if (method == Method::rk8) {
+    const auto& g = rk8_polynomial();
+    std::complex<double> r = g[12];
+    for (int k = 11; k >= 0; --k) r = r * z + g[k];
+    return r;
+  }
+  invalid("method", "'" + method_name(method) + "'", "'rk4' or 'rk8' (an explicit Runge–Kutta method)");
 }
 
 namespace {
@@ -84,6 +151,26 @@ void Rk4::step(SecondOrderSystem& system, double t, double h, Eigen::Ref<Eigen::
   xs_ = x + h * k3_;
   derivative(system, n_, end_time(t, h, end_on_breakpoint), xs_, k4_);
   x += (h / 6.0) * (k1_ + 2.0 * (k2_ + k3_) + k4_);
+}
+
+Rk8::Rk8(int dof) : n_(dof), k_(2 * dof, stages), xs_(2 * dof) {}
+
+void Rk8::step(SecondOrderSystem& system, double t, double h, Eigen::Ref<Eigen::VectorXd> x,
+               bool end_on_breakpoint) {
+  const Eigen::Index m = 2 * n_;
+  for (int i = 0; i < stages; ++i) {
+    xs_ = x;
+    for (int j = 0; j < i; ++j) {
+      const double aij = dop853::a[i][j];
+      if (aij != 0.0) xs_.noalias() += (h * aij) * k_.col(j);
+    }
+    // Only the last stage sits at c = 1 (the end of the step).
+    const double ti = i == stages - 1 ? end_time(t, h, end_on_breakpoint) : t + dop853::c[i] * h;
+    k_.col(i).head(n_) = xs_.tail(n_);
+    system.acceleration(ti, xs_.head(n_), xs_.tail(n_), k_.col(i).tail(n_));
+  }
+  for (int i = 0; i < stages; ++i)
+    if (dop853::b[i] != 0.0) x.noalias() += (h * dop853::b[i]) * k_.col(i).head(m);
 }
 
 SemiImplicitEuler::SemiImplicitEuler(int dof) : n_(dof), qdd_(dof) {}

@@ -337,8 +337,7 @@ void validate(const Arm& arm, const JointTorques& torques, const SimulationOptio
             "torques.bind(arm) first: a joint PD of an elastic joint measures its motor angle (docs/theory.md §21)");
 
   const double step = std::min(o.dt, o.t_end);
-  const bool explicit_fixed = o.method == Method::rk4 || o.method == Method::semi_implicit_euler;
-  if (o.check_stability && explicit_fixed) {
+  if (o.check_stability && is_explicit_fixed_step(o.method)) {
     const double limit = stable_step(arm, torques, o.method);
     if (step > limit) {
       const double omega = max_angular_frequency(arm, torques);
@@ -413,8 +412,7 @@ Trajectory simulate(const Arm& arm, Workspace& ws, const JointTorques& torques, 
   // The run-time stability monitor of the explicit fixed-step methods
   // (stability_monitor.hpp); a Python callable's gains are not seen by it.
   std::unique_ptr<StabilityMonitor> monitor;
-  if (o.check_stability && o.monitor_interval > 0 &&
-      (o.method == Method::rk4 || o.method == Method::semi_implicit_euler))
+  if (o.check_stability && o.monitor_interval > 0 && is_explicit_fixed_step(o.method))
     monitor = std::make_unique<StabilityMonitor>(arm, torques, o.method);
   switch (o.method) {
     case Method::rk4: {
@@ -424,6 +422,11 @@ Trajectory simulate(const Arm& arm, Workspace& ws, const JointTorques& torques, 
     }
     case Method::semi_implicit_euler: {
       SemiImplicitEuler stepper(N);
+      run_fixed(stepper, system, record, o, breaks, x, omega_max, traj, monitor.get());
+      break;
+    }
+    case Method::rk8: {
+      Rk8 stepper(N);
       run_fixed(stepper, system, record, o, breaks, x, omega_max, traj, monitor.get());
       break;
     }

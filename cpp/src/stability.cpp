@@ -10,6 +10,7 @@
 
 #include "flexarm/linear_analysis.hpp"
 #include "flexarm/state_feedback.hpp"
+#include "flexarm/validation.hpp"
 
 namespace flexarm {
 namespace {
@@ -25,16 +26,12 @@ bool has_feedback(const JointTorques& torques) {
 
 }  // namespace
 
-// Radius of RK4's stability region |1 + z + z²/2 + z³/6 + z⁴/24| <= 1 along
-// the direction of z in the closed left half-plane (2√2 on the imaginary axis,
-// 2.785 on the negative real axis, about 2.62 at 120°).
-double rk4_region_radius(std::complex<double> direction) {
-  const auto unstable = [&](double r) {
-    const std::complex<double> z = r * direction;
-    return std::abs(1.0 + z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)))) > 1.0 + 1e-12;
-  };
+// Radius of the region |R(z)| <= 1 along `direction`, from the origin to the
+// first exit: a scan in steps of 0.01, then bisection.
+double region_radius(Method method, std::complex<double> direction) {
+  const auto unstable = [&](double r) { return std::abs(amplification_factor(method, r * direction)) > 1.0 + 1e-12; };
   double lo = 0.0, hi = 0.01;
-  while (!unstable(hi) && hi < 10.0) lo = hi, hi += 0.01;
+  while (!unstable(hi) && hi < 20.0) lo = hi, hi += 0.01;
   for (int k = 0; k < 50; ++k) {
     const double mid = 0.5 * (lo + hi);
     (unstable(mid) ? hi : lo) = mid;
@@ -42,7 +39,16 @@ double rk4_region_radius(std::complex<double> direction) {
   return lo;
 }
 
-double rk4_step_margin() { return rk4_stability_factor / (2.0 * std::sqrt(2.0)); }
+double rk4_region_radius(std::complex<double> direction) { return region_radius(Method::rk4, direction); }
+
+double step_margin(Method method) {
+  if (method == Method::rk4) return rk4_stability_factor / (2.0 * std::sqrt(2.0));
+  static const double rk8 = rk8_stability_factor / region_radius(Method::rk8, {0.0, 1.0});
+  if (method == Method::rk8) return rk8;
+  invalid("method", "'" + method_name(method) + "'", "'rk4' or 'rk8' (an explicit Runge–Kutta method)");
+}
+
+double rk4_step_margin() { return step_margin(Method::rk4); }
 
 Eigen::VectorXcd closed_loop_eigenvalues(const Arm& arm, const JointTorques& torques) {
   const int N = arm.dof(), n = arm.n_links();
@@ -79,8 +85,7 @@ double max_angular_frequency(const Arm& arm, const JointTorques& torques) {
 
 double stable_step(const Arm& arm, const JointTorques& torques, Method method) {
   const double inf = std::numeric_limits<double>::infinity();
-  if (method == Method::dopri5 || method == Method::generalized_alpha || method == Method::exponential_rosenbrock)
-    return inf;
+  if (!is_explicit_fixed_step(method)) return inf;
   if (undamped_open_loop(arm, torques)) return stable_step_limit(method, arm.max_angular_frequency());
   const Eigen::VectorXcd ev = closed_loop_eigenvalues(arm, torques);
   if (method == Method::semi_implicit_euler) return stable_step_limit(method, ev.cwiseAbs().maxCoeff());
@@ -90,9 +95,9 @@ double stable_step(const Arm& arm, const JointTorques& torques, Method method) {
     // Right half-plane: by the imaginary part (see stability.hpp).
     const std::complex<double> lambda(std::min(ev[i].real(), 0.0), ev[i].imag());
     const double r = std::abs(lambda);
-    if (r > 1e-9 * scale) h = std::min(h, rk4_region_radius(lambda / r) / r);
+    if (r > 1e-9 * scale) h = std::min(h, region_radius(method, lambda / r) / r);
   }
-  return rk4_step_margin() * h;
+  return step_margin(method) * h;
 }
 
 }  // namespace flexarm

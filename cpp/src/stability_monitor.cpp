@@ -10,12 +10,6 @@
 
 namespace flexarm {
 
-namespace {
-std::complex<double> rk4_amplification(std::complex<double> z) {
-  return 1.0 + z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)));
-}
-}  // namespace
-
 StabilityMonitor::StabilityMonitor(const Arm& arm, const JointTorques& torques, Method method)
     : arm_(arm), torques_(torques), method_(method), dws_(std::make_unique<DerivativeWorkspace>(arm)),
       tau_(arm.n_links()), qdd_(arm.dof()), aq_(arm.dof(), arm.dof()), aqd_(arm.dof(), arm.dof()),
@@ -48,9 +42,9 @@ void StabilityMonitor::check(double t, const Eigen::VectorXd& x, double h) {
     double hmax;
     bool unstable;
     const std::complex<double> z = h * lambda;
-    if (method_ == Method::rk4) {
-      hmax = rk4_region_radius(lambda / r) / r;
-      const double amp = std::abs(rk4_amplification(z));
+    if (method_ == Method::rk4 || method_ == Method::rk8) {
+      hmax = region_radius(method_, lambda / r) / r;
+      const double amp = std::abs(amplification_factor(method_, z));
       unstable = lambda.real() <= 0.0 ? amp > 1.0 + 1e-6 : amp > std::max(1.0, std::abs(std::exp(z))) * (1.0 + 1e-3);
     } else {
       hmax = 2.0 / r;

@@ -232,10 +232,10 @@ VectorStepper::VectorStepper(const Arm& shape, int copies, VectorStepperOptions 
   require_positive("control_dt", options_.control_dt);
   if (copies < 1) invalid("num_envs", std::to_string(copies), "a whole number >= 1");
   if (options_.method == Method::generalized_alpha) (void)GeneralizedAlphaParameters(options_.rho_inf);  // checks it
-  if (options_.method == Method::exponential_rosenbrock)
-    invalid("method", "'exponential_rosenbrock'",
+  if (options_.method == Method::exponential_rosenbrock || options_.method == Method::rk8)
+    invalid("method", "'" + method_name(options_.method) + "'",
             "'rk4', 'semi_implicit_euler', 'generalized_alpha' or 'dopri5' for stepped environments (the exponential "
-            "method serves simulate()'s tolerance mode and long fixed-step runs)");
+            "method and rk8 serve simulate()'s tolerance mode and long fixed-step runs)");
   if (!(options_.safety > 0.0 && options_.safety <= 1.0))
     invalid("substep_safety", detail::format_value(options_.safety), "a factor in (0, 1] of the stable step");
   if (options_.method == Method::dopri5) {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <complex>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -13,6 +14,7 @@
 #include "flexarm/integrators.hpp"
 #include "flexarm/kinematics.hpp"
 #include "flexarm/simulate.hpp"
+#include "flexarm/stability.hpp"
 #include "flexarm/torque_inputs.hpp"
 #include "flexarm/validation.hpp"
 
@@ -188,6 +190,60 @@ TEST(Integrators, FixedStepOrdersOnTheOscillator) {
   EXPECT_NEAR(log_slope(hs, euler), 1.0, 0.1);
 }
 
+namespace {
+// q̈ = 2 q³ with q(0) = q̇(0) = 1: q(t) = 1/(1 − t) (q̇ = q², q̈ = 2 q q̇).
+struct Blowup final : SecondOrderSystem {
+  int dof() const override { return 1; }
+  void acceleration(double, const VectorRef& q, const VectorRef&, Eigen::Ref<Eigen::VectorXd> qdd) override {
+    qdd[0] = 2.0 * q[0] * q[0] * q[0];
+  }
+};
+
+double blowup_error(double h, double t_end) {
+  Blowup sys;
+  Rk8 stepper(1);
+  Eigen::VectorXd x(2);
+  x << 1.0, 1.0;
+  const long steps = std::lround(t_end / h);
+  for (long k = 0; k < steps; ++k) stepper.step(sys, k * h, h, x);
+  const double q = 1.0 / (1.0 - t_end);
+  return std::max(std::abs(x[0] - q), std::abs(x[1] - q * q));
+}
+}  // namespace
+
+TEST(Integrators, Rk8HasOrderEightOnANonlinearClosedForm) {
+  // Nonlinear: every order condition up to 8 enters, not only the linear ones.
+  // To t = 0.8 (q = 5, q̇ = 25): errors 3.8e-10 and 1.9e-12 at h = 0.025, 0.0125,
+  // well above round-off; the observed order tends to 8 from below (7.35, 7.65).
+  const std::vector<double> hs{0.025, 0.0125};
+  const double e1 = blowup_error(hs[0], 0.8), e2 = blowup_error(hs[1], 0.8);
+  EXPECT_NEAR(std::log2(e1 / e2), 8.0, 0.5) << e1 << " " << e2;
+  EXPECT_LT(e2, 5e-12);
+  std::vector<double> osc_h{0.2, 0.1, 0.05}, osc;
+  for (double h : osc_h) osc.push_back(oscillator_error<Rk8>(h, 2.0));
+  EXPECT_NEAR(log_slope(osc_h, osc), 8.0, 0.3);
+}
+
+TEST(Integrators, Rk8AmplificationIsTheExponentialToOrderEight) {
+  // R(z) − e^z = O(z⁹) for RK8, O(z⁵) for RK4: halving z divides the
+  // difference by about 2⁹ and 2⁵ (|z| = 0.4 and 0.2, above round-off; the
+  // next term moves the observed exponent by up to 0.2).
+  for (const std::complex<double> dir : {std::complex<double>(1.0, 0.0), std::complex<double>(0.0, 1.0),
+                                          std::complex<double>(-0.6, 0.8)}) {
+    const auto gap = [&](Method m, double r) { return std::abs(amplification_factor(m, r * dir) - std::exp(r * dir)); };
+    EXPECT_NEAR(std::log2(gap(Method::rk8, 0.4) / gap(Method::rk8, 0.2)), 9.0, 0.35) << dir;
+    EXPECT_NEAR(std::log2(gap(Method::rk4, 0.4) / gap(Method::rk4, 0.2)), 5.0, 0.35) << dir;
+  }
+  // On the imaginary axis |R| <= 1 up to 5.96, then above 1; the limit factor keeps a margin.
+  EXPECT_LE(std::abs(amplification_factor(Method::rk8, {0.0, 5.95})), 1.0);
+  EXPECT_GT(std::abs(amplification_factor(Method::rk8, {0.0, 5.97})), 1.0);
+  EXPECT_LE(std::abs(amplification_factor(Method::rk8, {0.0, rk8_stability_factor})), 1.0);
+  EXPECT_NEAR(stable_step_limit(Method::rk8, 100.0), 0.0586, 1e-15);
+  EXPECT_THROW(amplification_factor(Method::dopri5, {0.0, 1.0}), std::invalid_argument);
+  EXPECT_TRUE(is_explicit_fixed_step(Method::rk8));
+  EXPECT_FALSE(is_explicit_fixed_step(Method::exponential_rosenbrock));
+}
+
 TEST(Integrators, DormandPrinceMeetsItsToleranceAndLandsOnTargets) {
   std::vector<double> evals, errors;
   for (double tol : {1e-5, 1e-7, 1e-9, 1e-11}) {
@@ -238,6 +294,8 @@ TEST(Integrators, MethodNames) {
   EXPECT_EQ(method_from_name("rk4"), Method::rk4);
   EXPECT_EQ(method_from_name("euler"), Method::semi_implicit_euler);
   EXPECT_EQ(method_from_name("dopri5"), Method::dopri5);
+  EXPECT_EQ(method_from_name("rk8"), Method::rk8);
+  EXPECT_EQ(method_name(Method::rk8), "rk8");
   EXPECT_THROW(method_from_name("rk5"), std::invalid_argument);
   EXPECT_NEAR(stable_step_limit(Method::rk4, 100.0), 0.0278, 1e-15);
   EXPECT_TRUE(std::isinf(stable_step_limit(Method::dopri5, 100.0)));
@@ -516,6 +574,41 @@ TEST(SimulateInputs, BadInputNamesTheArgument) {
   EXPECT_NE(message(JointTorques({Table{{0.0, 0.2, 0.1}, {0, 0, 0}}, Constant{0.0}}), options(0.1, 1e-4))
                 .find("torques[0].times[2]"),
             std::string::npos);
+}
+
+TEST(SimulateInputs, Rk8RunsTheArmToOrderEightAcrossTheSwitches) {
+  // The two-link arm under bang-bang torques (jumps at 0.3 s and 0.6 s, on the
+  // grid): against DOPRI5 at rtol 1e-13, RK8 halving dt cuts the error ~256x
+  // (each step sees one smooth piece of the input), and its stable limit is
+  // rk8_stability_factor / ω_max, 2.1x RK4's.
+  const Arm arm = two_link_arm();
+  const JointTorques bang({BangBang{0.2, 0.3, 0.6}, BangBang{-0.1, 0.3, 0.6}});
+  SimulationOptions ref = options(1.0, 0.01, Method::dopri5);
+  ref.rtol = 1e-13;
+  ref.atol = 1e-15;
+  const Trajectory exact = simulate(arm, bang, ref);
+  std::vector<double> hs{0.01 / 4, 0.01 / 8}, errors;
+  for (double h : hs) {
+    SimulationOptions o = options(1.0, h, Method::rk8);
+    o.record_every = std::lround(0.01 / h);
+    const Trajectory tr = simulate(arm, bang, o);
+    ASSERT_EQ(tr.t.size(), exact.t.size());
+    EXPECT_EQ(tr.method, "rk8");
+    EXPECT_EQ(tr.evaluations, 12 * tr.steps);
+    errors.push_back((tr.q - exact.q).cwiseAbs().maxCoeff());
+  }
+  EXPECT_GT(errors[0] / errors[1], 100.0) << errors[0] << " " << errors[1];
+  EXPECT_LT(errors[1], 1e-10);
+  const double w = arm.max_angular_frequency();
+  EXPECT_NEAR(stable_step(arm, bang, Method::rk8), rk8_stability_factor / w, 1e-12 / w);
+  try {
+    simulate(arm, bang, options(0.1, 1.05 * rk8_stability_factor / w, Method::rk8));
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find(detail::format_value(rk8_stability_factor / w)), std::string::npos)
+        << e.what();
+  }
+  EXPECT_NO_THROW(simulate(arm, bang, options(0.05, 0.98 * rk8_stability_factor / w, Method::rk8)));
 }
 
 TEST(SimulateInputs, UnstableStepIsRefusedWithTheLargestStableStep) {

@@ -50,7 +50,8 @@ def test_the_settings_object_defines_defaults_and_checks():
 
 def test_method_names_are_one_list():
     names = fa.method_names()
-    assert set(names.values()) == {"rk4", "semi_implicit_euler", "dopri5", "generalized_alpha", "exponential_rosenbrock"}
+    assert set(names.values()) == {"rk4", "semi_implicit_euler", "dopri5", "generalized_alpha", "exponential_rosenbrock",
+                                   "rk8"}
     assert names["exprb32"] == "exponential_rosenbrock"
     assert names["symplectic_euler"] == "semi_implicit_euler" and names["rk45"] == "dopri5"
     assert cli.METHOD_NAMES == list(names)

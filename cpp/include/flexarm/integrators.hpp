@@ -10,6 +10,14 @@
 // - SemiImplicitEuler: symplectic Euler (q̇ first, then q with the new q̇),
 //   order 1, stable while ω h < 2; its energy error stays bounded instead of
 //   drifting.
+// - Rk8: fixed-step Runge–Kutta of order 8 on the 12 stages of Dormand and
+//   Prince's 8(5,3) pair (the DOP853 code of Hairer, Nørsett & Wanner,
+//   Solving ODEs I, §II.10), without its error estimators. 12 evaluations a
+//   step. Stable for the undamped oscillator while ω h < 5.96;
+//   rk8_stability_factor = 5.86 keeps RK4's margin. Where the step is set by
+//   accuracy rather than stability (lightly damped fast modes that must keep
+//   their phase) its error falls as h⁸: the tolerance mode's base on such
+//   arms (docs/theory.md §11.4).
 // - DormandPrince54: explicit embedded pair of orders 5(4) (Dormand & Prince
 //   1980) with the step-size controller of Hairer, Nørsett & Wanner, Solving
 //   ODEs I, §II.4 (error norm, safety factor, PI stabilisation β = 0.04 as in
@@ -30,6 +38,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <complex>
 #include <functional>
 #include <limits>
 #include <string>
@@ -40,23 +49,33 @@ namespace flexarm {
 
 using VectorRef = Eigen::Ref<const Eigen::VectorXd>;
 
-enum class Method { rk4, semi_implicit_euler, dopri5, generalized_alpha, exponential_rosenbrock };
+enum class Method { rk4, semi_implicit_euler, dopri5, generalized_alpha, exponential_rosenbrock, rk8 };
 
 // Every accepted method name with the method it selects, canonical names
 // first: "rk4", "semi_implicit_euler", "dopri5", "generalized_alpha",
-// "exponential_rosenbrock", then the aliases "euler", "symplectic_euler",
+// "exponential_rosenbrock", "rk8", then the aliases "euler", "symplectic_euler",
 // "rk45", "genalpha", "generalized-alpha", "exprb32". The one list every entry point (C++, Python, CLI) uses.
 const std::vector<std::pair<std::string, Method>>& method_names();
 // The method of a name of method_names(); throws std::invalid_argument naming
 // `method` otherwise.
 Method method_from_name(const std::string& name);
 // Canonical name: "rk4", "semi_implicit_euler", "dopri5", "generalized_alpha",
-// "exponential_rosenbrock".
+// "exponential_rosenbrock", "rk8".
 std::string method_name(Method method);
 
 // ω h limits of the fixed-step methods for an undamped mode of angular frequency ω.
 constexpr double rk4_stability_factor = 2.78;
 constexpr double semi_implicit_euler_stability_factor = 2.0;
+constexpr double rk8_stability_factor = 5.86;
+// Whether a method is explicit with a fixed step (rk4, rk8,
+// semi_implicit_euler): the ones with a stability limit.
+bool is_explicit_fixed_step(Method method);
+// R(z) of an explicit Runge–Kutta method (rk4, rk8): the factor a step of
+// size h multiplies a solution of ẋ = λ x by, z = h λ. RK4: the Taylor
+// polynomial of exp of degree 4; RK8: degree 12, from its tableau
+// (R(z) = 1 + Σ_k z^{k+1} bᵀ A^k 1), exp's Taylor polynomial to degree 8.
+// Throws std::invalid_argument for the other methods.
+std::complex<double> amplification_factor(Method method, std::complex<double> z);
 // Largest stable fixed step [s] for a highest angular frequency omega_max
 // [rad/s]: factor / ω_max; +inf for dopri5 (adaptive), generalized_alpha
 // (implicit, unconditionally stable), exponential_rosenbrock (exact for the
@@ -95,6 +114,22 @@ class SemiImplicitEuler {
  private:
   int n_;
   Eigen::VectorXd qdd_;
+};
+
+class Rk8 {
+ public:
+  explicit Rk8(int dof);
+  // x ← x(t + h), in place. end_on_breakpoint: evaluate the stage at t + h
+  // (the last, c = 1) with the left limit of the inputs.
+  void step(SecondOrderSystem& system, double t, double h, Eigen::Ref<Eigen::VectorXd> x,
+            bool end_on_breakpoint = false);
+
+  static constexpr int stages = 12;
+
+ private:
+  int n_;
+  Eigen::MatrixXd k_;  // 2N × 12: the stage derivatives
+  Eigen::VectorXd xs_;
 };
 
 struct AdaptiveSettings {

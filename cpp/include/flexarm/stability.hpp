@@ -13,15 +13,22 @@
 
 namespace flexarm {
 
-// Radius of RK4's stability region |1 + z + z²/2 + z³/6 + z⁴/24| <= 1 along
-// the unit direction `direction` (2√2 on the imaginary axis, 2.785 on the
-// negative real axis, about 2.62 at 120°); used by stable_step and the
-// run-time monitor (stability_monitor.hpp).
+// Radius of the stability region |R(z)| <= 1 of an explicit Runge–Kutta
+// method (rk4, rk8: amplification_factor, integrators.hpp) along the unit
+// direction `direction`, from the origin to the first exit: RK4 2√2 on the
+// imaginary axis, 2.785 on the negative real axis, about 2.62 at 120°; RK8
+// 5.96, 6.39 and 6.77. Used by stable_step and the run-time monitor
+// (stability_monitor.hpp).
+double region_radius(Method method, std::complex<double> direction);
+// region_radius(Method::rk4, direction).
 double rk4_region_radius(std::complex<double> direction);
 
-// Safety margin of stable_step for RK4: the returned step is this fraction of
-// the largest step with every h λ inside RK4's region (2.78/(2√2) ≈ 0.983, so
-// that for an undamped arm the limit is the classical 2.78/ω_max).
+// Safety margin of stable_step for rk4 and rk8: the returned step is this
+// fraction of the largest step with every h λ inside the method's region
+// (factor / imaginary-axis radius: RK4 2.78/(2√2) ≈ 0.983, RK8 5.86/5.96, so
+// that for an undamped arm the limit is the classical factor/ω_max).
+double step_margin(Method method);
+// step_margin(Method::rk4).
 double rk4_step_margin();
 
 // Eigenvalues of the closed loop ẋ = (A + B [∂τ/∂q, ∂τ/∂q̇]) x, with A, B the
@@ -37,8 +44,9 @@ Eigen::VectorXcd closed_loop_eigenvalues(const Arm& arm, const JointTorques& tor
 double max_angular_frequency(const Arm& arm, const JointTorques& torques);
 
 // The largest fixed step check_stability accepts: inf for dopri5 and
-// generalized_alpha; for rk4 rk4_step_margin() times the largest h with every
-// h λ inside RK4's stability region |1 + z + z²/2 + z³/6 + z⁴/24| <= 1; for
+// generalized_alpha and exponential_rosenbrock; for rk4 and rk8
+// step_margin() times the largest h with every h λ inside the method's
+// stability region (RK4: |1 + z + z²/2 + z³/6 + z⁴/24| <= 1); for
 // semi_implicit_euler 2/|λ|_max (its undamped limit). Eigenvalues at the
 // origin (free rigid joints) set no limit; eigenvalues in the right half-plane
 // (an unstable linearisation, e.g. an arm upright in gravity) are taken by

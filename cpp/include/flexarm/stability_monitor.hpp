@@ -1,4 +1,4 @@
-// Run-time stability monitor of the explicit fixed-step methods (rk4,
+// Run-time stability monitor of the explicit fixed-step methods (rk4, rk8,
 // semi_implicit_euler; docs/theory.md §11.2). The stable step that
 // simulate() checks before a run is computed at rest (stable_step); along
 // the motion the frequencies change (the stiffened model's rise under
@@ -7,8 +7,8 @@
 //   d/dt (δq, δq̇) = [0 I; ∂q̈/∂q ∂q̈/∂q̇] (δq, δq̇),
 // with ∂q̈/∂q, ∂q̈/∂q̇ exact (forward_dynamics_derivatives) and the torque
 // sources' ∂τ/∂q, ∂τ/∂q̇ through ∂q̈/∂τ, and checks h λ for every eigenvalue
-// λ against the method's stability region: rk4 |R(hλ)| <= 1 (R the Taylor
-// polynomial of degree 4), semi_implicit_euler h |λ| <= 2 (its undamped
+// λ against the method's stability region: rk4 and rk8 |R(hλ)| <= 1 (R their
+// amplification_factor, integrators.hpp), semi_implicit_euler h |λ| <= 2 (its undamped
 // limit). An eigenvalue of positive real part (a physically unstable motion,
 // e.g. an arm falling under gravity) only counts when the method amplifies
 // it more than the exact solution e^{hλ} does.

@@ -55,6 +55,7 @@ namespace {
 int method_order(Method m) {
   switch (m) {
     case Method::rk4: return 4;
+    case Method::rk8: return 8;
     case Method::generalized_alpha: return 2;
     case Method::semi_implicit_euler: return 1;
     case Method::exponential_rosenbrock: return 3;
@@ -225,11 +226,20 @@ class Driver {
   // worst signal still converges more than one order slower than the method
   // (outside the asymptotic range: the estimate is then conservative, up to
   // 4x too large) gets one more run between its two finest, k_m = √(k_c k_f),
-  // and the asymptotic triple (k_c, k_m, k_f) gives the sharp estimate.
+  // and the asymptotic triple (k_c, k_m, k_f) gives the sharp estimate,
+  // unless the estimate is at most 0.3 of the tolerance: then it is at most
+  // 3x any error of at least 0.1 tol, the errors the promise is about (the
+  // rule that spares RK8, whose finest run is often 100x inside the target,
+  // a run). For a method of order >= 6 a triple that is not trusted or not
+  // asymptotic, but whose last pair would put the finest run inside the
+  // tolerance at the method's order, gets the run k_m = √(k_c k_f) before k
+  // doubles (once per finest run): its coarsest run is often a step near the
+  // stability limit, far from the asymptotic range, while one halving of an
+  // order-8 method divides the error by 256.
   Trajectory solve() {
     const int p = method_order(method_);
     long k0 = 1;
-    if (method_ == Method::rk4 || method_ == Method::semi_implicit_euler) {
+    if (is_explicit_fixed_step(method_)) {
       const double limit = stable_step(arm_, torques_, method_);
       if (std::isfinite(limit)) k0 = std::max(1L, static_cast<long>(std::ceil(H_ / limit - 1e-9)));
     }
@@ -240,13 +250,16 @@ class Driver {
     Run coarse = run(grow(cc.k, 2.0));
     Run fine = run(grow(coarse.k, 2.0));
     bool verified = false;
+    long bridged = 0;  // the finest k a bridging run was made for
     for (;;) {
       last_ = estimate(cc, coarse, fine, p, floors_);
       have_estimate_ = true;
       const bool trusted = last_.coarse <= 0.05;  // a pair more than 5 % apart is not trusted
       long target = 0;
       if (trusted && last_.worst <= o_.tolerance) {
-        if (verified || last_.order_used >= p - 1.0) break;
+        // An estimate at most sharp_estimate_fraction of the tolerance is
+        // within 3x of every error that matters (>= 0.1 tol) already.
+        if (verified || last_.order_used >= p - 1.0 || last_.worst <= sharp_estimate_fraction * o_.tolerance) break;
         // A run between the last two replaces the pre-asymptotic coarsest:
         // the triple (k_c, k_m, k_f) estimates the same finest run.
         verified = true;
@@ -264,6 +277,23 @@ class Driver {
                                           static_cast<double>(fine.k) *
                                           std::pow(last_.worst / (0.5 * o_.tolerance), 1.0 / last_.order_used))));
         target = std::min(target, 4 * fine.k);
+      } else if (p >= 6 && bridged != fine.k && std::isfinite(last_.coarse) &&
+                 last_.coarse / (std::pow(static_cast<double>(fine.k) / static_cast<double>(coarse.k), p) - 1.0) <=
+                     o_.tolerance) {
+        // High order (rk8): the last pair would put the finest run within
+        // the tolerance if it converged at the method's order, but the
+        // coarsest run is pre-asymptotic (a step near the stability limit).
+        // A run between the two finest, instead of doubling, gives a triple
+        // (k_c, k_m, k_f) that can confirm the finest run.
+        bridged = fine.k;
+        const auto mid = static_cast<long>(std::lround(std::sqrt(static_cast<double>(coarse.k * fine.k))));
+        if (mid > coarse.k && mid < fine.k) {
+          check_budget(mid);
+          cc = std::move(coarse);
+          coarse = run(mid);
+          continue;
+        }
+        target = grow(fine.k, 2.0);
       } else {
         target = grow(fine.k, 2.0);
       }
@@ -338,10 +368,11 @@ Trajectory simulate_to_tolerance(const Arm& arm, Workspace& ws, const JointTorqu
     g.rho_inf = 1.0;
     return Driver(arm, ws, torques, g, Method::generalized_alpha, H).solve();
   }
+  if (o.auto_method && stable_step(arm, torques, Method::rk4) < H) m = Method::rk8;  // see tolerance.hpp
   if (!o.auto_method) {
     if (method_order(o.method) == 0)
       invalid("method", method_name(o.method) + " with a tolerance",
-              "'rk4', 'exponential_rosenbrock' or 'generalized_alpha' (or none: chosen for the tolerance); "
+              "'rk4', 'rk8', 'exponential_rosenbrock' or 'generalized_alpha' (or none: chosen for the tolerance); "
               "dopri5 takes rtol and atol "
               "with a dt instead of a tolerance");
     m = o.method;

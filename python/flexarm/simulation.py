@@ -74,12 +74,15 @@ def simulate(
       and the steps used. Output every ``output_dt`` seconds (default 1 ms, or
       t_end/100 below 0.1 s; made slightly smaller when t_end is not a whole
       number of spacings). ``method`` may be None (chosen: rk4 at steps H/k with
-      the global estimate of docs/theory.md §11.1), ``"rk4"``, ``"exponential_rosenbrock"``
+      the global estimate of docs/theory.md §11.1; rk8 when RK4's stable step is
+      below the output spacing, i.e. modes too fast for the output grid, where
+      order 8 needs 2-5x fewer evaluations, docs/theory.md §11.4; generalized-α
+      for a damped, stiff arm, §11.3), ``"rk4"``, ``"rk8"``, ``"exponential_rosenbrock"``
       (docs/theory.md §11.3: no stability limit, the fast modes integrated exactly; fewer, dearer
       steps) or ``"generalized_alpha"``. ``max_steps``: the most
       steps one run may take (a target needing more is an error naming the signal).
     - **fixed step** (``dt=...``, exactly as before): dt is the fixed step of
-      ``"rk4"`` (default), ``"semi_implicit_euler"``, ``"generalized_alpha"`` and
+      ``"rk4"`` (default), ``"rk8"``, ``"semi_implicit_euler"``, ``"generalized_alpha"`` and
       ``"exponential_rosenbrock"``;
       for ``"dopri5"`` (adaptive Dormand–Prince 5(4) with tolerances rtol, atol)
       only the spacing of the output times. No error estimate.
@@ -95,7 +98,9 @@ def simulate(
         in C++), or a Python callable ``f(t, q, qd) -> tau`` (n_links values) —
         the slow path, called from the integration loop.
     t_end: duration [s] (> 0).
-    method: ``"rk4"`` (default with dt), ``"semi_implicit_euler"`` (``"euler"``),
+    method: ``"rk4"`` (default with dt), ``"rk8"`` (fixed-step order 8 on the
+        Dormand–Prince 8(5,3) tableau, 12 evaluations a step, stable while
+        ω h < 5.86), ``"semi_implicit_euler"`` (``"euler"``),
         ``"dopri5"`` (``"rk45"``) or ``"generalized_alpha"`` (``"genalpha"``,
         ``"generalized-alpha"``): the implicit Chung–Hulbert method, order 2,
         without a stability limit. Its Newton matrix includes M, K, D and the
@@ -114,7 +119,7 @@ def simulate(
         arms; docs/theory.md §10). The solution is the same to the Newton tolerance.
     q0, qd0: initial q and q̇ (arm.dof entries each; default zero).
     record_every: record every record_every-th step (t_end is always recorded); fixed step only.
-    check_stability: refuse a fixed dt of rk4 or semi_implicit_euler above the
+    check_stability: refuse a fixed dt of rk4, rk8 or semi_implicit_euler above the
         stability limit of the arm's highest mode with the JointPD gains
         (:func:`flexarm.stable_step`), and stop a run whose step becomes
         unstable along the motion (checked every ``monitor_interval`` steps

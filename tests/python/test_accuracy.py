@@ -60,9 +60,13 @@ def test_tolerance_mode_meets_the_target_and_estimates_its_error(path):
         if e >= max(10 * ref_err[name], 0.1 * TOL):
             assert est[name] <= 3 * e, f"{name}: estimate {est[name]:.3g} above 3x the true error {e:.3g}"
     assert tr.max_error_estimate <= TOL
-    assert tr.metadata["method"] == "rk4" and tr.metadata["error_estimator"] == "richardson"
+    # rk8 where RK4's stable step is below the 1 ms output spacing (steel: modes to 1,400 Hz;
+    # arm B with 6 modes), rk4 where the output grid resolves every mode.
+    fast = meta["name"].startswith(("steel-two-link", "arm-b-6"))
+    assert flexarm.stable_step(arm, "rk4") < ac.OUTPUT_DT if fast else flexarm.stable_step(arm, "rk4") >= ac.OUTPUT_DT
+    assert tr.metadata["method"] == ("rk8" if fast else "rk4") and tr.metadata["error_estimator"] == "richardson"
     assert tr.metadata["total_steps"] > tr.metadata["steps"] > 0
-    assert tr.metadata["run_steps"][-1] == pytest.approx(tr.dt)
+    assert min(tr.metadata["run_steps"]) == pytest.approx(tr.dt)  # the finest run is returned
 
 
 def test_default_is_the_tolerance_mode_and_dt_keeps_the_fixed_step():
@@ -182,7 +186,8 @@ def test_track_tolerance_mode_meets_the_target_on_its_torques():
         assert e <= 1e-3 and est[name] >= e / 3, name
 
 
-def test_stability_monitor_stops_a_step_that_becomes_unstable():
+@pytest.mark.parametrize("method", ["rk4", "rk8"])
+def test_stability_monitor_stops_a_step_that_becomes_unstable(method):
     # The stable step checked before the run is that of the arm at rest (feedback gains included);
     # a hub spinning at 40 rad/s stiffens the links (geometric stiffening under centrifugal load),
     # which raises the highest frequency above what 0.9x the rest limit can integrate. The monitor
@@ -190,16 +195,16 @@ def test_stability_monitor_stops_a_step_that_becomes_unstable():
     # monitor the same run diverges (the state becomes non-finite).
     arm = ac.arm_b(2)
     assert arm.geometric_stiffening
-    h = 0.9 * flexarm.stable_step(arm, "rk4")
+    h = 0.9 * flexarm.stable_step(arm, method)
     qd0 = np.zeros(arm.dof)
     qd0[0] = 40.0
-    with pytest.raises(ValueError, match=r"became unstable at t = 0 s.* needs dt <= [0-9.e-]+ s"):
-        flexarm.simulate(arm, [0.0, 0.0], 1.0, h, qd0=qd0)
+    with pytest.raises(ValueError, match=rf"{method} became unstable at t = 0 s.* needs dt <= [0-9.e-]+ s"):
+        flexarm.simulate(arm, [0.0, 0.0], 1.0, h, qd0=qd0, method=method)
     with pytest.raises(ValueError, match="non-finite"):
-        flexarm.simulate(arm, [0.0, 0.0], 1.0, h, qd0=qd0, monitor_interval=0)
+        flexarm.simulate(arm, [0.0, 0.0], 1.0, h, qd0=qd0, monitor_interval=0, method=method)
     # a slow spin passes: the run is stable and the monitor silent
     qd0[0] = 2.0
-    run = flexarm.simulate(arm, [0.0, 0.0], 1.0, h, qd0=qd0)
+    run = flexarm.simulate(arm, [0.0, 0.0], 1.0, h, qd0=qd0, method=method)
     assert np.all(np.isfinite(run.q)) and abs(run.q[-1, 0] - 2.0) <= 1e-6
 
 
@@ -239,7 +244,7 @@ def test_a_triple_with_a_pre_asymptotic_run_gets_a_sharp_estimate():
     # coarsest and the triple (16, 23, 32) estimates the same finest run within the bounds below.
     t_ref, ref, ref_err, meta = load_reference(BENCH_DATA / "arm-b-6-3s.npz")
     arm, torques, t_end = ac.case(meta["name"], meta["t_end"])
-    tr = flexarm.simulate(arm, torques, t_end)
+    tr = flexarm.simulate(arm, torques, t_end, method="rk4")  # the default there is rk8
     steps = [round(1e-3 / h) for h in tr.metadata["run_steps"]]
     assert steps[:5] == [2, 4, 8, 16, 32] and steps[-1] not in (2, 4, 8, 16, 32), steps
     assert 16 < steps[-1] < 32 and tr.dt == pytest.approx(1e-3 / 32)
@@ -250,8 +255,13 @@ def test_a_triple_with_a_pre_asymptotic_run_gets_a_sharp_estimate():
             assert tr.error_estimate[name] <= 3 * e, (name, tr.error_estimate[name], e)
 
 
-def test_an_undamped_or_resolved_arm_keeps_rk4():
-    # Undamped fast modes (their phase matters) and arms whose RK4 step is near the output spacing.
-    for name in ("arm-b-12", "three-link-aluminium", "arm-b-6-damped"):
+def test_fast_undamped_modes_get_rk8_and_a_resolved_arm_keeps_rk4():
+    # Modes faster than the output grid whose phase matters (undamped, or too lightly damped
+    # or too few for generalized-α) get rk8; an arm whose RK4 step reaches the output spacing
+    # keeps rk4, whose 4 evaluations a step are then cheaper than rk8's 12.
+    for name, method in (("arm-b-12", "rk8"), ("arm-b-6-damped", "rk8"), ("steel-two-link", "rk8"),
+                         ("three-link-aluminium", "rk4"), ("arm-b-2", "rk4")):
         arm, torques, _ = ac.case(name)
-        assert flexarm.simulate(arm, torques, 0.02, tolerance=1e-3).method == "rk4", name
+        tr = flexarm.simulate(arm, torques, 0.1, tolerance=1e-3)  # output every 1 ms
+        assert tr.method == method, name
+        assert tr.metadata["total_evaluations"] == (12 if method == "rk8" else 4) * tr.metadata["total_steps"], name

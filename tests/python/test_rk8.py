@@ -63,6 +63,19 @@ def test_its_stable_step_and_the_refusal_above_it():
     assert np.all(np.isfinite(run.q))
 
 
+def test_the_tolerance_mode_on_rk8_meets_the_target_where_rk4_would_be_chosen():
+    # An arm whose output grid resolves every mode defaults to rk4; rk8 asked for still meets
+    # the target, checked against a DOPRI5 run at rtol 1e-12 on the same output times.
+    arm, torques, _ = ac.case("arm-b-2")
+    tr = flexarm.simulate(arm, torques, 0.8, tolerance=1e-4, method="rk8")
+    assert tr.method == "rk8" and tr.max_error_estimate <= 1e-4
+    ref = flexarm.simulate(arm, torques, 0.8, dt=tr.metadata["output_dt"], method="dopri5", rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(tr.t, ref.t, rtol=0, atol=1e-12)
+    for i in range(2):
+        e = np.max(np.abs(tr.q[:, i] - ref.q[:, i])) / np.ptp(ref.q[:, i])
+        assert e <= 1e-4
+
+
 def test_derivatives_environments_and_tracking_refuse_it():
     arm, _, _ = ac.case("arm-b-2")
     x, u = np.zeros(2 * arm.dof), np.zeros(2)

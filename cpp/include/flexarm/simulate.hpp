@@ -88,8 +88,9 @@ struct SimulationOptions {
   // and positions, torque_floor [N m] for the torques); dt and
   // record_every are then not used; output_dt is the output spacing (0: the
   // default of default_output_spacing(t_end)). auto_method: choose the base
-  // method (rk4, or generalized_alpha with rho_inf = 1 for a damped, stiff arm:
-  // damped_and_stiff of tolerance.hpp); false: use `method` (rk4,
+  // method (rk4; rk8 when RK4's stable step is below the output spacing; or
+  // generalized_alpha with rho_inf = 1 for a damped, stiff arm:
+  // damped_and_stiff of tolerance.hpp); false: use `method` (rk4, rk8,
   // exponential_rosenbrock or generalized_alpha) as given.
   double tolerance = 0.0;
   double output_dt = 0.0;
@@ -98,7 +99,7 @@ struct SimulationOptions {
   double torque_floor = 1e-6;
   bool auto_method = true;
   long max_steps = 20'000'000;  // tolerance mode: the most steps one run may take
-  // Run-time stability monitor of the explicit fixed-step methods (rk4,
+  // Run-time stability monitor of the explicit fixed-step methods (rk4, rk8,
   // semi_implicit_euler; stability_monitor.hpp): about every
   // monitor_interval steps the step is checked against the eigenvalues of
   // the linearised equations at the current state, feedback gains included;

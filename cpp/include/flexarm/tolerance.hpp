@@ -4,19 +4,20 @@
 // deflections, end-effector coordinates, torques) has an estimated global
 // error of at most `tolerance` relative to max(range of the signal, floor).
 //
-// Method: fixed-step runs of a base method (rk4, order 4, by default;
-// exponential_rosenbrock, order 3, generalized_alpha, order 2, or
-// semi_implicit_euler, order 1, when asked for) on steps h = H/k that divide the output spacing H, compared on the
+// Method: fixed-step runs of a base method (rk4, order 4, or rk8, order 8,
+// chosen as below; exponential_rosenbrock, order 3, generalized_alpha,
+// order 2, or semi_implicit_euler, order 1, when asked for) on steps h = H/k that divide the output spacing H, compared on the
 // output times. The last three runs k_cc < k_c < k_f give, signal by signal,
 // the observed order p_obs (clamped to [0.5, p]) and Richardson's estimate of
 // the finest run's global error D_2 / ((k_f/k_c)^p_e − 1), D_2 = max|y_f − y_c|:
 // conservative outside the asymptotic range; a pair more than 5 % apart is not
-// trusted. Starting from the stability limit (rk4) or one step per output
+// trusted. Starting from the stability limit (rk4, rk8) or one step per output
 // interval, k doubles until the triple is trusted and its observed order is
 // at least 3/4 of p, then jumps to the k predicted to meet half the
 // tolerance (at most 4× per refinement) until the estimate meets it; a triple
 // that meets it at an observed order below p − 1 (the estimate conservative)
-// gets one more run between its two finest, k_m = √(k_c k_f), for the triple
+// with an estimate above sharp_estimate_fraction of the tolerance gets one
+// more run between its two finest, k_m = √(k_c k_f), for the triple
 // (k_c, k_m, k_f). The finest run is returned with the estimate (the cost of every run in
 // Trajectory::total_steps, their steps in run_steps).
 #pragma once
@@ -55,10 +56,19 @@ Eigen::VectorXd error_signal_floors(int n_links, const SimulationOptions& option
 // with rho_inf = 1 when the arm is damped and stiff — RK4's stable step at
 // least stiff_steps_per_output times finer than the output spacing H, every
 // mode with ω H >= 1 damped by at least minimum_fast_damping (ζ = c/(2ω)),
-// every elastic joint with a damper — else rk4 (docs/theory.md §11.3: the
-// fast modes RK4 resolves have decayed; on arm B with 12 modes and 2 % damping
-// 0.6 s against 8.1 s for the largest fixed RK4 step that meets 1e-3, and
-// never chosen for an undamped mode, whose phase generalized-α loses).
+// every elastic joint with a damper (docs/theory.md §11.3: the fast modes
+// RK4 resolves have decayed; on arm B with 12 modes and 2 % damping 0.6 s
+// against 8.1 s for the largest fixed RK4 step that meets 1e-3, and never
+// chosen for an undamped mode, whose phase generalized-α loses); else rk8
+// when RK4's stable step is below H (modes too fast for the output grid,
+// whose phase must be integrated: order 8 needs 2-5x fewer evaluations than
+// RK4 there, docs/theory.md §11.4); else rk4 (the output grid resolves every
+// mode: RK4's 4 evaluations a step beat RK8's 12).
+// A triple that meets the tolerance outside the asymptotic range gets its
+// sharpening run only when its estimate exceeds this fraction of the
+// tolerance: an estimate of at most 0.3 tol is within 3x of every error of at
+// least 0.1 tol, which is all the estimate promises (docs/theory.md §11.1).
+constexpr double sharp_estimate_fraction = 0.3;
 constexpr double stiff_steps_per_output = 16.0;
 constexpr double minimum_fast_damping = 0.01;
 bool damped_and_stiff(const Arm& arm, const JointTorques& torques, double H);

@@ -109,7 +109,7 @@ def main(argv=None) -> None:
     p.add_argument("--short", action="store_true",
                    help="the short cases of the tests (references in tests/python/data/accuracy/)")
     p.add_argument("--bases", nargs="*", default=["default"],
-                   help="base methods of the tolerance mode to time: default (chosen by simulate), rk4, "
+                   help="base methods of the tolerance mode to time: default (chosen by simulate), rk4, rk8, "
                         "exponential_rosenbrock, generalized_alpha (with rho_inf 1)")
     p.add_argument("--json")
     a = p.parse_args(argv)

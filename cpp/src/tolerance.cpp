@@ -251,6 +251,17 @@ class Driver {
     Run fine = run(grow(coarse.k, 2.0));
     bool verified = false;
     long bridged = 0;  // the finest k a bridging run was made for
+    // A run between the two finest, k_m = √(k_c k_f), replaces the coarsest:
+    // the triple (k_c, k_m, k_f) estimates the same finest run. False when no
+    // whole k lies between them.
+    const auto run_between = [&] {
+      const auto mid = static_cast<long>(std::lround(std::sqrt(static_cast<double>(coarse.k * fine.k))));
+      if (!(mid > coarse.k && mid < fine.k)) return false;
+      check_budget(mid);
+      cc = std::move(coarse);
+      coarse = run(mid);
+      return true;
+    };
     for (;;) {
       last_ = estimate(cc, coarse, fine, p, floors_);
       have_estimate_ = true;
@@ -260,16 +271,9 @@ class Driver {
         // An estimate at most sharp_estimate_fraction of the tolerance is
         // within 3x of every error that matters (>= 0.1 tol) already.
         if (verified || last_.order_used >= p - 1.0 || last_.worst <= sharp_estimate_fraction * o_.tolerance) break;
-        // A run between the last two replaces the pre-asymptotic coarsest:
-        // the triple (k_c, k_m, k_f) estimates the same finest run.
+        // A run between the last two replaces the pre-asymptotic coarsest.
         verified = true;
-        const auto mid = static_cast<long>(std::lround(std::sqrt(static_cast<double>(coarse.k * fine.k))));
-        if (mid > coarse.k && mid < fine.k) {
-          check_budget(mid);
-          cc = std::move(coarse);
-          coarse = run(mid);
-          continue;
-        }
+        if (run_between()) continue;
         target = grow(fine.k, 1.25);
       } else if (trusted && std::isfinite(last_.worst) && last_.order_used >= 0.75 * p) {
         // The k that meets half the tolerance at the observed order.
@@ -286,13 +290,7 @@ class Driver {
         // A run between the two finest, instead of doubling, gives a triple
         // (k_c, k_m, k_f) that can confirm the finest run.
         bridged = fine.k;
-        const auto mid = static_cast<long>(std::lround(std::sqrt(static_cast<double>(coarse.k * fine.k))));
-        if (mid > coarse.k && mid < fine.k) {
-          check_budget(mid);
-          cc = std::move(coarse);
-          coarse = run(mid);
-          continue;
-        }
+        if (run_between()) continue;
         target = grow(fine.k, 2.0);
       } else {
         target = grow(fine.k, 2.0);

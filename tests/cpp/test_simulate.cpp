@@ -168,14 +168,20 @@ struct Oscillator final : SecondOrderSystem {
   }
 };
 
+// The state (q, q̇) of a one-coordinate system after fixed steps h from x0 to t_end.
+template <class Stepper>
+Eigen::Vector2d integrate(SecondOrderSystem& system, const Eigen::Vector2d& x0, double h, double t_end) {
+  Stepper stepper(1);
+  Eigen::VectorXd x = x0;
+  const long steps = std::lround(t_end / h);
+  for (long k = 0; k < steps; ++k) stepper.step(system, k * h, h, x);
+  return x;
+}
+
 template <class Stepper>
 double oscillator_error(double h, double t_end) {
   Oscillator osc;
-  Stepper stepper(1);
-  Eigen::VectorXd x(2);
-  x << 1.0, 0.0;
-  const long steps = std::lround(t_end / h);
-  for (long k = 0; k < steps; ++k) stepper.step(osc, k * h, h, x);
+  const Eigen::Vector2d x = integrate<Stepper>(osc, Eigen::Vector2d(1.0, 0.0), h, t_end);
   return std::hypot(x[0] - std::cos(osc.omega * t_end), x[1] / osc.omega + std::sin(osc.omega * t_end));
 }
 }  // namespace
@@ -201,11 +207,7 @@ struct Blowup final : SecondOrderSystem {
 
 double blowup_error(double h, double t_end) {
   Blowup sys;
-  Rk8 stepper(1);
-  Eigen::VectorXd x(2);
-  x << 1.0, 1.0;
-  const long steps = std::lround(t_end / h);
-  for (long k = 0; k < steps; ++k) stepper.step(sys, k * h, h, x);
+  const Eigen::Vector2d x = integrate<Rk8>(sys, Eigen::Vector2d(1.0, 1.0), h, t_end);
   const double q = 1.0 / (1.0 - t_end);
   return std::max(std::abs(x[0] - q), std::abs(x[1] - q * q));
 }

@@ -167,7 +167,8 @@ torque_help = ("Torque of one joint, once per joint in order: TYPE[:key=value,..
                    "fraction of its range (default 1e-3 when neither --dt nor the model gives a step).")
 @click.option("--output-dt", type=float, help="Output spacing [s] of the tolerance mode (default 1 ms).")
 @click.option("--method", type=click.Choice(METHOD_NAMES),
-              help="Integrator (default: the model's, else rk4).")
+              help="Integrator (default: the model's; else rk4 with --dt, and with a tolerance the one chosen for "
+                   "the arm: rk4, rk8 for modes faster than the output grid, generalized_alpha for damped stiff ones).")
 @click.option("--rho-inf", type=float, default=None,
               help="generalized_alpha's spectral radius at infinite frequency, in [0, 1] "
                    f"(default {settings_default('rho_inf')}).")

@@ -19,14 +19,6 @@ namespace {
 
 using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
-Method step_method(const std::string& name) {
-  const Method m = method_from_name(name);
-  if (m == Method::dopri5)
-    throw py::value_error("method = '" + name +
-                          "' is invalid: expected 'rk4' or 'semi_implicit_euler' (a fixed-step map with exact derivatives)");
-  return m;
-}
-
 // U: (K, n) torques, one row per interval.
 Eigen::MatrixXd as_torques(const py::handle& obj, int n) {
   py::array_t<double, py::array::c_style | py::array::forcecast> a;
@@ -81,7 +73,7 @@ void bind_derivatives(py::module_& m) {
             Eigen::VectorXd xv = as_vector(x, "x", 2 * N), uv = as_vector(u, "u", a.model.n_links());
             DerivativeWorkspace dws(a.model);
             Eigen::VectorXd xn(2 * N);
-            step(a.model, dws, xv, uv, dt, step_method(method), xn, check_stability);
+            step(a.model, dws, xv, uv, dt, method_from_name(method), xn, check_stability);
             return xn;
           },
           py::arg("x"), py::arg("u"), py::arg("dt"), py::arg("method") = "rk4", py::arg("check_stability") = true,
@@ -96,7 +88,7 @@ void bind_derivatives(py::module_& m) {
             DerivativeWorkspace dws(a.model);
             Eigen::VectorXd xn(2 * N);
             Eigen::MatrixXd A(2 * N, 2 * N), B(2 * N, n);
-            step_derivatives(a.model, dws, xv, uv, dt, step_method(method), xn, A, B, check_stability);
+            step_derivatives(a.model, dws, xv, uv, dt, method_from_name(method), xn, A, B, check_stability);
             return py::make_tuple(A, B);
           },
           py::arg("x"), py::arg("u"), py::arg("dt"), py::arg("method") = "rk4", py::arg("check_stability") = true,
@@ -108,7 +100,7 @@ void bind_derivatives(py::module_& m) {
             const int N = a.model.dof(), n = a.model.n_links();
             Eigen::VectorXd xv = as_vector(x0, "x0", 2 * N);
             Eigen::MatrixXd Uv = as_torques(U, n);
-            Rollout r = rollout(a.model, xv, Uv, dt, step_method(method), substeps, sensitivities, check_stability);
+            Rollout r = rollout(a.model, xv, Uv, dt, method_from_name(method), substeps, sensitivities, check_stability);
             if (!sensitivities) return py::cast(r.states);
             return py::make_tuple(r.states, r.dxK_dx0, r.dxK_dU);
           },

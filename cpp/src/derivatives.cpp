@@ -201,15 +201,23 @@ void check_state(const Arm& arm, const DerivativeWorkspace& dws, const VectorRef
   require_vector("qd", qd, arm.dof());
 }
 
+}  // namespace
+
+void require_step_map_method(Method method) {
+  if (method != Method::rk4 && method != Method::semi_implicit_euler)
+    invalid("method", "'" + method_name(method) + "'",
+            "'rk4' or 'semi_implicit_euler' (a fixed-step map with exact derivatives)");
+}
+
+namespace {
+
 void check_step_inputs(const Arm& arm, const DerivativeWorkspace& dws, const VectorRef& x, const VectorRef& u,
                        double dt, Method method, bool check_stability) {
   check_workspace(arm, dws);
   require_vector("x", x, 2 * arm.dof());
   require_vector("u", u, arm.n_links());
   require_positive("dt", dt);
-  if (method != Method::rk4 && method != Method::semi_implicit_euler)
-    invalid("method", "'" + method_name(method) + "'",
-            "'rk4' or 'semi_implicit_euler' (a fixed-step map with exact derivatives)");
+  require_step_map_method(method);
   if (check_stability) {
     const double limit = stable_step_limit(method, arm.max_angular_frequency());
     if (dt > limit)
@@ -399,9 +407,7 @@ Rollout rollout(const Arm& arm, const VectorRef& x0, const MatrixRef& U, double 
                 "a finite number");
   require_positive("dt", dt);
   if (substeps < 0) invalid("substeps", std::to_string(substeps), "a whole number >= 0 (0: automatic)");
-  if (method != Method::rk4 && method != Method::semi_implicit_euler)
-    invalid("method", "'" + method_name(method) + "'",
-            "'rk4' or 'semi_implicit_euler' (a fixed-step map with exact derivatives)");
+  require_step_map_method(method);
   if (substeps == 0) {
     const double limit = stable_step_limit(method, arm.max_angular_frequency());
     const double need = std::ceil(dt / limit);

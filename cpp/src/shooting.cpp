@@ -44,9 +44,7 @@ void check_inputs(const Arm& arm, const Eigen::Ref<const Eigen::MatrixXd>& X,
             "none (every interval) or one flag per interval (" + std::to_string(K) + ")");
   if (o.substeps < 0) invalid("substeps", std::to_string(o.substeps), "a whole number >= 0 (0: automatic)");
   if (o.threads < 0) invalid("threads", std::to_string(o.threads), "a whole number >= 1, or 0 for one per hardware thread");
-  if (o.method != Method::rk4 && o.method != Method::semi_implicit_euler)
-    invalid("method", "'" + method_name(o.method) + "'",
-            "'rk4' or 'semi_implicit_euler' (a fixed-step map with exact derivatives)");
+  require_step_map_method(o.method);
 }
 
 // One interval's substeps from x (updated to the end state); with sens, its Jacobians into A, B.

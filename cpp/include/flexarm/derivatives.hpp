@@ -85,6 +85,11 @@ void forward_dynamics_derivatives(const Arm& arm, DerivativeWorkspace& dws, cons
                                   Eigen::Ref<Eigen::MatrixXd> dqdd_dq, Eigen::Ref<Eigen::MatrixXd> dqdd_dqd,
                                   Eigen::Ref<Eigen::MatrixXd> dqdd_dtau);
 
+// The methods of the step maps below and of shooting.hpp: rk4 and
+// semi_implicit_euler (fixed-step maps with exact derivatives); throws
+// std::invalid_argument naming `method` for any other.
+void require_step_map_method(Method method);
+
 // One step of the discrete-time system x⁺ = Φ(x, u) of the state
 // x = (q, q̇) (2N) under the torque u (n), constant over the step of length
 // dt > 0: Method::rk4 (classic Runge–Kutta of q̈ = FD(q, q̇, u)) or

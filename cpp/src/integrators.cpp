@@ -284,7 +284,16 @@ void DormandPrince54::advance(SecondOrderSystem& system, double& t, double t_tar
     double h = std::min(h_, s_.max_step);
     // Clip onto the target; a remainder below 1% of h, or of the order of
     // t's rounding, would waste a step.
-    const bool last = t + 1.01 * h >= t_target || t_target - (t + h) <= rounding;
+    bool last = t + 1.01 * h >= t_target || t_target - (t + h) <= rounding;
+    // A step just rejected is not stretched back onto the target over a remainder of t's rounding:
+    // with a jump at the target the inputs did not report, the stretched step failed the same way
+    // for ever (a span between one and two roundings). Half the span instead; the controller shrinks
+    // it from there, and the underflow check below ends a span that cannot be crossed. (After a
+    // rejection the first condition alone never recurs: the controller shrinks h by at least 1/0.9.)
+    if (last && last_rejected_ && t + 1.01 * h < t_target) {
+      last = false;
+      h = 0.5 * (t_target - t);
+    }
     if (last) h = t_target - t;
     if (!(h > rounding))
       throw std::domain_error("dopri5: step size underflow (h = " + detail::format_value(h) + " s) at t = " +

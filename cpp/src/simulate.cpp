@@ -381,7 +381,10 @@ Trajectory simulate(const Arm& arm, Workspace& ws, const JointTorques& torques, 
             "Workspace(arm) of this arm (" + std::to_string(arm.dof()) + " coordinates)");
   const int N = arm.dof(), n = arm.n_links();
   const std::vector<double> times = output_times(o.t_end, o.dt, o.record_every);
-  const std::vector<double> breaks = torques.breakpoints(0.0, o.t_end);
+  // A jump at t_end itself (a bang-bang profile switched off at the end of the run) is a breakpoint
+  // too: the last step must see the inputs' left limit there, as a longer run would. Without it the
+  // last stages took the right limit, and DOPRI5 at rtol 1e-12 retried the step onto t_end for ever.
+  const std::vector<double> breaks = torques.breakpoints(0.0, o.t_end + time_tolerance(o.t_end, o.dt));
   const auto K = static_cast<Eigen::Index>(times.size());
 
   Trajectory traj;

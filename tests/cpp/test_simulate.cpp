@@ -292,6 +292,38 @@ TEST(Integrators, DormandPrinceTakesATargetWithinRoundingAsReached) {
   EXPECT_LT(x[1], -8e-9);
 }
 
+// A jump exactly at the target that the inputs do not report: the last stages
+// see the right limit, so every step onto the target fails its error test at
+// rtol 1e-12. A span between one and two roundings (1e-14) was stretched back
+// onto the target after each rejection and retried for ever; now the step
+// shrinks, and a span that cannot be crossed is a step-size underflow.
+struct JumpAtOne final : SecondOrderSystem {
+  int dof() const override { return 1; }
+  void acceleration(double t, const VectorRef&, const VectorRef&, Eigen::Ref<Eigen::VectorXd> qdd) override {
+    qdd[0] = t < 1.0 ? 1e6 : -1e6;
+  }
+};
+
+TEST(Integrators, DormandPrinceEndsARejectedStepOntoAnUnreportedJump) {
+  AdaptiveSettings settings;
+  settings.rtol = 1e-12;
+  settings.atol = 1e-15;
+  settings.max_steps = 10'000;  // the old loop ran into this limit (std::runtime_error)
+  for (double span : {1.2e-14, 1.5e-14, 1.9e-14, 3e-14, 1e-13}) {
+    JumpAtOne system;
+    DormandPrince54 dp(1, settings);
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(2);
+    double t = 1.0 - span;
+    try {
+      dp.advance(system, t, 1.0, x);
+      EXPECT_EQ(t, 1.0) << span;
+    } catch (const std::domain_error& e) {
+      EXPECT_NE(std::string(e.what()).find("step size underflow"), std::string::npos) << e.what();
+    }
+    EXPECT_LT(dp.accepted_steps() + dp.rejected_steps(), 1000) << span;
+  }
+}
+
 TEST(Integrators, MethodNames) {
   EXPECT_EQ(method_from_name("rk4"), Method::rk4);
   EXPECT_EQ(method_from_name("euler"), Method::semi_implicit_euler);
@@ -486,6 +518,32 @@ TEST(SimulateFlexible, SymmetricBangBangReturnsTheAngularMomentumToZero) {
   EXPECT_NEAR(peak, 0.125, 1e-9);
   // The arm still moves (it vibrates and drifts) although L = 0.
   EXPECT_GT(tr.qd.row(tr.t.size() - 1).norm(), 1e-3);
+}
+
+TEST(SimulateFlexible, ARunEndingOnASwitchTakesTheLeftLimitThere) {
+  // The torques switch off exactly at t_end. The last step must see the left
+  // limit there, as a longer run does at the same (then interior) breakpoint:
+  // the state at t_end is the longer run's, and the angular momentum about the
+  // base, dL/dt = τ_0, is back at zero. Before, the last stages took the right
+  // limit (L off by h τ/6 for RK4), and DOPRI5 at rtol 1e-12 could retry its
+  // step onto t_end for ever.
+  const Arm arm = two_link_arm(0.02);
+  const JointTorques torques({BangBang{0.5, 0.25, 0.5}, BangBang{-0.1, 0.25, 0.5}});
+  for (Method method : {Method::rk4, Method::rk8, Method::dopri5}) {
+    SimulationOptions o = options(0.5, 1e-4, method), longer = options(0.6, 1e-4, method);
+    if (method == Method::dopri5) {
+      o.dt = longer.dt = 1e-3;
+      o.rtol = longer.rtol = 1e-12;
+      o.atol = longer.atol = 1e-15;
+    }
+    const Trajectory tr = simulate(arm, torques, o), tl = simulate(arm, torques, longer);
+    const Eigen::Index last = tr.t.size() - 1, k = static_cast<Eigen::Index>(std::lround(0.5 / o.dt));
+    ASSERT_EQ(tl.t[k], 0.5);
+    EXPECT_EQ(tr.q.row(last), tl.q.row(k)) << method_name(method);
+    EXPECT_EQ(tr.qd.row(last), tl.qd.row(k)) << method_name(method);
+    const Eigen::VectorXd q = tr.q.row(last).transpose(), qd = tr.qd.row(last).transpose();
+    EXPECT_NEAR(angular_momentum(arm, q, qd), 0.0, 1e-9) << method_name(method);
+  }
 }
 
 TEST(SimulateFlexible, RecordedDerivedQuantitiesMatchTheModel) {

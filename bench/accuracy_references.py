@@ -2,9 +2,8 @@
 """Converged references for the accuracy tests and benchmarks (docs/theory.md §11.1).
 
 Each reference is DOPRI5 (adaptive Dormand–Prince 5(4), an independent method:
-the tolerance mode runs RK4 or generalized-α) at rtol = 1e-12 (atol 1e-15; the
-exact geometric level at 1e-11) on the 1 ms output grid; its own error is
-recorded as the difference, per signal, to the same run at rtol ten times looser relative to max(range, floor) — an
+the tolerance mode runs RK4, RK8 or generalized-α) at rtol = 1e-12 (atol 1e-15)
+on the 1 ms output grid, every geometric level; its own error is recorded as the difference, per signal, to the same run at rtol ten times looser relative to max(range, floor) — an
 upper estimate of the finer run's error (DOPRI5's global error falls about
 tenfold per tenfold rtol). A case whose rtol-1e-12 run would be too long (the
 12-mode arms) uses converged RK4 halving instead: RK4 at limit/2^k and
@@ -65,13 +64,8 @@ def reference(name: str, t_end: float, method: str, divisor: int = 8):
     arm, torques, t_end = ac.case(name, t_end)
     t0 = time.perf_counter()
     if method == "dopri5":
-        # The exact level one decade looser: at rtol 1e-12 its steps collapsed (arm-b-6-exact: one
-        # run stopped with a step of 2.4e-15 s near t = 1 s, another had not finished after 16 min,
-        # where rtol 1e-10 takes 4 s and 1e-11 12 s; not traced further: probably a tolerance below the
-        # round-off of its curvature quadrature).
-        e = 11 if name.endswith("-exact") else 12
-        coarse, fine = dopri(arm, torques, t_end, 10.0 ** (1 - e)), dopri(arm, torques, t_end, 10.0 ** -e)
-        how, factor = f"dopri5 rtol 1e-{e} (error: difference to rtol 1e-{e - 1})", 1.0
+        coarse, fine = dopri(arm, torques, t_end, 1e-11), dopri(arm, torques, t_end, 1e-12)
+        how, factor = "dopri5 rtol 1e-12 (error: difference to rtol 1e-11)", 1.0
     else:
         (coarse, fine), how = rk4_halving(arm, torques, t_end, divisor)
         factor = 1.0 / 15.0

@@ -72,6 +72,8 @@ the field for a bad value; .fields() lists the settings' names; .to_dict() gives
       .def_readwrite("auto_method", &SimulationOptions::auto_method,
                      "tolerance mode: choose the base method (False: use `method`, rk4 or generalized_alpha)")
       .def_readwrite("max_steps", &SimulationOptions::max_steps, "tolerance mode: the most steps one run may take, >= 1")
+      .def_readwrite("threads", &SimulationOptions::threads,
+                     "tolerance mode: threads of its first three runs (0: two if the machine has them; 1: one), >= 0")
       .def_readwrite("monitor_interval", &SimulationOptions::monitor_interval,
                      "run-time stability monitor of rk4/semi_implicit_euler: steps between checks, 0: off")
       .def_readwrite("clip_torques", &SimulationOptions::clip_torques,
@@ -80,7 +82,7 @@ the field for a bad value; .fields() lists the settings' names; .to_dict() gives
       .def_static("fields", [] {
         return std::vector<std::string>{"t_end", "dt", "method", "record_every", "rtol", "atol", "rho_inf",
                                         "newton_tolerance", "newton_increment_tolerance", "tangent", "check_stability", "tolerance", "output_dt", "angle_floor",
-                                        "length_floor", "torque_floor", "auto_method", "max_steps", "monitor_interval",
+                                        "length_floor", "torque_floor", "auto_method", "max_steps", "threads", "monitor_interval",
                                         "clip_torques"};
       }, "Names of the settings, in order.")
       .def("to_dict", [](const SimulationOptions& o) {

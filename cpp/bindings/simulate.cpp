@@ -145,7 +145,7 @@ py::dict run(const BoundArm& arm, const py::object& torques, double t_end, doubl
              const py::object& qd0, const std::string& method, int record_every, double rtol, double atol,
              bool check_stability, double rho_inf, const std::string& jacobian_update, double tolerance,
              double output_dt, double angle_floor, double length_floor, double torque_floor, long monitor_interval,
-             long max_steps, bool clip_torques, const std::string& tangent) {
+             long max_steps, bool clip_torques, const std::string& tangent, int threads) {
   const Arm& model = arm.model;
   const int n = model.n_links();
   if (tolerance != 0.0) {  // the output times of the tolerance mode (sampled torque arrays)
@@ -159,6 +159,7 @@ py::dict run(const BoundArm& arm, const py::object& torques, double t_end, doubl
   o.torque_floor = torque_floor;
   o.monitor_interval = monitor_interval;
   o.max_steps = max_steps;
+  o.threads = threads;
   o.clip_torques = clip_torques;
   if (jacobian_update == "every_step") o.jacobian_update = JacobianUpdate::every_step;
   else if (jacobian_update == "when_slow") o.jacobian_update = JacobianUpdate::when_slow;
@@ -511,7 +512,7 @@ limit that changes along the motion, and a Python callable's gains, are not seen
         py::arg("angle_floor") = defaults.angle_floor, py::arg("length_floor") = defaults.length_floor,
         py::arg("torque_floor") = defaults.torque_floor, py::arg("monitor_interval") = defaults.monitor_interval,
         py::arg("max_steps") = defaults.max_steps, py::arg("clip_torques") = defaults.clip_torques,
-        py::arg("tangent") = newton_tangent_name(defaults.tangent),
+        py::arg("tangent") = newton_tangent_name(defaults.tangent), py::arg("threads") = defaults.threads,
         "Low-level simulate: returns a dict of arrays and run information (use flexarm.simulate).");
 }
 

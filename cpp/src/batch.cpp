@@ -123,6 +123,7 @@ std::vector<BatchResult> simulate_batch(const std::vector<BatchCase>& cases, con
       slot.arm = c.arm;
     }
     SimulationOptions o = c.options;
+    if (workers > 1 && o.threads == 0) o.threads = 1;  // the batch's workers use the cores already
     o.poll = [&cancelled, own = c.options.poll] {
       if (cancelled.load(std::memory_order_relaxed)) throw BatchCancelled();
       if (own) own();

@@ -323,6 +323,8 @@ void SimulationOptions::check() const {
   require_positive("length_floor", length_floor);
   require_positive("torque_floor", torque_floor);
   if (max_steps < 1) invalid("max_steps", std::to_string(max_steps), "a whole number >= 1");
+  if (threads < 0)
+    invalid("threads", std::to_string(threads), "a whole number >= 0 (0: two if the machine has them, 1: one)");
   if (monitor_interval < 0)
     invalid("monitor_interval", std::to_string(monitor_interval), "a whole number >= 0 (0 turns the monitor off)");
 }

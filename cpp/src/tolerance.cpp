@@ -1,10 +1,14 @@
 #include "flexarm/tolerance.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <exception>
 #include <limits>
+#include <map>
 #include <sstream>
 #include <stdexcept>
+#include <thread>
 
 #include "flexarm/validation.hpp"
 
@@ -138,14 +142,9 @@ class Driver {
   Run run(long k) {
     for (int attempt = 0;; ++attempt) {
       check_budget(k);
-      SimulationOptions o = o_;
-      o.tolerance = 0.0;
-      o.method = method_;
-      o.dt = H_ / static_cast<double>(k);
-      o.record_every = static_cast<int>(k);
-      if (method_ == Method::generalized_alpha) o.newton_increment_tolerance = newton_budget(k);
+      const SimulationOptions o = run_options(k);
       try {
-        Run r{k, simulate(arm_, ws_, torques_, o), {}};
+        Run r{k, prefetched_or_simulate(k, o), {}};
         exact_output_times(r.traj);
         r.y = error_signals(r.traj);
         steps_.push_back(o.dt);
@@ -159,6 +158,78 @@ class Driver {
         k = static_cast<long>(std::ceil(1.5 * static_cast<double>(k)));
       }
     }
+  }
+
+  SimulationOptions run_options(long k) const {
+    SimulationOptions o = o_;
+    o.tolerance = 0.0;
+    o.method = method_;
+    o.dt = H_ / static_cast<double>(k);
+    o.record_every = static_cast<int>(k);
+    if (method_ == Method::generalized_alpha) o.newton_increment_tolerance = newton_budget(k);
+    return o;
+  }
+
+  // The run at k from the prefetch (its trajectory, or its exception
+  // rethrown: the caller then handles it as its own), else simulated here.
+  Trajectory prefetched_or_simulate(long k, const SimulationOptions& o) {
+    const auto it = prefetched_.find(k);
+    if (it == prefetched_.end()) return simulate(arm_, ws_, torques_, o);
+    Prefetched p = std::move(it->second);
+    prefetched_.erase(it);
+    if (p.error) std::rethrow_exception(p.error);
+    return std::move(p.traj);
+  }
+
+  // The first three runs of every climb (k0, 2 k0, 4 k0) at once: the finest
+  // on a second thread (its own workspace), the two coarser ones here, so
+  // they take about the finest's time instead of 1.75x it (docs/theory.md
+  // §11.1). run() then takes them in the climb's order, so the result, the
+  // estimate and the bookkeeping are those of the runs made one after the
+  // other. Not for a function source (a Python callable needs the GIL this
+  // thread holds), nor for generalized-α, whose Newton budget needs the
+  // earlier runs' scales; a run the budget refuses is left to the climb,
+  // which refuses it with its own message.
+  void prefetch_first_runs(const std::vector<long>& ks) {
+    int threads = o_.threads;
+    if (threads == 0) threads = std::thread::hardware_concurrency() >= 2 ? 2 : 1;
+    if (threads < 2 || torques_.is_function() || method_ == Method::generalized_alpha) return;
+    for (long k : ks)
+      if (static_cast<double>(k) * static_cast<double>(intervals_) > static_cast<double>(o_.max_steps)) return;
+    std::atomic<bool> stop{false};
+    Prefetched finest;
+    const long kf = ks.back();
+    SimulationOptions of = run_options(kf);
+    of.poll = [&stop, own = o_.poll] {
+      if (stop.load(std::memory_order_relaxed)) throw std::runtime_error("tolerance mode: prefetch stopped");
+      if (own) own();
+    };
+    std::thread worker([&] {
+      try {
+        Workspace ws(arm_);
+        finest.traj = simulate(arm_, ws, torques_, of);
+      } catch (...) {
+        finest.error = std::current_exception();
+      }
+    });
+    try {
+      for (std::size_t i = 0; i + 1 < ks.size(); ++i) {
+        Prefetched p;
+        try {
+          p.traj = simulate(arm_, ws_, torques_, run_options(ks[i]));
+        } catch (const std::domain_error&) {  // handled by run() as if it had run here
+          p.error = std::current_exception();
+        }
+        prefetched_[ks[i]] = std::move(p);
+      }
+    } catch (...) {  // e.g. Ctrl-C from the poll hook: stop the worker, then pass it on
+      stop = true;
+      worker.join();
+      prefetched_.clear();
+      throw;
+    }
+    worker.join();
+    prefetched_[kf] = std::move(finest);
   }
 
   // Generalized-α's Newton iterations stop when the increment still to come
@@ -246,9 +317,11 @@ class Driver {
     const auto grow = [](long k, double by) {
       return std::max(k + 1, static_cast<long>(std::ceil(by * static_cast<double>(k))));
     };
+    prefetch_first_runs({k0, grow(k0, 2.0), grow(grow(k0, 2.0), 2.0)});
     Run cc = run(k0);
     Run coarse = run(grow(cc.k, 2.0));
     Run fine = run(grow(coarse.k, 2.0));
+    prefetched_.clear();  // a k the climb did not take (after a failed run)
     bool verified = false;
     long bridged = 0;  // the finest k a bridging run was made for
     // A run between the two finest, k_m = √(k_c k_f), replaces the coarsest:
@@ -330,6 +403,11 @@ class Driver {
   bool have_estimate_ = false;
   double q_scale_ = 0.0, signal_scale_ = 0.0;  // for newton_budget
   std::string failed_;
+  struct Prefetched {
+    Trajectory traj;
+    std::exception_ptr error;
+  };
+  std::map<long, Prefetched> prefetched_;  // runs made ahead, by k
 };
 
 }  // namespace

@@ -95,7 +95,7 @@ def simulation_settings(**given) -> dict:
     for name in ("angle_floor", "length_floor", "torque_floor"):
         if name in s:
             s[name] = _positive(name, s[name])
-    for name in ("monitor_interval", "max_steps"):
+    for name in ("monitor_interval", "max_steps", "threads"):
         if name in s:
             s[name] = _whole(name, s[name])
     if mode:

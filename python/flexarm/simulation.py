@@ -58,6 +58,7 @@ def simulate(
     max_steps: int = DEFAULT,
     clip_torques: bool = DEFAULT,
     tangent: str = DEFAULT,
+    threads: int = DEFAULT,
 ) -> "Trajectory":
     """Simulate the arm from t = 0 to t_end under joint torques (docs/theory.md §4).
 
@@ -124,6 +125,11 @@ def simulate(
         (:func:`flexarm.stable_step`), and stop a run whose step becomes
         unstable along the motion (checked every ``monitor_interval`` steps
         against the linearised equations, 0: never); False integrates anyway.
+    threads: tolerance mode only: the threads of its first three runs (steps H/k0, H/2k0, H/4k0,
+        made by every climb; docs/theory.md §11.1). Default 0: two when the machine has two hardware
+        threads (the finest run on a second thread, the two coarser ones here, about 1.75x less wall
+        time; the result is the same to the bit); 1: one after the other. Always one for a Python
+        callable and for generalized-α.
     clip_torques: clip every joint torque to the arm's limits
         (``arm.torque_limits``: ``Hub.torque_limit``, :meth:`Arm.with_torque_limits` or
         ``torque_limit`` in the model file) before it drives the arm, for every kind of
@@ -140,12 +146,13 @@ def simulate(
                              check_stability=check_stability, rho_inf=rho_inf, tolerance=tolerance,
                              output_dt=output_dt, angle_floor=angle_floor, length_floor=length_floor,
                              torque_floor=torque_floor, monitor_interval=monitor_interval, max_steps=max_steps,
-                             clip_torques=clip_torques, tangent=tangent)
+                             clip_torques=clip_torques, tangent=tangent, threads=threads)
     dt_value = float(dt) if st["tolerance"] == 0.0 else 0.0
     run = _core.simulate(arm, torques, float(t_end), dt_value, q0, qd0, st["method"], st["record_every"],
                          st["rtol"], st["atol"], st["check_stability"], st["rho_inf"], "when_slow", st["tolerance"],
                          st["output_dt"], st["angle_floor"], st["length_floor"], st["torque_floor"],
-                         st["monitor_interval"], max(1, st["max_steps"]), st["clip_torques"], st["tangent"])
+                         st["monitor_interval"], max(1, st["max_steps"]), st["clip_torques"], st["tangent"],
+                         st["threads"])
     return _trajectory_from_run(run, arm)
 
 

@@ -3,9 +3,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <atomic>
 #include <complex>
+#include <mutex>
+#include <set>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "flexarm/arm.hpp"
@@ -567,6 +571,79 @@ TEST(SimulateFlexible, RecordedDerivedQuantitiesMatchTheModel) {
 
 // ---------------------------------------------------------------------------
 // Other input paths, hooks and errors.
+
+// The tolerance mode's first three runs (k0, 2k0, 4k0) on two threads: the
+// same runs, taken in the climb's order, so the result is the one-thread
+// result to the bit. The poll hook, called from every run, sees two threads.
+TEST(SimulateTolerance, TheFirstRunsOnTwoThreadsGiveTheSameResult) {
+  const Arm arm = two_link_arm();
+  const JointTorques torques({BangBang{0.5, 0.25, 0.5}, BangBang{-0.1, 0.25, 0.5}});
+  const auto function = JointTorques(2, [](double t, const VectorRef&, const VectorRef&, Eigen::Ref<Eigen::VectorXd> tau) {
+    tau[0] = profile_value(BangBang{0.5, 0.25, 0.5}, t);
+    tau[1] = profile_value(BangBang{-0.1, 0.25, 0.5}, t);
+  });
+  for (Method method : {Method::rk4, Method::rk8, Method::exponential_rosenbrock}) {
+    for (const JointTorques* source : {&torques, &function}) {
+      std::mutex mutex;
+      std::set<std::thread::id> seen;
+      const auto run = [&](int threads) {
+        SimulationOptions o;
+        o.t_end = 0.3;
+        o.tolerance = 1e-3;
+        o.auto_method = false;
+        o.method = method;
+        o.threads = threads;
+        o.poll_interval = 16;
+        o.poll = [&] {
+          std::lock_guard<std::mutex> lock(mutex);
+          seen.insert(std::this_thread::get_id());
+        };
+        seen.clear();
+        return simulate(arm, *source, o);
+      };
+      const Trajectory one = run(1);
+      EXPECT_EQ(seen.size(), 1u);
+      const Trajectory two = run(2);
+      const std::string what = method_name(method) + (source == &function ? ", function" : "");
+      // A function source runs on this thread only (a Python callable needs the GIL).
+      EXPECT_EQ(seen.size(), source == &function ? 1u : 2u) << what;
+      ASSERT_GE(one.run_steps.size(), 3u) << what;
+      EXPECT_EQ(one.run_steps, two.run_steps) << what;
+      EXPECT_EQ(one.q, two.q) << what;
+      EXPECT_EQ(one.qd, two.qd) << what;
+      EXPECT_EQ(one.error_estimate, two.error_estimate) << what;
+      EXPECT_EQ(one.total_evaluations, two.total_evaluations) << what;
+    }
+  }
+}
+
+TEST(SimulateTolerance, AnAbortDuringTheFirstRunsStopsBothThreads) {
+  // The poll hook throws (Ctrl-C in Python) while the finest run is on the
+  // second thread: the error reaches the caller, and the second thread is
+  // stopped and joined first (no std::terminate, no run left behind).
+  const Arm arm = two_link_arm();
+  const JointTorques torques({BangBang{0.5, 0.25, 0.5}, BangBang{-0.1, 0.25, 0.5}});
+  SimulationOptions o;
+  o.t_end = 0.3;
+  o.tolerance = 1e-3;
+  o.auto_method = false;
+  o.method = Method::rk8;
+  o.threads = 2;
+  o.poll_interval = 16;
+  const std::thread::id here = std::this_thread::get_id();
+  std::atomic<int> calls{0};
+  o.poll = [&] {
+    if (std::this_thread::get_id() == here && ++calls == 3) throw std::runtime_error("interrupted");
+  };
+  EXPECT_THROW(simulate(arm, torques, o), std::runtime_error);
+  o.threads = -1;
+  try {
+    simulate(arm, torques, o);
+    ADD_FAILURE() << "threads = -1 was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("threads"), std::string::npos) << e.what();
+  }
+}
 
 TEST(SimulateInputs, FunctionAndSampledPathsAgreeWithProfiles) {
   const Arm arm = two_link_arm();

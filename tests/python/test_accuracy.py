@@ -137,6 +137,36 @@ def test_generalized_alpha_base_method_and_the_batch():
         assert b.error_estimate == rk.error_estimate
 
 
+def test_the_first_runs_on_two_threads_give_the_same_result():
+    # The default (threads=0: two on a machine that has them) against one thread: the same runs in
+    # the climb's order, so the same trajectory, estimate and steps to the bit; a Python callable
+    # runs on one thread, and the batch of more than one worker keeps each case on its own.
+    arm, torques, _ = ac.case("arm-b-6")
+    one = flexarm.simulate(arm, torques, 0.3, tolerance=1e-4, threads=1)
+    two = flexarm.simulate(arm, torques, 0.3, tolerance=1e-4, threads=2)
+    default = flexarm.simulate(arm, torques, 0.3, tolerance=1e-4)
+    assert one.method == "rk8" and len(one.metadata["run_steps"]) >= 3
+    for other in (two, default):
+        np.testing.assert_array_equal(other.q, one.q)
+        np.testing.assert_array_equal(other.qd, one.qd)
+        assert other.error_estimate == one.error_estimate
+        assert other.metadata["run_steps"] == one.metadata["run_steps"]
+    profiles = [flexarm.BangBang(0.1, 0.5, 1.0), flexarm.BangBang(0.05, 0.5, 1.0)]
+    callable_ = flexarm.simulate(arm, lambda t, q, qd: [float(p(t)) for p in profiles], 0.3, tolerance=1e-4,
+                                 threads=2)
+    np.testing.assert_allclose(callable_.q, one.q, rtol=0, atol=1e-12)
+    batch = flexarm.simulate_batch([arm, arm], torques, 0.3, tolerance=1e-4, threads=2)
+    for b in batch:
+        np.testing.assert_array_equal(b.q, one.q)
+
+
+@pytest.mark.parametrize("bad", [-1, 1.5, "two"])
+def test_a_bad_threads_names_it(bad):
+    arm, torques, _ = ac.case("arm-b-2")
+    with pytest.raises(ValueError, match="threads"):
+        flexarm.simulate(arm, torques, 0.1, tolerance=1e-3, threads=bad)
+
+
 def test_generalized_alpha_sequence_is_not_stopped_by_its_newton_floor():
     # Steel preset, 0.3 s, generalized-α with rho_inf = 1 as the base: its finest runs take over
     # a million steps, and the default Newton stop (remaining increment below 1e-12 of |q|, the

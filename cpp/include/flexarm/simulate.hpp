@@ -99,6 +99,15 @@ struct SimulationOptions {
   double torque_floor = 1e-6;
   bool auto_method = true;
   long max_steps = 20'000'000;  // tolerance mode: the most steps one run may take
+  // Tolerance mode: the threads of its first three runs (steps H/k0, H/2k0,
+  // H/4k0, which every climb makes; docs/theory.md §11.1). 0: two when the
+  // machine has two hardware threads, else one; 1: one after the other; 2 or
+  // more: two. The finest run goes on a second thread while the two coarser
+  // ones run here, so the three take about the finest's time; the result is
+  // the same to the bit. Always one for a Python callable (a function source)
+  // and for generalized-α (its Newton budget needs the earlier runs); a batch
+  // of more than one worker sets 0 to 1.
+  int threads = 0;
   // Run-time stability monitor of the explicit fixed-step methods (rk4, rk8,
   // semi_implicit_euler; stability_monitor.hpp): about every
   // monitor_interval steps the step is checked against the eigenvalues of

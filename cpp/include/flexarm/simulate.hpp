@@ -123,7 +123,9 @@ struct SimulationOptions {
   Eigen::VectorXd q0;   // initial q (N entries); empty means zero
   Eigen::VectorXd qd0;  // initial q̇ (N entries); empty means zero
   // Called about every poll_interval steps (e.g. to let Python handle
-  // Ctrl-C); may throw to abort the simulation.
+  // Ctrl-C); may throw to abort the simulation. The tolerance mode with
+  // threads != 1 calls it from its second thread too, at the same time as
+  // from this one: it must be safe to call concurrently.
   std::function<void()> poll;
   long poll_interval = 4096;
 

@@ -195,7 +195,7 @@ class Driver {
     if (threads == 0) threads = std::thread::hardware_concurrency() >= 2 ? 2 : 1;
     if (threads < 2 || torques_.is_function() || method_ == Method::generalized_alpha) return;
     for (long k : ks)
-      if (static_cast<double>(k) * static_cast<double>(intervals_) > static_cast<double>(o_.max_steps)) return;
+      if (!within_budget(k)) return;
     std::atomic<bool> stop{false};
     Prefetched finest;
     const long kf = ks.back();
@@ -276,8 +276,12 @@ class Driver {
     }
   }
 
+  bool within_budget(long k) const {
+    return static_cast<double>(k) * static_cast<double>(intervals_) <= static_cast<double>(o_.max_steps);
+  }
+
   void check_budget(long k) const {
-    if (static_cast<double>(k) * static_cast<double>(intervals_) <= static_cast<double>(o_.max_steps)) return;
+    if (within_budget(k)) return;
     std::ostringstream s;
     s.precision(4);
     s << "tolerance = " << o_.tolerance << " cannot be reached with " << method_name(method_) << ": ";

@@ -304,6 +304,9 @@ def test_bad_input():
         fc.dynamics(arm, params="gravity")
     with pytest.raises(ValueError, match="params"):
         fc.dynamics(arm, params=["gravity_x", "gravity"])  # gravity_x twice
+    for unordered in ({"gravity_y"}, {"gravity_y": 1.0}):
+        with pytest.raises(ValueError, match="has no order"):
+            fc.dynamics(arm, params=unordered)
     for dt in (0.0, -1e-3, float("nan"), "0.1"):
         with pytest.raises(ValueError, match="dt"):
             fc.rk4_step(arm, dt)

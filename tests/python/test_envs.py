@@ -335,6 +335,8 @@ def test_bad_actions_raise_value_errors():
         env.step(np.zeros(3))
     with pytest.raises(ValueError, match="NaN"):
         env.step(np.array([np.nan, 0.0]))
+    with pytest.raises(TypeError, match=r"action = \['a', 'b'\] is invalid"):
+        env.step(["a", "b"])
     venv = FlexArmVectorEnv(2, "RestToRest", model=PRESET)
     venv.reset(seed=0)
     with pytest.raises(ValueError, match=r"\(2, 2\)"):
@@ -353,6 +355,12 @@ def test_bad_actions_raise_value_errors():
     ({"randomize": {"stiffness": (1, 2)}}, "stiffness"),
     ({"sensors": ("tip_deflections", "sonar")}, "sonar"),
     ({"sensors": ("strain",)}, "strain_points"),
+    ({"strain_points": [(0, 0.1, 0.01)]}, "strain_points are given but sensors do not include 'strain'"),
+    ({"control_dt": "a"}, "control_dt"),
+    ({"control_dt": None}, "control_dt"),
+    ({"render_size": 0}, "render_size"),
+    ({"render_size": 0.5}, "render_size"),
+    ({"render_size": -5}, "render_size"),
     ({"strain_points": [(5, 0.1, 0.01)], "sensors": ("strain",)}, r"strain\[0\]\.link"),
     ({"action_delay": -1}, "action_delay"),
     ({"observation_noise": -1.0}, "observation_noise"),
@@ -369,6 +377,14 @@ def test_out_of_range_parameters_raise_value_errors(kwargs, match):
     kwargs = dict({"model": PRESET}, **kwargs)
     with pytest.raises(ValueError, match=match):
         FlexArmEnv("RestToRest", **kwargs)
+
+
+def test_one_sensor_name_is_one_sensor():
+    # a plain string used to be read letter by letter ("sensors: 't' is unknown")
+    one = FlexArmEnv("RestToRest", model=PRESET, sensors="tip_deflections")
+    listed = FlexArmEnv("RestToRest", model=PRESET, sensors=("tip_deflections",))
+    assert one.observation_names == listed.observation_names
+    assert any("tip" in name for name in one.observation_names)
 
 
 def test_model_without_limits_needs_torque_limit():

@@ -339,6 +339,15 @@ def test_bad_data_is_named(small_data):
                  ["payload.mass"])
     with pytest.raises(ValueError, match="method 'linear' needs every coordinate observable"):
         identify(arm, data, ["payload.mass"], method="linear")
+    # these used to surface as numpy's or pybind11's own errors, deep inside the fit
+    for kwargs, match in (({"max_iterations": 0}, "max_iterations"), ({"substeps": 1.5}, "substeps"),
+                          ({"cutoff": "5"}, "cutoff"), ({"cutoff": -1.0}, "cutoff"), ({"max_nfev": 0}, "max_nfev")):
+        with pytest.raises(ValueError, match=match):
+            identify(arm, data, ["payload.mass"], **kwargs)
+    with pytest.raises(TypeError, match="flexarm.Arm"):
+        identify(None, data, ["payload.mass"])
+    with pytest.raises(ValueError, match="at least 3 samples"):
+        simulate_measurements(arm, data.times[:1], data.torques[:1], ["theta[0]"], {"theta[0]": 1e-4})
 
 
 def test_csv_round_trip_and_cli(tmp_path, small_data):

@@ -129,6 +129,20 @@ def test_bad_input():
         fa.plan_move(arm, [1.0], torque_limit=1.0, max_step=10.0)
     with pytest.raises(fa.PlanningError, match="cannot be held"):
         fa.plan_move(arm.with_gravity((0.0, -9.81)), [0.0], torque_limit=0.01, duration=1.0)
+    with pytest.raises(ValueError, match="q_goal"):
+        fa.plan_move(arm, ["a"], torque_limit=1.0)
+    # IPOPT's own option errors (or, for NaN, a failed solve) used to stand for these
+    for tol in (-1.0, float("nan"), "1e-6", 0.0):
+        with pytest.raises(ValueError, match="tol"):
+            fa.plan_move(arm, [0.5], torque_limit=1.0, intervals=4, tol=tol)
+    with pytest.raises(ValueError, match="max_iter"):
+        fa.plan_move(arm, [0.5], torque_limit=1.0, intervals=4, max_iter=0)
+    for bad in (-1e-6, float("inf"), "1e-6"):
+        with pytest.raises(ValueError, match="regularization"):
+            fa.plan_move(arm, [0.5], torque_limit=1.0, intervals=4, regularization=bad)
+    # a numpy scalar is a number: the check passes on to the next refusal
+    with pytest.raises(ValueError, match="tol"):
+        fa.plan_move(arm, [0.5], torque_limit=1.0, intervals=4, regularization=np.float32(1e-6), tol=-1.0)
 
 
 def test_arm_torque_limits_are_the_default():
@@ -307,6 +321,10 @@ def test_nmpc_bad_input():
         fa.NMPC(arm, 0.5, 0.05, Q=np.ones(3), R=[1.0], goal=[0.5], torque_limit=1.0)
     with pytest.raises(ValueError, match="R"):
         fa.NMPC(arm, 0.5, 0.05, Q=np.ones(4), R=[-1.0], goal=[0.5], torque_limit=1.0)
+    # R = 0 left each QP's Hessian singular and failed inside the QP solver at the first sample
+    for R in ([0.0], np.zeros((1, 1))):
+        with pytest.raises(ValueError, match="R is invalid.*positive definite"):
+            fa.NMPC(arm, 0.5, 0.05, Q=np.zeros(4), R=R, goal=[0.5], torque_limit=1.0)
     with pytest.raises(ValueError, match="goal"):
         fa.NMPC(arm, 0.5, 0.05, Q=np.ones(4), R=[1.0], goal=[0.5, 1.0], torque_limit=1.0)
     with pytest.raises(ValueError, match="dt"):
@@ -388,6 +406,25 @@ def test_ekf_from_hub_angle_and_strain_recovers_the_modal_state(sensors):
         fa.EKF(arm, 0.05, np.ones((1, 3)), 1e-10, 1e-10)
     with pytest.raises(ValueError, match="measurement_noise"):
         fa.EKF(arm, 0.05, C, 1e-10, [-1.0, 1.0])
+
+
+def test_ekf_inputs_are_checked_and_named():
+    arm = one_link()
+    C = fa.sensor_matrix(arm, "hub_angles")
+    a = fa.EKF(arm, 0.05, C, 1e-8, 1e-6)
+    b = fa.EKF(arm, 0.05, C, 1e-8, 1e-6)
+    # one joint: a plain number is its torque (it used to fail with an IndexError)
+    assert np.array_equal(a.update([0.01], 0.2), b.update([0.01], [0.2]))
+    assert np.any(a.x != 0.0)
+    for u in ([0.1, 0.2], [float("nan")], "a"):
+        with pytest.raises(ValueError, match="u = .* is invalid"):
+            a.update([0.0], u)
+    with pytest.raises(ValueError, match="x0"):
+        fa.EKF(arm, 0.05, C, 1e-8, 1e-6, x0=[0.0, float("nan"), 0.0, 0.0])
+    # nothing uncertain and exact measurements: C P Cᵀ + V = 0 (it used to raise LinAlgError)
+    ekf = fa.EKF(arm, 0.05, C, 0.0, 0.0, P0=np.zeros(4))
+    with pytest.raises(ValueError, match="singular.*measurement_noise"):
+        ekf.update([0.0])
 
 
 def test_one_sample_delay_shifts_the_torques_and_nmpc_compensates():

@@ -87,6 +87,9 @@ def expand_names(arm, params) -> list[str]:
     """The parameter names in order ('gravity' stands for gravity_x, gravity_y)."""
     if isinstance(params, str) or not hasattr(params, "__iter__"):
         raise ValueError(f"params = {params!r} is invalid: expected a list of parameter names, e.g. ['gravity_y']")
+    if isinstance(params, (set, frozenset, dict)):
+        raise ValueError(f"params = {params!r} is invalid: a {type(params).__name__} has no order, and the order of "
+                         "params is the order of the function's input p; give a list, e.g. ['gravity_y']")
     slots = parameter_slots(arm)
     names: list[str] = []
     unknown: list[str] = []

@@ -12,6 +12,7 @@ engine of one copy, so both have the same per-copy semantics by construction.
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -51,9 +52,10 @@ class Engine:
         self.base_arm = resolve_model(model, geometric_stiffening, geometry)
         arm = self.base_arm
         self.n, self.N = n, N = arm.n_links, arm.dof
-        control_dt = float(control_dt)
-        if not (math.isfinite(control_dt) and control_dt > 0):
+        if isinstance(control_dt, bool) or not isinstance(control_dt, numbers.Real) \
+                or not (math.isfinite(control_dt) and control_dt > 0):
             raise ValueError(f"control_dt = {control_dt!r} is invalid: expected a positive step [s], e.g. 0.01")
+        control_dt = float(control_dt)
         self.h = control_dt
         self.torque_limits = resolve_torque_limits(arm, torque_limit)
         if action_type not in ("torque", "torque_rate"):
@@ -121,7 +123,7 @@ class Engine:
     # -- layout --------------------------------------------------------------
     def _layout(self, sensors: Sequence[str], strain_count: int) -> None:
         n, N = self.n, self.N
-        sensors = tuple(sensors)
+        sensors = (sensors,) if isinstance(sensors, str) else tuple(sensors)
         for s in sensors:
             if s not in SENSORS:
                 raise ValueError(f"sensors: {s!r} is unknown: expected some of {', '.join(SENSORS)}")
@@ -131,6 +133,9 @@ class Engine:
         if "strain" in sensors and strain_count == 0:
             raise ValueError("sensors include 'strain' but strain_points is empty: give (link, x [m], depth [m]) "
                              "points")
+        if strain_count and "strain" not in sensors:
+            raise ValueError("strain_points are given but sensors do not include 'strain': add 'strain' to sensors "
+                             "to observe them, or drop strain_points")
         self.sensors = sensors
         # Output row of the stepper: q (N), qd (N), tau (n), ee (2), w (n), wd (n), strain (s);
         # q = (θ, δ, q_m): the modal coordinates end at link_dof, the motor angles follow (docs/theory.md §21).
@@ -201,7 +206,12 @@ class Engine:
         Returns (obs float32 (C, d), reward (C,), terminated, truncated, diverged (C,) bool); rows of
         inactive copies are meaningless. ValueError for a wrong shape or a NaN action.
         """
-        return self.core.step(actions, active)
+        try:
+            return self.core.step(actions, active)
+        except TypeError:
+            raise TypeError(f"action = {actions!r} is invalid: expected numbers, an array of shape ({self.n},) or "
+                            f"({self.num_envs}, {self.n}) of joint torques (or torque rates) within the action "
+                            "space") from None
 
     def outputs(self) -> np.ndarray:
         """The stepper's output rows (C, width) after the last step (see :meth:`sensor_arrays`)."""

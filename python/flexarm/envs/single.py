@@ -48,7 +48,7 @@ class FlexArmEnv(gym.Env):
         self.engine = Engine(1, task, model, **options)
         self.observation_space, self.action_space = make_spaces(self.engine)
         self.render_mode = render_mode
-        self.render_size = int(render_size)
+        self.render_size = render_pixels(render_size)
         self.metadata = dict(self.metadata, render_fps=int(round(1.0 / self.engine.h)))
         self._started = False
 
@@ -62,7 +62,7 @@ class FlexArmEnv(gym.Env):
     def step(self, action):
         if not self._started:
             raise gym.error.ResetNeeded("call reset() before step()")
-        obs, reward, terminated, truncated, diverged = self.engine.core.step(action)
+        obs, reward, terminated, truncated, diverged = self.engine.step(action)
         term, trunc = bool(terminated[0]), bool(truncated[0])
         info = {"time": self.engine.core.steps(0) * self.engine.h} if not (term or trunc) else \
             step_info(self.engine, 0, term, trunc, bool(diverged[0]))
@@ -106,6 +106,14 @@ class FlexArmEnv(gym.Env):
     @property
     def observation_names(self) -> list[str]:
         return self.engine.observation_names()
+
+
+def render_pixels(size) -> int:
+    """The side of a rendered frame [pixels], checked."""
+    if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 16:
+        raise ValueError(f"render_size = {size!r} is invalid: expected the image side in pixels, a whole number "
+                         ">= 16 (default 400)")
+    return int(size)
 
 
 def render_copy(engine: Engine, k: int, size: int) -> np.ndarray:

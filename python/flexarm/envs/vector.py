@@ -17,7 +17,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .engine import Engine
-from .single import make_spaces, render_copy
+from .single import make_spaces, render_copy, render_pixels
 
 __all__ = ["FlexArmVectorEnv", "RestToRestVectorEnv", "TipReachVectorEnv", "TipTrackVectorEnv"]
 
@@ -38,7 +38,7 @@ class FlexArmVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.render_mode = render_mode
-        self.render_size = int(render_size)
+        self.render_size = render_pixels(render_size)
         self.metadata = dict(self.metadata, render_fps=int(round(1.0 / self.engine.h)))
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._started = False

@@ -9,10 +9,13 @@
 
 from __future__ import annotations
 
+import math
+import numbers
 import warnings
 
 import numpy as np
 
+from .. import _core
 from .data import Measurements, predict_signals, read_csv, signal_names, write_csv
 from .excitation import multisine
 from .linear import linear_fit, observable_coordinates
@@ -120,6 +123,11 @@ def _fit_quality(data, predicted, dof_fitted):
     return fit
 
 
+def _positive_int(name: str, value) -> None:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
+        raise ValueError(f"{name} = {value!r} is invalid: expected a whole number >= 1")
+
+
 def identify(arm, data: Measurements, params, method: str = "auto", start=None, cutoff: float | None = None,
              substeps: int | None = None, max_iterations: int = 8, max_nfev: int = 30) -> IdentificationResult:
     """Fit the π entries `params` of `arm` to the measured `data` (docs/identification.md).
@@ -140,6 +148,16 @@ def identify(arm, data: Measurements, params, method: str = "auto", start=None, 
     """
     if method not in METHODS:
         raise ValueError(f"method = {method!r} is invalid: expected one of {', '.join(METHODS)}")
+    if not isinstance(arm, _core.Arm):
+        raise TypeError(f"arm is a {type(arm).__name__}: expected the flexarm.Arm whose parameters are fitted")
+    if cutoff is not None and (isinstance(cutoff, bool) or not isinstance(cutoff, numbers.Real)
+                               or not math.isfinite(cutoff) or cutoff <= 0):
+        raise ValueError(f"cutoff = {cutoff!r} is invalid: expected a positive low-pass cutoff [Hz], or None for "
+                         "the default (just above the band the torques excite)")
+    if substeps is not None:
+        _positive_int("substeps", substeps)
+    _positive_int("max_iterations", max_iterations)
+    _positive_int("max_nfev", max_nfev)
     if not isinstance(data, Measurements):
         raise TypeError("data must be a flexarm.identification.Measurements")
     data.validate(arm)
@@ -222,13 +240,15 @@ def simulate_measurements(arm, times, torques, signals, noise, seed=None, subste
     torques = np.atleast_2d(np.asarray(torques, dtype=float))
     if torques.shape[0] != times.size and torques.shape[1] == times.size:
         torques = torques.T
-    dt = float(times[1] - times[0])
+    if substeps is not None:
+        _positive_int("substeps", substeps)
     for s in signals:
         if s not in noise or not (np.isfinite(noise[s]) and noise[s] >= 0):
             raise ValueError(f"noise[{s!r}] = {noise.get(s)!r} is invalid: expected a standard deviation >= 0")
     clean = Measurements(times, torques, {s: np.zeros(times.size) for s in signals},
                          {s: 1.0 for s in signals}, initial_state=initial)
     clean.validate(arm)
+    dt = float(times[1] - times[0])
     x0 = initial_state(arm, None, np.zeros(arm.n_links)) if initial is None else np.asarray(initial, dtype=float)
     states = arm.rollout(x0, torques[:-1], dt, method="rk4",
                          substeps=substeps if substeps is not None else choose_substeps(arm, dt, 0.25),

@@ -69,7 +69,10 @@ def per_joint(name: str, value, n: int, unit: str, allow_inf: bool = False) -> n
 
 
 def hub_angles(name: str, value, n: int) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} = {value!r} is invalid: expected {n} finite joint angles [rad]") from None
     if arr.shape != (n,) or not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} = {value!r} is invalid: expected {n} finite joint angles [rad]")
     return arr

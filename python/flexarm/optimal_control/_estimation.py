@@ -30,6 +30,17 @@ def _covariance(name, value, size):
     return 0.5 * (W + W.T)
 
 
+def _vector(name, value, size, what):
+    """A finite vector of `size` entries (one number when size is 1)."""
+    try:
+        v = np.asarray(value, dtype=float).reshape(-1).copy()
+    except (TypeError, ValueError):
+        v = None
+    if v is None or v.shape != (size,) or not np.all(np.isfinite(v)):
+        raise ValueError(f"{name} = {value!r} is invalid: expected {size} finite numbers, {what}")
+    return v
+
+
 class EKF:
     """Extended Kalman filter on the arm's model, sampled at dt [s] with the torque held.
 
@@ -51,16 +62,14 @@ class EKF:
         self.C = C
         self.W = _covariance("process_noise", process_noise, nx)
         self.V = _covariance("measurement_noise", measurement_noise, C.shape[0])
-        self.x = np.zeros(nx) if x0 is None else np.asarray(x0, dtype=float).copy()
-        if self.x.shape != (nx,):
-            raise ValueError(f"x0 has shape {self.x.shape}, expected ({nx},)")
+        self.x = np.zeros(nx) if x0 is None else _vector("x0", x0, nx, "the initial state estimate (q, q̇)")
         self.P = 1e-4 * np.eye(nx) if P0 is None else _covariance("P0", P0, nx)
         stable = rk4_stable_step(arm)
         self.m = int(math.ceil(self.dt / (0.5 * stable))) if substeps is None else positive_int("substeps", substeps)
 
     def predict(self, u):
-        states, A, _ = self.arm.rollout(self.x, np.asarray(u, dtype=float)[None, :], self.dt, "rk4", self.m, True,
-                                        False)
+        u = _vector("u", u, self.arm.n_links, "the joint torques held over the previous sample [N m]")
+        states, A, _ = self.arm.rollout(self.x, u[None, :], self.dt, "rk4", self.m, True, False)
         self.x = states[-1]
         self.P = A @ self.P @ A.T + self.W
 
@@ -72,7 +81,11 @@ class EKF:
             self.predict(u)
         C, P = self.C, self.P
         S = C @ P @ C.T + self.V
-        K = np.linalg.solve(S, C @ P).T
+        try:
+            K = np.linalg.solve(S, C @ P).T
+        except np.linalg.LinAlgError:
+            raise ValueError("the innovation covariance C P Cᵀ + V is singular: give measurement_noise positive "
+                             "variances (or P0 and process_noise that make every output uncertain)") from None
         self.x = self.x + K @ (y - C @ self.x)
         IKC = np.eye(P.shape[0]) - K @ C
         self.P = IKC @ P @ IKC.T + K @ self.V @ K.T

@@ -51,7 +51,7 @@ class NMPC:
         if mode not in ("rti", "nlp"):
             raise ValueError(f"mode = {mode!r} is invalid: expected 'rti' or 'nlp'")
         self.mode, self.max_sqp = mode, positive_int("max_sqp", max_sqp)
-        self.Q, self.R = _weight("Q", Q, nx), _weight("R", R, n)
+        self.Q, self.R = _weight("Q", Q, nx), _weight("R", R, n, definite=True)
         lim = np.asarray(arm.torque_limits, dtype=float) if torque_limit is None else torque_limit
         self.tau = per_joint("torque_limit", lim, n, "N m", allow_inf=True)
         stable = rk4_stable_step(arm)
@@ -185,15 +185,20 @@ def box_qp(H, g, lb, ub, active=None, max_iter: int = 50):
     return _core.box_qp(H, g, lb, ub, active, max_iter)
 
 
-def _weight(name, W, size):
-    msg = f"{name} is invalid: expected {size} weights >= 0 or a ({size}, {size}) positive semidefinite matrix"
+def _weight(name, W, size, definite=False):
+    msg = (f"{name} is invalid: expected {size} weights > 0 or a ({size}, {size}) positive definite matrix (the "
+           "torque weight makes each QP strictly convex)" if definite else
+           f"{name} is invalid: expected {size} weights >= 0 or a ({size}, {size}) positive semidefinite matrix")
     try:
         W = np.asarray(W, dtype=float)
         if W.ndim <= 1:
             W = np.diag(np.broadcast_to(W, (size,)))
     except (TypeError, ValueError):
         raise ValueError(msg) from None
-    if W.shape != (size, size) or not np.all(np.isfinite(W)) or np.min(np.linalg.eigvalsh(0.5 * (W + W.T))) < -1e-12:
+    if W.shape != (size, size) or not np.all(np.isfinite(W)):
+        raise ValueError(msg)
+    low = np.min(np.linalg.eigvalsh(0.5 * (W + W.T)))
+    if (low <= 1e-12 * max(1.0, np.max(np.abs(W)))) if definite else low < -1e-12:
         raise ValueError(msg)
     return 0.5 * (W + W.T)
 

@@ -14,6 +14,7 @@ normalised effort h Σ |u_k / τ_max|². IPOPT solves the NLP.
 from __future__ import annotations
 
 import math
+import numbers
 import time
 from dataclasses import dataclass, field
 
@@ -164,8 +165,12 @@ def _plan_move(arm, q_goal, q_start, duration, torque_limit, rate_limit, deflect
     T_fixed = positive_float("duration", duration, allow_none=True)
     rate = None if rate_limit is None else per_joint("rate_limit", rate_limit, n, "N m/s")
     defl = None if deflection_limit is None else per_joint("deflection_limit", deflection_limit, n, "m")
-    if not (isinstance(regularization, (int, float)) and regularization >= 0 and math.isfinite(regularization)):
-        raise ValueError(f"regularization = {regularization!r} is invalid: expected a number >= 0")
+    if (isinstance(regularization, bool) or not isinstance(regularization, numbers.Real)
+            or not math.isfinite(regularization) or regularization < 0):
+        raise ValueError(f"regularization = {regularization!r} is invalid: expected a finite number >= 0")
+    regularization = float(regularization)
+    tol = positive_float("tol", tol)
+    max_iter = positive_int("max_iter", max_iter)
     if T_fixed is None and not np.all(np.isfinite(tau)):
         raise ValueError(f"torque_limit = {tau.tolist()} is invalid for a minimum-time move: every joint needs a "
                          "finite limit (set the arm's torque limits or pass torque_limit=...)")

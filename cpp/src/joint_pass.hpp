@@ -29,19 +29,25 @@ void add_joint_coupling(Mat& A, int joint, int motor, double value) {
   A(motor, joint) -= value;
 }
 
-// Calls f(c) for every coordinate that turns joint i's carrier (link i−1's tip
-// frame): θ_0..θ_{i−1} and the modes of links 0..i−1.
+// Calls f(c, a_c) for every coordinate c that turns joint i's carrier (link
+// i−1's tip frame), with its constant twist a_c = ∂ω_c/∂q̇_c: 1 for θ_0..θ_{i−1},
+// the tip slope φ_j'(l) for mode j of links 0..i−1 (the linear and stiffened
+// levels; the complete rotor is refused at the exact level). The twists are the
+// arm's own, not a pass's: the inertial forces' pass does not fill the twists,
+// and a fresh workspace's are zero.
 template <class F>
 void for_each_carrier_coordinate(const Arm& arm, int joint, F&& f) {
-  for (int a = 0; a < joint; ++a) f(a);
-  for (int c = 0; c < joint; ++c)
-    for (int j = 0; j < arm.mode_count(c); ++j) f(arm.mode_index(c) + j);
+  for (int a = 0; a < joint; ++a) f(a, 1.0);
+  for (int c = 0; c < joint; ++c) {
+    const auto& slope = arm.modes(c).tip_slope();
+    for (int j = 0; j < arm.mode_count(c); ++j) f(arm.mode_index(c) + j, static_cast<double>(slope[j]));
+  }
 }
 
 // Motor rows and columns of M (after the links' pass, which leaves them
 // unset). res: the twists of the links' pass at q.
 template <class S, class P, class Mat>
-void joint_mass_matrix(const Arm& arm, const ArmParameters<P>& par, const PassResult<S>& res, Mat& M) {
+void joint_mass_matrix(const Arm& arm, const ArmParameters<P>& par, const PassResult<S>& /*res*/, Mat& M) {
   const int N = arm.dof();
   for (int i : arm.elastic_joints()) {
     const int m = arm.motor_index(i);
@@ -57,11 +63,11 @@ void joint_mass_matrix(const Arm& arm, const ArmParameters<P>& par, const PassRe
     if (arm.elastic_joint(i).rotor != RotorModel::complete) continue;
     const double r = arm.elastic_joint(i).gear_ratio;
     // R (a/r + e_m)(a/r + e_m)ᵀ − R e_m e_mᵀ, a the carrier's twists.
-    for_each_carrier_coordinate(arm, i, [&](int c) {
-      const S coupling = (R / r) * res.omega[c];
+    for_each_carrier_coordinate(arm, i, [&](int c, double a) {
+      const S coupling = (R / r) * a;
       M(c, m) = M(c, m) + coupling;
       M(m, c) = M(m, c) + coupling;
-      for_each_carrier_coordinate(arm, i, [&](int c2) { M(c, c2) = M(c, c2) + (R / (r * r)) * (res.omega[c] * res.omega[c2]); });
+      for_each_carrier_coordinate(arm, i, [&](int c2, double a2) { M(c, c2) = M(c, c2) + (R / (r * r)) * (a * a2); });
     });
   }
 }
@@ -69,7 +75,7 @@ void joint_mass_matrix(const Arm& arm, const ArmParameters<P>& par, const PassRe
 // out += the rotor's inertial forces for q̈ (out: the links' M q̈ + h (+ G), motor
 // rows zero on entry).
 template <class S, class P>
-void add_joint_inertial_forces(const Arm& arm, const ArmParameters<P>& par, const PassResult<S>& res, const S* qdd,
+void add_joint_inertial_forces(const Arm& arm, const ArmParameters<P>& par, const PassResult<S>& /*res*/, const S* qdd,
                                S* out) {
   for (int i : arm.elastic_joints()) {
     const int m = arm.motor_index(i);
@@ -80,10 +86,10 @@ void add_joint_inertial_forces(const Arm& arm, const ArmParameters<P>& par, cons
     }
     const double r = arm.elastic_joint(i).gear_ratio;
     S u = qdd[m];  // d/dt (ω_c / r + q̇_m) with constant twists
-    for_each_carrier_coordinate(arm, i, [&](int c) { u = u + (res.omega[c] / r) * qdd[c]; });
+    for_each_carrier_coordinate(arm, i, [&](int c, double a) { u = u + (a / r) * qdd[c]; });
     const S Ru = R * u;
     out[m] = out[m] + Ru;
-    for_each_carrier_coordinate(arm, i, [&](int c) { out[c] = out[c] + (res.omega[c] / r) * Ru; });
+    for_each_carrier_coordinate(arm, i, [&](int c, double a) { out[c] = out[c] + (a / r) * Ru; });
   }
 }
 

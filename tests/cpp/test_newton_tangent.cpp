@@ -34,10 +34,11 @@ Link light_link(int modes) {
 }
 
 // Arm B of bench/accuracy_cases.py (light, fast), with gravity so that G enters.
-Arm light_arm(int modes, Geometry geometry, bool elastic = false) {
+Arm light_arm(int modes, Geometry geometry, bool elastic = false, RotorModel rotor = RotorModel::reduced) {
   Hub h0{0.0, 0.01, 0.002}, h1{0.1, 0.01, 0.001};
   if (elastic) {
     ElasticJoint j;
+    j.rotor = rotor;
     j.stiffness = 3.0;
     j.damping = 0.02;
     j.rotor_inertia = 0.002;
@@ -84,7 +85,9 @@ class NewtonTangentLevels : public ::testing::TestWithParam<int> {};
 // S = ∂r/∂q + γ' ∂r/∂q̇ + β' ∂r/∂q̈: central differences of r along (e_j, γ' e_j, β' e_j).
 TEST_P(NewtonTangentLevels, ExactMatrixIsTheDerivativeOfTheResidual) {
   const int level = GetParam();
-  const Arm arm = level == 3 ? light_arm(3, Geometry::stiffened, true) : light_arm(3, static_cast<Geometry>(level));
+  const Arm arm = level == 4   ? light_arm(3, Geometry::stiffened, true, RotorModel::complete)
+                  : level == 3 ? light_arm(3, Geometry::stiffened, true)
+                               : light_arm(3, static_cast<Geometry>(level));
   Workspace ws(arm);
   const JointTorques torques = pd_torques(arm);
   ArmResidual res(arm, ws, torques, NewtonTangent::exact);
@@ -121,10 +124,10 @@ TEST_P(NewtonTangentLevels, ExactMatrixIsTheDerivativeOfTheResidual) {
 }
 
 std::string level_name(const ::testing::TestParamInfo<int>& info) {
-  static const char* const names[] = {"linear", "stiffened", "exact", "elastic_joint"};
+  static const char* const names[] = {"linear", "stiffened", "exact", "elastic_joint", "elastic_joint_complete_rotor"};
   return names[info.param];
 }
-INSTANTIATE_TEST_SUITE_P(Geometries, NewtonTangentLevels, ::testing::Values(0, 1, 2, 3), level_name);
+INSTANTIATE_TEST_SUITE_P(Geometries, NewtonTangentLevels, ::testing::Values(0, 1, 2, 3, 4), level_name);
 
 // Records ‖r‖∞ / size of every residual evaluation.
 class Recording final : public ResidualSystem {

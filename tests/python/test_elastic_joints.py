@@ -171,6 +171,31 @@ def _spong_forward(q, qd, tau, **kw):
     return np.linalg.solve(M, np.concatenate([np.zeros(2), tau]) - h - f)
 
 
+def test_complete_rotor_inverse_dynamics_as_the_first_call_of_a_new_arm():
+    # The rotor's coupling to its carrier used to be read from twists that only the
+    # mass matrix's pass fills: a new arm's (or workspace's) first inverse dynamics left it out.
+    rng = np.random.default_rng(5)
+    q = rng.uniform(-2.0, 2.0, 4)
+    qd, qdd = rng.uniform(-3.0, 3.0, 4), rng.uniform(-3.0, 3.0, 4)
+    M, h, f = _spong(q, qd, rotor="complete")
+    arm = _rigid_two_link_arm((0.0, 0.0), "complete")
+    got = np.asarray(arm.inverse_dynamics(q, qd, qdd))
+    np.testing.assert_allclose(got, M @ qdd + h + f, rtol=0, atol=1e-12 * np.abs(M @ qdd).max())
+
+
+@pytest.mark.parametrize("tangent", ["exact", "modified"])
+def test_complete_rotor_generalized_alpha_converges_with_either_tangent(tangent):
+    # A flexible carrier (two modes on link 0) under joint 1's complete rotor: the exact
+    # tangent's Newton iterations stalled at every step while the residual missed the coupling.
+    joint = flexarm.ElasticJoint(stiffness=3.0, rotor_inertia=1e-4, gear_ratio=20.0, rotor="complete")
+    arm = flexarm.Arm([flexarm.Link(0.5, 0.2, 1.0, modes=2), flexarm.Link(0.5, 0.2, 1.0, modes=0)],
+                      [flexarm.Hub(0.0, 0.1), flexarm.Hub(1.0, 0.1, joint=joint)], flexarm.Payload(0.1, 0.0005))
+    ref = flexarm.simulate(arm, [0.1, 0.02], 0.1, 1e-5, method="rk4")
+    tr = flexarm.simulate(arm, [0.1, 0.02], 0.1, 1e-4, method="generalized_alpha", tangent=tangent, rho_inf=1.0)
+    scale = np.max(np.abs(ref.q), axis=0)
+    assert np.max(np.abs(tr.q[-1] - ref.q[-1]) / scale) < 1e-4
+
+
 @pytest.mark.parametrize("gravity", [(0.0, 0.0), (0.0, -9.81), (3.0, -7.0)])
 @pytest.mark.parametrize("rotor", ["reduced", "complete"])
 def test_rigid_two_link_against_spong_reduced_equations(gravity, rotor):

@@ -25,9 +25,13 @@ namespace py = pybind11;
 namespace flexarm::python {
 
 bool is_number(const py::handle& h) {
-  return (py::isinstance<py::float_>(h) || py::isinstance<py::int_>(h) ||
-          (py::isinstance<py::array>(h) && py::reinterpret_borrow<py::array>(h).ndim() == 0)) &&
-         !py::isinstance<py::bool_>(h);
+  if (py::isinstance<py::bool_>(h)) return false;
+  if (py::isinstance<py::float_>(h) || py::isinstance<py::int_>(h) ||
+      (py::isinstance<py::array>(h) && py::reinterpret_borrow<py::array>(h).ndim() == 0))
+    return true;
+  // numpy's scalars (float32, int64, ...) register as numbers.Real; numpy's bool does not.
+  static const py::object real = py::module_::import("numbers").attr("Real");
+  return PyObject_IsInstance(h.ptr(), real.ptr()) == 1;
 }
 
 TorqueProfile to_profile(const py::handle& h, const std::string& name) {
@@ -100,6 +104,9 @@ std::vector<TorqueInput> to_inputs(const py::handle& torques, int n, const std::
       inputs.emplace_back(e.cast<JointPD>());
     } else if (is_torque_input(e) || is_number(e)) {
       inputs.emplace_back(std::visit([](const auto& p) -> TorqueInput { return p; }, to_profile(e, name)));
+    } else if (py::isinstance<StateFeedback>(e)) {
+      throw py::value_error(name + " is a StateFeedback: it computes every joint's torque from the whole state; "
+                                   "pass it as the whole torques argument, torques=K");
     } else if (PyCallable_Check(e.ptr())) {
       throw py::value_error(name + " is a callable: a Python function must compute all joints, pass it as "
                                    "torques=f with f(t, q, qd) -> tau (n_links values)");
@@ -120,6 +127,23 @@ std::vector<TorqueInput> to_inputs(const py::handle& torques, int n, const std::
 }
 
 // f(t, q, qd) -> tau for the callable path (GIL held).
+// A callable's own jumps, as its attribute `breakpoints` (times [s]; none without it),
+// the way scipy's solve_ivp reads an event's `terminal`.
+std::vector<double> callable_breakpoints(const py::handle& f) {
+  if (!py::hasattr(f, "breakpoints")) return {};
+  const py::object b = f.attr("breakpoints");
+  try {
+    py::array_t<double, py::array::c_style | py::array::forcecast> a(b);
+    if (a.ndim() > 1) throw py::cast_error();
+    return std::vector<double>(a.data(), a.data() + a.size());
+  } catch (const py::error_already_set&) {
+  } catch (const py::cast_error&) {
+  }
+  throw py::value_error("torques.breakpoints = " + std::string(py::repr(b)) +
+                        " is invalid: expected a sequence of times [s] where the callable jumps, e.g. "
+                        "f.breakpoints = [0.5, 1.0]");
+}
+
 JointTorques::Function wrap_callable(py::function f, int n) {
   return [f = std::move(f), n](double t, const VectorRef& q, const VectorRef& qd, Eigen::Ref<Eigen::VectorXd> tau) {
     py::array_t<double> qa(q.size(), q.data()), qda(qd.size(), qd.data());
@@ -182,7 +206,8 @@ py::dict run(const BoundArm& arm, const py::object& torques, double t_end, doubl
   std::unique_ptr<JointTorques> sources;
   std::vector<std::string> described;
   if (callable) {
-    sources = std::make_unique<JointTorques>(n, wrap_callable(torques.cast<py::function>(), n));
+    sources = std::make_unique<JointTorques>(n, wrap_callable(torques.cast<py::function>(), n),
+                                             callable_breakpoints(torques));
     described.push_back("callable " + std::string(py::repr(torques)));
   } else if (feedback) {
     output_times(t_end, dt, record_every);  // checks t_end, dt, record_every

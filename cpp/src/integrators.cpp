@@ -198,11 +198,20 @@ constexpr double e1 = 71.0 / 57600, e3 = -71.0 / 16695, e4 = 71.0 / 1920, e5 = -
                  e6 = 22.0 / 525, e7 = -1.0 / 40;
 }  // namespace dp
 
+void check_adaptive_tolerances(double rtol, double atol) {
+  if (!(rtol == 0.0 || (rtol >= minimum_rtol && std::isfinite(rtol))))
+    invalid("rtol", detail::format_value(rtol),
+            "0 or a relative tolerance >= 2.2e-14 (100 machine epsilons; below it the error control asks for "
+            "steps that round-off cannot give, and the run does not end), e.g. 1e-8");
+  if (!(atol > 0.0 && std::isfinite(atol)))
+    invalid("atol", detail::format_value(atol),
+            "an absolute tolerance > 0 in the units of q and q̇, e.g. 1e-10 (a state component at 0, as every one "
+            "of an arm at rest, has no relative scale)");
+}
+
 DormandPrince54::DormandPrince54(int dof, AdaptiveSettings settings)
     : n_(dof), s_(std::move(settings)) {
-  require_non_negative("rtol", s_.rtol);
-  require_non_negative("atol", s_.atol);
-  if (!(s_.rtol > 0.0 || s_.atol > 0.0)) invalid("rtol, atol", "both 0", "rtol > 0 or atol > 0");
+  check_adaptive_tolerances(s_.rtol, s_.atol);
   for (auto* v : {&x0_, &xs_, &x1_, &err_, &k1_, &k2_, &k3_, &k4_, &k5_, &k6_, &k7_}) v->resize(2 * dof);
 }
 

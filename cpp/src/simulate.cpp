@@ -139,13 +139,23 @@ void run_fixed(Stepper& stepper, ArmSystem& system, Recorder& record, const Simu
                const std::vector<double>& breaks, Eigen::VectorXd& x, double omega_max, Trajectory& traj,
                StabilityMonitor* monitor) {
   long k = 0;
-  if (monitor) monitor->check(0.0, x, std::min(o.dt, o.t_end));  // at the start, then every monitor_interval steps
+  const double h = std::min(o.dt, o.t_end);
+  // At the start, every monitor_interval steps (a run shorter than that: every quarter of
+  // it) and at the end: a short run that blows up without reaching inf is caught too.
+  const long steps = step_count(o.t_end, o.dt);
+  const long interval = steps < o.monitor_interval ? std::max(1L, steps / 4) : o.monitor_interval;
+  double last_check = 0.0;
+  if (monitor) monitor->check(0.0, x, h);
   traj.steps = march_fixed_grid(
       o, breaks, record, x, [&](double s, double t1, bool left) { stepper.step(system, s, t1 - s, x, left); },
       [&](double tb) {
         if (!x.allFinite()) diverged(tb, o, omega_max, system.failure);
-        if (monitor && ++k % o.monitor_interval == 0) monitor->check(tb, x, std::min(o.dt, o.t_end));
+        if (monitor && ++k % interval == 0) {
+          monitor->check(tb, x, h);
+          last_check = tb;
+        }
       });
+  if (monitor && last_check < o.t_end && k > 0) monitor->check(o.t_end, x, h);
 }
 
 void run_adaptive(ArmSystem& system, Recorder& record, const SimulationOptions& o,
@@ -279,6 +289,11 @@ std::string newton_tangent_name(NewtonTangent tangent) {
 
 long step_count(double t_end, double dt) {
   const double ratio = t_end / dt;
+  // Beyond 1e15 steps no run ends (and the count would overflow a long).
+  if (!(ratio <= 1e15))
+    invalid("dt", detail::format_value(dt),
+            "a step of at least t_end / 1e15 (t_end / dt = " + detail::format_value(ratio) +
+                " steps would never end): a larger dt, or a shorter t_end");
   const double nearest = std::round(ratio);
   if (nearest >= 1.0 && std::abs(ratio - nearest) <= 1e-9 * nearest) return static_cast<long>(nearest);
   return std::max(1L, static_cast<long>(std::ceil(ratio)));
@@ -289,6 +304,14 @@ std::vector<double> output_times(double t_end, double dt, int record_every) {
   require_positive("dt", dt);
   if (record_every < 1) invalid("record_every", std::to_string(record_every), "a whole number >= 1");
   const long n_steps = step_count(t_end, dt);
+  // Before any memory is taken: every recorded sample holds at least 9 doubles, so beyond
+  // 5.6e7 samples the recording exceeds validate()'s 4 GB for any arm.
+  const double rows = static_cast<double>(n_steps / record_every + 2);
+  if (rows > 5.6e7)
+    invalid("t_end", detail::format_value(t_end),
+            "a run of at most 5.6e7 recorded samples: t_end / (dt record_every) = " + detail::format_value(rows) +
+                " samples would not fit in memory; a shorter t_end, a larger output spacing (dt or output_dt) "
+                "or a larger record_every");
   std::vector<double> times;
   times.reserve(static_cast<std::size_t>(n_steps / record_every + 2));
   for (long k = 0; k < n_steps; k += record_every) times.push_back(static_cast<double>(k) * dt);
@@ -301,11 +324,7 @@ void SimulationOptions::check() const {
   require_positive("dt", dt);
   if (record_every < 1)
     invalid("record_every", std::to_string(record_every), "a whole number >= 1 (1 records every step)");
-  if (method == Method::dopri5) {
-    require_non_negative("rtol", rtol);
-    require_non_negative("atol", atol);
-    if (!(rtol > 0.0 || atol > 0.0)) invalid("rtol", "0 with atol = 0", "rtol > 0 or atol > 0");
-  }
+  if (method == Method::dopri5) check_adaptive_tolerances(rtol, atol);
   GeneralizedAlphaParameters{rho_inf};  // checks rho_inf
   if (!(newton_tolerance > 0.0 && newton_tolerance < 1.0))
     invalid("newton_tolerance", detail::format_value(newton_tolerance), "a relative tolerance in (0, 1), e.g. 1e-9");
@@ -362,8 +381,8 @@ void validate(const Arm& arm, const JointTorques& torques, const SimulationOptio
   const double doubles = rows * (2.0 * arm.dof() + 2.0 * arm.n_links() + 5.0);
   if (doubles > 5e8)
     invalid("record_every", std::to_string(o.record_every),
-            "a larger record_every: recording " + detail::format_value(rows) + " samples would need " +
-                detail::format_value(std::round(doubles * 8e-9)) + " GB");
+            "a larger record_every, a larger dt or a shorter t_end: recording " + detail::format_value(rows) +
+                " samples would need " + detail::format_value(std::round(doubles * 8e-9)) + " GB");
 }
 
 Trajectory simulate(const Arm& arm, Workspace& ws, const JointTorques& torques, const SimulationOptions& o) {

@@ -1,6 +1,7 @@
 #include "flexarm/stability_monitor.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -43,7 +44,11 @@ void StabilityMonitor::check(double t, const Eigen::VectorXd& x, double h) {
     bool unstable;
     const std::complex<double> z = h * lambda;
     if (method_ == Method::rk4 || method_ == Method::rk8) {
-      hmax = region_radius(method_, lambda / r) / r;
+      // The limit as stable_step takes it: an eigenvalue in the right half-plane by its
+      // imaginary part (no step makes a growing solution decay; stability.hpp).
+      const std::complex<double> left(std::min(lambda.real(), 0.0), lambda.imag());
+      const double rl = std::abs(left);
+      hmax = rl > 1e-9 * r ? region_radius(method_, left / rl) / rl : std::numeric_limits<double>::infinity();
       const double amp = std::abs(amplification_factor(method_, z));
       unstable = lambda.real() <= 0.0 ? amp > 1.0 + 1e-6 : amp > std::max(1.0, std::abs(std::exp(z))) * (1.0 + 1e-3);
     } else {

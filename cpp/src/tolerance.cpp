@@ -439,6 +439,12 @@ Trajectory simulate_to_tolerance(const Arm& arm, Workspace& ws, const JointTorqu
             "a relative accuracy in [1e-8, 1), e.g. 1e-3 (0.1 % of each signal's range); below 1e-8 the "
             "round-off of a long run is as large as the target");
   o.check();  // the floors, max_steps, output_dt, ... (the settings object's own checks)
+  // The sources before anything evaluates them (a JointPD's joint index, a StateFeedback's
+  // size): the choice of method below linearises the torques.
+  torques.validate(arm.n_links(), "torques", arm.dof());
+  if (!torques.bound_to(arm))
+    invalid("torques", "a JointPD on an elastic joint that still measures the link angle",
+            "torques.bind(arm) first: a joint PD of an elastic joint measures its motor angle (docs/theory.md §21)");
   const double H = output_spacing(o.t_end, o.output_dt);
   Method m = Method::rk4;
   if (o.auto_method && damped_and_stiff(arm, torques, H)) {

@@ -346,9 +346,13 @@ bool JointTorques::bound_to(const Arm& arm) const {
   return true;
 }
 
-JointTorques::JointTorques(int n_joints, Function function)
-    : n_joints_(n_joints), function_(std::move(function)) {
+JointTorques::JointTorques(int n_joints, Function function, std::vector<double> breakpoints)
+    : n_joints_(n_joints), function_(std::move(function)), function_breakpoints_(std::move(breakpoints)) {
   if (!function_) invalid("torques", "an empty function", "a callable f(t, q, qd) -> tau");
+  for (std::size_t k = 0; k < function_breakpoints_.size(); ++k)
+    if (!std::isfinite(function_breakpoints_[k]))
+      invalid("torques.breakpoints[" + std::to_string(k) + "]", detail::format_value(function_breakpoints_[k]),
+              "a finite time [s] where the function jumps");
 }
 
 JointTorques::JointTorques(std::shared_ptr<const StateFeedback> feedback) : feedback_(std::move(feedback)) {
@@ -451,6 +455,8 @@ std::vector<double> JointTorques::breakpoints(double t_begin, double t_end) cons
   if (feedback_)
     for (double b : feedback_->breakpoints())
       if (b > t_begin && b < t_end) out.push_back(b);
+  for (double b : function_breakpoints_)
+    if (b > t_begin && b < t_end) out.push_back(b);
   std::sort(out.begin(), out.end());
   out.erase(std::unique(out.begin(), out.end()), out.end());
   return out;

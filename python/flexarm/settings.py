@@ -74,8 +74,11 @@ def simulation_settings(**given) -> dict:
     if "record_every" in s:
         try:
             s["record_every"] = operator.index(s["record_every"])
+            if not 1 <= s["record_every"] < 2**31:
+                raise TypeError
         except TypeError:
-            raise ValueError(f"record_every = {s['record_every']!r} is invalid: expected a whole number >= 1") from None
+            raise ValueError(f"record_every = {s['record_every']!r} is invalid: expected a whole number from 1 to "
+                             "2**31 - 1") from None
     if "method" in s and not isinstance(s["method"], str):
         raise ValueError(f"method = {s['method']!r} is invalid: expected one of {', '.join(map(repr, method_names()))}")
     for name in ("rtol", "atol", "rho_inf"):
@@ -144,10 +147,11 @@ def _positive(name: str, value) -> float:
 
 
 def _whole(name: str, value) -> int:
+    top = 2**62 if name == "max_steps" else 2**31 - 1  # the core's long and int
     try:
         v = operator.index(value)
     except TypeError:
         v = -1
-    if v < 0:
-        raise ValueError(f"{name} = {value!r} is invalid: expected a whole number >= 0")
+    if not 0 <= v <= top:
+        raise ValueError(f"{name} = {value!r} is invalid: expected a whole number from 0 to {top}")
     return v

@@ -97,7 +97,12 @@ def simulate(
         between). Also accepted: a (K, n_links) array of torques at the output
         times, a :class:`StateFeedback` (whole-arm law τ = τ_ff − K (x − x_ref),
         in C++), or a Python callable ``f(t, q, qd) -> tau`` (n_links values) —
-        the slow path, called from the integration loop.
+        the slow path, called from the integration loop. A callable that jumps
+        (bang-bang, a switched law) gives its jump times as the attribute
+        ``f.breakpoints = [t1, t2, ...]``: steps then end on them, as on a
+        profile's switches. Undeclared jumps fall inside steps, where no method
+        sees them: the fixed-step error becomes O(h) and the tolerance mode's
+        estimate of it is not reliable (docs/theory.md §11.1).
     t_end: duration [s] (> 0).
     method: ``"rk4"`` (default with dt), ``"rk8"`` (fixed-step order 8 on the
         Dormand–Prince 8(5,3) tableau, 12 evaluations a step, stable while
@@ -123,8 +128,9 @@ def simulate(
     check_stability: refuse a fixed dt of rk4, rk8 or semi_implicit_euler above the
         stability limit of the arm's highest mode with the JointPD gains
         (:func:`flexarm.stable_step`), and stop a run whose step becomes
-        unstable along the motion (checked every ``monitor_interval`` steps
-        against the linearised equations, 0: never); False integrates anyway.
+        unstable along the motion (checked every ``monitor_interval`` steps,
+        at least four times over a shorter run and at its end, against the
+        linearised equations, 0: never); False integrates anyway.
     threads: tolerance mode only: the threads of its first three runs (steps H/k0, H/2k0, H/4k0,
         made by every climb; docs/theory.md §11.1). Default 0: two when the machine has two hardware
         threads (the finest run on a second thread, the two coarser ones here, about 1.75x less wall
@@ -365,8 +371,9 @@ class Trajectory:
         meta = self._full_metadata()
         suffix = path.suffix.lower()
         if suffix == ".npz":
-            np.savez(path, metadata=np.array(json.dumps(meta)),
-                     **{name: getattr(self, name) for name in self._ARRAYS})
+            with open(path, "wb") as fh:  # the name as given: np.savez would append .npz to "run.NPZ"
+                np.savez(fh, metadata=np.array(json.dumps(meta)),
+                         **{name: getattr(self, name) for name in self._ARRAYS})
         elif suffix == ".csv":
             cols = self._columns()
             data = np.hstack([c for _, c in cols]) if len(self) else np.zeros((0, len(cols)))

@@ -645,6 +645,51 @@ TEST(SimulateTolerance, AnAbortDuringTheFirstRunsStopsBothThreads) {
   }
 }
 
+TEST(SimulateTolerance, ChecksTheTorquesBeforeLinearisingThem) {
+  // A JointPD naming joint 1000: the tolerance mode's choice of method linearised the
+  // torques before validate() checked the index, writing out of bounds (a crash in
+  // about a third of the runs; ASan catches it every time).
+  const Arm arm = two_link_arm();
+  JointPD pd{1.0, 0.1, 0.0};
+  pd.joint = 1000;
+  const JointTorques torques({pd, Constant{0.0}});
+  SimulationOptions o;
+  o.t_end = 0.1;
+  o.tolerance = 1e-3;
+  try {
+    simulate(arm, torques, o);
+    ADD_FAILURE() << "a JointPD of joint 1000 was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("torques[0].joint = 1000"), std::string::npos) << e.what();
+  }
+}
+
+// Bad tolerances of DOPRI5 and runs too long to record are refused before any work.
+TEST(SimulateInputs, RefusesUnreachableTolerancesAndEndlessRuns) {
+  const Arm arm = two_link_arm();
+  const JointTorques torques({Constant{0.1}, Constant{0.0}});
+  auto refused = [&](SimulationOptions o, const std::string& field) {
+    try {
+      simulate(arm, torques, o);
+      ADD_FAILURE() << field << " was accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_EQ(std::string(e.what()).rfind(field + " = ", 0), 0u) << e.what();
+    }
+  };
+  SimulationOptions o = options(0.01, 1e-3);
+  o.method = Method::dopri5;
+  o.rtol = 1e-20;  // ran 10 million steps for 0.01 s
+  refused(o, "rtol");
+  o.rtol = 1e-6;
+  o.atol = 0.0;  // 0/0 in the error norm at rest: a NaN step
+  refused(o, "atol");
+  o = options(0.1, 1e-13);  // 1e12 samples (168 TB): refused before the output times are made
+  refused(o, "record_every");
+  EXPECT_THROW(output_times(0.1, 1e-13, 1), std::invalid_argument);
+  o = options(1e300, 1.0);  // beyond a long
+  refused(o, "dt");
+}
+
 TEST(SimulateInputs, FunctionAndSampledPathsAgreeWithProfiles) {
   const Arm arm = two_link_arm();
   const Sine s0{0.3, 2.0}, s1{0.1, 3.0, 0.5};

@@ -122,7 +122,7 @@ TEST(Kinematics, TwoLinkIkRoundTripBothElbows) {
   try {
     two_link_ik(l0, l1, Eigen::Vector2d(0.8, 0.1), Elbow::down);
   } catch (const std::invalid_argument& err) {
-    EXPECT_NE(std::string(err.what()).find("target = (0.80000000000000004, 0.10000000000000001)"), std::string::npos) << err.what();
+    EXPECT_NE(std::string(err.what()).find("target = (0.8, 0.1)"), std::string::npos) << err.what();
   }
 }
 

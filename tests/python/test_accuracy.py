@@ -10,6 +10,7 @@ signal is max |s − r| over the run relative to max(range(r), floor) (floor 1e-
 from __future__ import annotations
 
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -236,6 +237,64 @@ def test_stability_monitor_stops_a_step_that_becomes_unstable(method):
     qd0[0] = 2.0
     run = flexarm.simulate(arm, [0.0, 0.0], 1.0, h, qd0=qd0, method=method)
     assert np.all(np.isfinite(run.q)) and abs(run.q[-1, 0] - 2.0) <= 1e-6
+
+
+def _callable_bang_bang(switch, end):
+    def f(t, q, qd):
+        return [0.1 if t < switch else (-0.1 if t < end else 0.0), 0.0]
+    return f
+
+
+def test_a_callable_declares_its_jumps_and_the_tolerance_mode_meets_the_target():
+    # A callable's switches fall inside steps unless it declares them (docs/theory.md §11.1):
+    # undeclared, the tolerance mode returned an estimate of 2.2e-5 for a true error of 2.1e-4 at
+    # tolerance 1e-4. Declared as f.breakpoints, every run's steps end on them.
+    link = flexarm.Link(0.5, 0.2, 1.0, modes=2)
+    arm = flexarm.Arm([link, link], [flexarm.Hub(0.0, 0.1), flexarm.Hub(1.0, 0.1)], flexarm.Payload(0.1, 5e-4))
+    switch, end = 0.05037, 0.10074
+    profile = [flexarm.BangBang(0.1, switch, end), 0.0]
+    ref = flexarm.simulate(arm, profile, 0.2, 1e-3, method="dopri5", rtol=1e-12, atol=1e-14)
+    f = _callable_bang_bang(switch, end)
+    f.breakpoints = [switch, end]
+    # a fixed step: the same steps and stages as the profile's
+    h = 0.5 * flexarm.stable_step(arm)
+    a, b = flexarm.simulate(arm, f, 0.2, h), flexarm.simulate(arm, profile, 0.2, h)
+    np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-13 * np.max(np.abs(b.q)))
+    truth = ac.signals(ref)
+    for tol in (1e-3, 1e-4):
+        tr = flexarm.simulate(arm, f, 0.2, tolerance=tol)
+        for name, e in ac.relative_errors(ac.signals(tr), truth).items():
+            assert e <= tol, (tol, name, e)
+            assert tr.error_estimate[name] >= e / 3, (tol, name)
+    for bad in ("soon", [[0.1, 0.2]], [float("nan")]):
+        f.breakpoints = bad
+        with pytest.raises(ValueError, match="breakpoints"):
+            flexarm.simulate(arm, f, 0.2, h)
+
+
+def test_stability_monitor_checks_a_short_run_and_names_the_limit_of_a_growing_mode():
+    # Eight RK4 steps at 0.98 of the rest limit under 5 N m: the spinning link stiffens and the
+    # run blows up without reaching inf (a tip deflection of 30 km, a hub rate of 2e7 rad/s). The
+    # monitor, which looked only every 256 steps, returned it silently; it now checks a run
+    # shorter than that every quarter of it and at its end.
+    arm = flexarm.Arm([flexarm.Link(0.5, 0.2, 1.0, modes=1)], [flexarm.Hub(0.0, 0.01)])
+    h = 0.98 * flexarm.stable_step(arm)
+    assert round(0.5 / h) == 8
+    with pytest.raises(ValueError, match=r"rk4 became unstable at t = 0\.\d+ s") as err:
+        flexarm.simulate(arm, [flexarm.Constant(5.0)], 0.5, h)
+    limit = float(re.search(r"needs dt <= ([0-9.e+-]+) s", str(err.value)).group(1))
+    assert 0.5 * h < limit < h
+    # an eigenvalue with a small positive real part (the spin-up's growing mode) sets its limit by
+    # its imaginary part, as stable_step does; it gave "dt <= 4.5e-12 s" for 0.22 + 43.8i rad/s
+    with pytest.raises(ValueError, match="became unstable") as err:
+        flexarm.simulate(arm, [flexarm.Constant(2.0)], 0.5, h, monitor_interval=1)
+    m = re.search(r"eigenvalue ([0-9.e+-]+) [+-] ([0-9.e+-]+)i rad/s.*needs dt <= ([0-9.e+-]+) s", str(err.value))
+    re_part, im_part, limit = (float(g) for g in m.groups())
+    assert re_part > 0.0 and 0.5 * 2.78 / im_part < limit <= 2.9 / im_part
+    # the same arm at half the limit runs to the end, checked and unchanged
+    a = flexarm.simulate(arm, [flexarm.Constant(5.0)], 0.5, 0.25 * h)
+    b = flexarm.simulate(arm, [flexarm.Constant(5.0)], 0.5, 0.25 * h, monitor_interval=0)
+    np.testing.assert_array_equal(a.q, b.q)
 
 
 def test_stability_monitor_leaves_a_stable_run_unchanged():

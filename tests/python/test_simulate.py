@@ -306,6 +306,15 @@ def test_profiles_evaluate_pickle_and_list_breakpoints():
         (dict(torques=[lambda t, q, qd: 0.0, 0.0]), r"torques\[0\] is a callable"),
         (dict(torques=["a", 0.0]), r"torques\[0\]"),
         (dict(rtol=-1.0, method="dopri5"), "rtol"),
+        # below round-off the run did not end (10 million steps for 0.01 s); atol 0 gave a NaN step at rest
+        (dict(rtol=1e-20, atol=1e-30, method="dopri5"), "rtol = 1e-20 is invalid.*100 machine epsilons"),
+        (dict(rtol=1e-6, atol=0.0, method="dopri5"), "atol = 0 is invalid"),
+        # runs that cannot end or be recorded: refused before any memory is taken (std::bad_alloc before)
+        (dict(dt=1e-13), "t_end = 0.1 is invalid.*samples would not fit in memory"),
+        (dict(dt=1e-300), "dt = 1e-300 is invalid.*would never end"),
+        (dict(t_end=1e300, dt=1.0, method="generalized_alpha"), "dt = 1 is invalid.*would never end"),
+        (dict(record_every=10**12), "record_every = 1000000000000 is invalid"),
+        (dict(monitor_interval=10**12), "monitor_interval"),
     ],
 )
 def test_bad_input_raises_value_error_naming_the_argument(kwargs, match):
@@ -313,6 +322,18 @@ def test_bad_input_raises_value_error_naming_the_argument(kwargs, match):
     args.update(kwargs)
     with pytest.raises(ValueError, match=match):
         fa.simulate(**args)
+
+
+def test_numpy_scalars_are_constant_torques_and_a_state_feedback_is_whole():
+    arm = two_link_arm()
+    ref = fa.simulate(arm, [0.1, 0.0], 0.05, 1e-4)
+    for torques in ([np.float32(0.1), 0.0], [np.float64(0.1), np.int64(0)], [np.array(0.1), 0]):
+        tr = fa.simulate(arm, torques, 0.05, 1e-4)  # numpy's float32 and int64 were refused as arrays
+        # float32(0.1) is 0.1 to 1.5e-8
+        np.testing.assert_allclose(tr.q, ref.q, rtol=0, atol=1e-7 * np.abs(ref.q).max())
+    K = fa.lqr(arm, np.eye(2 * arm.dof), np.eye(2))
+    with pytest.raises(ValueError, match=r"torques\[0\] is a StateFeedback.*the whole torques argument"):
+        fa.simulate(arm, [fa.StateFeedback(K), 0.0], 0.05, 1e-4)
 
 
 def test_bad_profile_parameters_raise_value_error():

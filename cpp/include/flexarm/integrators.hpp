@@ -146,6 +146,13 @@ struct AdaptiveSettings {
   long poll_interval = 4096;
 };
 
+// DOPRI5's tolerances, checked: rtol 0 or at least 100 machine epsilons (below
+// that the error control asks for steps that round-off cannot give, and the run
+// does not end), atol > 0 (a state component at 0, as every one of an arm at
+// rest, has no relative scale). Throws std::invalid_argument naming the field.
+constexpr double minimum_rtol = 100.0 * std::numeric_limits<double>::epsilon();
+void check_adaptive_tolerances(double rtol, double atol);
+
 class DormandPrince54 {
  public:
   DormandPrince54(int dof, AdaptiveSettings settings = {});

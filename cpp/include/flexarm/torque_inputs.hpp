@@ -152,7 +152,9 @@ class JointTorques {
 
   // One source per joint; a JointPD with joint = -1 is bound to its position.
   explicit JointTorques(std::vector<TorqueInput> inputs);
-  JointTorques(int n_joints, Function function);
+  // breakpoints: the times where the function jumps (or its derivative does), which
+  // no integrator can see; steps end on them as on a profile's (finite, any order).
+  JointTorques(int n_joints, Function function, std::vector<double> breakpoints = {});
   // A whole-arm state feedback (state_feedback.hpp); shared, immutable.
   explicit JointTorques(std::shared_ptr<const StateFeedback> feedback);
   // Torques sampled at `times` (strictly increasing, K entries): values is
@@ -204,6 +206,7 @@ class JointTorques {
   Eigen::VectorXd limits_;  // empty: no clipping
   std::vector<TorqueInput> inputs_;
   Function function_;
+  std::vector<double> function_breakpoints_;
   std::shared_ptr<const StateFeedback> feedback_;
 };
 

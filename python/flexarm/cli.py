@@ -306,8 +306,9 @@ def linearize(model, outputs, out_path, quiet):
     m = _load(model)
     ss = state_space(m.arm, outputs=outputs)
     out_path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez(out_path, A=ss["A"], B=ss["B"], C=ss["C"], D=ss["D"], state_names=np.array(ss["state_names"]),
-             output_names=np.array(ss["output_names"]))
+    with open(out_path, "wb") as fh:  # the name as given (np.savez appends .npz to "ss.NPZ")
+        np.savez(fh, A=ss["A"], B=ss["B"], C=ss["C"], D=ss["D"], state_names=np.array(ss["state_names"]),
+                 output_names=np.array(ss["output_names"]))
     eig = np.linalg.eigvals(ss["A"])
     click.echo(f"states {ss['A'].shape[0]}, inputs {ss['B'].shape[1]}, outputs {ss['C'].shape[0]}, "
                f"max |Re λ| {np.max(np.abs(eig.real)):.6g} 1/s, max |Im λ|/2π {np.max(np.abs(eig.imag)) / (2 * np.pi):.6g} Hz")
@@ -341,8 +342,10 @@ def study(ctx, model, payloads, planes, cases, out_dir, no_plots, fmt, quiet):
     m = _load(model)
     arm = m.arm
     kwargs = _extra_keywords(ctx.args)
-    kwargs["hubs"] = list(arm.hubs)
-    kwargs["modes"] = [max(1, arm.mode_count(i)) for i in range(arm.n_links)]
+    # the model's hubs, mode counts and geometric level unless an extra --key gives them
+    kwargs.setdefault("hubs", list(arm.hubs))
+    kwargs.setdefault("modes", [max(1, arm.mode_count(i)) for i in range(arm.n_links)])
+    kwargs.setdefault("geometry", arm.geometry)
     kwargs["planes"] = ["horizontal", "vertical"] if planes == "both" else [planes]
     if payloads:
         try:
@@ -419,7 +422,7 @@ def report(model, out_path, torque_options, t_end, dt, tolerance, method, rho_in
 @click.option("--duration", type=float, default=20.0, show_default=True, help="Simulated time [s].")
 @click.option("--settle-band", type=float, default=0.02, show_default=True,
               help="Move time: every joint within this fraction of the largest |move| of its target.")
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
+@click.option("--out", "out_dir", type=OutputPath("dir"),
               help="Directory for the figure shape.png and the table shape.csv.")
 @_format_option
 @_quiet_option
@@ -457,7 +460,7 @@ def shape(model, move_text, kind, kp_text, kd_text, with_lqr, duration, settle_b
               help="Least squares on the regressor, output error, or the first as the second's start.")
 @click.option("--noise", "noise_text", metavar="SIGNAL=SIGMA[,...]",
               help="Noise levels (standard deviations) of the signals, overriding the file's '# noise:' line.")
-@click.option("--out", "out_path", required=True, type=click.Path(dir_okay=False, path_type=Path),
+@click.option("--out", "out_path", required=True, type=OutputPath("file", (".toml",)),
               help="Fitted model file (.toml); the report (.md, .csv, .png) goes beside it.")
 @_quiet_option
 @_input_errors
@@ -485,6 +488,7 @@ def identify(model, data, params_text, method, noise_text, out_path, quiet):
     fitted = m.to_dict()
     fitted.update(result.arm.to_dict())
     fitted["description"] = (f"{m.description} " if m.description else "") + f"Fitted to {data.name}: {', '.join(names)}."
+    out_path.parent.mkdir(parents=True, exist_ok=True)
     _write_text(dumps_toml(fitted), out_path)
     report = out_path.with_name(out_path.stem + "-report.md")
     write_report(result, measurements, report, out_path.with_name(out_path.stem + "-signals.png"), m.name)

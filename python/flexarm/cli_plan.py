@@ -22,7 +22,7 @@ from . import cli_support as _cli
 @click.option("--intervals", type=int, default=30, show_default=True, help="Shooting intervals of the plan.")
 @click.option("--simulated", type=float, default=20.0, show_default=True,
               help="Simulated time [s] of every case (the residual is over its last quarter).")
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
+@click.option("--out", "out_dir", type=_cli.OutputPath("dir"),
               help="Directory for plan.csv (torques), plan.png and plan_table.csv.")
 @_cli._format_option
 @_cli._quiet_option
@@ -43,6 +43,8 @@ def plan(model, move_text, limit_text, duration, intervals, simulated, out_dir, 
     limits = _cli._numbers("--torque-limit", limit_text, n, "N m")
     if limits is not None and np.any(limits <= 0):
         raise _cli.InputError("--torque-limit: expected limits > 0")
+    if not (np.isfinite(simulated) and simulated > 0):
+        raise _cli.InputError(f"--simulated {simulated:g}: expected a positive simulated time [s]")
     try:
         with _cli._Progress(quiet, "planning"):
             r = plan_move(arm, move, duration=duration, torque_limit=limits, intervals=intervals)

@@ -238,7 +238,11 @@ def default_pd_gains(arm, q=None, fraction: float = 0.25, damping_ratio: float =
     reflected rotor inertia: link and motor move together below the joint's resonance).
     Returns (kp, kd), each (n,)."""
     qv = _q(arm, q)
-    f1 = float(np.min(arm.natural_frequencies(qv, joints="free")))
+    freqs = np.asarray(arm.natural_frequencies(qv, joints="free"))
+    if freqs.size == 0:
+        raise ValueError("the arm has no flexible link and no elastic joint: default_pd_gains sets the bandwidth "
+                         "below the lowest flexible mode, and there is none; give kp and kd")
+    f1 = float(np.min(freqs))
     w = 2 * np.pi * fraction * f1
     diag = np.diag(np.asarray(arm.mass_matrix(qv)))
     m = diag[:arm.n_links].copy()
@@ -279,7 +283,10 @@ def compare_moves(arm, move, kind: str = "zvd", kp=None, kd=None, with_lqr: bool
         raise ValueError(f"duration = {duration!r} is invalid: expected a positive time [s]")
     if not (0 < settle_band < 1):
         raise ValueError(f"settle_band = {settle_band!r} is invalid: expected a fraction in (0, 1)")
-    gains = default_pd_gains(arm, target)
+    if not any(arm.mode_count(i) for i in range(n)) and not arm.n_elastic:
+        raise ValueError("the arm's links are all rigid and its joints too: a rest-to-rest move of a rigid arm "
+                         "leaves no vibration to shape; give at least one link modes > 0")
+    gains = default_pd_gains(arm, target) if kp is None or kd is None else (None, None)
     kp = gains[0] if kp is None else np.broadcast_to(np.asarray(kp, dtype=float), (n,))
     kd = gains[1] if kd is None else np.broadcast_to(np.asarray(kd, dtype=float), (n,))
     window = duration / 4 if residual_window is None else float(residual_window)

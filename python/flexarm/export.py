@@ -39,7 +39,8 @@ def export_trajectory(traj, arm, path, model_toml: str | None = None) -> Path:
             arrays["tau"] = tr.tau
         if model_toml is not None:
             arrays["model_toml"] = np.array(model_toml)
-        np.savez(path, **arrays)
+        with open(path, "wb") as fh:  # the name as given (np.savez appends .npz to "run.NPZ")
+            np.savez(fh, **arrays)
         return path
     import pandas as pd
 

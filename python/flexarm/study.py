@@ -186,7 +186,7 @@ def study(links: Sequence[Link] | None = None, payloads: Sequence[float] = (1.0,
           hubs: Sequence[Hub] | None = None, start=(0.5, 0.0), end=(0.7, 0.0), duration: float = 2.0,
           steps: int = 200, time_scaling: str = "quintic", elbow: str = "down", reach_margin: float = 1e-3,
           gravity: float = 9.81, initial_modes: str = "static", dt: float | None = None,
-          plots: bool = True) -> StudyResult:
+          plots: bool = True, geometry: str = "stiffened") -> StudyResult:
     """Run the rigid-vs-flexible torque study (see the module docstring and docs/study.md).
 
     links: the links (default: :func:`steel_links`); their mode counts are
@@ -201,7 +201,9 @@ def study(links: Sequence[Link] | None = None, payloads: Sequence[float] = (1.0,
     Output every duration/steps seconds; dt: RK4 step (default: the largest
     stable step for every case that divides the output interval, times 0.9).
     out_dir: if given, writes per-case CSV tables, percent changes,
-    study.md, summary.csv and (plots=True) PNG plots there.
+    study.md, summary.csv and (plots=True) PNG plots there. geometry: the
+    flexible links' model, "linear", "stiffened" (default) or "exact"
+    (docs/theory.md §8, §19).
     """
     import pandas as pd
 
@@ -212,6 +214,14 @@ def study(links: Sequence[Link] | None = None, payloads: Sequence[float] = (1.0,
     hubs = [Hub() for _ in links] if hubs is None else list(hubs)
     if len(hubs) != n:
         raise ValueError(f"hubs has {len(hubs)} entries, expected {n} (one per link)")
+    elastic = [i for i, h in enumerate(hubs) if getattr(h, "joint", None) is not None]
+    if elastic:
+        raise ValueError(f"hubs {elastic} have elastic joints: the study tracks an end-effector path, whose sampled "
+                         "joint motion is only C² (any time_scaling), and the motor torques of an elastic joint "
+                         "need C⁴; study an arm with rigid joints, or track a JointTrajectory with "
+                         "profile='nonic' (flexarm.track)")
+    if geometry not in ("linear", "stiffened", "exact"):
+        raise ValueError(f"geometry = {geometry!r} is invalid: expected 'linear', 'stiffened' or 'exact'")
     modes_per_link = [int(modes)] * n if np.ndim(modes) == 0 else [int(m) for m in modes]
     if len(modes_per_link) != n or any(m < 1 for m in modes_per_link):
         raise ValueError(f"modes = {modes!r} is invalid: expected a whole number >= 1 or {n} of them (modes of a flexible link)")
@@ -243,7 +253,7 @@ def study(links: Sequence[Link] | None = None, payloads: Sequence[float] = (1.0,
     for case, payload, plane in itertools.product(cases, payloads, planes):
         case_links = [_with_modes(l, m if f else 0, damping_ratio) for l, m, f in zip(links, modes_per_link, flags[case])]
         g = (0.0, -gravity) if plane == "vertical" else (0.0, 0.0)
-        arms[(case, payload, plane)] = Arm(case_links, hubs, Payload(payload), g)
+        arms[(case, payload, plane)] = Arm(case_links, hubs, Payload(payload), g, geometry=geometry)
     if dt is None:
         rigid_traj = joint_trajectory_from_path(path, [l.length for l in links], output_dt, elbow)
         limit = min(tracking_step_limit(a, rigid_traj) for a in arms.values())

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import math
+import numbers
 from dataclasses import dataclass, field
 from os import PathLike
 from typing import Any
@@ -252,6 +253,10 @@ def track(arm, joint_trajectory, dt: float | None = None, *, record_every: int =
     s = resolve(record_every=record_every, check_stability=check_stability, method=method, rho_inf=rho_inf)
     record_every, check_stability, method, rho_inf = (s["record_every"], s["check_stability"], s["method"],
                                                       s["rho_inf"])
+    if t_end is not None and (isinstance(t_end, bool) or not isinstance(t_end, numbers.Real)
+                              or not math.isfinite(t_end)):
+        raise ValueError(f"t_end = {t_end!r} is invalid: expected the end time of the tracked motion [s], a finite "
+                         "number within the trajectory, or None for the trajectory's end")
     if dt is None:
         return _track_to_tolerance(arm, joint_trajectory, tolerance if given_tolerance else _core.default_tolerance,
                                    output_dt if given_output_dt else None,

@@ -199,3 +199,86 @@ def test_simulate_with_generalized_alpha_and_rho_inf(tmp_path):
     np.testing.assert_allclose(traj.q, ref.q, rtol=0, atol=1e-12)
     res = run("-q", "simulate", PRESET, *SHORT, "--method", "genalpha", "--rho-inf", "2", ok=False)
     assert res.exit_code == 2 and "rho_inf" in res.output
+
+
+# --- found by trying the command line the way users do -----------------------------------------
+
+def test_an_upper_case_npz_name_is_the_file_written(tmp_path):
+    # np.savez appends ".npz" to a name that does not end in it exactly: "run.NPZ" became run.NPZ.npz
+    out = tmp_path / "run.NPZ"
+    run("-q", "simulate", PRESET, *SHORT, "--out", str(out))
+    assert out.is_file() and not (tmp_path / "run.NPZ.npz").exists()
+    assert len(flexarm.Trajectory.load(out).t) > 10
+    ss = tmp_path / "ss.NPZ"
+    run("-q", "linearize", PRESET, "--out", str(ss))
+    assert set(np.load(ss).files) >= {"A", "B", "C", "D"}
+
+
+def test_identify_names_a_trajectory_csv_as_not_measurements(tmp_path):
+    traj = tmp_path / "run.csv"
+    run("-q", "simulate", PRESET, *SHORT, "--out", str(traj))
+    bad = run("identify", PRESET, str(traj), "--params", "payload.mass", "--out", str(tmp_path / "f.toml"), ok=False)
+    assert bad.exit_code == 2 and "is a trajectory" in bad.stderr and "write_csv" in bad.stderr
+    assert not (tmp_path / "f.toml").exists()
+
+
+def _rigid_model(tmp_path):
+    doc = flexarm.load_model(PRESET).to_dict()
+    for link in doc["links"]:
+        link["modes"] = 0
+    path = tmp_path / "rigid.toml"
+    from flexarm.model_file.writer import dumps_toml
+    path.write_text(dumps_toml(doc))
+    return path
+
+
+def test_shape_of_an_all_rigid_arm_is_refused_by_name(tmp_path):
+    bad = run("shape", str(_rigid_model(tmp_path)), "--move", "0.3,0.2", "--kp", "1", "--kd", "0.5", ok=False)
+    assert bad.exit_code == 2 and "all rigid" in bad.stderr and "Traceback" not in bad.output
+
+
+def test_study_takes_the_model_geometry_and_extra_modes():
+    common = ["-q", "study", PRESET, "--planes", "horizontal", "--payloads", "0.1", "--cases", "flexible-flexible",
+              "--duration", "0.8", "--steps", "40", "--format", "csv"]
+    peak = [c for c in csv_table(run(*common).stdout).columns if c.startswith("peak")][0]
+    stiffened = csv_table(run(*common).stdout)[peak].iloc[0]
+    linear = csv_table(run("--geometry", "linear", *common).stdout)[peak].iloc[0]
+    one_mode = csv_table(run(*common, "--modes", "1").stdout)[peak].iloc[0]
+    # --geometry was ignored (the stiffened numbers under a "linear model" heading), --modes overwritten
+    assert linear != stiffened and one_mode != stiffened
+    api = flexarm.study(list(flexarm.load_model(PRESET).arm.links), payloads=[0.1], planes=["horizontal"],
+                        cases=["flexible-flexible"], duration=0.8, steps=40, geometry="linear",
+                        hubs=list(flexarm.load_model(PRESET).arm.hubs), modes=2, plots=False)
+    assert np.isclose(api.summary[peak].iloc[0], linear, rtol=1e-5)
+
+
+def test_study_of_elastic_joints_says_why_not():
+    bad = run("study", "deluca-siciliano-elastic-joints", "--planes", "horizontal", "--payloads", "0.1",
+              "--cases", "flexible-flexible", "--time-scaling", '"nonic"', ok=False)
+    assert bad.exit_code == 2 and "elastic joints" in bad.stderr and "C⁴" in bad.stderr
+
+
+@pytest.mark.parametrize("edit, needle", [
+    (lambda b: b.replace("flexural_rigidity = 1.0".encode(), "flexural_rigidity = 1.0 # \xa7".encode("latin-1"), 1),
+     "not UTF-8 text"),
+    (lambda b: b.replace(b"[simulation]", b"[simulation]\nrecord_every = -3", 1), "got -3; expected a whole number >= 1"),
+    (lambda b: b.replace(b"[simulation]", b"[simulation]\nrecord_every = 0", 1), "whole number >= 1"),
+    (lambda b: b"geometry = 'curved'\n" + b, "geometry"),
+])
+def test_model_file_messages_name_the_file_once(tmp_path, edit, needle):
+    raw = flexarm.preset_path(PRESET).read_bytes()
+    bad = tmp_path / "bad.toml"
+    bad.write_bytes(edit(raw))
+    assert bad.read_bytes() != raw
+    result = run("modes", str(bad), ok=False)
+    assert result.exit_code == 2 and needle in result.stderr, result.stderr
+    assert result.stderr.count("bad.toml") == 1, result.stderr
+
+
+def test_a_model_file_with_a_byte_order_mark_reads():
+    raw = flexarm.preset_path(PRESET).read_bytes()
+    import tempfile
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "bom.toml"
+        path.write_bytes(b"\xef\xbb\xbf" + raw)
+        assert flexarm.load_model(path).arm.dof == flexarm.load_model(PRESET).arm.dof

@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
+import flexarm
 from flexarm.cli import cli
 
 PRESET = "deluca-siciliano-1991"
@@ -28,7 +29,12 @@ OUTPUTS = [
     ("linearize", [], "--out", "ss.npz"),
     ("study", ["--payloads", "0", "--cases", "rigid-rigid", "--planes", "horizontal"], "--out", "study"),
     ("report", [*FAST, "--no-convergence"], "-o", "report.html"),
+    # checked before the planning, the simulations or the fit (they took 20-30 s, then failed to write)
+    ("shape", ["--move", "0.3,0.2"], "--out", "shape"),
+    ("plan", ["--move", "0.3,0.2"], "--out", "plan"),
+    ("identify", [str(flexarm.preset_path(PRESET)), "--params", "payload.mass"], "--out", "fitted.toml"),
 ]
+DIRECTORY_OUTPUTS = ("study", "shape", "plan")
 MODEL_COMMANDS = ["modes", "frequencies", "simulate", "convergence", "payload-sweep", "linearize", "study",
                   "report"]
 
@@ -61,7 +67,7 @@ def test_output_under_a_regular_file(regular_file, command, before, option, name
 @pytest.mark.parametrize("command, before, option, name", OUTPUTS, ids=lambda v: v if isinstance(v, str) else None)
 def test_output_of_the_wrong_kind(tmp_path, command, before, option, name):
     # a directory where a file goes, and a file where a directory goes
-    if option in ("--figures",) or command == "study":
+    if option in ("--figures",) or command in DIRECTORY_OUTPUTS:
         (tmp_path / name).write_text("x")
         line = invoke([command, PRESET, *before, option, str(tmp_path / name)])
         assert "is a file" in line

@@ -119,6 +119,17 @@ def test_bad_arguments_raise_value_errors_naming_them():
         sweep(one_link_arm(), None, torques=bang(), t_end=0.1, dt=1e-3, checkpoint="x.csv", progress=False)
 
 
+def test_varying_the_tolerance_replaces_the_models_step_by_either_name():
+    # "tolerance" is "simulation.tolerance": varying it over a base with a dt failed every case
+    doc = one_link_arm().to_dict()
+    doc["simulation"] = {"dt": 1e-3, "t_end": 0.2}
+    tables = [sweep(doc, {key: [1e-3, 1e-4]}, torques=bang(), metrics=["final_hub_angle"], progress=False)
+              for key in ("simulation.tolerance", "tolerance")]
+    for t in tables:
+        assert t["error"].isna().all(), t["error"].tolist()
+    np.testing.assert_array_equal(tables[0]["final_hub_angle"], tables[1]["final_hub_angle"])
+
+
 # --- metrics -----------------------------------------------------------------
 
 

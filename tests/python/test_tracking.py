@@ -121,3 +121,7 @@ def test_bad_input():
         flexarm.track(arm, np.zeros((3, 2)), 1e-4)
     with pytest.raises(ValueError, match="t_end"):
         flexarm.track(arm, PATH, 1e-4, t_end=5.0)
+    # NaN ran silently to the trajectory's end; a string surfaced pybind11's cast error
+    for t_end in (float("nan"), "0.2", [0.2], True):
+        with pytest.raises(ValueError, match="t_end = .* is invalid"):
+            flexarm.track(arm, PATH, 1e-4, t_end=t_end)

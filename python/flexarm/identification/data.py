@@ -205,6 +205,12 @@ def read_csv(path, noise: dict[str, float] | None = None) -> Measurements:
                 continue
             if s.startswith("#"):
                 body = s[1:].strip()
+                if body == "flexarm-trajectory":  # the marker of Trajectory.save's CSV
+                    raise ValueError(
+                        f"{path} is a trajectory (the CSV of `flexarm simulate --out` or Trajectory.save), not "
+                        "measurements: identify reads the CSV of flexarm.identification.write_csv, a '# noise:' "
+                        "line, then t, tau[0], ..., and the measured signals (e.g. theta[0], tip[1]); make one "
+                        "with Measurements(t, tau, signals, noise) and write_csv (docs/identification.md)")
                 if body.startswith("noise:"):
                     for item in body[len("noise:"):].split():
                         k, _, v = item.partition("=")

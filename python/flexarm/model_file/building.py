@@ -81,8 +81,9 @@ def build_arm(d: dict, source: str, cls):
     links = [_build_link(ld, f"links[{i}]", source) for i, ld in enumerate(d["links"])]
     hubs = [_build_hub(h, f"hubs[{i}]", source) for i, h in enumerate(d["hubs"])]
     payload = _core.Payload(d["payload"]["mass"], d["payload"]["inertia"])
+    keywords = _arm_keywords(d, source)  # names its own key (outside the try: not wrapped twice)
     try:
-        return cls(links, hubs, payload, **_arm_keywords(d, source))
+        return cls(links, hubs, payload, **keywords)
     except ValueError as err:
         raise ModelFileError(source, "", str(err)) from err
 
@@ -90,9 +91,19 @@ def build_arm(d: dict, source: str, cls):
 def read_toml(path: Path) -> dict:
     try:
         with open(path, "rb") as f:
-            return tomllib.load(f)
+            raw = f.read()
     except FileNotFoundError:
         raise ModelFileError(str(path), "", "no such file", "a path to a .toml model file or a preset name") from None
+    if raw.startswith(b"\xef\xbb\xbf"):  # a UTF-8 byte-order mark (some Windows editors write one)
+        raw = raw[3:]
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        line = raw[:err.start].count(b"\n") + 1
+        raise ModelFileError(str(path), "", f"not UTF-8 text (byte 0x{raw[err.start]:02x} on line {line})",
+                             "a TOML model file saved as UTF-8") from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ModelFileError(str(path), "", f"not valid TOML ({err})", "a TOML model file") from err
 

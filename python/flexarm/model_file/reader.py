@@ -152,7 +152,7 @@ class _Reader(_Checker):
             if match is None:
                 self.fail("simulation", str(err))
             name, got, expected = match.groups()
-            self.fail(f"simulation.{name}", f"= {got}", expected)
+            self.fail(f"simulation.{name}", f"got {got}", expected)
 
     # -- one torque table ----------------------------------------------------
 

@@ -30,7 +30,7 @@ class ModelFileError(ValueError):
 
 @dataclass(frozen=True)
 class Field:
-    kind: str  # "positive", "non_negative", "count", "str", "vector2", "ratio", "table", "float_list"
+    kind: str  # "positive", "non_negative", "int", "whole", "count", "str", "vector2", "ratio", "table", "float_list"
     unit: str = ""
     default: Any = None
     required: bool = False
@@ -85,7 +85,7 @@ SIMULATION_FIELDS: dict[str, Field] = {
     "method": Field("str", "", doc="integrator name, as flexarm.simulate's `method`"),
     "q0": Field("float_list", "", doc="initial q, length arm.dof"),
     "qd0": Field("float_list", "", doc="initial q̇, length arm.dof"),
-    "record_every": Field("int", "", doc="record every k-th step (>= 1)"),
+    "record_every": Field("whole", "", doc="record every k-th step (>= 1)"),
     "rtol": Field("positive", "", doc="relative tolerance of dopri5"),
     "atol": Field("positive", "", doc="absolute tolerance of dopri5"),
     "rho_inf": Field("non_negative", "", doc="spectral radius at infinite frequency of generalized_alpha, in [0, 1]"),

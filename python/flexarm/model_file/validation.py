@@ -58,6 +58,7 @@ class _Checker:
         return {
             "number": "a finite number" + unit,
             "int": "a whole number >= 0",
+            "whole": "a whole number >= 1",
             "positive": "a positive number" + unit,
             "non_negative": "a number >= 0" + unit,
             "count": f"a whole number from 0 to {MAX_MODES}",
@@ -84,10 +85,16 @@ class _Checker:
             self.fail(key, f"got {_type_name(v)}", expected)
         return float(v)
 
-    def _int(self, key: str, v: Any, expected: str) -> int:
-        if not isinstance(v, int) or isinstance(v, bool) or v < 0:
+    def _int(self, key: str, v: Any, expected: str, low: int = 0) -> int:
+        if not isinstance(v, int) or isinstance(v, bool):
             self.fail(key, f"got {_type_name(v)}", expected)
+        if v < low:
+            self.fail(key, f"got {v}", expected)
         return int(v)
+
+    def _whole(self, key: str, v: Any, expected: str) -> int:
+        # the type here; the range is the settings object's check (its own message)
+        return self._int(key, v, expected, -2**63)
 
     def _count(self, key: str, v: Any, expected: str) -> int:
         if isinstance(v, float) and v.is_integer():
@@ -135,7 +142,7 @@ class _Checker:
         kind = f.kind
         if kind in ("positive", "non_negative"):
             return self._bounded(key, v, expected, kind)
-        check = {"number": self._number, "int": self._int, "count": self._count, "str": self._str,
+        check = {"number": self._number, "int": self._int, "whole": self._whole, "count": self._count, "str": self._str,
                  "vector2": self._vector2, "ratio": self._ratio, "float_list": self._float_list, "bool": self._bool}.get(kind)
         if check is None:
             raise AssertionError(kind)

@@ -135,10 +135,11 @@ def _case(doc0: Mapping, variant: Mapping[str, Any], mode: str) -> tuple[str, di
         _set_parameter(doc, key, value)
     sim = doc.get("simulation")
     if isinstance(sim, dict):  # a varied step replaces the model's accuracy target, and the reverse
-        if any(k in ("dt", "simulation.dt") for k in variant):
+        varied = {k.removeprefix("simulation.") for k in variant}  # "dt" is "simulation.dt", ...
+        if "dt" in varied:
             sim.pop("tolerance", None)
             sim.pop("output_dt", None)
-        elif any(k == "simulation.tolerance" for k in variant):
+        elif "tolerance" in varied:
             sim.pop("dt", None)
     if mode == "none":
         doc.pop("simulation", None)

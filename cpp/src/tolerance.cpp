@@ -23,6 +23,10 @@ double output_spacing(double t_end, double output_dt) {
   const double h = output_dt > 0.0 ? output_dt : default_output_spacing(t_end);
   if (h > t_end)
     invalid("output_dt", detail::format_value(output_dt), "an output spacing <= t_end = " + detail::format_value(t_end));
+  // The largest spacing <= h that divides t_end; a spacing within 1e-5 of one that divides it
+  // is that one (0.0333333 over 0.1 s is 1/30, not 1/40).
+  const double ratio = t_end / h, nearest = std::round(ratio);
+  if (nearest >= 1.0 && std::abs(ratio - nearest) <= 1e-5 * nearest) return t_end / nearest;
   return t_end / static_cast<double>(step_count(t_end, h));
 }
 
@@ -51,6 +55,38 @@ Eigen::VectorXd error_signal_floors(int n, const SimulationOptions& o) {
   f.head(n).setConstant(o.angle_floor);
   f.segment(n, n + 2).setConstant(o.length_floor);
   f.tail(n).setConstant(o.torque_floor);
+  return f;
+}
+
+std::vector<std::string> error_signal_names(const Arm& arm) {
+  std::vector<std::string> names = error_signal_names(arm.n_links());
+  for (int i : arm.elastic_joints()) names.push_back("q_m[" + std::to_string(i) + "]");
+  for (int i : arm.elastic_joints()) names.push_back("torsion[" + std::to_string(i) + "]");
+  return names;
+}
+
+RowMatrix error_signals(const Arm& arm, const Trajectory& tr) {
+  const RowMatrix rigid = error_signals(tr);
+  const auto& joints = arm.elastic_joints();
+  const auto e = static_cast<Eigen::Index>(joints.size());
+  if (e == 0) return rigid;
+  RowMatrix y(rigid.rows(), rigid.cols() + 2 * e);
+  y.leftCols(rigid.cols()) = rigid;
+  for (Eigen::Index c = 0; c < e; ++c) {
+    const int i = joints[static_cast<std::size_t>(c)], m = arm.motor_index(i);
+    y.col(rigid.cols() + c) = tr.q.col(m);
+    y.col(rigid.cols() + e + c) = arm.elastic_joint(i).stiffness * (tr.q.col(m) - tr.q.col(i));
+  }
+  return y;
+}
+
+Eigen::VectorXd error_signal_floors(const Arm& arm, const SimulationOptions& o) {
+  const Eigen::VectorXd rigid = error_signal_floors(arm.n_links(), o);
+  const auto e = static_cast<Eigen::Index>(arm.elastic_joints().size());
+  Eigen::VectorXd f(rigid.size() + 2 * e);
+  f.head(rigid.size()) = rigid;
+  f.segment(rigid.size(), e).setConstant(o.angle_floor);
+  f.tail(e).setConstant(o.torque_floor);
   return f;
 }
 
@@ -134,8 +170,8 @@ class Driver {
  public:
   Driver(const Arm& arm, Workspace& ws, const JointTorques& torques, const SimulationOptions& o, Method m, double H)
       : arm_(arm), ws_(ws), torques_(torques), o_(o), method_(m), H_(H),
-        intervals_(step_count(o.t_end, H)), names_(error_signal_names(arm.n_links())),
-        floors_(error_signal_floors(arm.n_links(), o)) {}
+        intervals_(step_count(o.t_end, H)), names_(error_signal_names(arm)),
+        floors_(error_signal_floors(arm, o)) {}
 
   // A fixed-step run at h = H/k; a run that fails (divergence, the stability
   // monitor, Newton) is repeated at 1.5 k, up to four times.
@@ -146,7 +182,7 @@ class Driver {
       try {
         Run r{k, prefetched_or_simulate(k, o), {}};
         exact_output_times(r.traj);
-        r.y = error_signals(r.traj);
+        r.y = error_signals(arm_, r.traj);
         steps_.push_back(o.dt);
         note_scales(r);
         total_steps_ += r.traj.steps;

@@ -147,11 +147,11 @@ def _positive(name: str, value) -> float:
 
 
 def _whole(name: str, value) -> int:
-    top = 2**62 if name == "max_steps" else 2**31 - 1  # the core's long and int
+    low, top = (1, 2**62) if name == "max_steps" else (0, 2**31 - 1)  # the core's long and int
     try:
         v = operator.index(value)
     except TypeError:
         v = -1
-    if not 0 <= v <= top:
-        raise ValueError(f"{name} = {value!r} is invalid: expected a whole number from 0 to {top}")
+    if not low <= v <= top:
+        raise ValueError(f"{name} = {value!r} is invalid: expected a whole number from {low} to {top}")
     return v

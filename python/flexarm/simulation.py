@@ -15,6 +15,7 @@ loads from ``.npz`` and ``.csv`` files.
 from __future__ import annotations
 
 import json
+import numbers
 from os import PathLike
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -153,13 +154,20 @@ def simulate(
                              output_dt=output_dt, angle_floor=angle_floor, length_floor=length_floor,
                              torque_floor=torque_floor, monitor_interval=monitor_interval, max_steps=max_steps,
                              clip_torques=clip_torques, tangent=tangent, threads=threads)
-    dt_value = float(dt) if st["tolerance"] == 0.0 else 0.0
-    run = _core.simulate(arm, torques, float(t_end), dt_value, q0, qd0, st["method"], st["record_every"],
+    dt_value = _seconds("dt", dt) if st["tolerance"] == 0.0 else 0.0
+    run = _core.simulate(arm, torques, _seconds("t_end", t_end), dt_value, q0, qd0, st["method"], st["record_every"],
                          st["rtol"], st["atol"], st["check_stability"], st["rho_inf"], "when_slow", st["tolerance"],
                          st["output_dt"], st["angle_floor"], st["length_floor"], st["torque_floor"],
                          st["monitor_interval"], max(1, st["max_steps"]), st["clip_torques"], st["tangent"],
                          st["threads"])
     return _trajectory_from_run(run, arm)
+
+
+def _seconds(name: str, value) -> float:
+    """A time argument as a float (its range is the core's check); ValueError naming it otherwise."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} = {value!r} is invalid: expected a positive finite time [s]")
+    return float(value)
 
 
 def elastic_metadata(arm) -> dict[str, Any]:

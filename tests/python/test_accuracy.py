@@ -354,3 +354,30 @@ def test_fast_undamped_modes_get_rk8_and_a_resolved_arm_keeps_rk4():
         tr = flexarm.simulate(arm, torques, 0.1, tolerance=1e-3)  # output every 1 ms
         assert tr.method == method, name
         assert tr.metadata["total_evaluations"] == (12 if method == "rk8" else 4) * tr.metadata["total_steps"], name
+
+
+def test_an_output_spacing_written_to_a_few_digits_is_the_one_that_divides_t_end():
+    # 0.0333333 over 0.1 s is 1/30 (it gave 1/40, 25 % finer than asked); a spacing that no whole
+    # number of intervals comes near is still made slightly smaller.
+    arm = flexarm.Arm([flexarm.Link(0.5, 0.2, 1.0, modes=1)], [flexarm.Hub(0.0, 0.1)])
+    tr = flexarm.simulate(arm, [0.1], 0.1, tolerance=1e-3, output_dt=0.0333333)
+    np.testing.assert_allclose(np.diff(tr.t), 0.1 / 3, rtol=1e-12)
+    tr = flexarm.simulate(arm, [0.1], 0.1, tolerance=1e-3, output_dt=0.03)
+    np.testing.assert_allclose(np.diff(tr.t), 0.025, rtol=1e-12)
+
+
+def test_the_tolerance_mode_controls_the_motor_angles_and_torsions_of_elastic_joints():
+    # Every recorded signal: with elastic joints also q_m[i] and the torsion k (q_m − θ_i), which
+    # the estimate left out (docs/theory.md §11.1, §21).
+    m = flexarm.load_model("deluca-siciliano-elastic-joints")
+    torques, t_end = m.make_torques(), 0.5
+    tr = flexarm.simulate(m.arm, torques, t_end, tolerance=1e-3)
+    ref = flexarm.simulate(m.arm, torques, t_end, tr.metadata["output_dt"], method="dopri5", rtol=1e-12,
+                           atol=1e-14)
+    np.testing.assert_allclose(tr.t, ref.t, rtol=0, atol=1e-12)
+    est = tr.error_estimate
+    for c, i in enumerate(m.arm.elastic_joints):
+        for name, a, b, floor in ((f"q_m[{i}]", tr.motor_angles[:, c], ref.motor_angles[:, c], 1e-6),
+                                  (f"torsion[{i}]", tr.joint_torsions[:, c], ref.joint_torsions[:, c], 1e-6)):
+            e = np.max(np.abs(a - b)) / max(np.ptp(b), floor)
+            assert name in est and e <= 1e-3 and est[name] >= e / 3, (name, e, est.get(name))

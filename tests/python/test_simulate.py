@@ -315,6 +315,9 @@ def test_profiles_evaluate_pickle_and_list_breakpoints():
         (dict(t_end=1e300, dt=1.0, method="generalized_alpha"), "dt = 1 is invalid.*would never end"),
         (dict(record_every=10**12), "record_every = 1000000000000 is invalid"),
         (dict(monitor_interval=10**12), "monitor_interval"),
+        (dict(t_end=None), "t_end = None is invalid"),
+        (dict(dt="x"), "dt = 'x' is invalid"),
+        (dict(dt=None, tolerance=1e-3, max_steps=0), "max_steps = 0 is invalid"),
     ],
 )
 def test_bad_input_raises_value_error_naming_the_argument(kwargs, match):

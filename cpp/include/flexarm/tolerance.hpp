@@ -51,6 +51,12 @@ std::vector<std::string> error_signal_names(int n_links);
 RowMatrix error_signals(const Trajectory& traj);
 // Floor of each signal's scale (angle_floor, length_floor, torque_floor).
 Eigen::VectorXd error_signal_floors(int n_links, const SimulationOptions& options);
+// The same for an arm, with q_m[i] (the motor angle, an angle) and torsion[i]
+// (k (q_m − θ_i), a torque) after them for every elastic joint i: the signals the
+// tolerance mode controls (docs/theory.md §11.1, §21).
+std::vector<std::string> error_signal_names(const Arm& arm);
+RowMatrix error_signals(const Arm& arm, const Trajectory& traj);
+Eigen::VectorXd error_signal_floors(const Arm& arm, const SimulationOptions& options);
 
 // The base method chosen when none is named (auto_method): generalized_alpha
 // with rho_inf = 1 when the arm is damped and stiff — RK4's stable step at

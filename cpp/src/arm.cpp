@@ -1,6 +1,8 @@
 #include "flexarm/arm.hpp"
 
 #include <cmath>
+#include <stdexcept>
+#include <string>
 
 #include "flexarm/validation.hpp"
 #include "joint_pass.hpp"
@@ -119,8 +121,15 @@ Arm::Arm(std::vector<Link> links, std::vector<Hub> hubs, Payload payload, Eigen:
   modes_.reserve(n);
   for (int i = 0; i < n; ++i) {
     const Link& link = links_[i];
-    modes_.emplace_back(link, link.tip_mass.value_or(default_tip_mass(i)),
-                        link.tip_inertia.value_or(default_tip_inertia(i)), geometric_stiffening());
+    try {
+      modes_.emplace_back(link, link.tip_mass.value_or(default_tip_mass(i)),
+                          link.tip_inertia.value_or(default_tip_inertia(i)), geometric_stiffening());
+    } catch (const std::invalid_argument& e) {  // the mode shapes of link i with the mass beyond it
+      throw std::invalid_argument("links[" + std::to_string(i) + "] (its mode shapes, with the hubs and payload "
+                                  "it carries): " + e.what());
+    } catch (const std::domain_error& e) {
+      throw std::domain_error("links[" + std::to_string(i) + "]: " + e.what());
+    }
   }
   curvature_.resize(n);
   if (exact_geometry())

@@ -239,8 +239,10 @@ Eigen::VectorXd frequency_roots(int count, double mu, double eta) {
         b = mid;
       if (++iterations > 2000)
         throw std::domain_error("frequency_roots: could not isolate root " + std::to_string(k + 1) +
-                                " for mass_ratio = " + std::to_string(mu) +
-                                ", inertia_ratio = " + std::to_string(eta));
+                                " for mass_ratio = " + detail::format_value(mu) +
+                                ", inertia_ratio = " + detail::format_value(eta) +
+                                " (tip mass / link mass and tip inertia / (link mass l²) that far from 1 leave "
+                                "the roots beyond double precision; check the link's length, ρ and tip loads)");
     }
     double lo = (a > 0.0) ? a : std::fmin(1e-3, 0.5 * b);
     double flo = f(lo), fb = f(b);

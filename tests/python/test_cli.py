@@ -264,6 +264,9 @@ def test_study_of_elastic_joints_says_why_not():
     (lambda b: b.replace(b"[simulation]", b"[simulation]\nrecord_every = -3", 1), "got -3; expected a whole number >= 1"),
     (lambda b: b.replace(b"[simulation]", b"[simulation]\nrecord_every = 0", 1), "whole number >= 1"),
     (lambda b: b"geometry = 'curved'\n" + b, "geometry"),
+    # values so extreme that the mode shapes fail: the link is named (no key before)
+    (lambda b: b.replace(b"length = 0.5", b"length = 1e-300", 1), "links[0] (its mode shapes"),
+    (lambda b: b.replace(b"mass_per_length = 0.2", b"mass_per_length = 1e-300", 1), "links[0]: frequency_roots"),
 ])
 def test_model_file_messages_name_the_file_once(tmp_path, edit, needle):
     raw = flexarm.preset_path(PRESET).read_bytes()

@@ -572,6 +572,17 @@ TEST(SimulateFlexible, RecordedDerivedQuantitiesMatchTheModel) {
 // ---------------------------------------------------------------------------
 // Other input paths, hooks and errors.
 
+// simulate refuses the options with std::invalid_argument whose message contains `needle`.
+static void expect_refused(const Arm& arm, const JointTorques& torques, const SimulationOptions& o,
+                           const std::string& needle) {
+  try {
+    simulate(arm, torques, o);
+    ADD_FAILURE() << "accepted; expected a refusal naming " << needle;
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+  }
+}
+
 // The tolerance mode's first three runs (k0, 2k0, 4k0) on two threads: the
 // same runs, taken in the climb's order, so the result is the one-thread
 // result to the bit. The poll hook, called from every run, sees two threads.
@@ -637,12 +648,7 @@ TEST(SimulateTolerance, AnAbortDuringTheFirstRunsStopsBothThreads) {
   };
   EXPECT_THROW(simulate(arm, torques, o), std::runtime_error);
   o.threads = -1;
-  try {
-    simulate(arm, torques, o);
-    ADD_FAILURE() << "threads = -1 was accepted";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("threads"), std::string::npos) << e.what();
-  }
+  expect_refused(arm, torques, o, "threads = -1");
 }
 
 TEST(SimulateTolerance, ChecksTheTorquesBeforeLinearisingThem) {
@@ -656,25 +662,15 @@ TEST(SimulateTolerance, ChecksTheTorquesBeforeLinearisingThem) {
   SimulationOptions o;
   o.t_end = 0.1;
   o.tolerance = 1e-3;
-  try {
-    simulate(arm, torques, o);
-    ADD_FAILURE() << "a JointPD of joint 1000 was accepted";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("torques[0].joint = 1000"), std::string::npos) << e.what();
-  }
+  expect_refused(arm, torques, o, "torques[0].joint = 1000");
 }
 
 // Bad tolerances of DOPRI5 and runs too long to record are refused before any work.
 TEST(SimulateInputs, RefusesUnreachableTolerancesAndEndlessRuns) {
   const Arm arm = two_link_arm();
   const JointTorques torques({Constant{0.1}, Constant{0.0}});
-  auto refused = [&](SimulationOptions o, const std::string& field) {
-    try {
-      simulate(arm, torques, o);
-      ADD_FAILURE() << field << " was accepted";
-    } catch (const std::invalid_argument& e) {
-      EXPECT_EQ(std::string(e.what()).rfind(field + " = ", 0), 0u) << e.what();
-    }
+  auto refused = [&](const SimulationOptions& o, const std::string& field) {
+    expect_refused(arm, torques, o, field + " = ");
   };
   SimulationOptions o = options(0.01, 1e-3);
   o.method = Method::dopri5;

@@ -104,12 +104,19 @@ def _run_attrs(metadata: dict, counts: Sequence[int], arm=None) -> dict[str, Any
     arm_dict = metadata.get("arm")
     if arm_dict is None and arm is not None and hasattr(arm, "to_dict"):
         arm_dict = arm.to_dict()
+    encoded: dict[str, str] = {}  # key -> how it was flattened, so that from_xarray restores it
     for key, value in metadata.items():
         if key in ("arm", "model_toml", "path", "mode_counts"):
             continue
         v = _plain(value)
-        if v is not None:
-            attrs[key] = v
+        if v is None:
+            continue
+        attrs[key] = v
+        if isinstance(v, str) and not isinstance(value, str):
+            strings = isinstance(value, (list, tuple, np.ndarray)) and all(isinstance(x, str) for x in value)
+            encoded[key] = "strings" if strings else "json"
+    if encoded:
+        attrs["encoded_attrs"] = json.dumps(encoded)
     attrs["mode_counts"] = [int(m) for m in counts]
     attrs["arm"] = _arm_summary(counts, arm, arm_dict)
     if arm_dict is not None:
@@ -184,7 +191,12 @@ def trajectory_fields_from_xarray(ds) -> tuple:
         q = np.concatenate([q, order("q_m", ("time", "motor"))], axis=1)
         qd = np.concatenate([qd, order("q_m_dot", ("time", "motor"))], axis=1)
     energy = np.column_stack([ds["kinetic_energy"].to_numpy(), ds["potential_energy"].to_numpy()])
-    metadata = {k: v for k, v in ds.attrs.items() if k not in ("arm", "arm_model", "flexarm_version")}
+    metadata = {k: v for k, v in ds.attrs.items()
+                if k not in ("arm", "arm_model", "flexarm_version", "encoded_attrs")}
+    # dicts (the error estimate per signal, ...) were stored as JSON and lists of strings joined
+    for key, how in json.loads(ds.attrs.get("encoded_attrs", "{}")).items():
+        if key in metadata:
+            metadata[key] = json.loads(metadata[key]) if how == "json" else metadata[key].split("; ")
     metadata["mode_counts"] = counts
     metadata["n_links"], metadata["dof"] = len(counts), q.shape[1]
     if "q_m" in ds:

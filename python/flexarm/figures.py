@@ -14,7 +14,8 @@ ELASTIC_FIGURES = ("joint_torsions",)  # written too when the arm has elastic jo
 def write_figures(traj, arm, directory, fmt: str = "png", psd_signal: str = "tip[0]",
                   progress: Callable[[str], None] | None = None) -> list[Path]:
     """Write the figures of :data:`FIGURES` (and, for an arm with elastic joints, of
-    :data:`ELASTIC_FIGURES`) as ``<directory>/<name>.<fmt>``; returns their paths.
+    :data:`ELASTIC_FIGURES`) as ``<directory>/<name>.<fmt>``; returns their paths. A run of fewer
+    than 8 samples gets every figure but the PSD.
 
     progress: called with each figure's name after it is written (e.g. to advance a progress bar).
     """
@@ -23,8 +24,11 @@ def write_figures(traj, arm, directory, fmt: str = "png", psd_signal: str = "tip
 
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    res = an.resonance_table(traj, arm, psd_signal)
-    predicted = {"joints locked": res["table"]["locked [Hz]"], "joints free": res["table"]["free [Hz]"]}
+    # a run too short for a spectrum gets every other figure (the PSD needs MIN_SPECTRUM_SAMPLES)
+    spectrum = len(an.as_trajectory(traj).t) >= an.MIN_SPECTRUM_SAMPLES
+    res = an.resonance_table(traj, arm, psd_signal) if spectrum else None
+    predicted = {"joints locked": res["table"]["locked [Hz]"], "joints free": res["table"]["free [Hz]"]} if spectrum \
+        else None
     jobs = {
         "hub_angles": lambda p: plots.plot_hub_angles(traj, p),
         "tip_deflections": lambda p: plots.plot_tip_deflections(traj, arm, p),
@@ -38,6 +42,8 @@ def write_figures(traj, arm, directory, fmt: str = "png", psd_signal: str = "tip
         "joint_torsions": lambda p: plots.plot_joint_torsions(traj, p),
     }
     names = FIGURES + (ELASTIC_FIGURES if getattr(traj, "elastic_joints", None) else ())
+    if not spectrum:
+        names = tuple(n for n in names if n != "psd")
     paths = []
     for name in names:
         p = directory / f"{name}.{fmt}"

@@ -184,26 +184,33 @@ def build_report(model, traj, torque_specs: Sequence[dict], settings: dict[str, 
     parts.append(fig(plots.plot_snapshots(traj, arm), "The deformed arm at evenly spaced times."))
     bar.update()
 
-    res = an.resonance_table(traj, arm, signal)
-    parts.append(f"<h2>Spectrum of {html.escape(res['label'])}</h2>"
-                 f"<p>{html.escape(_spectrum_text(res))} Dashed and dotted lines: natural frequencies at the "
-                 "final configuration with the joints locked and free; triangles: resonance peaks found.</p>")
-    parts.append(fig(plots.plot_psd(res["f"], res["psd"], {"joints locked": res["table"]["locked [Hz]"],
-                                                            "joints free": res["table"]["free [Hz]"]},
-                                    res["peaks"], unit=res["unit"], resolution=res["resolution"], label=signal),
-                     f"PSD of {signal} [{res['unit']}²/Hz]."))
-    parts.append("<h3>Predicted frequencies and the nearest peaks</h3>" + _table(res["table"]))
-    parts.append("<h3>Peaks found</h3><p>" + html.escape(_peak_rule_text(res)) + "</p>" + _table(res["peaks"]))
+    samples = len(an.as_trajectory(traj).t)
+    if samples < an.MIN_SPECTRUM_SAMPLES:
+        parts.append(f"<h2>Spectrum of {html.escape(signal)}</h2><p>The run has {samples} samples: a spectrum "
+                     f"needs at least {an.MIN_SPECTRUM_SAMPLES}; simulate longer or record more often.</p>")
+    else:
+        res = an.resonance_table(traj, arm, signal)
+        parts.append(f"<h2>Spectrum of {html.escape(res['label'])}</h2>"
+                     f"<p>{html.escape(_spectrum_text(res))} Dashed and dotted lines: natural frequencies at the "
+                     "final configuration with the joints locked and free; triangles: resonance peaks found.</p>")
+        parts.append(fig(plots.plot_psd(res["f"], res["psd"], {"joints locked": res["table"]["locked [Hz]"],
+                                                                "joints free": res["table"]["free [Hz]"]},
+                                        res["peaks"], unit=res["unit"], resolution=res["resolution"], label=signal),
+                         f"PSD of {signal} [{res['unit']}²/Hz]."))
+        parts.append("<h3>Predicted frequencies and the nearest peaks</h3>" + _table(res["table"]))
+        parts.append("<h3>Peaks found</h3><p>" + html.escape(_peak_rule_text(res)) + "</p>" + _table(res["peaks"]))
     bar.update()
 
     parts.append(f"<h2>Summary statistics</h2><p>Quantities of {_theory('6')}.</p>"
                  + _table(an.summary_statistics(traj, arm)))
     bar.update()
 
-    if convergence:
+    if convergence and any(arm.mode_count(i) for i in range(arm.n_links)):
         conv = an.mode_convergence(arm, range(1, 9), "locked")
+        rigid = [i for i in range(arm.n_links) if arm.mode_count(i) == 0]
+        note = f" (rigid links {rigid} stay rigid)" if rigid else ""
         parts.append("<h2>Mode-count convergence</h2><p>Arm frequencies (straight arm, joints locked) "
-                     "with 1 … 8 modes per link.</p>" + _table(conv))
+                     f"with 1 … 8 modes per flexible link{note}.</p>" + _table(conv))
         parts.append(fig(plots.plot_mode_convergence(conv), "Frequencies against modes per link."))
     bar.update()
     bar.close()

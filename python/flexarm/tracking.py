@@ -9,6 +9,7 @@ in :class:`TrackingResult` and writes it to files.
 from __future__ import annotations
 
 import csv
+import json
 import math
 import numbers
 from dataclasses import dataclass, field
@@ -178,13 +179,24 @@ class TrackingResult:
                 w.writerow([repr(float(x)) for x in row])
 
     def to_npz(self, path: str | PathLike[str]) -> None:
-        """Write every array and the scalars to a NumPy .npz file (see :meth:`from_npz`)."""
+        """Write every array, the scalars and the metadata (what JSON can hold: the tolerance mode's
+        estimate, the method, the mode counts; not a TaskPath object) to a NumPy .npz file under
+        exactly this name (see :meth:`from_npz`)."""
         arrays = {k: getattr(self, k) for k in _ARRAYS}
         scalars = {k: np.asarray(getattr(self, k)) for k in _SCALARS}
         extra = {"motor_joints": np.asarray(self.motor_joints, dtype=np.int64)}
         if self.metadata.get("mode_counts") is not None:
             extra["mode_counts"] = np.asarray(self.metadata["mode_counts"], dtype=np.int64)
-        np.savez(path, **arrays, **scalars, **extra)
+        meta = {}
+        for key, value in self.metadata.items():
+            try:
+                json.dumps(value)
+            except (TypeError, ValueError):
+                continue
+            meta[key] = value
+        extra["metadata"] = np.array(json.dumps(meta))
+        with open(path, "wb") as fh:  # the name as given (np.savez appends .npz to "run.NPZ")
+            np.savez(fh, **arrays, **scalars, **extra)
 
     @classmethod
     def from_npz(cls, path: str | PathLike[str]) -> "TrackingResult":
@@ -193,7 +205,9 @@ class TrackingResult:
             kw.update({k: d[k].item() for k in _SCALARS if k in d.files})
             if "motor_joints" in d.files:
                 kw["motor_joints"] = tuple(int(j) for j in d["motor_joints"])
-            if "mode_counts" in d.files:
+            if "metadata" in d.files:
+                kw["metadata"] = json.loads(str(d["metadata"]))
+            elif "mode_counts" in d.files:  # written before the metadata was stored
                 kw["metadata"] = {"mode_counts": [int(m) for m in d["mode_counts"]]}
         return cls(**kw)
 

@@ -71,6 +71,14 @@ def test_signals_against_trajectory_and_arm(arm, run):
     with pytest.raises(ValueError, match="out of range"):
         an.get_signal(run, "theta[5]", arm)
     assert "ee_x" in an.signal_names(arm)
+    # without the arm the joints are the torques' columns: theta[3] returned a modal coordinate in rad
+    plain = {"t": run.t, "q": run.q, "qd": run.qd, "tau": run.tau}
+    np.testing.assert_array_equal(an.get_signal(plain, "theta[1]")[0], run.q[:, 1])
+    for name in ("theta[3]", "theta_dot[5]"):
+        with pytest.raises(ValueError, match="out of range; expected 0 to 1"):
+            an.get_signal(plain, name)
+    with pytest.raises(ValueError, match="needs the arm"):
+        an.get_signal({"t": run.t, "q": run.q, "qd": run.qd}, "theta[0]")
 
 
 def test_summary_statistics(arm, run):
@@ -136,3 +144,18 @@ def test_format_table():
     assert "<table" in an.format_table(df, "html")
     with pytest.raises(ValueError, match="fmt"):
         an.format_table(df, "xls")
+
+
+def test_mode_convergence_keeps_rigid_links_rigid():
+    # every link got m modes, rigid ones too: the table was another arm's frequencies
+    arm = flexarm.Arm([flexarm.Link(0.5, 0.2, 1.0, modes=0), flexarm.Link(0.4, 0.2, 1.0, modes=2)],
+                      [flexarm.Hub(inertia=0.1), flexarm.Hub(mass=0.5, inertia=0.01)])
+    table = an.mode_convergence(arm, modes=[1, 2, 3])
+    own = arm.natural_frequencies(joints="locked")
+    np.testing.assert_allclose(table.iloc[1][["f1 [Hz]", "f2 [Hz]"]].to_numpy(dtype=float), own, rtol=1e-12)
+    assert np.isnan(table.iloc[0]["f2 [Hz]"])  # one mode on the one flexible link: one frequency
+    rigid = flexarm.Arm([flexarm.Link(0.5, 0.2, 1.0, modes=0)] * 2, [flexarm.Hub(inertia=0.1)] * 2)
+    with pytest.raises(ValueError, match="all rigid"):
+        an.mode_convergence(rigid)
+    with pytest.raises(ValueError, match="whole mode counts"):
+        an.mode_convergence(arm, modes=[1.5, 2])

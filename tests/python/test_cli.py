@@ -285,3 +285,14 @@ def test_a_model_file_with_a_byte_order_mark_reads():
         path = Path(d) / "bom.toml"
         path.write_bytes(b"\xef\xbb\xbf" + raw)
         assert flexarm.load_model(path).arm.dof == flexarm.load_model(PRESET).arm.dof
+
+
+def test_a_run_too_short_for_a_spectrum_gets_its_other_figures_and_report(tmp_path):
+    # three samples: the PSD needs eight, and write_figures and the report failed as a whole
+    short = ["--t-end", "0.004", "--dt", "0.002"]
+    run("-q", "simulate", PRESET, *short, "--figures", str(tmp_path / "figs"))
+    written = sorted(p.stem for p in (tmp_path / "figs").iterdir())
+    assert "psd" not in written and {"hub_angles", "tip_deflections", "snapshots"} <= set(written)
+    run("-q", "report", PRESET, *short, "--no-convergence", "-o", str(tmp_path / "r.html"))
+    html = (tmp_path / "r.html").read_text()
+    assert "a spectrum needs at least 8" in html and "Summary statistics" in html

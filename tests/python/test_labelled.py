@@ -70,6 +70,20 @@ def test_trajectory_round_trip_through_xarray(run):
         flexarm.Trajectory.from_xarray(run.to_xarray().drop_vars("delta"))
 
 
+def test_a_tolerance_runs_metadata_round_trips_through_xarray():
+    # dicts (the error estimate per signal) are stored as JSON and lists of strings joined: they came
+    # back as strings, and max_error_estimate, summary_statistics, accuracy_line failed on them
+    arm = uneven_arm()
+    run = flexarm.simulate(arm, [flexarm.BangBang(0.05, 0.1, 0.2), 0.0, 0.0], 0.3, tolerance=1e-3)
+    back = flexarm.Trajectory.from_xarray(run.to_xarray())
+    assert back.error_estimate == run.error_estimate and back.metadata["torques"] == run.metadata["torques"]
+    for key in ("error_time", "signal_scale", "run_steps"):
+        assert back.metadata[key] == run.metadata[key], key
+    assert back.max_error_estimate == run.max_error_estimate
+    from flexarm import analysis as an
+    assert an.accuracy_line(back) == an.accuracy_line(run)
+
+
 def test_trajectory_to_pandas(run):
     df = run.to_pandas()
     assert df.index.name == "time"
@@ -127,6 +141,21 @@ def test_tracking_to_xarray_and_pandas(tracked, tmp_path):
     res.to_npz(tmp_path / "r.npz")
     back = flexarm.TrackingResult.from_npz(tmp_path / "r.npz")
     np.testing.assert_array_equal(back.to_xarray()["delta"], ds["delta"])
+
+
+def test_a_tracking_result_round_trips_through_npz_with_its_metadata(tmp_path):
+    # only the mode counts came back (the tolerance mode's estimate was lost), and "r.NPZ" was
+    # written as r.NPZ.npz
+    arm = uneven_arm()
+    jt = flexarm.JointTrajectory.rest_to_rest([0.0, 0.0, 0.0], [0.3, -0.2, 0.1], 0.3)
+    res = flexarm.track(arm, jt, tolerance=1e-3)
+    path = tmp_path / "r.NPZ"
+    res.to_npz(path)
+    assert path.is_file() and not (tmp_path / "r.NPZ.npz").exists()
+    back = flexarm.TrackingResult.from_npz(path)
+    for key in ("error_estimate", "tolerance", "mode_counts", "method"):
+        assert back.metadata.get(key) == res.metadata.get(key), key
+    np.testing.assert_array_equal(back.tau, res.tau)
 
 
 @pytest.fixture(scope="module")

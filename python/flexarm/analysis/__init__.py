@@ -24,7 +24,7 @@ from .peaks import (MATCH_TOLERANCE_BINS, PEAK_FLOOR_DECADES, PEAK_PROMINENCE_DE
 from .sensors import SENSORS, sensor_matrix
 from .signals import (TrajectoryData, accuracy_line, as_trajectory, end_effector_path, energies, get_signal,
                       signal_names, summary_statistics, tip_deflections)
-from .spectra import _sample_rate, power_spectral_density, spectral_resolution, welch_segment
+from .spectra import MIN_SPECTRUM_SAMPLES, _sample_rate, power_spectral_density, spectral_resolution, welch_segment
 from .state_space import state_space, to_control
 from .tables import format_table
 
@@ -37,6 +37,7 @@ __all__ = [
     "end_effector_path",
     "energies",
     "welch_segment",
+    "MIN_SPECTRUM_SAMPLES",
     "power_spectral_density",
     "spectral_resolution",
     "find_resonance_peaks",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any, Iterable, Sequence
 
 import numpy as np
@@ -71,21 +72,27 @@ def mode_convergence(arm, modes: Iterable[int] = range(1, 9), joints: str = "loc
                      count: int | None = None, progress=None) -> pd.DataFrame:
     """Arm natural frequencies as the number of modes per link grows.
 
-    Every link gets m modes (m in `modes`, default 1…8); the first `count`
+    Every flexible link gets m modes (m in `modes`, default 1…8; a rigid link, modes = 0,
+    stays rigid, and an arm without flexible links is refused); the first `count`
     frequencies (default: 2n, twice the number of links) of
     the straight arm, joints locked or free, are tabulated: one row per m,
     columns "f1 [Hz]" … plus "modes per link". A frequency the model does not
     have yet (m·n < k) is NaN. progress: optional callable(step) after each m.
     """
     modes = list(modes)
-    if not modes or any(int(m) < 1 for m in modes):
-        raise ValueError(f"modes = {modes}: expected mode counts >= 1")
+    if not modes or any(isinstance(m, bool) or not isinstance(m, numbers.Integral) or m < 1 for m in modes):
+        raise ValueError(f"modes = {modes}: expected whole mode counts >= 1")
+    if not any(arm.mode_count(i) for i in range(arm.n_links)):
+        raise ValueError("the arm's links are all rigid (modes = 0): there is no mode count to converge; give a "
+                         "link modes > 0")
     variants = [lambda d, m=m: _set_modes(d, int(m)) for m in modes]
     return _frequency_sweep(arm, variants, "modes per link", modes, joints, count, progress)
 
 
 def _set_modes(d: dict, m: int) -> None:
     for ld in d["links"]:
+        if ld.get("modes", 0) == 0:  # a rigid link stays rigid
+            continue
         ld["modes"] = m
         dr = ld.get("damping_ratio", 0.0)
         if isinstance(dr, list) and len(dr) not in (1, m):  # per-mode ratios: keep the first for all

@@ -177,6 +177,11 @@ def get_signal(traj, name: str, arm=None) -> tuple[np.ndarray, str, str]:
                  "qd": tr.q.shape[1], "tip": None, "tau": None}[kind]
         if arm is not None and kind in ("theta", "theta_dot", "tip", "tau"):
             limit = arm.n_links
+        elif kind in ("theta", "theta_dot"):  # the joints: as many as torques (q also holds the modes)
+            joints = tr.tau.shape[1] if tr.tau is not None else (getattr(tr, "metadata", None) or {}).get("n_links")
+            if joints is None:
+                raise ValueError(f"signal = {name!r}: which columns of q are joint angles needs the arm: pass arm=")
+            limit = int(joints)
         if kind == "tau":
             if tr.tau is None:
                 raise ValueError(f"signal = {name!r}: this trajectory has no torques (tau)")

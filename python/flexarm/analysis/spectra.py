@@ -11,10 +11,14 @@ from scipy import signal as _signal
 # ---------------------------------------------------------------------------
 
 
+MIN_SPECTRUM_SAMPLES = 8  # the fewest samples of a record whose spectrum is computed
+
+
 def _sample_rate(t: np.ndarray) -> float:
     t = np.asarray(t, dtype=float)
-    if t.ndim != 1 or t.size < 8:
-        raise ValueError(f"t: expected at least 8 samples, got {t.size}")
+    if t.ndim != 1 or t.size < MIN_SPECTRUM_SAMPLES:
+        raise ValueError(f"the record has {t.size} samples: a spectrum needs at least {MIN_SPECTRUM_SAMPLES}; "
+                         "simulate longer or record more often")
     dt = np.diff(t)
     if np.any(dt <= 0):
         raise ValueError("t: expected strictly increasing sample times")

@@ -156,3 +156,20 @@ def test_deluca_report_peak_table_and_simulation_line(deluca):
     assert "resolution 0.1666 Hz" in text
     sim = re.search(r"<p>Simulation: (.*?)</p>", text).group(1)
     assert sim.count("rk4") == 1 and sim.count("method") == 1
+
+
+def test_spectrum_arguments_are_checked_by_name():
+    t = np.linspace(0.0, 1.0, 101)
+    y = np.sin(2 * np.pi * 10 * t)
+    for kwargs, match in (({"nperseg": 0}, "nperseg"), ({"nperseg": 2.5}, "nperseg"), ({"nperseg": 4}, "nperseg"),
+                          ({"detrend": "quadratic"}, "detrend")):
+        with pytest.raises(ValueError, match=match):
+            an.power_spectral_density(y, t, **kwargs)
+    with pytest.raises(ValueError, match="non-finite"):
+        an.power_spectral_density(np.where(t > 0.5, np.nan, y), t)
+    with pytest.raises(ValueError, match="fs"):
+        an.power_spectral_density(y, fs="100")
+    f, p = an.power_spectral_density(y, t)
+    with pytest.raises(ValueError, match="count"):
+        an.find_resonance_peaks(f, p, count=-1)
+    assert len(an.find_resonance_peaks(f, p, f_min=None)) >= 1

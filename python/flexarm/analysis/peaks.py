@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numbers
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -53,6 +54,10 @@ def find_resonance_peaks(f, p, count: int | None = None, relative_height: float 
     "PSD", "relative PSD" (to the largest), "above floor [dec]" and
     "prominence [dec]".
     """
+    if count is not None and (isinstance(count, bool) or not isinstance(count, numbers.Integral) or count < 1):
+        raise ValueError(f"count = {count!r} is invalid: expected a whole number of peaks >= 1, or None for all")
+    if f_min is None:  # as resonance_table takes it
+        f_min = 0.0
     f = np.asarray(f, dtype=float)
     p = np.asarray(p, dtype=float)
     if f.shape != p.shape or f.ndim != 1:

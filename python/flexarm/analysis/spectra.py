@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 
+import math
+import numbers
+
 import numpy as np
 from scipy import signal as _signal
 
@@ -57,18 +60,29 @@ def power_spectral_density(y, t=None, fs: float | None = None, nperseg: int | No
     improve the resolution. detrend "linear" removes the rigid-body drift of a
     hub angle. Returns (f [Hz], Pyy [unit²/Hz]).
     """
-    y = np.asarray(y, dtype=float).reshape(-1)
+    try:
+        y = np.asarray(y, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ValueError(f"y = {y!r} is invalid: expected the signal's samples (numbers)") from None
+    if not np.all(np.isfinite(y)):
+        raise ValueError(f"y has a non-finite sample at {int(np.argmin(np.isfinite(y)))}: a spectrum needs finite "
+                         "samples")
     if fs is None:
         if t is None:
             raise ValueError("power_spectral_density: pass the sample times t or the rate fs")
         fs = _sample_rate(t)
         if np.size(t) != y.size:
             raise ValueError(f"t has {np.size(t)} samples and y {y.size}: expected the same number")
-    if not fs > 0:
-        raise ValueError(f"fs = {fs} is invalid: expected a positive sample rate [Hz]")
+    if isinstance(fs, bool) or not isinstance(fs, numbers.Real) or not (math.isfinite(fs) and fs > 0):
+        raise ValueError(f"fs = {fs!r} is invalid: expected a positive sample rate [Hz]")
     if nperseg is None:
         nperseg = welch_segment(y.size)
-    if int(pad) != pad or pad < 1:
+    if isinstance(nperseg, bool) or not isinstance(nperseg, numbers.Integral) or nperseg < MIN_SPECTRUM_SAMPLES:
+        raise ValueError(f"nperseg = {nperseg!r} is invalid: expected a whole segment length >= "
+                         f"{MIN_SPECTRUM_SAMPLES} samples (default: the whole record)")
+    if detrend not in ("linear", "constant", False):
+        raise ValueError(f"detrend = {detrend!r} is invalid: expected 'linear', 'constant' or False")
+    if isinstance(pad, bool) or not isinstance(pad, numbers.Real) or int(pad) != pad or pad < 1:
         raise ValueError(f"pad = {pad!r} is invalid: expected a whole zero-padding factor >= 1")
     nperseg = min(int(nperseg), y.size)
     f, p = _signal.welch(y, fs=fs, window=window, nperseg=nperseg, nfft=int(pad) * nperseg, detrend=detrend)

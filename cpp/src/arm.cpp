@@ -9,6 +9,14 @@
 
 namespace flexarm {
 
+const ElasticJoint& Arm::elastic_joint(int joint) const {
+  const Hub& h = hubs_.at(joint);
+  if (!h.joint)
+    invalid("joint", std::to_string(joint), "an elastic joint (is_elastic(joint)); joint " + std::to_string(joint) +
+                                                " is rigid");
+  return *h.joint;
+}
+
 const char* rotor_model_name(RotorModel model) {
   return model == RotorModel::complete ? "complete" : "reduced";
 }

@@ -84,7 +84,10 @@ DerivativeWorkspace::~DerivativeWorkspace() = default;
 DerivativeWorkspace::DerivativeWorkspace(DerivativeWorkspace&&) noexcept = default;
 DerivativeWorkspace& DerivativeWorkspace::operator=(DerivativeWorkspace&&) noexcept = default;
 int DerivativeWorkspace::dof() const { return impl_->N; }
-bool DerivativeWorkspace::fits(const Arm& arm) const { return impl_->modes == mode_counts(arm); }
+// The coordinates too: an elastic joint adds a motor coordinate with the same mode counts.
+bool DerivativeWorkspace::fits(const Arm& arm) const {
+  return impl_->N == arm.dof() && impl_->modes == mode_counts(arm) && impl_->ws.fits(arm);
+}
 int DerivativeWorkspace::directions_per_pass() { return kDirections; }
 
 namespace {
@@ -95,13 +98,6 @@ void check_workspace(const Arm& arm, const DerivativeWorkspace& dws) {
   if (!dws.fits(arm))
     invalid("workspace", "a DerivativeWorkspace for " + std::to_string(dws.dof()) + " coordinates",
             "DerivativeWorkspace(arm) of this arm (" + std::to_string(arm.dof()) + " coordinates, same modes per link)");
-}
-
-void require_output(const std::string& name, Eigen::Index rows, Eigen::Index cols, Eigen::Index er,
-                    Eigen::Index ec) {
-  if (rows != er || cols != ec)
-    invalid(name, "an output of shape " + std::to_string(rows) + "x" + std::to_string(cols),
-            "shape " + std::to_string(er) + "x" + std::to_string(ec));
 }
 
 // ∂f/∂q, ∂f/∂q̇ into im.Jq, im.Jqd (inputs checked by the caller).

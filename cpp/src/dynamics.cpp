@@ -190,12 +190,14 @@ void coriolis_centrifugal(const Arm& arm, Workspace& ws, const VectorRef& q, con
                           Eigen::Ref<Eigen::VectorXd> h) {
   check_state(arm, ws, q);
   require_vector("qd", qd, arm.dof());
+  require_output("h", h.rows(), h.cols(), arm.dof(), 1);
   ws.tmp.setZero();
   unchecked::inertial_forces(arm, ws, q, qd, ws.tmp, false, h);
 }
 
 void gravity_forces(const Arm& arm, Workspace& ws, const VectorRef& q, Eigen::Ref<Eigen::VectorXd> G) {
   check_state(arm, ws, q);
+  require_output("G", G.rows(), G.cols(), arm.dof(), 1);
   ws.tmp.setZero();
   unchecked::inertial_forces(arm, ws, q, ws.tmp, ws.tmp, true, G);
 }
@@ -205,6 +207,7 @@ void inverse_dynamics(const Arm& arm, Workspace& ws, const VectorRef& q, const V
   check_state(arm, ws, q);
   require_vector("qd", qd, arm.dof());
   require_vector("qdd", qdd, arm.dof());
+  require_output("force", force.rows(), force.cols(), arm.dof(), 1);
   unchecked::inertial_forces(arm, ws, q, qd, qdd, true, force);
   detail::stiffness_damping_forces(arm, arm.parameters(), q.data(), qd.data(), ws.rhs.data());
   force += ws.rhs;
@@ -230,6 +233,7 @@ void forward_dynamics(const Arm& arm, Workspace& ws, const VectorRef& q, const V
   check_state(arm, ws, q);
   require_vector("qd", qd, arm.dof());
   require_vector("tau", tau, arm.n_links());
+  require_output("qdd", qdd.rows(), qdd.cols(), arm.dof(), 1);
   unchecked::forward_dynamics(arm, ws, q, qd, tau, qdd);
 }
 
@@ -244,6 +248,7 @@ void joint_reaction_forces(const Arm& arm, Workspace& ws, const VectorRef& q, co
   check_state(arm, ws, q);
   require_vector("qd", qd, arm.dof());
   require_vector("qdd", qdd, arm.dof());
+  require_output("forces", forces.rows(), forces.cols(), 2, arm.n_links());
   unchecked::inertial_forces(arm, ws, q, qd, qdd, true, ws.rhs);
   for (int i = 0; i < arm.n_links(); ++i) forces.col(i) = Eigen::Vector2d(ws.pass().links[i].force.x, ws.pass().links[i].force.y);
 }

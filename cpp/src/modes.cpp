@@ -410,6 +410,10 @@ Eigen::VectorXd LinkModes::frequency_hz() const { return omega_ / (2.0 * pi); }
 double LinkModes::shape(int j, double x, int derivative) const {
   if (j < 0 || j >= count()) invalid("mode", std::to_string(j), "0 <= mode < " + std::to_string(count()));
   require_count("derivative", derivative, 0, 3);
+  // Inside the link only: beyond it the hyperbolic terms extrapolate (3e18 at 80 link lengths).
+  if (!(x >= -1e-12 * length_ && x <= length_ * (1.0 + 1e-12)))  // NaN too
+    invalid("x", detail::format_value(x),
+            "a distance along the link from 0 to its length " + detail::format_value(length_));
   const double b = beta_[j];
   return std::pow(b, derivative) * coefficients_.col(j).dot(basis(b * x, lambda_[j], derivative));
 }

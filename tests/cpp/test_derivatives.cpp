@@ -387,6 +387,22 @@ TEST(Derivatives, BadInputsThrowNamingTheArgument) {
     EXPECT_NE(message([&] { flexarm::inverse_dynamics_derivatives(arm2, dws, q, q, q, A, B); }).find("workspace"),
               std::string::npos);
   }
+  // The same links with an elastic joint: one more coordinate and the same mode counts. The
+  // workspace of the rigid-joint arm was taken for it (a heap overflow under ASan, garbage out).
+  std::vector<flexarm::Hub> hubs = arm.hubs();
+  flexarm::ElasticJoint joint;
+  joint.stiffness = 5.0;
+  joint.rotor_inertia = 1e-4;
+  joint.gear_ratio = 10.0;
+  hubs[0].joint = joint;
+  const flexarm::Arm elastic(arm.links(), hubs, arm.payload(), arm.gravity(), arm.geometry());
+  ASSERT_EQ(elastic.dof(), N + 1);
+  EXPECT_FALSE(dws.fits(elastic));
+  const VectorXd qe = VectorXd::Zero(N + 1), ue = VectorXd::Zero(n);
+  MatrixXd Ae(N + 1, N + 1), Be(N + 1, N + 1), Bte(N + 1, n);
+  EXPECT_NE(message([&] { flexarm::forward_dynamics_derivatives(elastic, dws, qe, qe, ue, Ae, Be, Bte); })
+                .find("workspace"),
+            std::string::npos);
 }
 
 }  // namespace

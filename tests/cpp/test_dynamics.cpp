@@ -288,4 +288,15 @@ TEST(Dynamics, BadSizesThrowInvalidArgumentNamingTheArgument) {
   EXPECT_THROW(flexarm::Arm({make_link(1, 1, 1, 1)}, {make_hub(0, 0)}, flexarm::Payload{},
                             Eigen::Vector2d(0, std::nan(""))),
                std::invalid_argument);
+  // Outputs of the wrong shape: written past (the reaction forces, a heap overflow under ASan) or
+  // truncated without a word (the vectors) before.
+  VectorXd short_out(2);
+  Eigen::Matrix2Xd forces(2, 1);
+  expect_named([&] { flexarm::inverse_dynamics(arm, ws, q, q, q, short_out); }, "force");
+  expect_named([&] { flexarm::forward_dynamics(arm, ws, q, q, tau, short_out); }, "qdd");
+  expect_named([&] { flexarm::coriolis_centrifugal(arm, ws, q, q, short_out); }, "h");
+  expect_named([&] { flexarm::gravity_forces(arm, ws, q, short_out); }, "G");
+  expect_named([&] { flexarm::joint_reaction_forces(arm, ws, q, q, q, forces); }, "forces");
+  // A rigid joint has no ElasticJoint (it dereferenced an empty optional).
+  expect_named([&] { arm.elastic_joint(0); }, "joint = 0");
 }

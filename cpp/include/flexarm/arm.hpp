@@ -80,12 +80,15 @@ class Arm {
   // order, whether joint i is one, the index in q of its motor coordinate (−1
   // for a rigid joint), and the row of q where τ_i acts (motor_index(i) for an
   // elastic joint, i for a rigid one: B = the columns e_{input_index(i)}).
+  // These index accessors, mode_count and mode_index are unchecked (they run in the
+  // evaluations' inner loops): joint and link in [0, n_links()); link(i) and hub(i) check.
   int n_elastic() const { return static_cast<int>(elastic_.size()); }
   const std::vector<int>& elastic_joints() const { return elastic_; }
   bool is_elastic(int joint) const { return motor_index_[joint] >= 0; }
   int motor_index(int joint) const { return motor_index_[joint]; }
   int input_index(int joint) const { return motor_index_[joint] >= 0 ? motor_index_[joint] : joint; }
-  const ElasticJoint& elastic_joint(int joint) const { return *hubs_.at(joint).joint; }
+  // Throws std::invalid_argument for a rigid joint (is_elastic(joint) false).
+  const ElasticJoint& elastic_joint(int joint) const;
   // Whether any elastic joint uses the complete rotor model.
   bool complete_rotors() const { return complete_rotors_; }
   int mode_count(int link) const { return links_[link].modes; }

@@ -52,6 +52,14 @@ inline void require_count(const std::string& name, long v, long lo, long hi) {
             "a whole number from " + std::to_string(lo) + " to " + std::to_string(hi));
 }
 
+// An output argument of a fixed shape (it is written, not resized).
+inline void require_output(const std::string& name, Eigen::Index rows, Eigen::Index cols, Eigen::Index expected_rows,
+                           Eigen::Index expected_cols) {
+  if (rows != expected_rows || cols != expected_cols)
+    invalid(name, "an output of shape " + std::to_string(rows) + "x" + std::to_string(cols),
+            "shape " + std::to_string(expected_rows) + "x" + std::to_string(expected_cols));
+}
+
 // A vector argument: length check and finiteness of every entry.
 inline void require_vector(const std::string& name, const Eigen::Ref<const Eigen::VectorXd>& v,
                            Eigen::Index expected_size) {

@@ -30,8 +30,11 @@ bool is_number(const py::handle& h) {
       (py::isinstance<py::array>(h) && py::reinterpret_borrow<py::array>(h).ndim() == 0))
     return true;
   // numpy's scalars (float32, int64, ...) register as numbers.Real; numpy's bool does not.
-  static const py::object real = py::module_::import("numbers").attr("Real");
-  return PyObject_IsInstance(h.ptr(), real.ptr()) == 1;
+  // Leaked on purpose: a static py::object would be released after the interpreter is gone.
+  static const py::object* const real = new py::object(py::module_::import("numbers").attr("Real"));
+  const int is_real = PyObject_IsInstance(h.ptr(), real->ptr());
+  if (is_real < 0) PyErr_Clear();
+  return is_real == 1;
 }
 
 TorqueProfile to_profile(const py::handle& h, const std::string& name) {
@@ -126,7 +129,6 @@ std::vector<TorqueInput> to_inputs(const py::handle& torques, int n, const std::
   return inputs;
 }
 
-// f(t, q, qd) -> tau for the callable path (GIL held).
 // A callable's own jumps, as its attribute `breakpoints` (times [s]; none without it),
 // the way scipy's solve_ivp reads an event's `terminal`.
 std::vector<double> callable_breakpoints(const py::handle& f) {
@@ -144,6 +146,7 @@ std::vector<double> callable_breakpoints(const py::handle& f) {
                         "f.breakpoints = [0.5, 1.0]");
 }
 
+// f(t, q, qd) -> tau for the callable path (GIL held).
 JointTorques::Function wrap_callable(py::function f, int n) {
   return [f = std::move(f), n](double t, const VectorRef& q, const VectorRef& qd, Eigen::Ref<Eigen::VectorXd> tau) {
     py::array_t<double> qa(q.size(), q.data()), qda(qd.size(), qd.data());

@@ -15,7 +15,6 @@ loads from ``.npz`` and ``.csv`` files.
 from __future__ import annotations
 
 import json
-import numbers
 from os import PathLike
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -25,6 +24,7 @@ import numpy as np
 from . import _core
 from ._labels import trajectory_fields_from_xarray, trajectory_to_pandas, trajectory_to_xarray
 from .settings import DEFAULT, simulation_settings
+from ._checks import is_real
 
 __all__ = ["simulate", "Trajectory"]
 
@@ -165,7 +165,7 @@ def simulate(
 
 def _seconds(name: str, value) -> float:
     """A time argument as a float (its range is the core's check); ValueError naming it otherwise."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+    if not is_real(value):
         raise ValueError(f"{name} = {value!r} is invalid: expected a positive finite time [s]")
     return float(value)
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 import csv
 import json
 import math
-import numbers
 from dataclasses import dataclass, field
 from os import PathLike
 from typing import Any
@@ -22,6 +21,7 @@ from . import _core
 from .settings import DEFAULT, method_names, resolve
 from ._core import JointTrajectory
 from .trajectories import TaskPath, joint_trajectory_from_path
+from ._checks import finite_number, whole_number
 
 
 @dataclass
@@ -267,10 +267,9 @@ def track(arm, joint_trajectory, dt: float | None = None, *, record_every: int =
     s = resolve(record_every=record_every, check_stability=check_stability, method=method, rho_inf=rho_inf)
     record_every, check_stability, method, rho_inf = (s["record_every"], s["check_stability"], s["method"],
                                                       s["rho_inf"])
-    if t_end is not None and (isinstance(t_end, bool) or not isinstance(t_end, numbers.Real)
-                              or not math.isfinite(t_end)):
-        raise ValueError(f"t_end = {t_end!r} is invalid: expected the end time of the tracked motion [s], a finite "
-                         "number within the trajectory, or None for the trajectory's end")
+    if t_end is not None:
+        finite_number("t_end", t_end, expected="the end time of the tracked motion [s], a finite number within "
+                      "the trajectory, or None for the trajectory's end")
     if dt is None:
         return _track_to_tolerance(arm, joint_trajectory, tolerance if given_tolerance else _core.default_tolerance,
                                    output_dt if given_output_dt else None,
@@ -279,8 +278,7 @@ def track(arm, joint_trajectory, dt: float | None = None, *, record_every: int =
     if given_tolerance or given_output_dt:
         raise ValueError(f"dt = {dt!r} and tolerance/output_dt are both given: pass dt for a fixed step or "
                          "tolerance (and output_dt) for an accuracy target, not both")
-    if isinstance(record_every, bool) or not isinstance(record_every, (int, np.integer)) or record_every < 1:
-        raise ValueError(f"record_every = {record_every!r} is invalid: expected a whole number >= 1")
+    whole_number("record_every", record_every)
     try:
         dt_value = float(dt)
     except (TypeError, ValueError):

@@ -33,6 +33,7 @@ from typing import Sequence
 import numpy as np
 
 from ._core import JointTrajectory, dls_ik, rigid_end_effector, rigid_jacobian, two_link_ik, two_link_ik_motion
+from ._checks import whole_number
 
 TIME_SCALINGS = ("cubic", "quintic", "nonic", "trapezoidal")
 
@@ -343,8 +344,7 @@ def spin_up(final_rate: float, spin_up_time: float, t_end: float, joints: int = 
     if not np.isfinite(ws):
         raise ValueError(f"final_rate = {final_rate!r} is invalid: expected a finite rate [rad/s]")
     t_end = _positive("t_end", t_end)
-    if isinstance(joints, bool) or not isinstance(joints, (int, np.integer)) or joints < 1:
-        raise ValueError(f"joints = {joints!r} is invalid: expected the arm's number of joints (>= 1)")
+    joints = whole_number("joints", joints, expected="the arm's number of joints (>= 1)")
     rest = np.zeros(joints - 1) if other_angles is None else np.asarray(other_angles, dtype=float).reshape(-1)
     if rest.shape != (joints - 1,):
         raise ValueError(f"other_angles has shape {rest.shape}, expected ({joints - 1},) angles [rad]")

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import numbers
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -11,6 +10,7 @@ from scipy import signal as _signal
 from .signals import as_trajectory, get_signal
 from .spectra import _sample_rate, power_spectral_density, spectral_resolution, welch_segment
 from .frequencies import natural_frequency_table
+from .._checks import whole_number
 
 PEAK_RELATIVE_HEIGHT = 1e-10   # PSD >= this × the largest PSD in range (ten decades)
 PEAK_FLOOR_DECADES = 1.5       # log10 PSD >= local median floor + this
@@ -54,8 +54,8 @@ def find_resonance_peaks(f, p, count: int | None = None, relative_height: float 
     "PSD", "relative PSD" (to the largest), "above floor [dec]" and
     "prominence [dec]".
     """
-    if count is not None and (isinstance(count, bool) or not isinstance(count, numbers.Integral) or count < 1):
-        raise ValueError(f"count = {count!r} is invalid: expected a whole number of peaks >= 1, or None for all")
+    if count is not None:
+        whole_number("count", count, expected="a whole number of peaks >= 1, or None for all")
     if f_min is None:  # as resonance_table takes it
         f_min = 0.0
     f = np.asarray(f, dtype=float)

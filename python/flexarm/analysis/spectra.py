@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 
-import math
 import numbers
 
 import numpy as np
+from .._checks import positive_number, whole_number
 from scipy import signal as _signal
 
 # ---------------------------------------------------------------------------
@@ -73,13 +73,11 @@ def power_spectral_density(y, t=None, fs: float | None = None, nperseg: int | No
         fs = _sample_rate(t)
         if np.size(t) != y.size:
             raise ValueError(f"t has {np.size(t)} samples and y {y.size}: expected the same number")
-    if isinstance(fs, bool) or not isinstance(fs, numbers.Real) or not (math.isfinite(fs) and fs > 0):
-        raise ValueError(f"fs = {fs!r} is invalid: expected a positive sample rate [Hz]")
+    positive_number("fs", fs, "a positive sample rate [Hz]")
     if nperseg is None:
         nperseg = welch_segment(y.size)
-    if isinstance(nperseg, bool) or not isinstance(nperseg, numbers.Integral) or nperseg < MIN_SPECTRUM_SAMPLES:
-        raise ValueError(f"nperseg = {nperseg!r} is invalid: expected a whole segment length >= "
-                         f"{MIN_SPECTRUM_SAMPLES} samples (default: the whole record)")
+    whole_number("nperseg", nperseg, MIN_SPECTRUM_SAMPLES,
+                 f"a whole segment length >= {MIN_SPECTRUM_SAMPLES} samples (default: the whole record)")
     if detrend not in ("linear", "constant", False):
         raise ValueError(f"detrend = {detrend!r} is invalid: expected 'linear', 'constant' or False")
     if isinstance(pad, bool) or not isinstance(pad, numbers.Real) or int(pad) != pad or pad < 1:

@@ -31,13 +31,13 @@ except ImportError as exc:  # pragma: no cover - exercised in a subprocess by th
         "flexarm.casadi needs CasADi, an optional dependency: pip install 'flexarm[casadi]'"
     ) from exc
 
-import math
 import numbers
 
 import numpy as np
 
 from .. import _core
 from . import _tape
+from .._checks import finite_number, positive_number, whole_number
 
 __all__ = [
     "dynamics",
@@ -164,8 +164,7 @@ def point(arm, link: int, x: float) -> ca.Function:
     _check_arm(arm)
     if isinstance(link, bool) or not isinstance(link, numbers.Integral) or not 0 <= link < arm.n_links:
         raise ValueError(f"link = {link!r} is invalid: expected a link index from 0 to {arm.n_links - 1}")
-    if not isinstance(x, numbers.Real) or not math.isfinite(x):
-        raise ValueError(f"x = {x!r} is invalid: expected a distance along link {link} [m]")
+    finite_number("x", x, expected=f"a distance along link {link} [m]")
     q = ca.SX.sym("q", arm.dof)
     return _build(arm, "point", [q], ["q"], ["position"], [2], None, "flexarm_point", int(link), float(x))
 
@@ -187,10 +186,8 @@ def rk4_step(arm, dt: float, substeps: int = 1, params=None, check_stability: bo
     frequency (as arm.step does).
     """
     _check_arm(arm)
-    if isinstance(dt, bool) or not isinstance(dt, numbers.Real) or not math.isfinite(dt) or dt <= 0:
-        raise ValueError(f"dt = {dt!r} is invalid: expected a positive finite step [s]")
-    if isinstance(substeps, bool) or not isinstance(substeps, numbers.Integral) or substeps < 1:
-        raise ValueError(f"substeps = {substeps!r} is invalid: expected a whole number >= 1")
+    positive_number("dt", dt, "a positive finite step [s]")
+    whole_number("substeps", substeps)
     h = float(dt) / int(substeps)
     if check_stability:
         N, n = arm.dof, arm.n_links

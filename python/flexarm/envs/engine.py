@@ -12,7 +12,6 @@ engine of one copy, so both have the same per-copy semantics by construction.
 from __future__ import annotations
 
 import math
-import numbers
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -21,6 +20,7 @@ from .. import _core
 from ..settings import default
 from .model import Randomization, resolve_model, resolve_torque_limits
 from .tasks import make_task
+from .._checks import positive_number, whole_number
 
 __all__ = ["Engine", "SENSORS", "DEFAULT_SENSORS"]
 
@@ -46,16 +46,11 @@ class Engine:
                  rtol: float = 1e-8, atol: float = 1e-10, rho_inf: float | None = None, tangent: str | None = None,
                  geometric_stiffening: bool | None = None, geometry: str | None = None,
                  threads: int = 0, **task_options):
-        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
-            raise ValueError(f"num_envs = {num_envs!r} is invalid: expected a whole number >= 1")
-        self.num_envs = C = int(num_envs)
+        self.num_envs = C = whole_number("num_envs", num_envs)
         self.base_arm = resolve_model(model, geometric_stiffening, geometry)
         arm = self.base_arm
         self.n, self.N = n, N = arm.n_links, arm.dof
-        if isinstance(control_dt, bool) or not isinstance(control_dt, numbers.Real) \
-                or not (math.isfinite(control_dt) and control_dt > 0):
-            raise ValueError(f"control_dt = {control_dt!r} is invalid: expected a positive step [s], e.g. 0.01")
-        control_dt = float(control_dt)
+        control_dt = positive_number("control_dt", control_dt, "a positive step [s], e.g. 0.01")
         self.h = control_dt
         self.torque_limits = resolve_torque_limits(arm, torque_limit)
         if action_type not in ("torque", "torque_rate"):
@@ -75,20 +70,11 @@ class Engine:
             if not (math.isfinite(duration) and duration > 0):
                 raise ValueError(f"duration = {duration!r} is invalid: expected a positive time [s]")
             max_episode_steps = max(1, int(round(duration / control_dt)))
-        if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, (int, np.integer)) \
-                or max_episode_steps < 1:
-            raise ValueError(f"max_episode_steps = {max_episode_steps!r} is invalid: expected a whole number >= 1")
-        self.max_episode_steps = int(max_episode_steps)
+        self.max_episode_steps = whole_number("max_episode_steps", max_episode_steps)
         self.randomization = Randomization(randomize)
-        if isinstance(action_delay, bool) or not isinstance(action_delay, (int, np.integer)) or action_delay < 0:
-            raise ValueError(f"action_delay = {action_delay!r} is invalid: expected a whole number of control "
-                             "steps >= 0")
-        self.delay = int(action_delay)
-        if substeps is not None and (isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer))
-                                     or substeps < 1):
-            raise ValueError(f"substeps = {substeps!r} is invalid: expected a whole number >= 1 or None "
-                             "(chosen from each episode's arm)")
-        self.substeps = 0 if substeps is None else int(substeps)
+        self.delay = whole_number("action_delay", action_delay, 0, "a whole number of control steps >= 0")
+        self.substeps = 0 if substeps is None else whole_number(
+            "substeps", substeps, expected="a whole number >= 1 or None (chosen from each episode's arm)")
         self.stepper_width = 2 * N + 3 * n + 2 + len(strain_points)
         self._layout(sensors, len(strain_points))
         noise = np.asarray(observation_noise, dtype=float)

@@ -9,6 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .engine import Engine
+from .._checks import whole_number
 
 __all__ = ["FlexArmEnv", "RestToRestEnv", "TipReachEnv", "TipTrackEnv", "make_spaces"]
 
@@ -110,10 +111,7 @@ class FlexArmEnv(gym.Env):
 
 def render_pixels(size) -> int:
     """The side of a rendered frame [pixels], checked."""
-    if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 16:
-        raise ValueError(f"render_size = {size!r} is invalid: expected the image side in pixels, a whole number "
-                         ">= 16 (default 400)")
-    return int(size)
+    return whole_number("render_size", size, 16, "the image side in pixels, a whole number >= 16 (default 400)")
 
 
 def render_copy(engine: Engine, k: int, size: int) -> np.ndarray:

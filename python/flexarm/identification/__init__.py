@@ -9,8 +9,6 @@
 
 from __future__ import annotations
 
-import math
-import numbers
 import warnings
 
 import numpy as np
@@ -23,6 +21,7 @@ from .output_error import Experiment, choose_substeps, initial_state
 from .parameters import (BaseParameters, arm_with_parameters, base_parameters, check_parameter_names,
                          damping_ratios, parameter_names, stacked_regressor, zero_columns)
 from .result import IdentifiabilityWarning, IdentificationResult
+from .._checks import positive_number, whole_number
 
 __all__ = [
     "identify", "IdentificationResult", "IdentifiabilityWarning", "Measurements", "read_csv", "write_csv",
@@ -123,11 +122,6 @@ def _fit_quality(data, predicted, dof_fitted):
     return fit
 
 
-def _positive_int(name: str, value) -> None:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
-        raise ValueError(f"{name} = {value!r} is invalid: expected a whole number >= 1")
-
-
 def identify(arm, data: Measurements, params, method: str = "auto", start=None, cutoff: float | None = None,
              substeps: int | None = None, max_iterations: int = 8, max_nfev: int = 30) -> IdentificationResult:
     """Fit the π entries `params` of `arm` to the measured `data` (docs/identification.md).
@@ -150,14 +144,12 @@ def identify(arm, data: Measurements, params, method: str = "auto", start=None, 
         raise ValueError(f"method = {method!r} is invalid: expected one of {', '.join(METHODS)}")
     if not isinstance(arm, _core.Arm):
         raise TypeError(f"arm is a {type(arm).__name__}: expected the flexarm.Arm whose parameters are fitted")
-    if cutoff is not None and (isinstance(cutoff, bool) or not isinstance(cutoff, numbers.Real)
-                               or not math.isfinite(cutoff) or cutoff <= 0):
-        raise ValueError(f"cutoff = {cutoff!r} is invalid: expected a positive low-pass cutoff [Hz], or None for "
-                         "the default (just above the band the torques excite)")
+    positive_number("cutoff", cutoff, "a positive low-pass cutoff [Hz], or None for the default (just above "
+                    "the band the torques excite)", allow_none=True)
     if substeps is not None:
-        _positive_int("substeps", substeps)
-    _positive_int("max_iterations", max_iterations)
-    _positive_int("max_nfev", max_nfev)
+        whole_number("substeps", substeps)
+    whole_number("max_iterations", max_iterations)
+    whole_number("max_nfev", max_nfev)
     if not isinstance(data, Measurements):
         raise TypeError("data must be a flexarm.identification.Measurements")
     data.validate(arm)
@@ -241,7 +233,7 @@ def simulate_measurements(arm, times, torques, signals, noise, seed=None, subste
     if torques.shape[0] != times.size and torques.shape[1] == times.size:
         torques = torques.T
     if substeps is not None:
-        _positive_int("substeps", substeps)
+        whole_number("substeps", substeps)
     for s in signals:
         if s not in noise or not (np.isfinite(noise[s]) and noise[s] >= 0):
             raise ValueError(f"noise[{s!r}] = {noise.get(s)!r} is invalid: expected a standard deviation >= 0")

@@ -6,12 +6,11 @@ equations come from :mod:`flexarm.casadi` (the operation tape of the C++ pass).
 
 from __future__ import annotations
 
-import math
-import numbers
 
 import numpy as np
 
 from .. import _core
+from .._checks import positive_number, whole_number
 
 
 class PlanningError(RuntimeError):
@@ -43,17 +42,11 @@ def check_arm(arm) -> None:
 
 
 def positive_int(name: str, value, minimum: int = 1) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
-        raise ValueError(f"{name} = {value!r} is invalid: expected a whole number >= {minimum}")
-    return int(value)
+    return whole_number(name, value, minimum)
 
 
 def positive_float(name: str, value, allow_none: bool = False):
-    if value is None and allow_none:
-        return None
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} = {value!r} is invalid: expected a positive finite number")
-    return float(value)
+    return positive_number(name, value, allow_none=allow_none)
 
 
 def per_joint(name: str, value, n: int, unit: str, allow_inf: bool = False) -> np.ndarray:

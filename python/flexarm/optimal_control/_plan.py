@@ -14,13 +14,13 @@ normalised effort h Σ |u_k / τ_max|². IPOPT solves the NLP.
 from __future__ import annotations
 
 import math
-import numbers
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .. import _core
+from .._checks import finite_number
 from ._shooting import Shooting
 from ._common import (PlanningError, casadi_modules, check_arm, hub_angles, per_joint, positive_float,
                       positive_int, rk4_stable_step, static_state, tip_deflections)
@@ -165,10 +165,7 @@ def _plan_move(arm, q_goal, q_start, duration, torque_limit, rate_limit, deflect
     T_fixed = positive_float("duration", duration, allow_none=True)
     rate = None if rate_limit is None else per_joint("rate_limit", rate_limit, n, "N m/s")
     defl = None if deflection_limit is None else per_joint("deflection_limit", deflection_limit, n, "m")
-    if (isinstance(regularization, bool) or not isinstance(regularization, numbers.Real)
-            or not math.isfinite(regularization) or regularization < 0):
-        raise ValueError(f"regularization = {regularization!r} is invalid: expected a finite number >= 0")
-    regularization = float(regularization)
+    regularization = finite_number("regularization", regularization, 0)
     tol = positive_float("tol", tol)
     max_iter = positive_int("max_iter", max_iter)
     if T_fixed is None and not np.all(np.isfinite(tau)):

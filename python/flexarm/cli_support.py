@@ -43,6 +43,10 @@ class CommandError(click.ClickException):
         self.ctx = click.get_current_context(silent=True)
 
 
+# click >= 8.2 raises this (a UsageError) for a group called without a command; 8.1 prints the help itself.
+_NO_ARGS_IS_HELP = getattr(click.exceptions, "NoArgsIsHelpError", None)
+
+
 class _Cli(click.Group):
     """A group whose errors are one line on stderr: ``flexarm <command>: error: ...``."""
 
@@ -52,6 +56,9 @@ class _Cli(click.Group):
         try:
             rv = super().main(args, prog_name or "flexarm", complete_var, standalone_mode=False, **extra)
         except click.ClickException as err:
+            if _NO_ARGS_IS_HELP is not None and isinstance(err, _NO_ARGS_IS_HELP):
+                click.echo(err.format_message(), err=True)  # the help as click lays it out, not one line
+                sys.exit(err.exit_code)
             ctx = getattr(err, "ctx", None)
             where = ctx.command_path if ctx is not None else "flexarm"
             message = " ".join(err.format_message().split())
@@ -289,6 +296,16 @@ def run_simulation(model, torques, t_end=None, dt=None, method=None, record_ever
                        ("clip_torques", clip_torques), ("tangent", tangent)):
         if value is not None:
             settings[key] = value
+    if rho_inf is not None:
+        given_method = settings.get("method")
+        canonical = method_names().get(given_method) if isinstance(given_method, str) else None
+        if canonical != "generalized_alpha":
+            used = (f"--method {given_method}" if method is not None else
+                    f"the model's method {given_method}" if given_method is not None else
+                    "a method chosen for the tolerance (which runs generalized_alpha, if at all, at rho_inf = 1)"
+                    if "dt" not in settings else "the default method rk4")
+            raise InputError(f"--rho-inf = {rho_inf:g} has no effect with {used}: it is generalized_alpha's "
+                             "numerical damping; add --method generalized_alpha, or drop --rho-inf")
     if "dt" in settings and "tolerance" in settings:
         raise InputError("the model's [simulation] gives both dt and tolerance: keep one (dt: a fixed step; "
                          "tolerance: an accuracy target, the step chosen)")
@@ -307,9 +324,33 @@ def run_simulation(model, torques, t_end=None, dt=None, method=None, record_ever
     for k in ("q0", "qd0"):
         if k in kwargs:
             kwargs[k] = np.asarray(kwargs[k], dtype=float)
-    with _Progress(quiet, "simulating"):
-        traj = simulate(model.arm, torques, **kwargs)
+    given = {key for key, value in (("t_end", t_end), ("dt", dt), ("method", method), ("record_every", record_every),
+                                    ("rho_inf", rho_inf), ("tolerance", tolerance), ("output_dt", output_dt))
+             if value is not None}
+    try:
+        with _Progress(quiet, "simulating"):
+            traj = simulate(model.arm, torques, **kwargs)
+    except ValueError as err:
+        raise InputError(_named_as_given(" ".join(str(err).split()), given)) from err
     return traj, settings
+
+
+def _named_as_given(message: str, given: set[str]) -> str:
+    """A setting's error named the way the user gave it: ``--t-end = -1 is invalid: ...`` for an
+    option, ``[simulation] t_end = -1 ...`` for the model file's table (simulate names the keyword)."""
+    name = message.split(" = ", 1)[0] if " = " in message else ""
+    if not name.isidentifier():
+        return message
+    if name in given:
+        return "--" + name.replace("_", "-") + message[len(name):]
+    if name in _SIMULATION_KEYS:
+        return f"[simulation] {message}"
+    return message
+
+
+# The [simulation] keys run_simulation passes to simulate by name (an error naming one names the table).
+_SIMULATION_KEYS = frozenset({"t_end", "dt", "method", "record_every", "rho_inf", "tolerance", "output_dt",
+                              "clip_torques", "tangent", "rtol", "atol", "q0", "qd0", "check_stability"})
 
 
 def _echo_accuracy(traj, quiet: bool, fmt: str = "text") -> None:

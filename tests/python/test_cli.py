@@ -4,6 +4,7 @@ the numbers in the tables equal to the Python API."""
 from __future__ import annotations
 
 import io
+import re
 import os
 import subprocess
 import sys
@@ -158,7 +159,11 @@ def test_study_runs_flexarm_study(tmp_path):
     (["frequencies", PRESET, "--q", "1,2"], "expected arm.dof = 6"),
     (["simulate", PRESET, "--torque", "step:amplitude=1"], "one --torque per joint"),
     (["simulate", PRESET, "--torque", "kick:amplitude=1", "--torque", "step:amplitude=1"], "torques[0].type"),
-    (["simulate", PRESET, "--t-end", "-1"], "t_end"),
+    (["simulate", PRESET, "--t-end", "-1"], "--t-end = -1 is invalid"),
+    (["simulate", PRESET, "--t-end", "1", "--output-dt", "-1"], "--output-dt = -1.0 is invalid"),
+    (["simulate", PRESET, "--tolerance", "0"], "--tolerance = 0.0 is invalid"),
+    (["simulate", PRESET, "--rho-inf", "0.5", "--dt", "1e-3"], "--rho-inf = 0.5 has no effect with"),
+    (["simulate", PRESET, "--rho-inf", "0.5", "--method", "rk4", "--dt", "1e-3"], "with --method rk4"),
     (["simulate", PRESET, *SHORT, "--out", "run.txt"], ".npz or .csv"),
     (["report", PRESET, "-o", "report.pdf"], ".html"),
 ])
@@ -198,7 +203,28 @@ def test_simulate_with_generalized_alpha_and_rho_inf(tmp_path):
     ref = flexarm.simulate(model.arm, model.make_torques(), 1.5, 0.002, method="genalpha", rho_inf=0.5)
     np.testing.assert_allclose(traj.q, ref.q, rtol=0, atol=1e-12)
     res = run("-q", "simulate", PRESET, *SHORT, "--method", "genalpha", "--rho-inf", "2", ok=False)
-    assert res.exit_code == 2 and "rho_inf" in res.output
+    assert res.exit_code == 2 and "--rho-inf = 2" in res.output
+
+
+def test_a_model_file_setting_is_named_as_its_table_entry(tmp_path):
+    model = tmp_path / "m.toml"
+    text = flexarm.preset_path(PRESET).read_text()
+    assert "[simulation]" in text
+    # a step the file's own checks accept (positive) but the arm cannot take: simulate refuses it
+    model.write_text(re.sub(r"^tolerance = .*$", "dt = 0.5", text, count=1, flags=re.M))
+    result = CliRunner().invoke(cli, ["simulate", str(model)])
+    assert result.exit_code == 2, result.output
+    assert "error: [simulation] dt = 0.5 is invalid: expected dt <= " in result.stderr, result.stderr
+    result = CliRunner().invoke(cli, ["simulate", str(model), "--dt", "0.25"])
+    assert "error: --dt = 0.25 is invalid" in result.stderr, result.stderr
+
+
+def test_flexarm_without_a_command_prints_the_help_laid_out():
+    result = CliRunner().invoke(cli, [])
+    assert result.exit_code == 2
+    lines = result.stderr.splitlines()
+    assert lines[0].startswith("Usage: flexarm") and len(lines) > 10, result.stderr
+    assert any(line.strip().startswith("simulate") for line in lines)
 
 
 # --- found by trying the command line the way users do -----------------------------------------

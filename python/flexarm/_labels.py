@@ -36,6 +36,8 @@ def require_xarray():
 
 def _mode_counts(n_links: int, dof: int, metadata: dict, arm=None, mode_counts=None) -> list[int]:
     dof -= len(metadata.get("elastic_joints", []))  # the motor coordinates come after the modal ones
+    if hasattr(mode_counts, "mode_count") and hasattr(mode_counts, "n_links"):  # to_xarray(arm): its counts
+        arm, mode_counts = mode_counts, None
     if mode_counts is None:
         mode_counts = metadata.get("mode_counts")
     if mode_counts is None and arm is not None:
@@ -45,16 +47,27 @@ def _mode_counts(n_links: int, dof: int, metadata: dict, arm=None, mode_counts=N
     if mode_counts is None:
         raise ValueError(f"mode_counts: unknown for this result ({dof - n_links} modal coordinates over "
                          f"{n_links} links); pass mode_counts=[modes of link 0, …]")
-    counts = [int(m) for m in mode_counts]
+    try:
+        counts = [int(m) for m in mode_counts]
+    except (TypeError, ValueError):
+        raise ValueError(f"mode_counts = {mode_counts!r} is invalid: expected the modes of each link, e.g. [2, 2], "
+                         "or the arm") from None
     if len(counts) != n_links or any(m < 0 for m in counts) or n_links + sum(counts) != dof:
         raise ValueError(f"mode_counts = {counts}: expected {n_links} counts >= 0 summing to "
                          f"dof − n_links = {dof - n_links}")
     return counts
 
 
+def _mode_width(counts: Sequence[int]) -> int:
+    """The length of the ``mode`` dimension: the largest mode count, and at least 1. An all-rigid
+    arm gets one all-NaN mode: netCDF-3 (scipy's engine, xarray's default without netCDF4) reads a
+    dimension of length 0 as its record dimension and cannot open such a file again."""
+    return max(1, max(counts, default=0))
+
+
 def _split_modal(x: np.ndarray, n: int, counts: Sequence[int]) -> np.ndarray:
     """(K, N) → (K, n, m_max) modal part, NaN-padded."""
-    m_max = max(counts, default=0)
+    m_max = _mode_width(counts)
     out = np.full((x.shape[0], n, m_max), np.nan)
     k = n
     for i, m in enumerate(counts):
@@ -161,7 +174,7 @@ def trajectory_to_xarray(traj, mode_counts: Sequence[int] | None = None):
         "end_effector": _var(("time", "axis"), traj.end_effector, "m", "end-effector position"),
         "tip_deflection": _var(("time", "link"), traj.tip_deflections, "m", "tip deflection w_i(l_i)"),
     }
-    coords = _coords(traj.t, n, max(counts, default=0))
+    coords = _coords(traj.t, n, _mode_width(counts))
     if traj.elastic_joints:  # only with elastic joints: a rigid-joint arm's Dataset is as before
         data_vars.update(_motor_vars(traj))
         coords["motor"] = ("motor", np.asarray(traj.elastic_joints),
@@ -290,7 +303,7 @@ def tracking_to_xarray(res, mode_counts: Sequence[int] | None = None):
         "com_acceleration": _var(("time", "link", "axis"), res.com_acceleration, "m/s^2",
                                  "link centre-of-mass acceleration"),
     }
-    coords = _coords(res.t, n, max(counts, default=0))
+    coords = _coords(res.t, n, _mode_width(counts))
     if res.motor_joints:  # elastic joints (docs/theory.md §21.7)
         coords = {**coords, "motor": list(res.motor_joints)}
         data_vars["motor_angle"] = _var(("time", "motor"), res.motor_angles, "rad", "motor angle q_m (link side)")

@@ -56,5 +56,5 @@ def export_trajectory(traj, arm, path, model_toml: str | None = None) -> Path:
         cols[f"tip[{k}] [m]"] = w[:, k]
     cols["ee_x [m]"], cols["ee_y [m]"] = ee[:, 0], ee[:, 1]
     cols["T [J]"], cols["U [J]"] = e[:, 0], e[:, 1]
-    pd.DataFrame(cols).to_csv(path, index=False, float_format="%.10g")
+    pd.DataFrame(cols).to_csv(path, index=False, float_format="%.17g")  # round-trip, as Trajectory.save
     return path

@@ -5,7 +5,9 @@ Layout of :func:`trajectory_to_xarray` (``Trajectory.to_xarray()``) and
 
 - dimensions and coordinates: ``time`` [s]; ``joint`` (0 … n−1) and ``link``
   (0 … n−1), the same numbers (joint i drives link i) under the name of what
-  they index; ``mode`` (1 … m_max, the largest mode count of any link);
+  they index; ``mode`` (1 … m_max, the largest mode count of any link, and 1
+  for an all-rigid arm, whose one mode is all NaN: netCDF-3 cannot store a
+  dimension of length 0);
   ``axis`` ("x", "y") for planar vectors;
 - the generalised coordinates q = (θ, δ) split into the joint angles
   ``theta`` (time, joint) [rad] and the modal amplitudes ``delta`` (time,

@@ -109,6 +109,30 @@ def test_mode_counts_needed_when_unknown(run):
         bare.to_pandas(mode_counts=[2, 0, 1])
 
 
+def test_mode_counts_from_the_arm_or_refused_by_name(run):
+    bare = flexarm.Trajectory(run.t, run.q, run.qd, run.tau, run.energy, run.end_effector, run.tip_deflections)
+    np.testing.assert_array_equal(bare.to_xarray(uneven_arm())["delta"].sel(link=0, mode=3), run.q[:, 5])
+    with pytest.raises(ValueError, match=r"mode_counts = 3 is invalid: expected the modes of each link"):
+        bare.to_xarray(3)
+
+
+def test_an_all_rigid_arm_round_trips_through_netcdf3(tmp_path):
+    # netCDF-3 reads a dimension of length 0 as its record dimension: a Dataset with an empty
+    # `mode` dimension was written by scipy's engine but could not be opened again
+    arm = flexarm.Arm([flexarm.Link(0.5, 0.2, 1.0, modes=0), flexarm.Link(0.4, 0.2, 1.0, modes=0)],
+                      [flexarm.Hub(0.0, 0.1, 0.0), flexarm.Hub(0.5, 0.05, 0.0)])
+    rigid = flexarm.simulate(arm, [flexarm.BangBang(0.1, 0.05, 0.1), flexarm.Constant(0.01)], 0.15, 5e-4)
+    ds = rigid.to_xarray()
+    assert ds.sizes["mode"] == 1 and bool(ds["delta"].isnull().all())
+    path = tmp_path / "rigid.nc"
+    ds.to_netcdf(path, engine="scipy")
+    with xr.open_dataset(path, engine="scipy") as stored:
+        back = flexarm.Trajectory.from_xarray(stored.load())
+    for name in flexarm.Trajectory._ARRAYS:
+        np.testing.assert_array_equal(getattr(back, name), getattr(rigid, name), err_msg=name)
+    assert back.arm.dof == 2
+
+
 @pytest.fixture(scope="module")
 def tracked():
     arm = uneven_arm()
@@ -206,3 +230,16 @@ def test_missing_xarray_names_the_extra(run, monkeypatch):
     with pytest.raises(ImportError, match=r"pip install 'flexarm\[xarray\]'"):
         run.to_xarray()
     run.to_pandas()  # pandas needs no extra
+
+
+def test_export_of_a_mapping_writes_csv_values_that_read_back_exactly(run, tmp_path):
+    # the .csv of a dict trajectory was written at 10 significant digits (1e-10 relative lost)
+    from flexarm.export import export_trajectory
+
+    path = export_trajectory({"t": run.t, "q": run.q, "qd": run.qd, "tau": run.tau}, uneven_arm(),
+                             tmp_path / "run.csv")
+    table = pd.read_csv(path)
+    np.testing.assert_array_equal(table["t [s]"].to_numpy(), run.t)
+    for k in range(run.dof):
+        np.testing.assert_array_equal(table[f"q[{k}]"].to_numpy(), run.q[:, k])
+        np.testing.assert_array_equal(table[f"qd[{k}]"].to_numpy(), run.qd[:, k])

@@ -352,7 +352,20 @@ class Driver {
     long k0 = 1;
     if (is_explicit_fixed_step(method_)) {
       const double limit = stable_step(arm_, torques_, method_);
-      if (std::isfinite(limit)) k0 = std::max(1L, static_cast<long>(std::ceil(H_ / limit - 1e-9)));
+      if (std::isfinite(limit)) {
+        const double steps = std::ceil(H_ / limit - 1e-9);  // may be far beyond a long (EI = 1e300)
+        if (steps * static_cast<double>(intervals_) > static_cast<double>(o_.max_steps)) {
+          std::ostringstream s;
+          s.precision(4);
+          s << "tolerance = " << o_.tolerance << " cannot be reached with " << method_name(method_)
+            << ": its stable step for the arm's fastest mode is " << limit << " s, and "
+            << steps * static_cast<double>(intervals_) << " steps would exceed max_steps = " << o_.max_steps
+            << ". Model a link this stiff as rigid (modes = 0), use method='generalized_alpha' (no stability "
+               "limit), or raise max_steps";
+          throw std::domain_error(s.str());
+        }
+        k0 = std::max(1L, static_cast<long>(steps));
+      }
     }
     const auto grow = [](long k, double by) {
       return std::max(k + 1, static_cast<long>(std::ceil(by * static_cast<double>(k))));

@@ -124,6 +124,18 @@ def test_an_estimate_that_cannot_be_met_names_the_signal_and_the_time():
         flexarm.simulate(arm, torques, 0.1, tolerance=1e-8, max_steps=20_000, method="rk4")
 
 
+@pytest.mark.parametrize("rigidity", [1e12, 1e300])
+def test_a_link_too_stiff_for_an_explicit_method_names_the_stable_step(rigidity):
+    # EI = 1e300: the steps per output interval overflowed a long and the first run was made at
+    # one step per interval, refused as "dt = 0.001 is invalid", a step the user never gave
+    arm = flexarm.Arm([flexarm.Link(length=0.5, mass_per_length=0.2, flexural_rigidity=rigidity, modes=2)],
+                      [flexarm.Hub(inertia=0.01)])
+    with pytest.raises(ValueError, match=r"tolerance = 0.001 cannot be reached with rk8: its stable step for the "
+                                         r"arm's fastest mode is \S+ s.*rigid \(modes = 0\)") as err:
+        flexarm.simulate(arm, [flexarm.BangBang(0.1, 0.5, 1.0)], 1.0)
+    assert "dt = " not in str(err.value)
+
+
 def test_generalized_alpha_base_method_and_the_batch():
     arm, torques, _ = ac.case("arm-b-2")
     ga = flexarm.simulate(arm, torques, 0.5, tolerance=1e-3, method="generalized_alpha", rho_inf=1.0)

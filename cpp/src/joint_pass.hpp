@@ -60,8 +60,9 @@ void joint_mass_matrix(const Arm& arm, const ArmParameters<P>& par, const PassRe
     const int m = arm.motor_index(i);
     const P& R = par.reflected_inertia(i);
     M(m, m) = S(R);
-    if (arm.elastic_joint(i).rotor != RotorModel::complete) continue;
-    const double r = arm.elastic_joint(i).gear_ratio;
+    const ElasticJoint& joint = arm.elastic_joint(i);
+    if (joint.rotor != RotorModel::complete) continue;
+    const double r = joint.gear_ratio;
     // R (a/r + e_m)(a/r + e_m)ᵀ − R e_m e_mᵀ, a the carrier's twists.
     for_each_carrier_coordinate(arm, i, [&](int c, double a) {
       const S coupling = (R / r) * a;
@@ -80,11 +81,12 @@ void add_joint_inertial_forces(const Arm& arm, const ArmParameters<P>& par, cons
   for (int i : arm.elastic_joints()) {
     const int m = arm.motor_index(i);
     const P& R = par.reflected_inertia(i);
-    if (arm.elastic_joint(i).rotor != RotorModel::complete) {
+    const ElasticJoint& joint = arm.elastic_joint(i);
+    if (joint.rotor != RotorModel::complete) {
       out[m] = out[m] + R * qdd[m];
       continue;
     }
-    const double r = arm.elastic_joint(i).gear_ratio;
+    const double r = joint.gear_ratio;
     S u = qdd[m];  // d/dt (ω_c / r + q̇_m) with constant twists
     for_each_carrier_coordinate(arm, i, [&](int c, double a) { u = u + (a / r) * qdd[c]; });
     const S Ru = R * u;

@@ -123,8 +123,13 @@ bool GeneralizedAlpha::iterate(ResidualSystem& system, double t_eval, double h, 
       }
       if (rate >= 1.0) return false;  // not contracting
       if (rate > s_.slow_rate) h_factored_ = -1.0;  // rebuild S before the next step
-      // Error left after this update, for a linear contraction of that rate.
-      if (rate / (1.0 - rate) * step <= s_.increment_tolerance * scale) return true;
+      // Error left after this update, for a linear contraction of that rate, against the
+      // step's own motion h² q̈: the error it leaves in q̈ (β' = O(1/h²) of it) is then
+      // relative to the accelerations, as the residual test's is to the forces. Against
+      // ‖q‖ (a hub angle of radians) the q̈ error grew as 1/h², and with it the error of
+      // the run as the step fell (docs/theory.md §10).
+      const double motion = h * h * qdd_.lpNorm<Eigen::Infinity>();
+      if (rate / (1.0 - rate) * step <= s_.increment_tolerance * motion) return true;
     }
     previous = step;
   }

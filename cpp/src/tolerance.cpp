@@ -184,7 +184,6 @@ class Driver {
         exact_output_times(r.traj);
         r.y = error_signals(arm_, r.traj);
         steps_.push_back(o.dt);
-        note_scales(r);
         total_steps_ += r.traj.steps;
         total_evaluations_ += r.traj.evaluations;
         return r;
@@ -202,7 +201,6 @@ class Driver {
     o.method = method_;
     o.dt = H_ / static_cast<double>(k);
     o.record_every = static_cast<int>(k);
-    if (method_ == Method::generalized_alpha) o.newton_increment_tolerance = newton_budget(k);
     return o;
   }
 
@@ -223,13 +221,12 @@ class Driver {
   // §11.1). run() then takes them in the climb's order, so the result, the
   // estimate and the bookkeeping are those of the runs made one after the
   // other. Not for a function source (a Python callable needs the GIL this
-  // thread holds), nor for generalized-α, whose Newton budget needs the
-  // earlier runs' scales; a run the budget refuses is left to the climb,
-  // which refuses it with its own message.
+  // thread holds); a run the step budget refuses is left to the climb, which
+  // refuses it with its own message.
   void prefetch_first_runs(const std::vector<long>& ks) {
     int threads = o_.threads;
     if (threads == 0) threads = std::thread::hardware_concurrency() >= 2 ? 2 : 1;
-    if (threads < 2 || torques_.is_function() || method_ == Method::generalized_alpha) return;
+    if (threads < 2 || torques_.is_function()) return;
     for (long k : ks)
       if (!within_budget(k)) return;
     std::atomic<bool> stop{false};
@@ -266,33 +263,6 @@ class Driver {
     }
     worker.join();
     prefetched_[kf] = std::move(finest);
-  }
-
-  // Generalized-α's Newton iterations stop when the increment still to come
-  // is below newton_increment_tolerance · ‖q‖∞ (about): an error of that size
-  // per step, which adds up over the k·intervals steps of a run. On the steel
-  // preset at 3599 steps/ms it left 2.5e-3 of a tip deflection's range (the
-  // truncation error: 4.9e-4), and a tighter 1.4e-14 still 1.9e-3: the
-  // contraction's prediction of the remaining increment is not good enough
-  // to meter. So a run whose budget — a tenth of the tolerance of the smallest
-  // signal scale seen so far (hub angles, deflections, end effector) spread
-  // over its steps, relative to the largest |q| — falls below the default
-  // iterates to round-off (0); the damped arms of the default (k <= 10) keep
-  // the default.
-  double newton_budget(long k) const {
-    if (!(q_scale_ > 0.0)) return o_.newton_increment_tolerance;  // before the first run
-    const double steps = static_cast<double>(k) * static_cast<double>(intervals_);
-    const double budget = 0.1 * o_.tolerance * signal_scale_ / (steps * q_scale_);
-    return budget >= o_.newton_increment_tolerance ? o_.newton_increment_tolerance : 0.0;
-  }
-  void note_scales(const Run& r) {
-    const auto n = arm_.n_links();
-    q_scale_ = std::max(q_scale_, r.traj.q.cwiseAbs().maxCoeff());
-    signal_scale_ = std::numeric_limits<double>::infinity();
-    for (Eigen::Index s = 0; s < 2 * n + 2; ++s) {  // not the torques: the state's error
-      const auto col = r.y.col(s);
-      signal_scale_ = std::min(signal_scale_, std::max(col.maxCoeff() - col.minCoeff(), floors_[s]));
-    }
   }
 
   // The output times j H of every run are the same numbers (k·(H/k) rounds
@@ -454,7 +424,6 @@ class Driver {
   long total_steps_ = 0, total_evaluations_ = 0;
   Estimate last_;
   bool have_estimate_ = false;
-  double q_scale_ = 0.0, signal_scale_ = 0.0;  // for newton_budget
   std::string failed_;
   struct Prefetched {
     Trajectory traj;

@@ -171,6 +171,14 @@ def test_the_first_runs_on_two_threads_give_the_same_result():
     batch = flexarm.simulate_batch([arm, arm], torques, 0.3, tolerance=1e-4, threads=2)
     for b in batch:
         np.testing.assert_array_equal(b.q, one.q)
+    # generalized-α too, now that no run depends on an earlier one's ranges (its Newton budget, gone)
+    damped, _, _ = ac.case("arm-b-6-damped")
+    ga = [flexarm.simulate(damped, torques, 0.3, tolerance=1e-3, threads=t, method="generalized_alpha", rho_inf=1.0)
+          for t in (1, 2)]
+    assert ga[0].method == "generalized_alpha" and len(ga[0].metadata["run_steps"]) >= 3
+    np.testing.assert_array_equal(ga[1].q, ga[0].q)
+    assert ga[1].error_estimate == ga[0].error_estimate
+    assert ga[1].metadata["newton_iterations"] == ga[0].metadata["newton_iterations"]
 
 
 @pytest.mark.parametrize("bad", [-1, 1.5, "two"])
@@ -227,6 +235,24 @@ def test_track_tolerance_mode_meets_the_target_on_its_torques():
                        ("tip_deflection[1]", tr.tip_deflections[:, 1], fine.tip_deflections[:, 1])]:
         e = np.max(np.abs(a - b)) / max(np.ptp(b), 1e-6)
         assert e <= 1e-3 and est[name] >= e / 3, name
+
+
+def test_track_tolerance_mode_on_generalized_alpha_estimates_its_torques():
+    # A soft arm under gravity tracked with generalized-α to 1e-5: the Newton stop against ‖q‖∞
+    # gave the fine runs an error that grew as the step fell, so the climb's estimate (6.3e-6)
+    # was ten times below the true error of tau[1] (6.4e-5). Truth: RK4 at a quarter of its
+    # tolerance-mode step.
+    link = flexarm.Link(0.5, 0.2, 20.0, modes=2)
+    arm = flexarm.Arm([link, link], [flexarm.Hub(0.0, 0.1), flexarm.Hub(1.0, 0.1)], flexarm.Payload(0.1, 0.0005),
+                      (0.0, -9.81))
+    jt = flexarm.JointTrajectory.rest_to_rest([-0.3, 1.2], [0.9, 0.2], 1.5)
+    tr = flexarm.track(arm, jt, tolerance=1e-5, method="generalized_alpha")
+    est = tr.metadata["error_estimate"]
+    rk = flexarm.track(arm, jt, tolerance=1e-7, method="rk4")
+    for name, a, b in [("tau[0]", tr.tau[:, 0], rk.tau[:, 0]), ("tau[1]", tr.tau[:, 1], rk.tau[:, 1]),
+                       ("tip_deflection[1]", tr.tip_deflections[:, 1], rk.tip_deflections[:, 1])]:
+        e = np.max(np.abs(a - b)) / max(np.ptp(b), 1e-6)
+        assert e <= 1e-5 and e / 3 <= est[name] <= 3 * e + 1e-7, (name, e, est[name])
 
 
 @pytest.mark.parametrize("method", ["rk4", "rk8"])

@@ -47,6 +47,26 @@ def test_second_order_convergence_on_the_flexible_arm(torques, t_end, steps):
     assert np.all(orders > 1.7) and np.all(orders < 2.4), (errors, orders)
 
 
+def test_second_order_holds_down_to_small_steps_on_a_stiff_heavy_arm():
+    # The steel arm (modes to ~1,400 Hz) under gravity and smooth torques, hub angles of a radian:
+    # the Newton stop used to take the remaining increment against ‖q‖∞, so the acceleration it
+    # left wrong grew as 1/h² and the hub angle's error rose as the step fell (9.3e-7, 1.8e-6,
+    # 2.1e-5, 1.8e-5 rad at 250, 125, 62.5, 31 µs). Against the step's own motion h²‖q̈‖∞ the
+    # error falls 4x per halving down to the smallest step.
+    link = lambda length: flexarm.Link.rectangular(length, 0.04, 0.02, 200e9, 7800.0, modes=2,  # noqa: E731
+                                                   damping_ratio=0.05)
+    arm = flexarm.Arm([link(0.3), link(0.4)], [flexarm.Hub(0.0, 0.01), flexarm.Hub(0.5, 0.005)],
+                      flexarm.Payload(1.0, 0.0), (0.0, -9.81))
+    torques = [Sine(30.0, 1.0, -math.pi / 2, 30.0), Sine(10.0, 1.5, -math.pi / 2, 10.0)]
+    ref = flexarm.simulate(arm, torques, 0.5, 1e-3, method="dopri5", rtol=1e-12, atol=1e-15)
+    errors = []
+    for dt in (2.5e-4, 1.25e-4, 6.25e-5, 3.125e-5):
+        tr = flexarm.simulate(arm, torques, 0.5, dt, method="generalized_alpha", record_every=round(1e-3 / dt))
+        errors.append(np.abs(tr.hub_angles - ref.hub_angles).max())
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(orders > 1.7), (errors, orders)
+
+
 def test_aliases_and_metadata():
     arm = light_arm(1)
     a = flexarm.simulate(arm, SMOOTH, 0.05, 1e-3, method="genalpha", rho_inf=0.6)

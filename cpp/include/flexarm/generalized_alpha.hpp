@@ -71,7 +71,7 @@ constexpr double default_rho_inf = 0.8;
 struct GeneralizedAlphaSettings {
   double rho_inf = default_rho_inf;  // spectral radius at infinite frequency, in [0, 1]
   double tolerance = 1e-9;          // ‖r‖∞ <= tolerance · size of the terms
-  double increment_tolerance = 1e-12;  // or ‖Δq‖∞ <= this · (‖q‖∞ + ‖h q̇‖∞ + ‖h² q̈‖∞), converging
+  double increment_tolerance = 1e-12;  // or the ‖Δq‖∞ still to come <= this · ‖h² q̈‖∞, converging
   int max_iterations = 25;
   JacobianUpdate jacobian_update = JacobianUpdate::when_slow;
   double slow_rate = 0.3;  // contraction ‖Δ_k‖/‖Δ_{k−1}‖ above which S is rebuilt (when_slow)

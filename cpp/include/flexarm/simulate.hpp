@@ -70,8 +70,9 @@ struct SimulationOptions {
   // 1/(2 dt) Hz faster); the Newton tolerance on the residual relative to
   // the size of its terms, or on the increment (the iterations stop when the
   // increment still to come, predicted from their contraction, is at most
-  // newton_increment_tolerance · (‖q‖∞ + ‖h q̇‖∞ + ‖h² q̈‖∞); 0: only at
-  // round-off), and when the iteration matrix is rebuilt.
+  // newton_increment_tolerance · ‖h² q̈‖∞, the step's own motion, so that the
+  // acceleration it leaves wrong is that fraction of the accelerations; 0: only
+  // at round-off), and when the iteration matrix is rebuilt.
   double rho_inf = default_rho_inf;
   double newton_tolerance = 1e-9;
   double newton_increment_tolerance = 1e-12;

@@ -153,8 +153,9 @@ JointTorques::Function wrap_callable(py::function f, int n) {
     py::object r = f(t, qa, qda);
     Array a;
     try {
-      a = Array::ensure(r);
-    } catch (const py::error_already_set&) {
+      a = Array(r);  // not Array::ensure: it clears every error, a Ctrl-C during the conversion too
+    } catch (py::error_already_set& e) {
+      if (!e.matches(PyExc_TypeError) && !e.matches(PyExc_ValueError)) throw;  // KeyboardInterrupt, ...
     }
     if (!a || a.ndim() > 1 || a.size() != n)
       throw py::value_error("torques(t, q, qd) returned " + std::string(py::repr(r)) + " at t = " +

@@ -270,6 +270,26 @@ def test_a_signal_interrupts_a_long_simulation():
         signal.signal(signal.SIGALRM, old)
 
 
+def test_an_exception_while_converting_a_callables_result_reaches_the_caller():
+    # A Ctrl-C that lands while numpy converts the returned list (its handler runs there) was
+    # cleared by the binding and reported as "returned [0.01, 0.0] ... expected 2 torques". A
+    # sequence whose items raise stands in for the signal, deterministically.
+    class Interrupted(Exception):
+        pass
+
+    class Torques:
+        def __len__(self):
+            return 2
+
+        def __getitem__(self, i):
+            raise Interrupted()
+
+    with pytest.raises(Interrupted):
+        fa.simulate(two_link_arm(), lambda t, q, qd: Torques(), 0.1, 1e-3)
+    with pytest.raises(ValueError, match="expected 2 torques"):  # a wrong value is still named
+        fa.simulate(two_link_arm(), lambda t, q, qd: "two", 0.1, 1e-3)
+
+
 def test_profiles_evaluate_pickle_and_list_breakpoints():
     bb = fa.BangBang(2.0, 0.5, 0.8, start_time=0.1)
     np.testing.assert_array_equal(bb(np.array([0.0, 0.1, 0.49, 0.5, 0.79, 0.8])), [0, 2, 2, -2, -2, 0])

@@ -14,7 +14,6 @@ import base64
 import html
 import io
 from datetime import datetime, timezone
-from pathlib import Path
 from typing import Any, Sequence
 
 import pandas as pd
@@ -122,22 +121,10 @@ def _peak_rule_text(res: dict[str, Any]) -> str:
             f"else locked) within {res['tolerance']:.3g} Hz ({an.MATCH_TOLERANCE_BINS:g} resolution bins).")
 
 
-def theory_path() -> Path | None:
-    """The theory document installed with the package (or the repository's, in a source tree)."""
-    here = Path(__file__).resolve().parent
-    for candidate in (here / "theory.md", here.parents[1] / "docs" / "theory.md"):
-        if candidate.is_file():
-            return candidate
-    return None
-
-
 def _theory(section: str) -> str:
-    """A link to docs/theory.md §section (the installed copy when there is one)."""
-    label = f"docs/theory.md §{section}"
-    path = theory_path()
-    if path is None:
-        return html.escape(label)
-    return f"<a class='theory' href='{html.escape(path.as_uri())}'>{html.escape(label)}</a>"
+    """docs/theory.md §section, as text: a report is shared, and a link to this machine's copy
+    (file:///...) would break there and show the path; the meta line says where the document is."""
+    return f"<span class='theory'>{html.escape(f'docs/theory.md §{section}')}</span>"
 
 
 def build_report(model, traj, torque_specs: Sequence[dict], settings: dict[str, Any], signal: str = "tip[0]",
@@ -219,5 +206,7 @@ def build_report(model, traj, torque_specs: Sequence[dict], settings: dict[str, 
     title = html.escape(f"flexarm report: {model.name}")
     return ("<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"
             f"<title>{title}</title><style>{_CSS}</style></head><body>"
-            f"<h1>{title}</h1><p class='meta'>flexarm {__version__}, {stamp}</p>"
+            f"<h1>{title}</h1><p class='meta'>flexarm {__version__}, {stamp}; the sections named "
+            "docs/theory.md § are those of flexarm's theory document (in its source and installed "
+            "with the package as flexarm/theory.md)</p>"
             + "\n".join(parts) + "</body></html>\n")

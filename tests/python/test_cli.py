@@ -132,6 +132,9 @@ def test_report_is_self_contained(tmp_path):
     assert html.startswith("<!DOCTYPE html>")
     assert html.count("data:image/png;base64,") >= 5
     assert "src=\"http" not in html and "<link" not in html and "<script" not in html
+    # nothing that points at this machine (a file:// link to its theory.md broke when shared)
+    assert "file:" not in html and "href=" not in html and str(Path.home()) + "/" not in html
+    assert "docs/theory.md §" in html
     arm = flexarm.load_model(PRESET).arm
     for f in arm.natural_frequencies(None, "free"):
         assert f"{f:.6g}" in html

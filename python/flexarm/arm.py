@@ -77,7 +77,10 @@ class Arm(_core.Arm):
         return Arm(self.links, hubs, self.payload, tuple(self.gravity), geometry=self.geometry)
 
     def __reduce__(self):
-        return (Arm, (self.links, self.hubs, self.payload, tuple(self.gravity), None, self.geometry))
+        # type(self): a subclass (as from_dict builds) comes back as itself, with its attributes (set
+        # by _rebuild: the core class's own __setstate__ takes only its tuple)
+        return (_rebuild, (type(self), (self.links, self.hubs, self.payload, tuple(self.gravity), None, self.geometry),
+                           dict(self.__dict__)))
 
     def __repr__(self) -> str:
         modes = ", ".join(str(self.mode_count(i)) for i in range(self.n_links))
@@ -86,3 +89,10 @@ class Arm(_core.Arm):
             f"Arm(n_links={self.n_links}, modes=({modes}){elastic}, dof={self.dof}, "
             f"gravity=({self.gravity[0]:g}, {self.gravity[1]:g}), geometry={self.geometry!r})"
         )
+
+
+def _rebuild(cls, args, attributes):
+    """An unpickled (or copied) arm: cls(*args) with the instance attributes it had."""
+    arm = cls(*args)
+    arm.__dict__.update(attributes)
+    return arm

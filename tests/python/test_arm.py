@@ -684,3 +684,18 @@ def test_stiffened_model_matches_reference_to_1e_10_at_large_deflections(name):
         assert rel_err(arm.gravity_forces(q), G_ref) < 1e-10  # ≤ 4e-15
         expected = M_ref @ qdd + h_ref + reference.stiffness_matrix() @ q + arm.damping_matrix() @ qd + G_ref
         assert rel_err(arm.inverse_dynamics(q, qd, qdd), expected) < 1e-10  # ≤ 3e-14
+
+
+class _LabelledArm(flexarm.Arm):
+    """A user's subclass (module level, so pickle finds it)."""
+
+
+def test_a_subclass_pickles_and_copies_as_itself_with_its_attributes():
+    import copy
+    import pickle
+
+    arm = _LabelledArm.from_toml("deluca-siciliano-1991")
+    arm.label = "run-42"
+    for back in (pickle.loads(pickle.dumps(arm)), copy.copy(arm), copy.deepcopy(arm)):
+        assert type(back) is _LabelledArm and back.label == "run-42"
+        np.testing.assert_array_equal(back.mass_matrix(np.full(arm.dof, 0.1)), arm.mass_matrix(np.full(arm.dof, 0.1)))

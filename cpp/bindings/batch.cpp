@@ -42,7 +42,8 @@ struct Interrupted {};
 py::list run_batch(const py::sequence& arms, const py::sequence& torques, double t_end, double dt,
                    const py::sequence& q0, const py::sequence& qd0, const std::string& method, int record_every,
                    double rtol, double atol, bool check_stability, int threads, double rho_inf, double tolerance,
-                   double output_dt, bool clip_torques, const std::string& tangent_name) {
+                   double output_dt, bool clip_torques, const std::string& tangent_name, double angle_floor,
+                   double length_floor, double torque_floor, long monitor_interval, long max_steps) {
   const NewtonTangent tangent = newton_tangent_from_name(tangent_name);  // checked once for all cases
   const std::size_t count = py::len(arms);
   if (py::len(torques) != count || py::len(q0) != count || py::len(qd0) != count)
@@ -83,6 +84,11 @@ py::list run_batch(const py::sequence& arms, const py::sequence& torques, double
                                              tolerance, output_dt);
     o.clip_torques = clip_torques;
     o.tangent = tangent;
+    o.angle_floor = angle_floor;
+    o.length_floor = length_floor;
+    o.torque_floor = torque_floor;
+    o.monitor_interval = monitor_interval;
+    o.max_steps = max_steps;
     // Sizes are checked per case by simulate()'s validation (so that a
     // mismatch fails that case only); here only the conversion.
     auto vector_of = [](const py::handle& h, const std::string& name) -> Eigen::VectorXd {
@@ -143,7 +149,9 @@ void bind_batch(py::module_& m) {
         py::arg("atol") = defaults.atol, py::arg("check_stability") = defaults.check_stability,
         py::arg("threads") = 0, py::arg("rho_inf") = defaults.rho_inf, py::arg("tolerance") = defaults.tolerance,
         py::arg("output_dt") = defaults.output_dt, py::arg("clip_torques") = defaults.clip_torques,
-        py::arg("tangent") = newton_tangent_name(defaults.tangent),
+        py::arg("tangent") = newton_tangent_name(defaults.tangent), py::arg("angle_floor") = defaults.angle_floor,
+        py::arg("length_floor") = defaults.length_floor, py::arg("torque_floor") = defaults.torque_floor,
+        py::arg("monitor_interval") = defaults.monitor_interval, py::arg("max_steps") = defaults.max_steps,
         "Low-level batch: one entry per case in arms, torques (lists of torque inputs), q0, qd0 "
         "(None or arrays); returns per case the dict of _core.simulate or the error message "
         "(use flexarm.simulate_batch).");

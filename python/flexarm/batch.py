@@ -139,6 +139,11 @@ def simulate_batch(
     *,
     tolerance: float = DEFAULT,
     output_dt: float = DEFAULT,
+    angle_floor: float = DEFAULT,
+    length_floor: float = DEFAULT,
+    torque_floor: float = DEFAULT,
+    monitor_interval: int = DEFAULT,
+    max_steps: int = DEFAULT,
     clip_torques: bool = DEFAULT,
     tangent: str = DEFAULT,
 ) -> list:
@@ -150,8 +155,8 @@ def simulate_batch(
         A list whose entries are all lists, tuples or 2-D arrays is read as one set
         per case; a sampled per-joint torque must therefore be a 1-D NumPy array.
         Python callables are refused (ValueError).
-    t_end, dt, method, record_every, rtol, atol, check_stability, rho_inf, tolerance, output_dt, clip_torques,
-        tangent: as
+    t_end, dt, method, record_every, rtol, atol, check_stability, rho_inf, tolerance, output_dt, angle_floor,
+        length_floor, torque_floor, monitor_interval, max_steps, clip_torques, tangent: as
         for ``simulate``, the same for every case (neither dt nor tolerance: the tolerance mode with
         tolerance 1e-3; each case chooses its own step).
     q0, qd0: None (zero), one vector for every case, or a list (or 2-D array) with
@@ -168,7 +173,9 @@ def simulate_batch(
     """
     s = simulation_settings(dt=dt, method=method, record_every=record_every, rtol=rtol, atol=atol,
                             check_stability=check_stability, rho_inf=rho_inf, tolerance=tolerance,
-                            output_dt=output_dt, clip_torques=clip_torques, tangent=tangent)
+                            output_dt=output_dt, angle_floor=angle_floor, length_floor=length_floor,
+                            torque_floor=torque_floor, monitor_interval=monitor_interval, max_steps=max_steps,
+                            clip_torques=clip_torques, tangent=tangent)
     method, record_every, rtol, atol = s["method"], s["record_every"], s["rtol"], s["atol"]
     check_stability, rho_inf, tol_value, out_dt = s["check_stability"], s["rho_inf"], s["tolerance"], s["output_dt"]
     if errors not in ("raise", "return"):
@@ -232,7 +239,8 @@ def simulate_batch(
 
     runs = _core.simulate_batch(arm_list, converted, t_end, dt, q0s, qd0s, method, record_every, rtol, atol,
                                 bool(check_stability), threads, rho_inf, tol_value, out_dt, s["clip_torques"],
-                                s["tangent"])
+                                s["tangent"], s["angle_floor"], s["length_floor"], s["torque_floor"],
+                                s["monitor_interval"], max(1, s["max_steps"]))
     results: list = []
     for k, run in enumerate(runs):
         if isinstance(run, str):

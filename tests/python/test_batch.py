@@ -178,3 +178,21 @@ def test_sampled_list_must_be_an_array_per_joint():
     column = np.linspace(0.0, 1.0, K)
     (tr,) = flexarm.simulate_batch(a, [column, Table([0.0, 1.0], [0.0, 1.0])], 0.01, 1e-4)
     assert_identical(tr, flexarm.simulate(a, [column, Table([0.0, 1.0], [0.0, 1.0])], 0.01, 1e-4))
+
+
+def test_the_tolerance_mode_settings_of_simulate_are_taken_too():
+    # angle_floor, length_floor, torque_floor, monitor_interval and max_steps were simulate's only
+    # (a TypeError here): the batch of one case must equal simulate with the same settings
+    a = arm()
+    torques = [BangBang(0.1, 0.05, 0.1), BangBang(0.05, 0.05, 0.1)]
+    kw = dict(tolerance=1e-4, angle_floor=1e-3, length_floor=1e-4, torque_floor=1e-3, monitor_interval=7)
+    one = flexarm.simulate(a, torques, 0.2, **kw)
+    (batch,) = flexarm.simulate_batch([a], torques, 0.2, **kw)
+    assert_identical(batch, one)
+    assert batch.error_estimate == one.error_estimate
+    default = flexarm.simulate(a, torques, 0.2, tolerance=1e-4)
+    assert default.error_estimate != one.error_estimate  # the floors act
+    with pytest.raises(SimulationError, match="max_steps"):
+        flexarm.simulate_batch([a], torques, 0.2, tolerance=1e-7, max_steps=100, method="rk4")
+    with pytest.raises(ValueError, match="angle_floor"):
+        flexarm.simulate_batch([a], torques, 0.2, tolerance=1e-4, angle_floor=-1.0)

@@ -85,6 +85,26 @@ CurvatureQuadrature::CurvatureQuadrature(const LinkModes& lm) {
     }
   slope_cols_ = slope_;
   curv_cols_ = curv_;
+  // The check grid: w' of the highest mode turns at about λ_max/l, so a spacing
+  // of l/(8 λ_max) samples every peak of w' to within 1 − cos(1/16) (0.2 %).
+  const int D = m > 0 ? std::max(64, static_cast<int>(std::ceil(8.0 * lambda_max))) + 1 : 0;
+  dense_x_.resize(D);
+  dense_slope_.resize(D, m);
+  for (int r = 0; r < D; ++r) {
+    dense_x_[r] = l * r / (D - 1);
+    lm.shapes_at(dense_x_[r], 1, v);
+    dense_slope_.row(r) = v.transpose();
+  }
+}
+
+void CurvatureQuadrature::check_between_nodes(const double* delta, int link, double node_max) const {
+  if (!(node_max >= dense_check_slope)) return;  // a NaN slope is the node checks' (they throw)
+  const int m = modes();
+  for (Eigen::Index r = 0; r < dense_slope_.rows(); ++r) {
+    double b = 0.0;
+    for (int j = 0; j < m; ++j) b += dense_slope_(r, j) * delta[j];
+    if (!(std::abs(b) < 1.0)) throw SlopeError(link, b, dense_x_[r]);
+  }
 }
 
 namespace {
@@ -146,13 +166,16 @@ void CurvatureQuadrature::add_correction_force(const Eigen::Ref<const Eigen::Vec
         if (std::isnan(b[q]) || std::abs(b[q]) > std::abs(b[worst])) worst = q;
       throw SlopeError(link, b[worst], nodes_[worst]);
     }
+    check_between_nodes(delta.data(), link, bmax);
     out += force.head(m);
     return;
   }
   b.noalias() = slope_cols_ * delta;
   a.noalias() = curv_cols_ * delta;
   Eigen::Index worst = 0;
-  if (!(b.cwiseAbs().maxCoeff(&worst) < 1.0)) throw SlopeError(link, b[worst], nodes_[worst]);
+  const double bmax = b.cwiseAbs().maxCoeff(&worst);
+  if (!(bmax < 1.0)) throw SlopeError(link, b[worst], nodes_[worst]);
+  check_between_nodes(delta.data(), link, bmax);
   // g = 1/(1 − b²): c2 = W a (g − 1) = W a b² g, c1 = W a² b g².
   c1.array() = 1.0 / (1.0 - b.array().square());
   c2.array() = weights_.array() * a.array() * b.array().square() * c1.array();
@@ -167,12 +190,14 @@ double CurvatureQuadrature::max_abs_slope(const Eigen::Ref<const Eigen::VectorXd
 }
 
 double CurvatureQuadrature::correction_energy(const Eigen::Ref<const Eigen::VectorXd>& delta, int link) const {
-  double e = 0.0;
+  double e = 0.0, bmax = 0.0;
   for (int q = 0; q < points(); ++q) {
     const double b = slope_.row(q).dot(delta), a = curv_.row(q).dot(delta);
     if (!(std::abs(b) < 1.0)) throw SlopeError(link, b, nodes_[q]);
+    bmax = std::max(bmax, std::abs(b));
     e += 0.5 * weights_[q] * a * a * b * b / (1.0 - b * b);
   }
+  check_between_nodes(delta.data(), link, bmax);  // a Ref<const VectorXd>: contiguous
   return e;
 }
 
@@ -185,6 +210,7 @@ void CurvatureQuadrature::add_correction_force(const Eigen::Ref<const Eigen::Vec
 void CurvatureQuadrature::add_correction_hessian(const Eigen::Ref<const Eigen::VectorXd>& delta, int link,
                                                  Eigen::Ref<Eigen::MatrixXd> out) const {
   const int m = modes();
+  check_between_nodes(delta.data(), link, max_abs_slope(delta));
   for (int q = 0; q < points(); ++q) {
     const double b = slope_.row(q).dot(delta), a = curv_.row(q).dot(delta);
     if (!(std::abs(b) < 1.0)) throw SlopeError(link, b, nodes_[q]);

@@ -6,6 +6,7 @@
 // Internal header.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <type_traits>
@@ -36,6 +37,7 @@ void add_curvature_force_n(const CurvatureQuadrature& cq, int link, const S* d, 
   const double* W = cq.weights().data();
   S acc[capacity];
   for (int j = 0; j < m; ++j) acc[j] = S(0.0);
+  double bmax = 0.0;
   for (int q = 0; q < Q; ++q) {
     const double* p1 = P1 + static_cast<std::ptrdiff_t>(q) * m;
     const double* p2 = P2 + static_cast<std::ptrdiff_t>(q) * m;
@@ -46,12 +48,16 @@ void add_curvature_force_n(const CurvatureQuadrature& cq, int link, const S* d, 
     }
     const double bv = real_value(b);
     if (!(std::abs(bv) < 1.0)) throw SlopeError(link, bv, cq.nodes()[q]);
+    bmax = std::max(bmax, std::abs(bv));
     const S bb = b * b;
     const S g = 1.0 / (1.0 - bb);
     const S c2 = W[q] * (a * (bb * g));      // coefficient of φ_j'': a (g − 1)
     const S c1 = W[q] * (a * a * b * g * g);  // coefficient of φ_j'
     for (int j = 0; j < m; ++j) acc[j] += c2 * p2[j] + c1 * p1[j];
   }
+  double dv[capacity];
+  for (int j = 0; j < m; ++j) dv[j] = real_value(d[j]);
+  cq.check_between_nodes(dv, link, bmax);
   for (int j = 0; j < m; ++j) out[j] += scale * acc[j];
 }
 

@@ -272,3 +272,25 @@ def test_curvature_quadrature_error_is_below_1e_12_of_the_bending_energy():
             b, a = q[1:] @ p1, q[1:] @ p2
             U_ref = 0.5 * np.sum(w * a * a / (1 - b * b))
             assert abs(arm.energy(q, 0 * q)[1] - U_ref) <= 1e-12 * U_ref, (m, slope)
+
+
+def test_a_slope_of_one_between_the_quadrature_nodes_is_refused():
+    # One link, two modes: this δ has |w'| up to 1.002 around x = 0.2 m but below 1 at every
+    # quadrature node (1 − w'² >= 2e-3 there), so it was accepted with an energy that is no converged
+    # number (the integrand 1/(1 − w'²) is singular inside the link). Independent check of the
+    # slope: the mode shapes' derivatives on a fine grid.
+    arm = flexarm.Arm([flexarm.Link(0.6, 1.1, 7.0, modes=2)], [flexarm.Hub(0.0, 0.01)], flexarm.Payload(0.15, 2e-3),
+                      geometry="exact")
+    delta = np.array([-0.18890127, 0.09087348])
+    x = np.linspace(0.0, 0.6, 20001)
+    slope = delta @ arm.modes(0).shape(x, 1)
+    assert 1.0 < np.abs(slope).max() < 1.003
+    q, qd = np.r_[0.0, delta], np.zeros(3)
+    for call in (lambda: arm.energy(q, qd), lambda: arm.stiffness_force(q),
+                 lambda: arm.forward_dynamics(q, qd, [0.0]), lambda: arm.inverse_dynamics(q, qd, np.zeros(3)),
+                 lambda: arm.linearize(q, qd)):
+        with pytest.raises(ValueError, match=r"link 0: the slope w'\(x\) = -1\.00\d+ at x = 0\.1\d+ m"):
+            call()
+    inside = 0.99 / np.abs(slope).max()  # the same shape scaled below |w'| = 1 everywhere: accepted
+    T, U = arm.energy(np.r_[0.0, inside * delta], qd)
+    assert np.isfinite(U) and U > 0

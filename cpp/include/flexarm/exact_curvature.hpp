@@ -65,11 +65,18 @@ class CurvatureQuadrature {
                               Eigen::Ref<Eigen::MatrixXd> out) const;
   // Largest |w'(x_q)| over the nodes.
   double max_abs_slope(const Eigen::Ref<const Eigen::VectorXd>& delta) const;
+  // Throws SlopeError when |w'| >= 1 between the nodes: where the nodes' largest
+  // |w'| (node_max) is at least dense_check_slope, w' at the points of a grid of
+  // spacing l/(8 λ_max) (its peaks to 0.2 %), delta the m modal coordinates.
+  void check_between_nodes(const double* delta, int link, double node_max) const;
+  static constexpr double dense_check_slope = 0.5;
 
  private:
   Eigen::VectorXd nodes_, weights_;
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> slope_, curv_;
   Eigen::MatrixXd slope_cols_, curv_cols_;  // the same, column-major (node-contiguous)
+  Eigen::VectorXd dense_x_;                 // the grid of check_between_nodes [m]
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> dense_slope_;  // φ_j' there
 };
 
 }  // namespace flexarm

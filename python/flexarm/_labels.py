@@ -380,16 +380,30 @@ def sweep_to_xarray(table: pd.DataFrame, keys: Sequence[str] | None = None):
     for c in ("error", "case_id"):
         if c in body.columns:
             body[c] = body[c].map(lambda v: "" if v is None or (isinstance(v, float) and np.isnan(v)) else str(v))
-    levels = [pd.unique(body[k]) for k in keys]
-    full = pd.MultiIndex.from_product(levels, names=keys)
-    indexed = body.set_index(keys)
-    if not isinstance(indexed.index, pd.MultiIndex):
-        indexed.index = pd.MultiIndex.from_arrays([indexed.index], names=keys)
-    indexed = indexed.reindex(full)
-    ds = xr.Dataset.from_dataframe(indexed)
-    for c in ("error", "case_id"):
-        if c in ds:
-            ds[c] = ds[c].fillna("").astype(str)
+    # Each row placed by the position of its values among each key's levels, in order of first
+    # appearance. A variant of a list that leaves a key at the base's value has NaN there, which
+    # is a level of its own (reindexing a MultiIndex cannot match NaN, and Dataset.from_dataframe
+    # sorts the levels: a variant was lost and another put at the wrong value).
+    levels = [pd.Index(pd.unique(body[k])) for k in keys]
+    where = tuple(level.get_indexer(body[k]) for level, k in zip(levels, keys))
+    shape = tuple(len(level) for level in levels)
+    data_vars = {}
+    for c in body.columns:
+        if c in keys:
+            continue
+        if c in ("error", "case_id"):
+            cells = np.full(shape, "", dtype=object)
+            cells[where] = body[c].to_numpy(object)
+            data_vars[c] = (keys, cells.astype(str))
+            continue
+        try:
+            cells = np.full(shape, np.nan)
+            cells[where] = body[c].to_numpy(float)
+        except (TypeError, ValueError):  # a column that is not numbers: kept as objects, None where absent
+            cells = np.full(shape, None, dtype=object)
+            cells[where] = body[c].to_numpy(object)
+        data_vars[c] = (keys, cells)
+    ds = xr.Dataset(data_vars, coords={k: level.to_numpy() for k, level in zip(keys, levels)})
     ds.attrs["swept_keys"] = "; ".join(keys)
     for k, v in table.attrs.items():
         if k != "swept_keys":

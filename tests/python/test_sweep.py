@@ -130,6 +130,111 @@ def test_varying_the_tolerance_replaces_the_models_step_by_either_name():
     np.testing.assert_array_equal(tables[0]["final_hub_angle"], tables[1]["final_hub_angle"])
 
 
+def test_tolerance_replaces_the_models_step_and_record_every():
+    # a [simulation] with dt and record_every: a tolerance (given or varied) failed every case on the
+    # record_every the step had left behind; the CLI's --tolerance drops both
+    doc = one_link_arm().to_dict()
+    doc["simulation"] = {"dt": 1e-3, "record_every": 5, "t_end": 0.5}
+    given = sweep(doc, {"payload.mass": [0.1, 0.2]}, torques=bang(), tolerance=1e-3, trajectories=True,
+                  metrics=["final_hub_angle"], progress=False)
+    varied = sweep(doc, {"tolerance": [1e-3, 1e-4]}, torques=bang(), trajectories=True,
+                   metrics=["final_hub_angle"], progress=False)
+    for t in (given, varied):
+        assert t["error"].isna().all(), t["error"].tolist()
+    for k, m in enumerate([0.1, 0.2]):
+        direct = fa.simulate(one_link_arm(payload=m), bang(), 0.5, tolerance=1e-3)
+        np.testing.assert_array_equal(given["trajectory"][k].t, direct.t)
+        np.testing.assert_array_equal(given["trajectory"][k].q, direct.q)
+    for k, tol in enumerate([1e-3, 1e-4]):
+        direct = fa.simulate(one_link_arm(), bang(), 0.5, tolerance=tol)
+        np.testing.assert_array_equal(varied["trajectory"][k].q, direct.q)
+    # a dt given keeps the model's record_every (the thinning of that step)
+    fixed = sweep(doc, None, torques=bang(), dt=5e-4, trajectories=True, metrics=["final_hub_angle"], progress=False)
+    np.testing.assert_array_equal(fixed["trajectory"][0].q,
+                                  fa.simulate(one_link_arm(), bang(), 0.5, 5e-4, record_every=5).q)
+
+
+# --- torque inputs -------------------------------------------------------------
+
+
+def _runs(table):
+    assert table["error"].isna().all(), table["error"].tolist()
+    return list(table["trajectory"])
+
+
+def test_zero_order_hold_tables_stay_held():
+    # Table(hold=True) was written without `hold`: a sweep ran it as linear interpolation
+    arm = fa.load_model(PRESET).arm
+    held = fa.Table([0.0, 0.5, 1.0, 1.5], [0.1, -0.1, 0.05, 0.0], hold=True)
+    cases = [[held, 0.0], [fa.JointPD(2.0, 0.5, 0.1, feedforward=fa.Table([0.0, 1.0], [0.1, 0.0], hold=True)), 0.0]]
+    for torques in cases:
+        (run,) = _runs(sweep(arm, None, torques=torques, t_end=2.0, dt=1e-3, trajectories=True,
+                             metrics=["final_hub_angle"], progress=False))
+        np.testing.assert_array_equal(run.q, fa.simulate(arm, torques, 2.0, dt=1e-3).q)
+    # the held profile differs from its linear interpolation: the check above can tell them apart
+    linear = fa.simulate(arm, [fa.Table(held.times, held.values), 0.0], 2.0, dt=1e-3)
+    assert abs(linear.q[-1, 0] - fa.simulate(arm, cases[0], 2.0, dt=1e-3).q[-1, 0]) > 1e-2
+
+
+def test_joint_pd_targets_and_shaped_profiles_run_as_in_simulate():
+    # a JointPD with a profile or JointTrajectory target failed in json; a Shaped profile was refused
+    # as "a Python callable"
+    arm = fa.load_model(PRESET).arm
+    shaper = fa.InputShaper("zvd", 2.0, 0.05)
+    motion = fa.JointTrajectory.rest_to_rest([0.0, 0.0], [0.5, 0.2], 1.0)
+    cases = [
+        [fa.JointPD(2.0, 0.5, fa.Step(0.3, 0.1)), 0.0],
+        [fa.JointPD(2.0, 0.5, motion, joint=0), fa.JointPD(1.0, 0.2, motion)],
+        [fa.JointPD(2.0, 0.5, shaper.shape(fa.Step(0.3)), feedforward=shaper.shape(fa.Sine(0.01, 1.0))), 0.0],
+        [shaper.shape(fa.BangBang(0.1, 0.25, 0.5)), shaper.shape(shaper.shape(0.02))],
+        [fa.JointPD(2.0, 0.5, shaper.shape(motion)), 0.0],
+    ]
+    for torques in cases:
+        table = sweep(arm, {"payload.mass": [0.1, 0.3]}, torques=torques, t_end=1.5, dt=1e-3, trajectories=True,
+                      metrics=["residual_vibration"], progress=False)
+        for run, m in zip(_runs(table), [0.1, 0.3]):
+            direct = fa.simulate(fa.Arm(arm.links, arm.hubs, fa.Payload(m, arm.payload.inertia)), torques, 1.5,
+                                 dt=1e-3)
+            np.testing.assert_array_equal(run.q, direct.q)
+    # the target's parameters are addressable like the torque's own
+    table = sweep(arm, {"torques[0].target.amplitude": [0.1, 0.4]}, torques=cases[0], t_end=1.0, dt=1e-3,
+                  metrics=["final_hub_angle"], progress=False)
+    assert table["error"].isna().all()
+    assert table.loc[1, "final_hub_angle"] == fa.simulate(arm, [fa.JointPD(2.0, 0.5, fa.Step(0.4, 0.1)), 0.0],
+                                                          1.0, dt=1e-3).q[-1, 0]
+
+
+def test_bad_shaped_and_joint_pd_tables_name_the_key():
+    table = sweep(one_link_arm(), [{"torques[0].amplitudes": [0.5, 0.6]}, {"torques[0].base.type": "joint-pd"}],
+                  torques=[fa.InputShaper("zv", 2.0).shape(fa.Step(0.1))], t_end=0.2, dt=1e-3,
+                  metrics=["peak_torque"], progress=False)
+    assert "torques[0]: shaped:" in table.loc[0, "error"] and "summing to 1" in table.loc[0, "error"]
+    assert "torques[0].base.type" in table.loc[1, "error"] and "one of constant" in table.loc[1, "error"]
+    pd_table = sweep(one_link_arm(), {"payload.mass": [0.1]}, t_end=0.2, dt=1e-3, metrics=["peak_torque"],
+                     torques=[{"type": "joint-pd", "kp": 1.0, "target": {"type": "ramp"}}], progress=False)
+    assert "torques[0].target.type" in pd_table.loc[0, "error"] and "rest-to-rest" in pd_table.loc[0, "error"]
+
+
+@pytest.mark.parametrize("output_dt", [None, 2e-3])
+def test_sampled_torques_in_the_tolerance_mode_are_at_its_output_times(output_dt):
+    # the tolerance mode has no dt: arrays at its output times (which simulate accepts) were refused
+    arm = one_link_arm()
+    t = fa.output_times(1.0, fa._core.output_spacing(1.0, output_dt or 0.0))
+    u = [0.05 * np.sin(2 * np.pi * t)]
+    kw = {} if output_dt is None else {"output_dt": output_dt}
+    for torques in (u, np.column_stack(u)):
+        (run,) = _runs(sweep(arm, None, torques=torques, t_end=1.0, trajectories=True, metrics=["peak_torque"],
+                             progress=False, **kw))
+        direct = fa.simulate(arm, u, 1.0, **kw)
+        np.testing.assert_array_equal(run.t, direct.t)
+        np.testing.assert_array_equal(run.q, direct.q)
+    with pytest.raises(ValueError, match=rf"torques\[0\] has {len(t) - 1} samples.*one sample per output time "
+                                         rf"\({len(t)} here: the tolerance mode's output times"):
+        sweep(arm, None, torques=[u[0][:-1]], t_end=1.0, progress=False, **kw)
+    with pytest.raises(ValueError, match=r"torques\[0\] is an array of torques.*give t_end="):
+        sweep(arm, None, torques=u, progress=False)
+
+
 # --- metrics -----------------------------------------------------------------
 
 
@@ -213,6 +318,36 @@ def test_user_metric_callables_and_named_dict():
     assert table.loc[1, "final_x"] == direct.end_effector[-1, 0]
     assert table.loc[1, "peak"] == np.abs(direct.tip_deflections).max()
     assert list(table.columns) == ["payload.mass", "final_x", "peak", "error", "case_id"]
+
+
+def test_sweep_to_xarray_of_explicit_variants_and_unsorted_grids():
+    # MultiIndex.from_product and Dataset.from_dataframe did not match the NaN of a key a variant
+    # leaves unset (one variant lost, the other put at the wrong value) and sorted the coordinates
+    pytest.importorskip("xarray")
+    base = fa.load_model(PRESET).to_dict()
+
+    def locked0(mass=None, length=None):
+        d = fa.load_model(PRESET).to_dict()
+        if mass is not None:
+            d["payload"]["mass"] = mass
+        if length is not None:
+            d["links"][0]["length"] = length
+        return fa.Arm.from_dict(d).natural_frequencies(None, "locked")[0]
+
+    assert base["payload"]["mass"] != 0.3 and base["links"][0]["length"] != 0.4
+    table = sweep(PRESET, [{"payload.mass": 0.3}, {"links[0].length": 0.4}], metrics=["locked_frequencies[0]"],
+                  progress=False)
+    ds = fa.sweep_to_xarray(table)["locked_frequencies[0]"]
+    assert dict(ds.sizes) == {"payload.mass": 2, "links[0].length": 2}  # (0.3, unset) and (unset, 0.4)
+    assert ds["payload.mass"].values[0] == 0.3 and np.isnan(ds["payload.mass"].values[1])
+    assert np.isnan(ds["links[0].length"].values[0]) and ds["links[0].length"].values[1] == 0.4
+    assert float(ds.values[0, 0]) == pytest.approx(locked0(mass=0.3), rel=1e-12)
+    assert float(ds.values[1, 1]) == pytest.approx(locked0(length=0.4), rel=1e-12)
+    assert np.isnan(ds.values[0, 1]) and np.isnan(ds.values[1, 0])  # combinations absent from the table
+    grid = sweep(PRESET, {"payload.mass": [0.3, 0.0, 0.1]}, metrics=["locked_frequencies[0]"], progress=False)
+    ds = fa.sweep_to_xarray(grid)["locked_frequencies[0]"]
+    np.testing.assert_array_equal(ds["payload.mass"], [0.3, 0.0, 0.1])  # the order of first appearance
+    np.testing.assert_allclose(ds.values, [locked0(mass=m) for m in (0.3, 0.0, 0.1)], rtol=1e-12)
 
 
 # --- failures --------------------------------------------------------------

@@ -16,7 +16,7 @@ from typing import Any, Mapping
 
 from ..model_file import model_from_dict
 from ..settings import DEFAULT, default, method_names
-from .inputs import _build_trajectory
+from .inputs import _build_torques, _build_trajectory
 from .metrics import _frequency_metrics, _input_end_of_torques, _run_metrics
 
 
@@ -43,12 +43,15 @@ def _build_case(row: dict, doc: Mapping, metrics, mode: str) -> tuple | None:
     → (row, arm, torque objects or trajectory spec, run settings) to run, or
     None when the mode runs nothing. Raises on the variant's own problems.
     """
-    model = {k: v for k, v in doc.items() if k != "trajectory"}
-    built_model = model_from_dict(model, source=f"variant {row['case_id']}")
+    source = f"variant {row['case_id']}"
+    # the torques are built here: their tables may be the sweep's own (flexarm.sweep.inputs)
+    model = {k: v for k, v in doc.items() if k not in ("trajectory", "torques")}
+    built_model = model_from_dict(model, source=source)
     arm, run_settings = built_model.arm, dict(built_model.simulation)
+    torques = _build_torques(doc.get("torques"), arm.n_links, source) if mode == "simulate" else None
     _frequency_metrics(arm, metrics, row["values"], row["vectors"])
     if mode == "simulate":
-        return row, arm, built_model.make_torques(), run_settings
+        return row, arm, torques, run_settings
     if mode == "track":
         return row, arm, doc["trajectory"], run_settings
     return None

@@ -81,12 +81,16 @@ def sweep(
         (one variant per row); keys address the model dict as described in
         :mod:`flexarm.sweep` (``"payload.mass"``, ``"links[1].modes"``,
         ``"modes"``, ``"torques[0].amplitude"``, ``"dt"``, ``"trajectory.duration"``).
-    torques: one torque input per joint (profiles, numbers, torque table dicts
-        ``{"type": "bang-bang", "amplitude": ...}``, arrays at the output
-        times); not a Python callable.
+    torques: one torque input per joint (profiles, also ``Table(hold=True)`` and
+        :class:`flexarm.Shaped`; :class:`flexarm.JointPD` with an angle, a profile
+        or a :class:`flexarm.JointTrajectory` as target; numbers; torque table dicts
+        ``{"type": "bang-bang", "amplitude": ...}``; arrays at the output times of
+        the base's settings, as for :func:`flexarm.simulate`: those of dt and
+        record_every, or in the tolerance mode those of output_dt); not a Python callable.
     t_end, dt [s]: duration and step of each run (as :func:`flexarm.simulate`); tolerance,
         output_dt: the tolerance mode instead of dt (the default when neither the arguments nor the
-        model give a dt: tolerance 1e-3, docs/theory.md §11.1);
+        model give a dt: tolerance 1e-3, docs/theory.md §11.1); a tolerance given (or varied) replaces
+        the model's dt and record_every, a dt its tolerance and output_dt (as ``flexarm simulate``);
         q0, qd0, method, record_every, rtol, atol, rho_inf, tangent likewise (method
         ``"generalized_alpha"`` also applies to tracking sweeps; any other
         method tracks with RK4).

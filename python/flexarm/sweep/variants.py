@@ -79,8 +79,9 @@ def _run_settings(doc0: Mapping, explicit: Mapping[str, Any]) -> dict:
     if explicit.get("dt") is not None:  # a fixed step given replaces the model's accuracy target
         sim0.pop("tolerance", None)
         sim0.pop("output_dt", None)
-    if explicit.get("tolerance") is not None:  # and an accuracy target the model's step
+    if explicit.get("tolerance") is not None:  # and an accuracy target the model's step and its output thinning
         sim0.pop("dt", None)
+        sim0.pop("record_every", None)
     for k, v in explicit.items():
         if v is not None:
             sim0[k] = _plain_value(np.asarray(v, dtype=float)) if k in ("q0", "qd0") else _plain_value(v)
@@ -102,8 +103,7 @@ def _set_inputs(doc0: dict, sim0: dict, torques, joint_trajectory, t_end, needs_
         return "none"
     n_links = len(doc0["links"])
     if torques is not None:
-        doc0["torques"] = _torque_specs(torques, n_links, sim0.get("t_end"), sim0.get("dt"),
-                                        int(sim0.get("record_every", 1)))
+        doc0["torques"] = _torque_specs(torques, n_links, sim0)
     elif not doc0.get("torques"):
         raise ValueError("torques is missing: the metrics need a run; give torques (one per joint), "
                          "a joint_trajectory, a model file with [[torques]], or only frequency metrics")
@@ -141,6 +141,8 @@ def _case(doc0: Mapping, variant: Mapping[str, Any], mode: str) -> tuple[str, di
             sim.pop("output_dt", None)
         elif "tolerance" in varied:
             sim.pop("dt", None)
+            if "record_every" not in varied:  # the output thinning of the step replaced
+                sim.pop("record_every", None)
     if mode == "none":
         doc.pop("simulation", None)
     else:

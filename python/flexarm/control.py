@@ -23,7 +23,10 @@ the oscillatory eigenvalues λ = −ζω ± iω√(1−ζ²) of the linearisatio
 (ζ < ``max_damping``, default 0.2; optionally only those below
 ``max_frequency_hz``): one shaper per mode, convolved. ``modes=`` chooses
 explicitly. Design at the configuration where the vibration matters (the end
-of a rest-to-rest move): the frequencies depend on q.
+of a rest-to-rest move): the frequencies depend on q. Under gravity, take the
+linear model about an equilibrium, ``q, tau = static_equilibrium(arm, theta)``
+(the links' static sag and the holding torques): a state that is not at rest
+(the straight arm at zero torque falls) gets a :class:`NotAtRestWarning`.
 """
 
 from __future__ import annotations
@@ -36,7 +39,31 @@ import pandas as pd
 
 from . import _core
 
-__all__ = ["vibration_modes", "design_shaper", "lqr", "joint_pd_gain", "default_pd_gains", "compare_moves", "plot_moves"]
+__all__ = ["vibration_modes", "design_shaper", "lqr", "joint_pd_gain", "default_pd_gains", "compare_moves", "plot_moves",
+           "static_equilibrium", "NotAtRestWarning"]
+
+
+class NotAtRestWarning(UserWarning):
+    """The state a linear model is taken about is not at rest (q̈ ≠ 0 with q̇ = 0 and the given
+    torque): under gravity the straight, undeflected arm at zero torque falls, and the modes,
+    shapers and gains of its linearisation are those of a moving arm."""
+
+
+def static_equilibrium(arm, theta, t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """(q, tau): the arm held at the joint angles theta (n) at rest: the links' static deflection
+    under gravity and the holding torques, so that ``arm.forward_dynamics(q, 0, tau) = 0``. It is
+    the static start of :func:`flexarm.track` (a motion that stays at theta), so the linear models
+    of :func:`vibration_modes`, :func:`design_shaper` and :func:`lqr` can be taken about it
+    (``q=q, tau=tau``)."""
+    th = np.asarray(theta, dtype=float)
+    if th.shape != (arm.n_links,) or not np.all(np.isfinite(th)):
+        raise ValueError(f"theta = {theta!r} is invalid: expected {arm.n_links} finite joint angles [rad]")
+    from .tracking import track
+
+    # a C⁴ hold of eight stable steps (an elastic joint's motor torque differentiates θ on the step grid)
+    h = min(1e-3, 0.5 * _core.stable_step(arm))
+    run = track(arm, _core.JointTrajectory.rest_to_rest(th, th, 8 * h, profile="nonic"), h, initial_modes="static")
+    return np.asarray(run.q)[0].copy(), np.asarray(run.tau)[0].copy()
 
 
 def _q(arm, q) -> np.ndarray:
@@ -63,8 +90,29 @@ def _measured(arm, j: int) -> int:
 
 
 def _linearize(arm, q, tau):
-    A, B = arm.linearize(q=_q(arm, q), tau=tau)
+    q_full = _q(arm, q)
+    _warn_unless_at_rest(arm, q_full, tau)
+    A, B = arm.linearize(q=q_full, tau=tau)
     return np.asarray(A, dtype=float), np.asarray(B, dtype=float)
+
+
+def _warn_unless_at_rest(arm, q_full: np.ndarray, tau) -> None:
+    """NotAtRestWarning when the arm at q_full, q̇ = 0 under tau accelerates."""
+    u = np.zeros(arm.n_links) if tau is None else np.asarray(tau, dtype=float)
+    try:
+        qdd = np.asarray(arm.forward_dynamics(q_full, np.zeros(arm.dof), u), dtype=float)
+    except (TypeError, ValueError):
+        return  # bad input: arm.linearize names it
+    g = float(np.hypot(*arm.gravity))
+    shortest = min(arm.links[i].length for i in range(arm.n_links))
+    if np.max(np.abs(qdd), initial=0.0) > 1e-6 * (1.0 + g / shortest):
+        import warnings
+
+        warnings.warn(NotAtRestWarning(
+            f"the linear model is taken about a state that is not at rest: q̈ up to {np.max(np.abs(qdd)):.3g} there "
+            f"({'under gravity ' if g > 0 else ''}with q̇ = 0 and the given torque), so its modes and gains are those of "
+            "a moving arm; pass the equilibrium, q, tau = flexarm.control.static_equilibrium(arm, theta), as q=q, "
+            "tau=tau"), stacklevel=4)
 
 
 def joint_pd_gain(arm, controllers) -> np.ndarray:

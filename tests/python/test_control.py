@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import flexarm as fa
+from flexarm import control as fc
 
 MOVE = np.array([0.5, -0.3])  # [rad]
 KP, KD = (2.0, 0.5), (0.8, 0.1)  # N m/rad, N m s/rad
@@ -404,3 +405,32 @@ def test_plot_sensitivity_draws_the_curves(tmp_path):
     np.testing.assert_allclose(lines[0].get_ydata(), 100 * zv.sensitivity(f))
     np.testing.assert_allclose(lines[1].get_ydata(), 100 * ei.sensitivity(f))
     assert (tmp_path / "s.png").stat().st_size > 0
+
+
+def _sagging_arm(joint=None):
+    link = fa.Link(0.5, 0.2, 20.0, modes=2)
+    hubs = [fa.Hub(0.0, 0.1), fa.Hub(1.0, 0.1, joint=joint)]
+    return fa.Arm([link, link], hubs, fa.Payload(0.1, 0.0005), (0.0, -9.81))
+
+
+@pytest.mark.parametrize("joint", [None, fa.ElasticJoint(200.0, 1e-5, 50.0)])
+def test_a_linear_model_about_a_falling_arm_warns_and_the_equilibrium_is_at_rest(joint):
+    # Under gravity the straight arm at zero torque accelerates (q̈ ~ 60 rad/s²): its "modes" were
+    # returned without a word. static_equilibrium gives the sagged links and the holding torques.
+    import warnings
+
+    arm = _sagging_arm(joint)
+    with pytest.warns(fc.NotAtRestWarning, match="not at rest.*static_equilibrium"):
+        fc.vibration_modes(arm, q=[0.3, -0.2])
+    q, tau = fc.static_equilibrium(arm, [0.3, -0.2])
+    np.testing.assert_array_equal(q[:2], [0.3, -0.2])
+    assert np.abs(q[2:]).max() > 1e-4  # the links sag
+    qdd = arm.forward_dynamics(q, np.zeros(arm.dof), tau)
+    assert np.abs(qdd).max() < 1e-9, qdd  # at rest: the independent check
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", fc.NotAtRestWarning)
+        fc.vibration_modes(arm, q=q, tau=tau)
+        fc.lqr(arm, np.eye(2 * arm.dof), np.eye(2), q=q, tau=tau)
+        fc.vibration_modes(fa.Arm(arm.links, arm.hubs, arm.payload), q=[0.3, -0.2])  # no gravity
+    with pytest.raises(ValueError, match="theta"):
+        fc.static_equilibrium(arm, [0.3])

@@ -299,7 +299,10 @@ def joint_trajectory_from_path(path: TaskPath, arm, dt: float, elbow: str = "dow
     guess = np.full(lengths.size, 0.1) if initial is None else np.asarray(initial, dtype=float)
     th = np.empty((t.size, lengths.size))
     for k in range(t.size):
-        guess = dls_ik(lengths, p[k], guess, damping, tolerance).theta
+        try:
+            guess = dls_ik(lengths, p[k], guess, damping, tolerance).theta
+        except RuntimeError as err:  # a point the arm cannot reach (or only at a singularity): the path's fault
+            raise ValueError(f"path is invalid at t = {t[k]:.6g} s: {err}") from err
         th[k] = guess
     th = np.unwrap(th, axis=0)
     spline = make_interp_spline(t, th, k=5)

@@ -157,6 +157,13 @@ def test_three_link_path_by_dls():
         np.testing.assert_allclose(flexarm.rigid_end_effector(lengths, th[k]), p[k], atol=1e-10)
 
 
+def test_a_three_link_path_to_full_reach_is_refused_by_value_and_time():
+    # the last point is the fully stretched arm, a singularity where the damped least squares
+    # stall at 1e-8 m: a RuntimeError of dls_ik before, now a ValueError naming the path's time
+    with pytest.raises(ValueError, match=r"path is invalid at t = 0\.7 s: dls_ik did not converge to target \(0\.9, 0\)"):
+        tj.joint_trajectory_from_path(tj.line((0.6, 0.0), (0.9, 0.0), 0.7), [0.4, 0.3, 0.2], 0.01)
+
+
 def test_joint_profiles_and_bad_input():
     tr = tj.joint_rest_to_rest([0.0, 1.0], [1.0, 0.0], 2.0, profile="cubic")
     th, thd, thdd = tr.evaluate(1.0)

@@ -105,9 +105,8 @@ struct SimulationOptions {
   // machine has two hardware threads, else one; 1: one after the other; 2 or
   // more: two. The finest run goes on a second thread while the two coarser
   // ones run here, so the three take about the finest's time; the result is
-  // the same to the bit. Always one for a Python callable (a function source)
-  // and for generalized-α (its Newton budget needs the earlier runs); a batch
-  // of more than one worker sets 0 to 1.
+  // the same to the bit. Always one for a Python callable (a function source);
+  // a batch of more than one worker sets 0 to 1.
   int threads = 0;
   // Run-time stability monitor of the explicit fixed-step methods (rk4, rk8,
   // semi_implicit_euler; stability_monitor.hpp): about every

@@ -271,13 +271,16 @@ spelling of 'stiffened'/'linear'. Immutable after construction.)")
              return G;
            }, py::arg("q"), "G(q) = ∂U_gravity/∂q, shape (N,).")
       .def("stiffness_matrix", [](const BoundArm& a) { return a.model.stiffness_matrix(); },
-           "K, shape (N, N): the modal stiffness (the tangent stiffness at δ = 0 at every level).")
+           "K, shape (N, N): the modal stiffness and, with elastic joints, the joint springs' ±k block "
+           "(the tangent stiffness at δ = 0 at every level).")
       .def("stiffness_force", [](const BoundArm& a, const py::object& q) {
              return stiffness_force(a.model, as_vector(q, "q", a.model.dof()));
-           }, py::arg("q"), "∂U_bending/∂q, shape (N,): K q, plus the exact-curvature force at geometry 'exact'.")
+           }, py::arg("q"), "∂U/∂q of the elastic energy (bending, and the joint springs), shape (N,): K q, plus the "
+           "exact-curvature force at geometry 'exact'.")
       .def("tangent_stiffness", [](const BoundArm& a, const py::object& q) {
              return tangent_stiffness(a.model, as_vector(q, "q", a.model.dof()));
-           }, py::arg("q"), "∂²U_bending/∂q², shape (N, N): K, or its exact-curvature form at geometry 'exact'.")
+           }, py::arg("q"), "∂²U/∂q² of the elastic energy (bending, and the joint springs), shape (N, N): K, or its "
+           "exact-curvature form at geometry 'exact'.")
       .def("damping_matrix", [](const BoundArm& a) { return a.model.damping_matrix(); }, "D, shape (N, N).")
       .def("forward_dynamics", [](BoundArm& a, const py::object& q, const py::object& qd, const py::object& tau) {
              const int N = a.model.dof();

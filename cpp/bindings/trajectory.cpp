@@ -229,7 +229,7 @@ angles theta0 (n,); None: straight arm only). inf when every link is rigid.)");
 
   m.def("track", [](BoundArm& a, const JointTrajectory& trajectory, double dt, int record_every, const py::object& t_end,
                     const std::string& initial_modes, bool check_stability, const std::string& method,
-                    double rho_inf) {
+                    double rho_inf, const py::object& cancel) {
         TrackingOptions o;
         o.dt = dt;
         o.method = method_from_name(method);
@@ -240,10 +240,19 @@ angles theta0 (n,); None: straight arm only). inf when every link is rigid.)");
         o.check_stability = check_stability;
         // The loop runs without the GIL (so that threads and sweeps run in
         // parallel) on a workspace of its own; the poll hook takes the GIL
-        // back to let Python handle signals such as Ctrl-C.
-        o.poll = [] {
+        // back to let Python handle signals such as Ctrl-C. Off the main thread
+        // (a sweep's worker) signals never arrive: there `cancel`, an object
+        // with is_set() (a threading.Event), stops the run as KeyboardInterrupt.
+        // Held by pointer: the caller's reference keeps it alive, and copies of
+        // the hook are made without the GIL.
+        PyObject* const stop = cancel.is_none() ? nullptr : cancel.ptr();
+        o.poll = [stop] {
           py::gil_scoped_acquire gil;
           if (PyErr_CheckSignals() != 0) throw py::error_already_set();
+          if (stop != nullptr && py::handle(stop).attr("is_set")().cast<bool>()) {
+            PyErr_SetString(PyExc_KeyboardInterrupt, "track: cancelled (the sweep it runs in was interrupted)");
+            throw py::error_already_set();
+          }
         };
         TrackingResult r;
         {
@@ -278,7 +287,7 @@ angles theta0 (n,); None: straight arm only). inf when every link is rigid.)");
         return d;
       }, py::arg("arm"), py::arg("joint_trajectory"), py::arg("dt"), py::arg("record_every") = 1,
       py::arg("t_end") = py::none(), py::arg("initial_modes") = "static", py::arg("check_stability") = true,
-      py::arg("method") = "rk4", py::arg("rho_inf") = default_rho_inf,
+      py::arg("method") = "rk4", py::arg("rho_inf") = default_rho_inf, py::arg("cancel") = py::none(),
       "Flexible inverse dynamics (tracking.hpp) as a dict of arrays; use flexarm.track for a TrackingResult.");
 }
 

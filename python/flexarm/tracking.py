@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import threading
 from dataclasses import dataclass, field
 from os import PathLike
 from typing import Any
@@ -227,6 +228,12 @@ def tracking_step_limit(arm, joint_trajectory=None) -> float:
     return _core.tracking_step_limit(arm, joint_trajectory)
 
 
+# A worker thread that runs track() for a sweep sets CANCEL.event (a threading.Event): signals
+# reach only the main thread, so a Ctrl-C there sets the event and the worker's run stops at its
+# next poll (as KeyboardInterrupt) instead of running to its end.
+CANCEL = threading.local()
+
+
 def track(arm, joint_trajectory, dt: float | None = None, *, record_every: int = DEFAULT, t_end: float | None = None,
           initial_modes: str = "static", check_stability: bool = DEFAULT, elbow: str = "down",
           method: str = DEFAULT, rho_inf: float = DEFAULT, tolerance: float = DEFAULT,
@@ -302,7 +309,7 @@ def track(arm, joint_trajectory, dt: float | None = None, *, record_every: int =
     if not isinstance(method, str):
         raise ValueError(f"method = {method!r} is invalid: expected 'rk4' or 'generalized_alpha'")
     d = _core.track(arm, joint_trajectory, dt_value, int(record_every), t_end, initial_modes, bool(check_stability),
-                    method, float(rho_inf))
+                    method, float(rho_inf), getattr(CANCEL, "event", None))
     n = arm.n_links
     K = d["t"].shape[0]
     return TrackingResult(

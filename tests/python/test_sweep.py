@@ -528,3 +528,32 @@ def test_parquet_checkpoint_without_pyarrow_falls_back_to_npz(tmp_path, monkeypa
     assert not (tmp_path / "s.parquet").exists()
     saved = read_checkpoint(tmp_path / "s.npz")
     assert list(saved["case_id"]) == list(table["case_id"]) and (saved["peak_torque"] == 0.1).all()
+
+
+def test_a_tracking_sweeps_worker_stops_when_cancelled():
+    # Signals reach only the main thread: a sweep's tracks on worker threads ran to their end after
+    # a Ctrl-C (seconds for long tracks). The main thread now sets an event their polls read.
+    import threading
+
+    from flexarm.sweep import chunk
+
+    arm = fa.load_model(PRESET).arm
+    spec = {"type": "rest-to-rest", "start": [0.0, 0.0], "end": [1.0, 0.5], "duration": 2.0}
+    item = ({}, arm, spec, {"dt": 1e-4})
+    cancel = threading.Event()
+    result, t_u = chunk._track_or_error(item, cancel)  # not set: the whole track
+    assert result.t[-1] == pytest.approx(2.0) and t_u == pytest.approx(2.0)
+    cancel.set()
+    worker = {}
+
+    def run():
+        try:
+            chunk._track_or_error(item, cancel)
+        except KeyboardInterrupt as err:
+            worker["error"] = err
+
+    t = threading.Thread(target=run)
+    t.start()
+    t.join()
+    assert "cancelled" in str(worker.get("error")), worker
+    assert getattr(__import__("flexarm.tracking").tracking.CANCEL, "event", None) is None  # this thread's: untouched

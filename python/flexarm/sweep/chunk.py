@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Mapping
 
@@ -117,20 +118,37 @@ def _track_one(arm, spec: Mapping, settings: Mapping):
     return result, jt.end_time
 
 
-def _track_or_error(item: tuple):
-    """(tracking result, end of the joint motion) of one built case, or the error message."""
+def _track_or_error(item: tuple, cancel: threading.Event | None = None):
+    """(tracking result, end of the joint motion) of one built case, or the error message; a set
+    `cancel` stops the run (as KeyboardInterrupt: this thread never sees the signal itself)."""
+    from .. import tracking
+
     _, arm, spec, rs = item
+    tracking.CANCEL.event = cancel
     try:
         return _track_one(arm, spec, rs)
     except (ValueError, RuntimeError, ArithmeticError) as err:
         return _error_text(err)
+    finally:
+        tracking.CANCEL.event = None
 
 
 def _track_built(built: list[tuple], threads) -> list:
-    """Track the built cases on a thread pool; → (result, t_u) or an error message per case."""
+    """Track the built cases on a thread pool; → (result, t_u) or an error message per case. A
+    Ctrl-C (in this, the main thread) cancels the running tracks at their next poll and the rest
+    before they start, instead of waiting for them all."""
     workers = threads or os.cpu_count() or 1
-    with ThreadPoolExecutor(max_workers=max(1, min(workers, len(built) or 1))) as pool:
-        return list(pool.map(_track_or_error, built))
+    cancel = threading.Event()
+    pool = ThreadPoolExecutor(max_workers=max(1, min(workers, len(built) or 1)))
+    try:
+        futures = [pool.submit(_track_or_error, item, cancel) for item in built]
+        return [f.result() for f in futures]
+    except BaseException:
+        cancel.set()
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    finally:
+        pool.shutdown(wait=True)
 
 
 # -- reduce ------------------------------------------------------------------

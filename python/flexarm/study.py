@@ -25,6 +25,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from . import _core
 from ._core import Hub, Link, Payload
 from .arm import Arm
 from .tracking import TrackingResult, track, tracking_step_limit
@@ -50,10 +51,14 @@ def steel_links(modes: Sequence[int] = (2, 2)) -> list[Link]:
             for length, m in zip(p["lengths"], modes)]
 
 
-def _with_modes(link: Link, modes: int, damping_ratio: float | None) -> Link:
+def _with_modes(link: Link, modes: int, damping_ratio: float | None, i: int = 0) -> Link:
     damping = list(link.damping_ratio) if damping_ratio is None else ([float(damping_ratio)] if modes else [])
     if modes == 0:
         damping = []
+    if len(damping) > 1 and len(damping) != modes:
+        raise ValueError(f"links[{i}].damping_ratio has {len(damping)} values (one per mode of the link given) and "
+                         f"study's modes = {modes} for it: give one ratio for all its modes, e.g. "
+                         f"damping_ratio={damping[0]:g}, or modes={len(damping)}")
     return Link(link.length, link.mass_per_length, link.flexural_rigidity, modes, damping, link.tip_mass, link.tip_inertia)
 
 
@@ -207,6 +212,9 @@ def study(links: Sequence[Link] | None = None, payloads: Sequence[float] = (1.0,
     """
     import pandas as pd
 
+    if isinstance(links, _core.Arm):
+        raise ValueError("links = an Arm is invalid: study builds its own arms from links and hubs; pass "
+                         "links=arm.links, hubs=arm.hubs (the payloads and planes are study's own)")
     links = steel_links() if links is None else list(links)
     n = len(links)
     if n < 1 or not all(isinstance(l, Link) for l in links):
@@ -251,7 +259,8 @@ def study(links: Sequence[Link] | None = None, payloads: Sequence[float] = (1.0,
     # One arm per (case, payload, plane); a common RK4 step for all of them.
     arms = {}
     for case, payload, plane in itertools.product(cases, payloads, planes):
-        case_links = [_with_modes(l, m if f else 0, damping_ratio) for l, m, f in zip(links, modes_per_link, flags[case])]
+        case_links = [_with_modes(l, m if f else 0, damping_ratio, i)
+                      for i, (l, m, f) in enumerate(zip(links, modes_per_link, flags[case]))]
         g = (0.0, -gravity) if plane == "vertical" else (0.0, 0.0)
         arms[(case, payload, plane)] = Arm(case_links, hubs, Payload(payload), g, geometry=geometry)
     if dt is None:

@@ -71,3 +71,15 @@ def test_all_cases_and_bad_input():
         flexarm.study(dt=0.003, cases=("rigid-rigid",), planes=("horizontal",), payloads=(1.0,))
     res = flexarm.study(cases="all", payloads=(1.0,), planes=("horizontal",), modes=1, steps=20)
     assert {k[0] for k in res.tables} == {"rigid-rigid", "rigid-flexible", "flexible-rigid", "flexible-flexible"}
+
+
+def test_study_names_its_own_arguments_in_its_refusals():
+    # an Arm for links was "'Arm' object is not iterable"; two damping ratios against modes=3 named
+    # only "link.damping_ratio"
+    arm = flexarm.load_model("deluca-siciliano-1991").arm
+    with pytest.raises(ValueError, match=r"links = an Arm is invalid: .*links=arm\.links, hubs=arm\.hubs"):
+        flexarm.study(arm)
+    links = [flexarm.Link(0.5, 0.2, 1.0, modes=2, damping_ratio=[0.01, 0.02]) for _ in range(2)]
+    with pytest.raises(ValueError, match=r"links\[0\]\.damping_ratio has 2 values .* study's modes = 3"):
+        flexarm.study(links, modes=3, plots=False, payloads=(1.0,), planes=("horizontal",),
+                      cases=("flexible-flexible",))

@@ -55,7 +55,7 @@ void add_curvature_force_n(const CurvatureQuadrature& cq, int link, const S* d, 
     const S c1 = W[q] * (a * a * b * g * g);  // coefficient of φ_j'
     for (int j = 0; j < m; ++j) acc[j] += c2 * p2[j] + c1 * p1[j];
   }
-  double dv[capacity];
+  double dv[capacity] = {};  // zeroed: gcc cannot see that the m entries read are written
   for (int j = 0; j < m; ++j) dv[j] = real_value(d[j]);
   cq.check_between_nodes(dv, link, bmax);
   for (int j = 0; j < m; ++j) out[j] += scale * acc[j];

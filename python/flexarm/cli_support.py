@@ -8,6 +8,7 @@ import inspect
 import sys
 import threading
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -54,7 +55,10 @@ class _Cli(click.Group):
         if not standalone_mode:
             return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
         try:
-            rv = super().main(args, prog_name or "flexarm", complete_var, standalone_mode=False, **extra)
+            with warnings.catch_warnings():
+                warnings.simplefilter("default")
+                warnings.showwarning = _show_warning_once({})
+                rv = super().main(args, prog_name or "flexarm", complete_var, standalone_mode=False, **extra)
         except click.ClickException as err:
             if _NO_ARGS_IS_HELP is not None and isinstance(err, _NO_ARGS_IS_HELP):
                 click.echo(err.format_message(), err=True)  # the help as click lays it out, not one line
@@ -69,6 +73,18 @@ class _Cli(click.Group):
             click.echo("flexarm: aborted", err=True)
             sys.exit(1)
         sys.exit(rv if isinstance(rv, int) else 0)
+
+
+def _show_warning_once(seen: dict):
+    """warnings.showwarning for the command line: ``flexarm: warning: <message>`` on one line, each
+    message once (not Python's source line, and not once per place that warns)."""
+    def show(message, category, filename, lineno, file=None, line=None):
+        text = " ".join(str(message).split())
+        if text not in seen:
+            seen[text] = True
+            click.echo(f"flexarm: warning: {text}", err=True)
+
+    return show
 
 
 def _input_errors(fn):

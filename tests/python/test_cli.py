@@ -325,3 +325,19 @@ def test_a_run_too_short_for_a_spectrum_gets_its_other_figures_and_report(tmp_pa
     run("-q", "report", PRESET, *short, "--no-convergence", "-o", str(tmp_path / "r.html"))
     html = (tmp_path / "r.html").read_text()
     assert "a spectrum needs at least 8" in html and "Summary statistics" in html
+
+
+def test_a_warning_is_one_line_once(tmp_path):
+    # the moves of `shape` are designed about the end configuration; under gravity it is not at
+    # rest and the control layer warns (twice, from two places): Python printed both with their
+    # source lines
+    model = tmp_path / "vertical.toml"
+    text = flexarm.preset_path(PRESET).read_text()
+    assert "gravity = [0.0, 0.0]" in text
+    model.write_text(text.replace("gravity = [0.0, 0.0]", "gravity = [0.0, -9.81]", 1))
+    result = CliRunner().invoke(cli, ["-q", "shape", str(model), "--move", "0.5,-0.3", "--kp", "2,0.5",
+                                      "--kd", "0.8,0.1", "--out", str(tmp_path / "out")])
+    assert result.exit_code == 0, result.output
+    lines = result.stderr.strip().splitlines()
+    assert lines == [line for line in lines if line.startswith("flexarm: warning: ")], lines
+    assert len(lines) == 1 and "not at rest" in lines[0], lines

@@ -49,7 +49,7 @@ class NotAtRestWarning(UserWarning):
     shapers and gains of its linearisation are those of a moving arm."""
 
 
-def static_equilibrium(arm, theta, t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+def static_equilibrium(arm, theta) -> tuple[np.ndarray, np.ndarray]:
     """(q, tau): the arm held at the joint angles theta (n) at rest: the links' static deflection
     under gravity and the holding torques, so that ``arm.forward_dynamics(q, 0, tau) = 0``. It is
     the static start of :func:`flexarm.track` (a motion that stays at theta), so the linear models

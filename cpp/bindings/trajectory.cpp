@@ -150,7 +150,9 @@ reach or at a singular (stretched or folded) configuration.)");
       }, py::arg("lengths"), py::arg("target"), py::arg("initial") = py::none(), py::arg("damping") = 1e-3,
       py::arg("tolerance") = 1e-12, py::arg("max_iterations") = 500,
       R"(Damped-least-squares IK of the rigid n-link arm: joint angles reaching target (2,) from
-`initial` (n,), default 0.1 rad each. ValueError when the target is beyond the reach, RuntimeError
+`initial` (n,), default 0.1 rad each; converged when the residual is at most `tolerance` [m], then
+polished to round-off (up to four more steps while they reduce it). ValueError when the target is
+beyond the reach, RuntimeError
 (with the residual) when it does not converge within max_iterations.)");
 
   py::class_<JointTrajectory>(m, "JointTrajectory", R"(Prescribed joint motion θ(t): piecewise Hermite

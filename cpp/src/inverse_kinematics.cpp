@@ -149,6 +149,26 @@ DlsResult dls_ik(const Eigen::Ref<const Eigen::VectorXd>& lengths, const Eigen::
       lambda *= 4.0;
     }
   }
+  // Then to round-off: the residual of a tolerance stop lies anywhere in
+  // [0, tolerance] and jumps from one target to the next, noise that the second
+  // derivative of a spline through a path's solutions amplifies by 1/dt² (a
+  // 3-link path's acceleration error grew from 2.9e-6 to 2.4e-5 m/s² as dt fell
+  // from 4 to 1 ms). Near a solution each step divides the residual by about
+  // σ_min²/λ², so two or three more steps reach it; they stop at the first that
+  // does not reduce the residual.
+  if (err <= options.tolerance) {
+    for (int polish = 0; polish < 4 && err > 0.0; ++polish, ++it) {
+      const Eigen::Matrix2Xd J = rigid_jacobian(lengths, res.theta);
+      Eigen::Matrix2d A = J * J.transpose();
+      A.diagonal().array() += options.damping * options.damping;
+      const Eigen::VectorXd trial = res.theta + J.transpose() * A.ldlt().solve(e);
+      const Eigen::Vector2d e_trial = target - rigid_end_effector(lengths, trial);
+      if (!(e_trial.norm() < err)) break;
+      res.theta = trial;
+      e = e_trial;
+      err = e_trial.norm();
+    }
+  }
   res.iterations = it;
   res.residual = err;
   if (!(err <= options.tolerance))

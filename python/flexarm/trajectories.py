@@ -17,8 +17,9 @@ end time): at every instant where the flexible inverse dynamics evaluates it,
 θ̈ = J⁻¹(p̈ − J̇θ̇) for two links. Between samples the trajectory is the C²
 quintic Hermite interpolant of the samples (used only for evaluations at
 other times). For n ≠ 2 links θ comes from damped least squares at each
-sample (warm-started from the previous one) and θ̇, θ̈ from a quintic spline
-through those samples, which is accurate to O(dt⁴) rather than exact.
+sample (warm-started from the previous one, solved to round-off) and θ̇, θ̈
+from a quintic spline through those samples, which is accurate to O(dt⁴)
+rather than exact.
 
 Time scalings with jumps of acceleration (cubic at the ends of a segment,
 trapezoidal at the ends of its blends) take the value after the jump at the

@@ -146,6 +146,11 @@ TEST(Kinematics, DlsIkRoundTripThreeLinks) {
   DlsResult r = dls_ik(lengths, target, Eigen::Vector3d(0.1, 0.1, 0.1));
   EXPECT_LT((rigid_end_effector(lengths, r.theta) - target).norm(), 1e-12);
   EXPECT_LE(r.residual, 1e-12);
+  // converged, then polished to round-off (a tolerance stop leaves up to 1e-12 m)
+  EXPECT_LT(r.residual, 1e-15);
+  DlsOptions loose;
+  loose.tolerance = 1e-6;
+  EXPECT_LT(dls_ik(lengths, target, Eigen::Vector3d(0.1, 0.1, 0.1), loose).residual, 1e-15);
   EXPECT_THROW(dls_ik(lengths, Eigen::Vector2d(0.8, 0.0), Eigen::Vector3d::Zero()), std::invalid_argument);
   DlsOptions few;
   few.max_iterations = 2;

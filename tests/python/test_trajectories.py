@@ -157,6 +157,33 @@ def test_three_link_path_by_dls():
         np.testing.assert_allclose(flexarm.rigid_end_effector(lengths, th[k]), p[k], atol=1e-10)
 
 
+def test_a_three_link_path_s_rates_converge_as_dt_falls():
+    # θ̇, θ̈ of an n-link path come from a quintic spline through the IK solutions. Their
+    # task-space image, J θ̇ and J θ̈ + J̇ θ̇ (closed form below), must approach the path's
+    # velocity and acceleration as dt falls. With the solutions converged only to the IK's
+    # tolerance (1e-12 m, a residual anywhere below it) the spline's second derivative
+    # amplified that noise by 1/dt²: the acceleration error grew from 2.9e-6 to 2.4e-5 m/s²
+    # from dt = 4 to 1 ms. Polished to round-off it falls: 1.4e-6, 8.7e-8, 5.1e-8.
+    lengths = np.array([0.4, 0.3, 0.2])
+    path = tj.line((0.6, 0.1), (0.2, 0.5), 0.7)
+    errors = []
+    for dt in (4e-3, 2e-3, 1e-3):
+        traj = tj.joint_trajectory_from_path(path, lengths, dt)
+        t = tj.sample_times(path.start_time, path.end_time, dt)
+        th, thd, thdd = traj.evaluate(t)
+        _, v, a = path.evaluate(t)
+        ang, rate, acc = (np.cumsum(x, axis=1) for x in (th, thd, thdd))
+        vel = np.column_stack([(-lengths * np.sin(ang) * rate).sum(1), (lengths * np.cos(ang) * rate).sum(1)])
+        accel = np.column_stack([(lengths * (-np.sin(ang) * acc - np.cos(ang) * rate**2)).sum(1),
+                                 (lengths * (np.cos(ang) * acc - np.sin(ang) * rate**2)).sum(1)])
+        assert np.max(np.abs(vel - v)) < 1e-8
+        errors.append(np.max(np.abs(accel - a)))
+        # every sample's IK residual is at round-off, not at the tolerance
+        for k in range(0, t.size, 37):
+            assert flexarm.dls_ik(lengths, path.evaluate(t[k])[0], th[k]).residual < 1e-15
+    assert errors[0] < 5e-6 and errors[1] < errors[0] / 4 and errors[2] < 2e-7, errors
+
+
 def test_a_three_link_path_to_full_reach_is_refused_by_value_and_time():
     # the last point is the fully stretched arm, a singularity where the damped least squares
     # stall at 1e-8 m: a RuntimeError of dls_ik before, now a ValueError naming the path's time

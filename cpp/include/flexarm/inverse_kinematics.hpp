@@ -48,7 +48,7 @@ JointMotion two_link_ik_motion(double l0, double l1, const Eigen::Vector2d& posi
 
 struct DlsOptions {
   double damping = 1e-3;      // λ [m]: regularises J Jᵀ near singularities
-  double tolerance = 1e-12;   // stop when |p(θ) − target| <= tolerance [m]
+  double tolerance = 1e-12;   // converged when |p(θ) − target| <= tolerance [m]; then polished to round-off
   int max_iterations = 500;
 };
 struct DlsResult {
@@ -56,7 +56,9 @@ struct DlsResult {
   double residual = 0.0;  // |p(θ) − target| [m]
   int iterations = 0;
 };
-// Damped-least-squares IK of the rigid n-link arm from `initial`. Throws
+// Damped-least-squares IK of the rigid n-link arm from `initial`; once within
+// the tolerance, up to four more steps while they reduce the residual, so that
+// the solutions along a path are smooth to round-off, not to the tolerance. Throws
 // std::invalid_argument when the target is beyond the reach Σ l_i and
 // std::runtime_error (with the residual reached) when it does not converge
 // within max_iterations.

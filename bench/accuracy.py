@@ -10,7 +10,9 @@ For each case, in one process:
   limit/2^k until it meets 1e-3 (the largest such step);
 - with --dopri: DOPRI5 at rtol 1e-3, 1e-4, … until one meets 1e-3 (the loosest that does);
 - with --genalpha: generalized-α with ρ∞ = 1 at 1, 0.5, 0.25 ms (Newton failures reported).
-Ratios are wall-time ratios within this run.
+Ratios are wall-time ratios within this run; each row also counts its forward-dynamics evaluations
+(the estimate's runs included), and a last line per case gives them per millisecond of the run against
+the runs the cost goals name (the same ratios, free of the machine's load).
 
 Usage: PYTHONPATH=build/dev/python python bench/accuracy.py [--cases NAME ...] [--dopri] [--genalpha]
        [--short] [--json out.json]
@@ -61,9 +63,11 @@ def measure(name: str, t_end: float, dopri: bool, genalpha: bool, short: bool = 
             print(f"  {label:38s} {seconds:9.2f} s  failed: {failure}", flush=True)
             return None
         sig, err = worst(ac.relative_errors(ac.signals(tr), ref))
-        r = {"run": label, "seconds": seconds, "error": err, "worst_signal": sig, **(extra or {})}
+        evaluations = int(tr.metadata.get("total_evaluations", tr.metadata.get("evaluations", 0)))
+        r = {"run": label, "seconds": seconds, "error": err, "worst_signal": sig, "evaluations": evaluations,
+             **(extra or {})}
         rows.append(r)
-        print(f"  {label:38s} {seconds:9.2f} s  error {err:9.2e} ({sig})" +
+        print(f"  {label:38s} {seconds:9.2f} s  {evaluations:9d} evaluations  error {err:9.2e} ({sig})" +
               (f"  estimate {extra['estimate']:.2e}" if extra and "estimate" in extra else ""), flush=True)
         return err
 
@@ -98,7 +102,31 @@ def measure(name: str, t_end: float, dopri: bool, genalpha: bool, short: bool = 
             err = row(f"dopri5 rtol 1e-{e}", tr, s, fail, {"rtol": rtol})
             if err is not None and err <= TOL:
                 break
+    budget(rows, t_end)
     return {"case": name, "t_end": t_end, "reference": how, "rows": rows}
+
+
+def budget(rows: list[dict], t_end: float) -> None:
+    """The cost goals of the tolerance mode in forward-dynamics evaluations (independent of the
+    machine's load), per millisecond of the run: RK4 at its stable step (the 6-mode arm B's goal: at
+    most that, the steel preset's: at most 3×), the largest fixed RK4 step that meets 1e-3 (the
+    12-mode arms': at most a fifth of it) and the loosest DOPRI5 that does (at most a hundredth)."""
+    ms = t_end * 1e3
+    tolerance = next((r for r in rows if r["run"].startswith("tolerance") and "evaluations" in r), None)
+    rk4 = [r for r in rows if r["run"].startswith("rk4") and "evaluations" in r]
+    met = [r for r in rk4 if r["error"] <= TOL]
+    dopri = [r for r in rows if r["run"].startswith("dopri5") and "evaluations" in r and r["error"] <= TOL]
+    if tolerance is None or not rk4:
+        return
+    have = tolerance["evaluations"]
+    goals = [("RK4 at its stable step", rk4[0]["evaluations"])]
+    if met:
+        goals.append(("largest RK4 step that meets 1e-3", met[-1]["evaluations"]))
+    if dopri:
+        goals.append(("loosest DOPRI5 that meets 1e-3", dopri[0]["evaluations"]))
+    print(f"  evaluations per ms: tolerance mode {have / ms:.1f}" +
+          "".join(f"; {label} {n / ms:.1f} (tolerance mode / it: {have / n:.2f})" for label, n in goals),
+          flush=True)
 
 
 def main(argv=None) -> None:

@@ -118,13 +118,7 @@ Arm::Arm(std::vector<Link> links, std::vector<Hub> hubs, Payload payload, Eigen:
     if (hubs_[i].joint) {
       motor_index_[i] = dof_++;
       elastic_.push_back(i);
-      if (hubs_[i].joint->rotor == RotorModel::complete) {
-        complete_rotors_ = true;
-        if (geometry_ == Geometry::exact)
-          invalid("hubs[" + std::to_string(i) + "].joint.rotor", "'complete' with geometry 'exact'",
-                  "rotor 'reduced', or geometry 'stiffened' (the complete rotor model is defined for the "
-                  "linear and stiffened levels, where the carrier's rotation is linear in q; docs/theory.md §21)");
-      }
+      if (hubs_[i].joint->rotor == RotorModel::complete) complete_rotors_ = true;
     }
   modes_.reserve(n);
   for (int i = 0; i < n; ++i) {

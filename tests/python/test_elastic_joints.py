@@ -283,9 +283,10 @@ def _input_power(arm, qd, tau):
 
 @pytest.mark.parametrize("elastic", [(True, True), (True, False), (False, True)])
 @pytest.mark.parametrize("gravity", [(0.0, 0.0), (0.0, -9.81)])
-@pytest.mark.parametrize("rotor", ["reduced", "complete"])
-def test_instantaneous_power_balance_with_inputs_damping_and_motor_friction(elastic, gravity, rotor):
-    arm = _flex_arm(elastic, damped=True, gravity=gravity, rotor=rotor)
+@pytest.mark.parametrize("rotor, geometry", [("reduced", "stiffened"), ("complete", "stiffened"),
+                                             ("reduced", "exact"), ("complete", "exact")])
+def test_instantaneous_power_balance_with_inputs_damping_and_motor_friction(elastic, gravity, rotor, geometry):
+    arm = _flex_arm(elastic, damped=True, gravity=gravity, rotor=rotor, geometry=geometry)
     assert arm.dof == 6 + sum(elastic)
     rng = np.random.default_rng(7)
     for _ in range(4):
@@ -375,11 +376,58 @@ def test_bad_rotor_model_names_the_choices():
         flexarm.ElasticJoint(**GOOD_JOINT, rotor="full")
 
 
-def test_complete_rotor_refused_at_the_exact_level_naming_the_hub():
-    joint = flexarm.ElasticJoint(**GOOD_JOINT, rotor="complete")
-    links = [flexarm.Link(0.5, 0.2, 1.0, modes=2), flexarm.Link(0.5, 0.2, 1.0, modes=2)]
-    with pytest.raises(ValueError, match=r"hubs\[1\]\.joint\.rotor"):
-        flexarm.Arm(links, [flexarm.Hub(inertia=0.1), flexarm.Hub(1.0, 0.1, joint=joint)], geometry="exact")
+def _exact_complete_pair(J_m=2e-4, r=20.0):
+    """The exact level, joint 1 elastic on a flexible carrier (three modes on link 0):
+    the complete and the reduced rotor model of the same arm."""
+    def arm(rotor):
+        joint = flexarm.ElasticJoint(stiffness=3.0, rotor_inertia=J_m, gear_ratio=r, rotor=rotor)
+        links = [flexarm.Link(0.5, 0.2, 1.0, modes=3), flexarm.Link(0.4, 0.3, 1.0, modes=2)]
+        return flexarm.Arm(links, [flexarm.Hub(0.0, 0.1), flexarm.Hub(1.0, 0.1, joint=joint)],
+                           flexarm.Payload(0.1, 0.0005), geometry="exact")
+    return arm("complete"), arm("reduced")
+
+
+def test_complete_rotor_at_the_exact_level_against_its_kinetic_energy():
+    # T_r = ½ J_m (ω_c + r q̇_m)², ω_c = ψ̇_c with ψ_c(q) the carrier's angle (link 0's tip frame),
+    # at the exact level θ_0 + asin w'(l), not linear in δ. With a = ∇ψ_c and H its Hessian,
+    # taken here by finite differences of the position kinematics (link_angles) alone:
+    #   M_complete − M_reduced = J_m (a aᵀ + r (a e_mᵀ + e_m aᵀ)),
+    #   ID_complete − ID_reduced = J_m ṡ (a + r e_m) − J_m r² q̈_m e_m,  ṡ = aᵀq̈ + q̇ᵀHq̇ + r q̈_m
+    # (the terms J_m s ȧ and J_m s H q̇ of the Lagrange equations cancel).
+    J_m, r = 2e-4, 20.0
+    complete, reduced = _exact_complete_pair(J_m, r)
+    N, m = complete.dof, complete.motor_index(1)
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        q = np.concatenate([rng.uniform(-1, 1, 2), [0.08, -0.01, 0.002], rng.uniform(-0.02, 0.02, 2), [0.0]])
+        q[m] = q[1] + 0.1
+        qd = rng.uniform(-2, 2, N)
+        qd[2:5] *= 3.0  # fast carrier modes: the velocity products of asin matter
+        qdd = rng.uniform(-5, 5, N)
+
+        def psi(x):
+            return complete.link_angles(x)[1] - x[1]
+
+        h = 1e-5
+        E = np.eye(N)
+        a = np.array([(psi(q + h * E[k]) - psi(q - h * E[k])) / (2 * h) for k in range(N)])
+        g = 1e-4
+        H = np.array([[(psi(q + g * (E[j] + E[k])) - psi(q + g * (E[j] - E[k])) - psi(q - g * (E[j] - E[k]))
+                        + psi(q - g * (E[j] + E[k]))) / (4 * g * g) for k in range(N)] for j in range(N)])
+        assert abs(a[2]) > 1.0 and abs(H[2, 2]) > 0.05  # the slope's asin is not linear here
+        e_m = E[m]
+        dM = np.asarray(complete.mass_matrix(q)) - np.asarray(reduced.mass_matrix(q))
+        expected = J_m * (np.outer(a, a) + r * (np.outer(a, e_m) + np.outer(e_m, a)))
+        np.testing.assert_allclose(dM, expected, atol=1e-8 * np.max(np.abs(expected)))
+        s_dot = a @ qdd + qd @ H @ qd + r * qdd[m]
+        d_id = np.asarray(complete.inverse_dynamics(q, qd, qdd)) - np.asarray(reduced.inverse_dynamics(q, qd, qdd))
+        expected_id = J_m * s_dot * (a + r * e_m) - J_m * r * r * qdd[m] * e_m
+        np.testing.assert_allclose(d_id, expected_id, atol=2e-6 * np.max(np.abs(expected_id)))
+        # the velocity products alone (q̈ = 0): what the constant twists of the lower levels lack
+        d_h = np.asarray(complete.inverse_dynamics(q, qd, 0 * qdd)) - np.asarray(reduced.inverse_dynamics(q, qd, 0 * qdd))
+        expected_h = J_m * (qd @ H @ qd) * (a + r * e_m)
+        np.testing.assert_allclose(d_h, expected_h, atol=2e-6 * np.max(np.abs(expected_h)))
+        assert np.max(np.abs(expected_h)) > 1e-3 * np.max(np.abs(expected_id))  # not vacuous
 
 
 def _model_dict(joint1):

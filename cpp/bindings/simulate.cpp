@@ -10,6 +10,7 @@
 
 #include <memory>
 #include <sstream>
+#include <stdexcept>
 
 #include "arm_binding.hpp"
 #include "trajectory_dict.hpp"
@@ -149,6 +150,13 @@ std::vector<double> callable_breakpoints(const py::handle& f) {
 // f(t, q, qd) -> tau for the callable path (GIL held).
 JointTorques::Function wrap_callable(py::function f, int n) {
   return [f = std::move(f), n](double t, const VectorRef& q, const VectorRef& qd, Eigen::Ref<Eigen::VectorXd> tau) {
+    // A state that is no longer finite is the integration's divergence, not the callable's
+    // fault: the same std::domain_error as a diverged run, which the tolerance mode repeats at a
+    // finer step (a stiff callable PD at the stability limit used to stop the call, blaming it).
+    if (!q.allFinite() || !qd.allFinite())
+      throw std::domain_error("the state is not finite at t = " + std::to_string(t) +
+                              " s: the integration diverged (a step too large for the closed loop of the "
+                              "callable torques, whose gains no stability check can see); use a smaller dt");
     py::array_t<double> qa(q.size(), q.data()), qda(qd.size(), qd.data());
     py::object r = f(t, qa, qda);
     Array a;
@@ -482,6 +490,40 @@ grid k·dt (k = 0 … round(t_end/dt)) and t_end itself. Torque arrays are sampl
         "slightly smaller when needed so that t_end is a whole number of spacings.");
   m.attr("minimum_tolerance") = minimum_tolerance;
   m.attr("default_tolerance") = default_tolerance;
+
+  m.def("climb_to_tolerance",
+        [](const py::function& run, long k0, int order, double tolerance, const Eigen::VectorXd& floors,
+           const std::vector<std::string>& names, double output_dt, long intervals, long max_steps,
+           const std::string& what, int min_runs) {
+          ClimbProblem pb;
+          pb.run = [&run](long k) {
+            const py::tuple got = run(k);
+            ClimbRun r;
+            r.k = k;
+            r.t = got[0].cast<Eigen::VectorXd>();
+            r.y = got[1].cast<RowMatrix>();
+            return r;
+          };
+          pb.order = order;
+          pb.k0 = k0;
+          pb.tolerance = tolerance;
+          pb.floors = floors;
+          pb.names = names;
+          pb.output_dt = output_dt;
+          pb.intervals = intervals;
+          pb.max_steps = max_steps;
+          pb.what = what;
+          pb.min_runs = min_runs;
+          const ClimbOutcome out = climb_to_tolerance(pb);
+          return py::make_tuple(out.k, out.estimate.relative, out.estimate.time, out.estimate.scale, out.ks);
+        },
+        py::arg("run"), py::arg("k0"), py::arg("order"), py::arg("tolerance"), py::arg("floors"), py::arg("names"),
+        py::arg("output_dt"), py::arg("intervals"), py::arg("max_steps") = 20000000, py::arg("what") = "rk4",
+        py::arg("min_runs") = 3,
+        R"(The tolerance mode's climb (docs/theory.md §11.1) for a fixed-step loop driven from Python:
+run(k) -> (t (K,), signals (K, S)) of a run at output_dt/k; returns (k of the run whose error is
+estimated, relative estimate (S,), time of each signal's largest difference (S,), scale (S,), every
+k run). ValueError naming the signal, its estimate and the step when a run would exceed max_steps.)");
 
   m.def("stable_step", [](const BoundArm& arm, const std::string& method, const py::object& torques) {
           const Method mm = method_from_name(method);

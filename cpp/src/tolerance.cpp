@@ -103,12 +103,6 @@ int method_order(Method m) {
   }
 }
 
-struct Run {
-  long k = 0;  // steps per output interval
-  Trajectory traj;
-  RowMatrix y;  // error_signals(traj)
-};
-
 // Richardson's estimate of the finest run's global error from the last three
 // runs cc, c, f (k_cc < k_c < k_f), signal by signal: with e(k) ≈ C k^−p,
 //   D_1 = max|y_c − y_cc| ≈ C (k_cc^−p − k_c^−p),  D_2 = max|y_f − y_c| ≈ C (k_c^−p − k_f^−p);
@@ -117,14 +111,6 @@ struct Run {
 // run still outside the asymptotic range (slower convergence than the method's
 // order, e.g. a fast mode whose damping by the method saturates) gives a larger,
 // conservative estimate and a smaller predicted step.
-struct Estimate {
-  Eigen::VectorXd relative, time, scale, order;
-  double worst = 0.0;       // largest relative estimate
-  Eigen::Index signal = 0;  // its signal
-  double coarse = 0.0;      // largest relative difference of the last pair (about the coarser run's error)
-  double order_used = 0.0;  // p_e of the worst signal
-};
-
 double difference_ratio(double p, double kcc, double kc, double kf) {
   return (std::pow(kcc, -p) - std::pow(kc, -p)) / (std::pow(kc, -p) - std::pow(kf, -p));
 }
@@ -143,10 +129,10 @@ double effective_order(double d1, double d2, double scale, int p, double kcc, do
   return lo;
 }
 
-Estimate estimate(const Run& cc, const Run& c, const Run& f, int p, const Eigen::VectorXd& floors) {
+ClimbEstimate estimate(const ClimbRun& cc, const ClimbRun& c, const ClimbRun& f, int p, const Eigen::VectorXd& floors) {
   const double kcc = static_cast<double>(cc.k), kc = static_cast<double>(c.k), kf = static_cast<double>(f.k);
   const auto S = f.y.cols();
-  Estimate e;
+  ClimbEstimate e;
   e.relative.resize(S);
   e.time.resize(S);
   e.scale.resize(S);
@@ -159,12 +145,124 @@ Estimate estimate(const Run& cc, const Run& c, const Run& f, int p, const Eigen:
     const double d1 = (c.y.col(s) - cc.y.col(s)).cwiseAbs().maxCoeff();
     e.order[s] = effective_order(d1, d2, e.scale[s], p, kcc, kc, kf);
     e.relative[s] = d2 / (std::pow(kf / kc, e.order[s]) - 1.0) / e.scale[s];
-    e.time[s] = f.traj.t[at];
+    e.time[s] = f.t[at];
     e.coarse = std::max(e.coarse, d2 / e.scale[s]);
     if (!(e.relative[s] <= e.worst)) e.worst = e.relative[s], e.signal = s, e.order_used = e.order[s];  // NaN: worst
   }
   return e;
 }
+
+long grow(long k, double by) { return std::max(k + 1, static_cast<long>(std::ceil(by * static_cast<double>(k)))); }
+
+}  // namespace
+
+void ClimbProblem::check_budget(long k, const ClimbEstimate* last, long last_k) const {
+  if (static_cast<double>(k) * static_cast<double>(intervals) <= static_cast<double>(max_steps)) return;
+  std::ostringstream s;
+  s.precision(4);
+  s << "tolerance = " << tolerance << " cannot be reached with " << what << ": ";
+  if (last != nullptr)
+    s << "the error estimate of " << names[static_cast<std::size_t>(last->signal)] << " is " << last->worst
+      << " of its range at t = " << last->time[last->signal] << " s with dt = " << output_dt / static_cast<double>(last_k)
+      << " s, and ";
+  s << "the step needed, about " << output_dt / static_cast<double>(k) << " s, would take more than " << max_steps
+    << " steps. Use a larger tolerance, a shorter t_end, or a fixed dt";
+  if (note) {
+    const std::string extra = note();
+    if (!extra.empty()) s << " (" << extra << ")";
+  }
+  throw std::domain_error(s.str());
+}
+
+// The climb (docs/theory.md §11.1): k doubles from k0 until the last three
+// runs give a trusted estimate; once the observed order is near the
+// method's, the next run jumps to the k predicted to meet half the
+// tolerance (at most 4x). A triple that meets the tolerance while its
+// worst signal still converges more than one order slower than the method
+// (outside the asymptotic range: the estimate is then conservative, up to
+// 4x too large) gets one more run between its two finest, k_m = √(k_c k_f),
+// and the asymptotic triple (k_c, k_m, k_f) gives the sharp estimate,
+// unless the estimate is at most 0.3 of the tolerance: then it is at most
+// 3x any error of at least 0.1 tol, the errors the promise is about (the
+// rule that spares RK8, whose finest run is often 100x inside the target,
+// a run). For a method of order >= 6 a triple that is not trusted or not
+// asymptotic, but whose last pair would put the finest run inside the
+// tolerance at the method's order, gets the run k_m = √(k_c k_f) before k
+// doubles (once per finest run): its coarsest run is often a step near the
+// stability limit, far from the asymptotic range, while one halving of an
+// order-8 method divides the error by 256. With min_runs = 4 (torques whose
+// derivative jumps at times no method knows; RK4 starting where the fastest
+// mode's phase is lost) the estimate comes from a second triple.
+ClimbOutcome climb_to_tolerance(const ClimbProblem& pb) {
+  const int p = pb.order;
+  ClimbOutcome out;
+  const auto run = [&](long k) {
+    pb.check_budget(k, out.ks.empty() ? nullptr : &out.estimate, out.ks.empty() ? 0 : out.ks.back());
+    ClimbRun r = pb.run(k);
+    out.ks.push_back(r.k);
+    return r;
+  };
+  ClimbRun cc = run(std::max(1L, pb.k0));
+  ClimbRun coarse = run(grow(cc.k, 2.0));
+  ClimbRun fine = run(grow(coarse.k, 2.0));
+  bool verified = false;
+  long bridged = 0;  // the finest k a bridging run was made for
+  // A run between the two finest, k_m = √(k_c k_f), replaces the coarsest:
+  // the triple (k_c, k_m, k_f) estimates the same finest run. False when no
+  // whole k lies between them.
+  const auto run_between = [&] {
+    const auto mid = static_cast<long>(std::lround(std::sqrt(static_cast<double>(coarse.k * fine.k))));
+    if (!(mid > coarse.k && mid < fine.k)) return false;
+    pb.check_budget(mid, &out.estimate, fine.k);
+    cc = std::move(coarse);
+    coarse = run(mid);
+    return true;
+  };
+  for (;;) {
+    out.estimate = estimate(cc, coarse, fine, p, pb.floors);
+    const ClimbEstimate& last = out.estimate;
+    const bool trusted = last.coarse <= 0.05;  // a pair more than 5 % apart is not trusted
+    long target = 0;
+    if (trusted && last.worst <= pb.tolerance && static_cast<int>(out.ks.size()) < pb.min_runs) {
+      // Errors that fall erratically with the step: one triple can look asymptotic by chance.
+      target = grow(fine.k, 2.0);
+    } else if (trusted && last.worst <= pb.tolerance) {
+      // An estimate at most sharp_estimate_fraction of the tolerance is
+      // within 3x of every error that matters (>= 0.1 tol) already.
+      if (verified || last.order_used >= p - 1.0 || last.worst <= sharp_estimate_fraction * pb.tolerance) break;
+      // A run between the last two replaces the pre-asymptotic coarsest.
+      verified = true;
+      if (run_between()) continue;
+      target = grow(fine.k, 1.25);
+    } else if (trusted && std::isfinite(last.worst) && last.order_used >= 0.75 * p) {
+      // The k that meets half the tolerance at the observed order.
+      target = std::max(fine.k + 1, static_cast<long>(std::ceil(
+                                        static_cast<double>(fine.k) *
+                                        std::pow(last.worst / (0.5 * pb.tolerance), 1.0 / last.order_used))));
+      target = std::min(target, 4 * fine.k);
+    } else if (p >= 6 && bridged != fine.k && std::isfinite(last.coarse) &&
+               last.coarse / (std::pow(static_cast<double>(fine.k) / static_cast<double>(coarse.k), p) - 1.0) <=
+                   pb.tolerance) {
+      // High order (rk8): the last pair would put the finest run within
+      // the tolerance if it converged at the method's order, but the
+      // coarsest run is pre-asymptotic (a step near the stability limit).
+      // A run between the two finest, instead of doubling, gives a triple
+      // (k_c, k_m, k_f) that can confirm the finest run.
+      bridged = fine.k;
+      if (run_between()) continue;
+      target = grow(fine.k, 2.0);
+    } else {
+      target = grow(fine.k, 2.0);
+    }
+    cc = std::move(coarse);
+    coarse = std::move(fine);
+    fine = run(target);
+  }
+  out.k = fine.k;
+  return out;
+}
+
+namespace {
 
 class Driver {
  public:
@@ -174,25 +272,39 @@ class Driver {
         floors_(error_signal_floors(arm, o)) {}
 
   // A fixed-step run at h = H/k; a run that fails (divergence, the stability
-  // monitor, Newton) is repeated at 1.5 k, up to four times.
-  Run run(long k) {
+  // monitor, Newton, a callable's closed loop) is repeated at 1.5 k, up to eight
+  // times (a failed run stops early and costs little; eight cover 25x). The trajectory
+  // is kept (the last three: the climb returns one of its last two runs).
+  ClimbRun run(long k) {
     for (int attempt = 0;; ++attempt) {
-      check_budget(k);
+      if (attempt > 0) problem_.check_budget(k, nullptr, 0);
       const SimulationOptions o = run_options(k);
       try {
-        Run r{k, prefetched_or_simulate(k, o), {}};
-        exact_output_times(r.traj);
-        r.y = error_signals(arm_, r.traj);
+        Trajectory traj = prefetched_or_simulate(k, o);
+        exact_output_times(traj);
+        ClimbRun r{k, error_signals(arm_, traj), traj.t};
         steps_.push_back(o.dt);
-        total_steps_ += r.traj.steps;
-        total_evaluations_ += r.traj.evaluations;
+        total_steps_ += traj.steps;
+        total_evaluations_ += traj.evaluations;
+        kept_.emplace_back(k, std::move(traj));
+        if (kept_.size() > 3) kept_.erase(kept_.begin());
         return r;
       } catch (const std::domain_error& e) {
-        if (attempt == 3) throw;
+        if (attempt == 7) throw;
         failed_ = e.what();
         k = static_cast<long>(std::ceil(1.5 * static_cast<double>(k)));
       }
     }
+  }
+
+  // RK4 at h = H/k: the fastest mode's accumulated phase error ω t_end (ωh)⁴/120 above 0.3 rad
+  // (ω from the stable step, ω = rk4_stability_factor / h_stable).
+  bool phase_lost_at(long k) const {
+    if (method_ != Method::rk4) return false;
+    const double limit = stable_step(arm_, torques_, method_);
+    if (!std::isfinite(limit)) return false;
+    const double omega = rk4_stability_factor / limit, wh = omega * H_ / static_cast<double>(k);
+    return omega * o_.t_end * std::pow(wh, 4) / 120.0 > 0.3;
   }
 
   SimulationOptions run_options(long k) const {
@@ -286,39 +398,7 @@ class Driver {
     return static_cast<double>(k) * static_cast<double>(intervals_) <= static_cast<double>(o_.max_steps);
   }
 
-  void check_budget(long k) const {
-    if (within_budget(k)) return;
-    std::ostringstream s;
-    s.precision(4);
-    s << "tolerance = " << o_.tolerance << " cannot be reached with " << method_name(method_) << ": ";
-    if (have_estimate_)
-      s << "the error estimate of " << names_[last_.signal] << " is " << last_.worst << " of its range at t = "
-        << last_.time[last_.signal] << " s with dt = " << steps_.back() << " s, and ";
-    s << "the step needed, about " << H_ / static_cast<double>(k) << " s, would take more than " << o_.max_steps
-      << " steps. Use a larger tolerance, a shorter t_end, or a fixed dt";
-    if (!failed_.empty()) s << " (an earlier run failed: " << failed_ << ")";
-    throw std::domain_error(s.str());
-  }
-
-  // The climb (docs/theory.md §11.1): k doubles from k0 until the last three
-  // runs give a trusted estimate; once the observed order is near the
-  // method's, the next run jumps to the k predicted to meet half the
-  // tolerance (at most 4x). A triple that meets the tolerance while its
-  // worst signal still converges more than one order slower than the method
-  // (outside the asymptotic range: the estimate is then conservative, up to
-  // 4x too large) gets one more run between its two finest, k_m = √(k_c k_f),
-  // and the asymptotic triple (k_c, k_m, k_f) gives the sharp estimate,
-  // unless the estimate is at most 0.3 of the tolerance: then it is at most
-  // 3x any error of at least 0.1 tol, the errors the promise is about (the
-  // rule that spares RK8, whose finest run is often 100x inside the target,
-  // a run). For a method of order >= 6 a triple that is not trusted or not
-  // asymptotic, but whose last pair would put the finest run inside the
-  // tolerance at the method's order, gets the run k_m = √(k_c k_f) before k
-  // doubles (once per finest run): its coarsest run is often a step near the
-  // stability limit, far from the asymptotic range, while one halving of an
-  // order-8 method divides the error by 256.
   Trajectory solve() {
-    const int p = method_order(method_);
     long k0 = 1;
     if (is_explicit_fixed_step(method_)) {
       const double limit = stable_step(arm_, torques_, method_);
@@ -337,73 +417,46 @@ class Driver {
         k0 = std::max(1L, static_cast<long>(steps));
       }
     }
-    const auto grow = [](long k, double by) {
-      return std::max(k + 1, static_cast<long>(std::ceil(by * static_cast<double>(k))));
-    };
+    problem_.run = [this](long k) { return run(k); };
+    problem_.order = method_order(method_);
+    problem_.k0 = k0;
+    problem_.tolerance = o_.tolerance;
+    problem_.floors = floors_;
+    // A second triple (docs/theory.md §11.1) where one triple can look asymptotic by chance:
+    // - torques with kinks at times no method knows (clipped to their limits, or a Python
+    //   callable, which may saturate): errors that fall erratically with the step (a clipped
+    //   PD: an estimate 4.7x below the true error);
+    // - RK4 whose first two runs both lose the fastest mode's phase: its frequency error
+    //   (ωh)⁴/120 accumulates over the run to more than 0.3 rad at the second run's step, so
+    //   that two runs far outside the asymptotic range can differ by the order's ratio from
+    //   the third (an arm whose stable step is just above the output spacing: an estimate
+    //   13x below the true error).
+    problem_.min_runs = o_.clip_torques || torques_.is_function() || phase_lost_at(grow(k0, 2.0)) ? 4 : 3;
+    problem_.names = names_;
+    problem_.output_dt = H_;
+    problem_.intervals = intervals_;
+    problem_.max_steps = o_.max_steps;
+    problem_.what = method_name(method_);
+    problem_.note = [this] { return failed_.empty() ? std::string() : "an earlier run failed: " + failed_; };
     prefetch_first_runs({k0, grow(k0, 2.0), grow(grow(k0, 2.0), 2.0)});
-    Run cc = run(k0);
-    Run coarse = run(grow(cc.k, 2.0));
-    Run fine = run(grow(coarse.k, 2.0));
-    prefetched_.clear();  // a k the climb did not take (after a failed run)
-    bool verified = false;
-    long bridged = 0;  // the finest k a bridging run was made for
-    // A run between the two finest, k_m = √(k_c k_f), replaces the coarsest:
-    // the triple (k_c, k_m, k_f) estimates the same finest run. False when no
-    // whole k lies between them.
-    const auto run_between = [&] {
-      const auto mid = static_cast<long>(std::lround(std::sqrt(static_cast<double>(coarse.k * fine.k))));
-      if (!(mid > coarse.k && mid < fine.k)) return false;
-      check_budget(mid);
-      cc = std::move(coarse);
-      coarse = run(mid);
-      return true;
-    };
-    for (;;) {
-      last_ = estimate(cc, coarse, fine, p, floors_);
-      have_estimate_ = true;
-      const bool trusted = last_.coarse <= 0.05;  // a pair more than 5 % apart is not trusted
-      long target = 0;
-      if (trusted && last_.worst <= o_.tolerance) {
-        // An estimate at most sharp_estimate_fraction of the tolerance is
-        // within 3x of every error that matters (>= 0.1 tol) already.
-        if (verified || last_.order_used >= p - 1.0 || last_.worst <= sharp_estimate_fraction * o_.tolerance) break;
-        // A run between the last two replaces the pre-asymptotic coarsest.
-        verified = true;
-        if (run_between()) continue;
-        target = grow(fine.k, 1.25);
-      } else if (trusted && std::isfinite(last_.worst) && last_.order_used >= 0.75 * p) {
-        // The k that meets half the tolerance at the observed order.
-        target = std::max(fine.k + 1, static_cast<long>(std::ceil(
-                                          static_cast<double>(fine.k) *
-                                          std::pow(last_.worst / (0.5 * o_.tolerance), 1.0 / last_.order_used))));
-        target = std::min(target, 4 * fine.k);
-      } else if (p >= 6 && bridged != fine.k && std::isfinite(last_.coarse) &&
-                 last_.coarse / (std::pow(static_cast<double>(fine.k) / static_cast<double>(coarse.k), p) - 1.0) <=
-                     o_.tolerance) {
-        // High order (rk8): the last pair would put the finest run within
-        // the tolerance if it converged at the method's order, but the
-        // coarsest run is pre-asymptotic (a step near the stability limit).
-        // A run between the two finest, instead of doubling, gives a triple
-        // (k_c, k_m, k_f) that can confirm the finest run.
-        bridged = fine.k;
-        if (run_between()) continue;
-        target = grow(fine.k, 2.0);
-      } else {
-        target = grow(fine.k, 2.0);
-      }
-      check_budget(target);
-      cc = std::move(coarse);
-      coarse = std::move(fine);
-      fine = run(target);
+    ClimbOutcome out;
+    try {
+      out = climb_to_tolerance(problem_);
+    } catch (...) {
+      prefetched_.clear();
+      throw;
     }
-    Trajectory tr = std::move(fine.traj);
+    prefetched_.clear();
+    Trajectory tr;
+    for (auto& [k, traj] : kept_)
+      if (k == out.k) tr = std::move(traj);
     tr.tolerance = o_.tolerance;
     tr.output_dt = H_;
     tr.error_estimator = "richardson";
     tr.error_signals = names_;
-    tr.error_estimate = last_.relative;
-    tr.error_time = last_.time;
-    tr.signal_scale = last_.scale;
+    tr.error_estimate = out.estimate.relative;
+    tr.error_time = out.estimate.time;
+    tr.signal_scale = out.estimate.scale;
     tr.run_steps = steps_;
     tr.total_steps = total_steps_;
     tr.total_evaluations = total_evaluations_;
@@ -422,9 +475,9 @@ class Driver {
   Eigen::VectorXd floors_;
   std::vector<double> steps_;
   long total_steps_ = 0, total_evaluations_ = 0;
-  Estimate last_;
-  bool have_estimate_ = false;
   std::string failed_;
+  ClimbProblem problem_;
+  std::vector<std::pair<long, Trajectory>> kept_;  // the last runs' trajectories, by k
   struct Prefetched {
     Trajectory traj;
     std::exception_ptr error;

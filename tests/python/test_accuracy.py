@@ -167,7 +167,13 @@ def test_the_first_runs_on_two_threads_give_the_same_result():
     profiles = [flexarm.BangBang(0.1, 0.5, 1.0), flexarm.BangBang(0.05, 0.5, 1.0)]
     callable_ = flexarm.simulate(arm, lambda t, q, qd: [float(p(t)) for p in profiles], 0.3, tolerance=1e-4,
                                  threads=2)
-    np.testing.assert_allclose(callable_.q, one.q, rtol=0, atol=1e-12)
+    # a callable may have kinks no method can know: its estimate comes from a second triple
+    # (docs/theory.md §11.1), so it runs the same first runs and at least one more
+    steps = callable_.metadata["run_steps"]
+    assert len(steps) >= 4 and steps[:3] == one.metadata["run_steps"][:3], steps
+    k = round(callable_.metadata["output_dt"] / callable_.dt)
+    same = flexarm.simulate(arm, torques, 0.3, callable_.dt, record_every=k, method="rk8")
+    np.testing.assert_allclose(callable_.q, same.q, rtol=0, atol=1e-12)
     batch = flexarm.simulate_batch([arm, arm], torques, 0.3, tolerance=1e-4, threads=2)
     for b in batch:
         np.testing.assert_array_equal(b.q, one.q)
@@ -419,3 +425,73 @@ def test_the_tolerance_mode_controls_the_motor_angles_and_torsions_of_elastic_jo
                                   (f"torsion[{i}]", tr.joint_torsions[:, c], ref.joint_torsions[:, c], 1e-6)):
             e = np.max(np.abs(a - b)) / max(np.ptp(b), floor)
             assert name in est and e <= 1e-3 and est[name] >= e / 3, (name, e, est.get(name))
+
+
+def _check_against_dopri(tr, arm, torques, t_end, tol, **ref_kw):
+    """tr (a tolerance-mode run) against DOPRI5 at rtol 1e-12 on its output times, with the
+    reference's own error its difference to rtol 1e-11: the promise of §11.1 per signal."""
+    H = tr.metadata["output_dt"]
+    refs = [flexarm.simulate(arm, torques, t_end, H, method="dopri5", rtol=r, atol=r * 1e-2, **ref_kw)
+            for r in (1e-12, 1e-11)]
+    ref, loose = (ac.signals(r) for r in refs)
+    own = ac.relative_errors(loose, ref)
+    for name, e in ac.relative_errors(ac.signals(tr), ref).items():
+        est = tr.error_estimate[name]
+        assert e <= tol, (name, e, est)
+        assert est >= e / 3 - own[name], (name, e, est)
+        if e >= max(10 * own[name], 0.1 * tol):
+            assert est <= 3 * e, (name, e, est)
+
+
+@pytest.mark.parametrize("geometry", ["linear", "exact"])
+def test_rk4_whose_first_runs_lose_the_fastest_mode_s_phase_takes_a_second_triple(geometry):
+    # Two links with EI 200 and two modes: RK4's stable step (1.0017 ms) is just above the 1 ms
+    # output spacing, so the default is RK4, and its runs at 1, 2 and 4 steps per ms all lose the
+    # second mode's phase (its frequency error (ωh)⁴/120 accumulates to radians over the second);
+    # their differences happened to fall at the order's ratio, and tip_deflection[1] was
+    # returned 2.3e-3 off with an estimate of 1.8e-4. Such a climb now takes a second triple.
+    link = flexarm.Link(0.5, 0.2, 200.0, modes=2)
+    arm = flexarm.Arm([link, link], [flexarm.Hub(0.0, 0.01), flexarm.Hub(0.1, 0.01)], flexarm.Payload(0.05, 1e-5),
+                      geometry=geometry)
+    torques = [flexarm.Constant(0.2), flexarm.Constant(0.03)]
+    tr = flexarm.simulate(arm, torques, 1.0)
+    assert tr.method == "rk4" and len(tr.metadata["run_steps"]) >= 4
+    _check_against_dopri(tr, arm, torques, 1.0, TOL)
+
+
+@pytest.mark.parametrize("callable_", [False, True])
+def test_clipped_torques_take_a_second_triple(callable_):
+    # A saturated PD: kinks at times that depend on the state, which no step can follow, so the
+    # error falls erratically with the step (4.7e-3, 4.0e-4, 1.0e-4, 3.7e-5 at 1, 2, 4, 8 steps
+    # per ms) and the triple (1, 2, 4) looked asymptotic: tau[1] returned 1.04e-4 off at a
+    # tolerance of 1e-4, its estimate 2.2e-5. Clipped torques and Python callables (which may
+    # saturate) take a second triple.
+    arm = ac.arm_b(2).with_torque_limits([0.05, 0.02])
+    pd = [flexarm.JointPD(5.0, 0.5, target=1.0), flexarm.JointPD(2.0, 0.2, target=-0.5)]
+    if callable_:
+        def torques(t, q, qd):
+            return np.clip([5.0 * (1.0 - q[0]) - 0.5 * qd[0], 2.0 * (-0.5 - q[1]) - 0.2 * qd[1]],
+                           [-0.05, -0.02], [0.05, 0.02])
+        tr = flexarm.simulate(arm, torques, 2.0, tolerance=1e-4)
+    else:
+        tr = flexarm.simulate(arm, pd, 2.0, tolerance=1e-4, clip_torques=True)
+    assert len(tr.metadata["run_steps"]) >= 4
+    _check_against_dopri(tr, arm, pd, 2.0, 1e-4, clip_torques=True)
+
+
+def test_a_stiff_callable_whose_first_runs_diverge_is_run_again_at_finer_steps():
+    # A Python callable PD (kp 100 / 50, kd 10 / 5): its gains are invisible to the stability
+    # check, so RK4's first runs at the open-loop limit diverge. The callable then saw a
+    # non-finite state and the call stopped blaming it ("returned a non-finite torque"); a state
+    # that is not finite is now the run's divergence, repeated at 1.5 k like any other.
+    arm = ac.arm_b(2)
+    pd = [flexarm.JointPD(100.0, 10.0, target=0.5), flexarm.JointPD(50.0, 5.0, target=-0.2)]
+
+    def torques(t, q, qd):
+        return np.array([100.0 * (0.5 - q[0]) - 10.0 * qd[0], 50.0 * (-0.2 - q[1]) - 5.0 * qd[1]])
+
+    tr = flexarm.simulate(arm, torques, 1.0, tolerance=1e-3)
+    assert tr.metadata["run_steps"][0] < 1e-3 / 1.5  # the first runs failed and were repeated
+    _check_against_dopri(tr, arm, pd, 1.0, TOL)
+    with pytest.raises(ValueError, match=r"at t = .* the integration diverged"):
+        flexarm.simulate(arm, torques, 1.0, 1e-3, method="rk4", check_stability=False)

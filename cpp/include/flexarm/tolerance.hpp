@@ -22,6 +22,7 @@
 // Trajectory::total_steps, their steps in run_steps).
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -78,6 +79,49 @@ constexpr double sharp_estimate_fraction = 0.3;
 constexpr double stiff_steps_per_output = 16.0;
 constexpr double minimum_fast_damping = 0.01;
 bool damped_and_stiff(const Arm& arm, const JointTorques& torques, double H);
+
+// The climb of the tolerance mode for any fixed-step loop whose runs at
+// h = H/k land on the same output times: simulate's, and track's (driven from
+// Python). run(k) returns the signals of a run at k steps per output interval
+// (a run that had to be repeated may return a larger k); the climb returns the
+// k of the run whose error it estimates, the estimate and every k it ran.
+struct ClimbRun {
+  long k = 0;
+  RowMatrix y;        // (K, signals) on the output times
+  Eigen::VectorXd t;  // the output times (K)
+};
+struct ClimbEstimate {
+  Eigen::VectorXd relative, time, scale, order;  // per signal: estimate / scale, time of the largest difference, scale, p_e
+  double worst = 0.0;                            // largest relative estimate
+  Eigen::Index signal = 0;                       // its signal
+  double coarse = 0.0;                           // largest relative difference of the last pair
+  double order_used = 0.0;                       // p_e of the worst signal
+};
+struct ClimbOutcome {
+  long k = 0;
+  ClimbEstimate estimate;
+  std::vector<long> ks;
+};
+struct ClimbProblem {
+  std::function<ClimbRun(long)> run;
+  int order = 4;  // the base method's
+  long k0 = 1;    // the first run (the stability limit, or 1)
+  double tolerance = default_tolerance;
+  Eigen::VectorXd floors;   // of each signal's scale
+  int min_runs = 3;         // 4: the estimate from a second triple (errors that fall erratically with the step)
+  // For the message when a run would exceed max_steps: the signals' names, the output
+  // spacing, the output intervals, the budget, the method's name and an optional note.
+  std::vector<std::string> names;
+  double output_dt = 1e-3;
+  long intervals = 1;
+  long max_steps = 20000000;
+  std::string what = "rk4";
+  std::function<std::string()> note;
+  // std::domain_error (naming the signal, its estimate, the time and the step)
+  // when k runs would exceed max_steps.
+  void check_budget(long k, const ClimbEstimate* last, long last_k) const;
+};
+ClimbOutcome climb_to_tolerance(const ClimbProblem& problem);
 
 // The tolerance mode (simulate() calls it when options.tolerance > 0).
 // std::invalid_argument for a tolerance <= 0, NaN, below minimum_tolerance or

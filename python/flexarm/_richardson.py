@@ -1,12 +1,11 @@
 """Tolerance-driven runs of a fixed-step loop driven from Python (docs/theory.md §11.1).
 
-The pair form of the C++ tolerance mode of :func:`flexarm.simulate`
-(cpp/src/tolerance.cpp, which climbs with triples and the observed order), for
-loops that have no C++ driver (:func:`flexarm.track`): runs at h = H/k (H the output spacing) compared on the output times give
-Richardson's estimate of the finer run's global error per signal,
-(y_f − y_c)/(r^p − 1) with r = k_f/k_c, relative to max(range, floor); the pair
-is refined (predicting the k that meets half the tolerance) until the estimate
-meets the tolerance and the coarser run is within 5 % (asymptotic range).
+The climb of the C++ tolerance mode of :func:`flexarm.simulate` (triples of runs
+at h = H/k, H the output spacing, compared on the output times; the observed
+order; Richardson's estimate of the finest run's global error per signal,
+relative to max(range, floor)), for loops driven from Python
+(:func:`flexarm.track`): the runs are Python's, the climb and the estimate are
+flexarm._core.climb_to_tolerance, the same code as simulate's.
 """
 
 from __future__ import annotations
@@ -33,54 +32,24 @@ def check_tolerance(tolerance) -> float:
     return tol
 
 
-def estimate(coarse: dict, fine: dict, kc: int, kf: int, order: int, floors: dict, t: np.ndarray) -> dict:
-    """Per signal: (relative estimate, time of the largest difference, scale); and the pair's worst."""
-    factor = 1.0 / ((kf / kc) ** order - 1.0)
-    out, worst, coarse_rel = {}, ("", 0.0), 0.0
-    for name, yf in fine.items():
-        diff = np.abs(yf - coarse[name])
-        at = int(np.argmax(diff))
-        scale = max(float(np.ptp(yf)), floors[name])
-        rel = factor * float(diff[at]) / scale
-        out[name] = (rel, float(t[at]), scale)
-        coarse_rel = max(coarse_rel, float(diff[at]) / scale)
-        if not rel <= worst[1]:
-            worst = (name, rel)
-    return {"signals": out, "worst": worst, "coarse": coarse_rel}
-
-
 def drive(run: Callable[[int], tuple[object, dict, np.ndarray]], k0: int, intervals: int, tolerance: float,
-          order: int, floors: dict, what: str):
-    """run(k) -> (result, {signal: samples}, t); returns (result, estimate, the k of every run)."""
-    ks: list[int] = []
+          order: int, floors: dict, what: str, output_dt: float):
+    """run(k) -> (result, {signal: samples}, t) of a run at output_dt/k; returns (the result whose error
+    is estimated, {"signals": {name: (relative estimate, time, scale)}, "worst": (name, estimate)},
+    the k of every run). The climb is the C++ tolerance mode's own (flexarm._core.climb_to_tolerance)."""
+    names = list(floors)
+    kept: dict[int, object] = {}
 
-    def do(k: int):
-        if k * intervals > MAX_STEPS:
-            raise ValueError(f"tolerance = {tolerance:g} cannot be reached with {what}: " + (
-                f"the error estimate of {est['worst'][0]} is {est['worst'][1]:.3g} of its range at t = "
-                f"{est['signals'][est['worst'][0]][1]:.4g} s, and " if est else "") +
-                f"the step needed would take more than {MAX_STEPS} steps; use a larger tolerance or a fixed dt")
-        ks.append(k)
-        return run(k)
+    def one(k: int):
+        result, signals, t = run(int(k))
+        kept[int(k)] = result
+        while len(kept) > 3:  # the climb returns one of its last two runs
+            kept.pop(next(iter(kept)))
+        return np.asarray(t, dtype=float), np.column_stack([np.asarray(signals[n], dtype=float) for n in names])
 
-    est = None
-    kc, kf = k0, max(k0 + 1, math.ceil(1.5 * k0))
-    c, f = do(kc), do(kf)
-    while True:
-        est = estimate(c[1], f[1], kc, kf, order, floors, f[2])
-        worst = est["worst"][1]
-        if est["coarse"] <= 0.05 and worst <= tolerance:
-            return f[0], est, ks
-        target = 2 * kf
-        if math.isfinite(worst) and worst > 0.5 * tolerance:
-            target = max(kf + 1, math.ceil(kf * (worst / (0.5 * tolerance)) ** (1.0 / order)))
-        if target * intervals > MAX_STEPS:
-            do(target)  # raises with the estimate
-        if target <= 2.5 * kf:
-            c, kc = f, kf
-        else:
-            kc = max(kf, (target + 1) // 2)
-            c = do(kc)
-            target = max(target, kc + 1)
-        kf = target
-        f = do(kf)
+    k, rel, at, scale, ks = _core.climb_to_tolerance(
+        one, int(k0), int(order), float(tolerance), np.array([floors[n] for n in names], dtype=float), names,
+        float(output_dt), int(intervals), MAX_STEPS, what)
+    signals = {n: (float(rel[i]), float(at[i]), float(scale[i])) for i, n in enumerate(names)}
+    worst = max(signals, key=lambda n: (math.isnan(signals[n][0]), signals[n][0]))
+    return kept[int(k)], {"signals": signals, "worst": (worst, signals[worst][0])}, [int(x) for x in ks]

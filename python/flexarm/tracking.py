@@ -329,7 +329,7 @@ def track(arm, joint_trajectory, dt: float | None = None, *, record_every: int =
 
 
 def _track_to_tolerance(arm, joint_trajectory, tolerance, output_dt, options: dict, record_every) -> TrackingResult:
-    """track() in the tolerance mode: Richardson pairs of fixed-step runs (flexarm._richardson)."""
+    """track() in the tolerance mode: the climb of simulate's tolerance mode over fixed-step runs (flexarm._richardson)."""
     from . import _richardson
 
     tol = _richardson.check_tolerance(tolerance)
@@ -337,7 +337,7 @@ def _track_to_tolerance(arm, joint_trajectory, tolerance, output_dt, options: di
         raise ValueError(f"record_every = {record_every!r} is only used with a fixed dt: with a tolerance the "
                          "output spacing is output_dt")
     if isinstance(joint_trajectory, TaskPath):
-        start, end = 0.0, float(joint_trajectory_from_path(joint_trajectory, arm, 1e-3, options["elbow"]).end_time)
+        start, end = float(joint_trajectory.start_time), float(joint_trajectory.end_time)
     elif isinstance(joint_trajectory, JointTrajectory):
         start, end = float(joint_trajectory.start_time), float(joint_trajectory.end_time)
     else:
@@ -347,8 +347,26 @@ def _track_to_tolerance(arm, joint_trajectory, tolerance, output_dt, options: di
     span = end - start
     if not span > 0:
         raise ValueError(f"t_end = {options['t_end']!r} is invalid: expected a time after the trajectory's start")
-    H = _core.output_spacing(span, 0.0 if output_dt is None else float(output_dt))
+    spacing = 0.0
+    if output_dt is not None:
+        try:
+            spacing = float(output_dt)
+        except (TypeError, ValueError):
+            raise ValueError(f"output_dt = {output_dt!r} is invalid: expected an output spacing > 0 [s] "
+                             "(or None for the default)") from None
+    H = _core.output_spacing(span, spacing)
     intervals = round(span / H)
+    path = None
+    if isinstance(joint_trajectory, TaskPath) and arm.n_links != 2 and not arm.n_elastic:
+        # n ≠ 2 links: the damped least squares warm-start from the previous sample, so the joint
+        # motion (its null-space part) depends on the sample spacing, and runs at different steps
+        # would track different motions (a 3-link line: estimates 50-200x below the differences
+        # to a finer run). One joint motion for every run, sampled finely (θ̇, θ̈ come from a
+        # quintic spline for n ≠ 2 anyway, not from the exact IK at the stage times). Its knots,
+        # every H/16, hold the stage times of the runs at 1, 2, 4 and 8 steps per output interval.
+        path = joint_trajectory
+        joint_trajectory = joint_trajectory_from_path(path, arm, H / 8, options["elbow"])
+
     method = options["method"]
     order = {"rk4": 4}.get(method_names().get(method, method) if isinstance(method, str) else method, 2)
     k0 = 1
@@ -367,7 +385,9 @@ def _track_to_tolerance(arm, joint_trajectory, tolerance, output_dt, options: di
                    "end_effector_x": r.end_effector[:, 0], "end_effector_y": r.end_effector[:, 1]}
         return r, signals, r.t
 
-    result, est, ks = _richardson.drive(run, k0, intervals, tol, order, floors, f"track ({method})")
+    result, est, ks = _richardson.drive(run, k0, intervals, tol, order, floors, f"track ({method})", H)
+    if path is not None:
+        result.metadata["path"] = path
     result.metadata.update({
         "tolerance": tol, "output_dt": H, "error_estimator": "richardson",
         "error_estimate": {name: v[0] for name, v in est["signals"].items()},

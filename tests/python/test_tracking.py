@@ -125,3 +125,79 @@ def test_bad_input():
     for t_end in (float("nan"), "0.2", [0.2], True):
         with pytest.raises(ValueError, match="t_end = .* is invalid"):
             flexarm.track(arm, PATH, 1e-4, t_end=t_end)
+
+
+# ---------------------------------------------------------------------------
+# The tolerance mode of track: simulate's climb (triples, observed order)
+# ---------------------------------------------------------------------------
+
+
+def _track_signals(r, n):
+    out = {f"tau[{i}]": r.tau[:, i] for i in range(n)}
+    out.update({f"tip_deflection[{i}]": r.tip_deflections[:, i] for i in range(n)})
+    out.update({"end_effector_x": r.end_effector[:, 0], "end_effector_y": r.end_effector[:, 1]})
+    return out
+
+
+def _check_track_estimate(arm, motion, tol, reference_motion=None, factor=8, below=0.0):
+    """The tolerance call against two fixed-step runs `factor` and 2·factor times finer than its
+    finest: every signal within tol, the estimate never below a third of the true error (less
+    the reference's own, and `below`), and within 3x where the true error is at least 0.1 tol."""
+    res = flexarm.track(arm, motion, tolerance=tol)
+    H = res.metadata["output_dt"]
+    k = round(H / res.dt)
+    ref_motion = motion if reference_motion is None else reference_motion
+    refs = [flexarm.track(arm, ref_motion, H / (k * m), record_every=k * m) for m in (factor, 2 * factor)]
+    n = arm.n_links
+    got, r1, r2 = (_track_signals(x, n) for x in (res, *refs))
+    for name, s in got.items():
+        scale = max(float(np.ptp(r2[name])), 1e-6)
+        true = float(np.max(np.abs(s - r2[name]))) / scale
+        own = float(np.max(np.abs(r1[name] - r2[name]))) / scale
+        est = res.metadata["error_estimate"][name]
+        assert true <= tol, (name, true, est)
+        assert est >= true / 3 - own - below, (name, true, est, own)
+        if true >= max(10 * own, 0.1 * tol):
+            assert est <= 3 * true, (name, true, est)
+    return res
+
+
+def test_track_tolerance_mode_does_not_accept_a_pre_asymptotic_pair():
+    # The steel preset along a quintic line at 1e-6: the pair driver track used to have (two
+    # runs, order 4 assumed, no observed order) stopped at runs 4, 6, 9, 18 steps per ms with
+    # tip_deflection[1] 3.5e-6 off (estimate 6.5e-7); a link with six modes at 1e-4 had an
+    # estimate 0.24x its true error. Now track climbs as simulate does.
+    steel = flexarm.load_model("steel-two-link").arm
+    res = _check_track_estimate(steel, tj.line((0.5, 0.1), (0.6, 0.3), 0.5, "quintic"), 1e-6)
+    assert len(res.metadata["run_steps"]) >= 3
+    link = flexarm.Arm([flexarm.Link(0.6, 0.3, 2.0, modes=6)], [flexarm.Hub(0.1, 0.01)])
+    _check_track_estimate(link, tj.joint_rest_to_rest([0.0], [1.2], 0.5, "quintic"), 1e-4)
+
+
+def test_track_tolerance_mode_on_a_three_link_path_tracks_one_joint_motion():
+    # n ≠ 2 links: the joint motion of a task path comes from damped least squares warm-started
+    # sample by sample, so it depends on the sample spacing; each run used to sample its own
+    # (estimates 50-2000x below the differences between runs). One motion, sampled every
+    # output_dt/16, now serves every run, and the estimate is checked against finer runs of it.
+    arm = flexarm.load_model("three-link-aluminium").arm
+    lengths = [link.length for link in arm.links]
+    ee = arm.end_effector(np.concatenate([[0.3, 0.3, 0.3], np.zeros(arm.dof - 3)]))
+    path = tj.line(ee, ee + np.array([-0.05, 0.05]) * sum(lengths), 0.6, "quintic")
+    # (The joint motion's quintic Hermite pieces are C² at its knots, which fall inside the steps
+    # of some runs: errors of about 1e-8 of a range that no estimate follows, 1e-3 of the target.)
+    motion = tj.joint_trajectory_from_path(path, arm, 1e-3 / 8)
+    res = _check_track_estimate(arm, path, 1e-5, reference_motion=motion, below=1e-3 * 1e-5)
+    assert res.metadata["path"] is path
+
+
+def test_track_tolerance_mode_output_spacing_of_a_late_path_and_a_bad_output_dt():
+    # A 50 ms path starting at 1 s: t_end/100 of its own span (0.5 ms), as for the same motion
+    # given as a JointTrajectory (it used to get 1 ms: the span was counted from t = 0).
+    arm = flexarm.Arm([flexarm.Link(0.5, 0.2, 1.0, modes=1)] * 2, [flexarm.Hub(0.0, 0.01), flexarm.Hub(0.1, 0.01)])
+    path = tj.line((0.6, 0.1), (0.62, 0.12), 0.05, "quintic", start_time=1.0)
+    res = flexarm.track(arm, path, tolerance=1e-3)
+    joint = flexarm.track(arm, tj.joint_trajectory_from_path(path, arm, 1e-4), tolerance=1e-3)
+    assert res.metadata["output_dt"] == pytest.approx(5e-4) == joint.metadata["output_dt"]
+    assert res.t[0] == pytest.approx(1.0) and res.t[-1] == pytest.approx(1.05)
+    with pytest.raises(ValueError, match=r"output_dt = 'x' is invalid"):
+        flexarm.track(arm, path, tolerance=1e-3, output_dt="x")

@@ -490,8 +490,18 @@ class Driver {
 bool damped_and_stiff(const Arm& arm, const JointTorques& torques, double H) {
   const double limit = stable_step(arm, torques, Method::rk4);
   if (!(std::isfinite(limit) && H >= stiff_steps_per_output * limit)) return false;
-  for (int j = 0; j < arm.n_links(); ++j)
-    if (arm.is_elastic(j) && !(arm.elastic_joint(j).damping > 0.0)) return false;
+  // Every elastic joint damped, and its own mode (the rotor against the spring, ω ≈ √(k / J_m r²))
+  // by a damping ratio of at least minimum_fast_damping when the output grid does not resolve it:
+  // a damper of 1e-9 N m s/rad used to choose generalized-α, which then needed 27,007 steps per ms
+  // on the undamped joint mode (63 s where RK8 takes 2.6 s).
+  for (int j = 0; j < arm.n_links(); ++j) {
+    if (!arm.is_elastic(j)) continue;
+    const ElasticJoint& joint = arm.elastic_joint(j);
+    if (!(joint.damping > 0.0)) return false;
+    const double R = joint.reflected_inertia(), omega = std::sqrt(joint.stiffness / R);
+    if (omega * H >= 1.0 && !(joint.damping >= 2.0 * minimum_fast_damping * std::sqrt(joint.stiffness * R)))
+      return false;
+  }
   const auto& k = arm.stiffness_diagonal();
   const auto& d = arm.damping_diagonal();
   for (int i = 0; i < arm.n_links(); ++i)

@@ -495,3 +495,23 @@ def test_a_stiff_callable_whose_first_runs_diverge_is_run_again_at_finer_steps()
     _check_against_dopri(tr, arm, pd, 1.0, TOL)
     with pytest.raises(ValueError, match=r"at t = .* the integration diverged"):
         flexarm.simulate(arm, torques, 1.0, 1e-3, method="rk4", check_stability=False)
+
+
+def test_a_joint_damper_too_weak_to_damp_the_joint_mode_keeps_the_explicit_base():
+    # Elastic joints of k = 1e5 N m/rad on a rotor of J_m r² = 1e-4 kg m²: a joint mode near
+    # 31,600 rad/s that a 1 ms output grid does not resolve. A damper of 1e-9 N m s/rad (a damping
+    # ratio of 1e-7) used to count as damped and choose generalized-α, which then followed the
+    # undamped mode with 27,007 steps per ms (63 s where RK8 takes about 1 s); a damping ratio of
+    # at least 1 % (d >= 0.02 √(k J_m r²) = 0.063) chooses it.
+    link = flexarm.Link(0.5, 0.2, 1000.0, modes=4, damping_ratio=0.0101)
+
+    def arm(d):
+        hubs = [flexarm.Hub(0.0, 0.01, joint=flexarm.ElasticJoint(1e5, 1e-6, gear_ratio=10.0, damping=d)),
+                flexarm.Hub(0.1, 0.01, joint=flexarm.ElasticJoint(1e5, 1e-6, gear_ratio=10.0, damping=d))]
+        return flexarm.Arm([link, link], hubs, flexarm.Payload(0.05, 1e-5))
+
+    torques = [flexarm.BangBang(1.0, 0.2, 0.4), flexarm.BangBang(0.5, 0.2, 0.4)]
+    weak = flexarm.simulate(arm(1e-9), torques, 0.05, tolerance=1e-3)
+    assert weak.method == "rk8"
+    strong = flexarm.simulate(arm(0.07), torques, 0.05, tolerance=1e-3)
+    assert strong.method == "generalized_alpha"

@@ -63,7 +63,8 @@ Eigen::VectorXd error_signal_floors(const Arm& arm, const SimulationOptions& opt
 // with rho_inf = 1 when the arm is damped and stiff — RK4's stable step at
 // least stiff_steps_per_output times finer than the output spacing H, every
 // mode with ω H >= 1 damped by at least minimum_fast_damping (ζ = c/(2ω)),
-// every elastic joint with a damper (docs/theory.md §11.3: the fast modes
+// every elastic joint with a damper, of damping ratio >= minimum_fast_damping on
+// its own mode √(k / J_m r²) when H does not resolve it (docs/theory.md §11.3: the fast modes
 // RK4 resolves have decayed; on arm B with 12 modes and 2 % damping 0.6 s
 // against 8.1 s for the largest fixed RK4 step that meets 1e-3, and never
 // chosen for an undamped mode, whose phase generalized-α loses); else rk8

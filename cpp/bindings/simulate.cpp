@@ -177,6 +177,21 @@ JointTorques::Function wrap_callable(py::function f, int n) {
   };
 }
 
+// Whether `torques` holds an array sampled at the output times: a (K, n) array, or an entry of a
+// sequence that is neither a number, a profile, a JointPD, a StateFeedback nor a callable.
+bool has_sampled_torques(const py::object& torques) {
+  if (py::isinstance<py::array>(torques)) return true;
+  if (!py::isinstance<py::sequence>(torques) || py::isinstance<py::str>(torques)) return false;
+  for (const py::handle e : py::reinterpret_borrow<py::sequence>(torques)) {
+    const py::object o = py::reinterpret_borrow<py::object>(e);
+    if (py::isinstance<JointPD>(o) || py::isinstance<StateFeedback>(o) || is_torque_input(o) || is_number(o) ||
+        PyCallable_Check(o.ptr()))
+      continue;
+    return true;
+  }
+  return false;
+}
+
 py::dict run(const BoundArm& arm, const py::object& torques, double t_end, double dt, const py::object& q0,
              const py::object& qd0, const std::string& method, int record_every, double rtol, double atol,
              bool check_stability, double rho_inf, const std::string& jacobian_update, double tolerance,
@@ -187,6 +202,19 @@ py::dict run(const BoundArm& arm, const py::object& torques, double t_end, doubl
   if (tolerance != 0.0) {  // the output times of the tolerance mode (sampled torque arrays)
     dt = output_spacing(t_end, output_dt);
     record_every = 1;
+    // Sampled torques are taken at the output times j·H, H made to divide t_end: an array built on
+    // output_times(t_end, output_dt) with a last, shorter interval would be shifted in time, silently.
+    if (output_dt > 0.0 && std::abs(dt - output_dt) > 1e-12 * output_dt && has_sampled_torques(torques)) {
+      std::ostringstream msg;
+      msg.precision(12);
+      msg << "output_dt = " << output_dt;
+      msg.precision(17);
+      msg << " is invalid with sampled torques: the tolerance mode's output times are "
+          << "j*H with H = t_end/" << step_count(t_end, dt) << " = " << dt
+          << " s (output_dt made to divide t_end), and the arrays are read at those times. Pass output_dt = " << dt
+          << " and sample the torques at flexarm.output_times(t_end, " << dt << ")";
+      throw py::value_error(msg.str());
+    }
   }
   SimulationOptions o =
       simulation_options(t_end, dt, method, record_every, rtol, atol, check_stability, rho_inf, tolerance, output_dt);

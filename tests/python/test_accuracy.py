@@ -515,3 +515,19 @@ def test_a_joint_damper_too_weak_to_damp_the_joint_mode_keeps_the_explicit_base(
     assert weak.method == "rk8"
     strong = flexarm.simulate(arm(0.07), torques, 0.05, tolerance=1e-3)
     assert strong.method == "generalized_alpha"
+
+
+def test_sampled_torques_with_an_output_dt_that_does_not_divide_t_end_are_refused():
+    # The tolerance mode's output times are j·H with H = t_end/334 for output_dt = 3 ms over 1 s;
+    # an array built on flexarm.output_times(1.0, 0.003) (a last, shorter interval) has the same
+    # number of rows and was read at those times, 3.3e-3 of its range off, silently.
+    arm = ac.arm_b(2)
+    t = flexarm.output_times(1.0, 0.003)
+    with pytest.raises(ValueError, match=r"output_dt = 0\.003 is invalid with sampled torques.*t_end/334"):
+        flexarm.simulate(arm, np.column_stack([0.1 * np.sin(t), 0.05 * np.cos(t)]), 1.0, tolerance=1e-3,
+                         output_dt=0.003)
+    H = flexarm._core.output_spacing(1.0, 0.003)
+    t = flexarm.output_times(1.0, H)
+    tr = flexarm.simulate(arm, np.column_stack([0.1 * np.sin(t), 0.05 * np.cos(t)]), 1.0, tolerance=1e-3, output_dt=H)
+    np.testing.assert_allclose(tr.t, t, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(tr.tau[:, 0], 0.1 * np.sin(t), rtol=0, atol=1e-12)

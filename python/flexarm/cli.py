@@ -375,6 +375,7 @@ def study(ctx, model, payloads, planes, cases, out_dir, no_plots, fmt, quiet):
 @click.option("--t-end", type=float, help="End time [s].")
 @click.option("--dt", type=float, help="Fixed time step [s].")
 @click.option("--tolerance", type=float, help="Accuracy target (fraction of each signal's range; default 1e-3).")
+@click.option("--output-dt", type=float, help="Output spacing [s] of the tolerance mode (default 1 ms).")
 @click.option("--method", type=click.Choice(METHOD_NAMES))
 @click.option("--rho-inf", type=float, default=None,
               help="generalized_alpha's spectral radius at infinite frequency, in [0, 1] "
@@ -389,8 +390,8 @@ def study(ctx, model, payloads, planes, cases, out_dir, no_plots, fmt, quiet):
 @click.option("--svg", is_flag=True, help="Embed SVG figures instead of PNG.")
 @_quiet_option
 @_input_errors
-def report(model, out_path, torque_options, t_end, dt, tolerance, method, rho_inf, tangent, clip_torques, signal,
-           convergence, svg, quiet):
+def report(model, out_path, torque_options, t_end, dt, tolerance, output_dt, method, rho_inf, tangent, clip_torques,
+           signal, convergence, svg, quiet):
     """A self-contained HTML report: modes, frequencies, bang-bang response, PSD."""
     from .report import build_report
 
@@ -400,7 +401,7 @@ def report(model, out_path, torque_options, t_end, dt, tolerance, method, rho_in
     m = _load(model)
     specs, torques = _torques_for(m, torque_options, quiet)
     traj, settings = run_simulation(m, torques, t_end, dt, method, None, quiet, rho_inf=rho_inf, tolerance=tolerance,
-                                    clip_torques=clip_torques, tangent=tangent)
+                                    output_dt=output_dt, clip_torques=clip_torques, tangent=tangent)
     html = build_report(m, traj, specs, settings, signal=signal, convergence=convergence,
                         figure_format="svg" if svg else "png", quiet=quiet)
     out_path.parent.mkdir(parents=True, exist_ok=True)

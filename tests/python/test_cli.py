@@ -341,3 +341,13 @@ def test_a_warning_is_one_line_once(tmp_path):
     lines = result.stderr.strip().splitlines()
     assert lines == [line for line in lines if line.startswith("flexarm: warning: ")], lines
     assert len(lines) == 1 and "not at rest" in lines[0], lines
+
+
+def test_report_takes_the_output_spacing_of_the_tolerance_mode(tmp_path):
+    # `report` took --tolerance but not --output-dt (only a model file's output_dt reached it)
+    out = tmp_path / "spaced.html"
+    run("-q", "report", PRESET, "-o", str(out), "--t-end", "0.2", "--tolerance", "1e-3", "--output-dt", "0.002",
+        "--no-convergence")
+    html = out.read_text()
+    assert html.startswith("<!DOCTYPE html>")
+    assert "output_dt = 0.002" in html

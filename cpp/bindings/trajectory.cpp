@@ -160,7 +160,9 @@ polynomials through knots (cubic: θ, θ̇ per knot; quintic: θ, θ̇, θ̈ per
 knot with θ⃛ = θ⁗ = 0 there, C⁴, as inverse dynamics through elastic joints needs).
 
 JointTrajectory(times (K,), positions (K, n), velocities (K, n), accelerations (K, n) or None, interpolation='quintic').
-See rest_to_rest, via_points and flexarm.trajectories for builders.)")
+Times increase; an interior time given twice is a jump (the first row its left limit, the second its
+right one), a breakpoint where track() ends its steps. See rest_to_rest, via_points and
+flexarm.trajectories for builders.)")
       .def(py::init(&make_trajectory), py::arg("times"), py::arg("positions"), py::arg("velocities"),
            py::arg("accelerations") = py::none(), py::arg("interpolation") = "quintic")
       .def_static("rest_to_rest", [](const py::object& start, const py::object& end, double duration,

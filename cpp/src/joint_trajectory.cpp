@@ -57,10 +57,14 @@ JointTrajectory::JointTrajectory(Eigen::VectorXd times, Matrix positions, Matrix
   if (K < 2) invalid("times", "a vector of length " + std::to_string(K), "at least two knot times");
   for (Eigen::Index k = 0; k < K; ++k) {
     require_finite("times[" + std::to_string(k) + "]", times_[k]);
-    if (k > 0 && !(times_[k] > times_[k - 1]))
+    if (k == 0 || times_[k] > times_[k - 1]) continue;
+    // A repeated interior time is a jump (left, then right limit): once, with a piece on either side.
+    const bool pair = times_[k] == times_[k - 1] && k >= 2 && k + 1 < K && times_[k - 1] > times_[k - 2];
+    if (!pair)
       invalid("times[" + std::to_string(k) + "]", detail::format_value(times_[k]),
-              "strictly increasing times: a value greater than times[" + std::to_string(k - 1) +
-                  "] = " + detail::format_value(times_[k - 1]) + " (sort them and remove duplicates)");
+              "increasing times: a value greater than times[" + std::to_string(k - 1) + "] = " +
+                  detail::format_value(times_[k - 1]) +
+                  " (sort them; an interior time may be repeated once, for a jump: left limit, then right)");
   }
   const Eigen::Index n = positions_.cols();
   if (n < 1) invalid("positions", "an array with no columns", "one column per joint");
@@ -94,8 +98,10 @@ JointTrajectory JointTrajectory::via_points(Eigen::VectorXd times, Matrix points
 
 std::vector<double> JointTrajectory::breakpoints() const {
   std::vector<double> b;
-  if (interpolation_ == Interpolation::cubic)
-    for (Eigen::Index k = 1; k + 1 < times_.size(); ++k) b.push_back(times_[k]);
+  for (Eigen::Index k = 1; k + 1 < times_.size(); ++k) {
+    const bool repeated = times_[k] == times_[k + 1];
+    if (repeated || (interpolation_ == Interpolation::cubic && times_[k] != times_[k - 1])) b.push_back(times_[k]);
+  }
   return b;
 }
 
@@ -130,7 +136,9 @@ void JointTrajectory::evaluate_joint(double t, int joint, double& theta, double&
 
 Eigen::Index JointTrajectory::piece(double t, bool left_limit) const {
   // Piece [times_[k], times_[k+1]] holding t; at a knot, the one starting
-  // there unless left_limit (or t is the last knot).
+  // there unless left_limit (or t is the last knot). At a repeated time the
+  // empty piece between the pair is never chosen: upper_bound passes both,
+  // lower_bound stops at the first.
   const Eigen::Index K = times_.size();
   const double* begin = times_.data();
   const double* end = begin + K;

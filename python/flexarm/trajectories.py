@@ -23,7 +23,8 @@ rather than exact.
 
 Time scalings with jumps of acceleration (cubic at the ends of a segment,
 trapezoidal at the ends of its blends) take the value after the jump at the
-jump instant.
+jump instant; for two links the joint trajectory repeats the knot there (left
+limit, then right), a breakpoint where track() ends its steps.
 """
 
 from __future__ import annotations
@@ -196,6 +197,41 @@ class TaskPath:
         """k of C^k: 4 for "nonic", 2 "quintic", 1 "cubic" and "trapezoidal"."""
         return scaling_continuity(self.time_scaling)
 
+    @property
+    def acceleration_jumps(self) -> np.ndarray:
+        """Interior times [s] where the acceleration jumps: the via points of a "cubic" scaling,
+        and of a "trapezoidal" one with its blend corners (none for "quintic" and "nonic")."""
+        if self.time_scaling not in ("cubic", "trapezoidal"):
+            return np.empty(0)
+        jumps = list(self.times[1:-1])
+        if self.time_scaling == "trapezoidal":
+            for t0, t1 in zip(self.times[:-1], self.times[1:]):
+                corners = {t0 + self.blend * (t1 - t0), t1 - self.blend * (t1 - t0)}
+                jumps.extend(c for c in corners if t0 < c < t1)
+        return np.array(sorted(jumps))
+
+    def evaluate_left(self, t):
+        """(position, velocity, acceleration) at times t as :meth:`evaluate`, with the acceleration's
+        left limit where it jumps (:attr:`acceleration_jumps`); elsewhere the same values."""
+        t_arr = np.atleast_1d(np.asarray(t, dtype=float))
+        p, v, a = self.evaluate(t_arr)
+        seg = np.clip(np.searchsorted(self.times, t_arr, side="left") - 1, 0, len(self.times) - 2)
+        t0, t1 = self.times[seg], self.times[seg + 1]
+        T = t1 - t0
+        tau = (t_arr - t0) / T  # in the segment that ends at a via point (side="left")
+        if self.time_scaling == "trapezoidal":
+            # the branch that ends at τ: rising up to the first corner, cruise up to the second
+            # (the corners' τ are b and 1 − b to round-off), falling up to 1
+            b = float(self.blend)
+            peak = 1.0 / ((1.0 - b) * b)
+            sdd = np.where(tau <= b + 1e-9, peak, np.where(tau <= 1.0 - b + 1e-9, 0.0, -peak))
+        else:  # a polynomial, continuous inside its segment
+            sdd = time_scaling(self.time_scaling, tau, self.blend)[2]
+        a = (sdd / T**2)[:, None] * (self.points[seg + 1] - self.points[seg])
+        if np.ndim(t) == 0:
+            return p[0], v[0], a[0]
+        return p, v, a
+
     def derivatives(self, t, order: int = 4) -> list:
         """[p, ṗ, p̈, …, p⁽ᵏ⁾] (k = order, each (K, 2)) at times t within the path, for the polynomial
         scalings (the segment that starts at a via point is used there)."""
@@ -290,6 +326,15 @@ def joint_trajectory_from_path(path: TaskPath, arm, dt: float, elbow: str = "dow
     t = sample_times(path.start_time, path.end_time, dt)
     p, v, a = path.evaluate(t)
     if lengths.size == 2:
+        # Where the path's acceleration jumps (cubic and trapezoidal scalings) the knot is given
+        # twice, left then right limit: track() then ends its steps there, and its error stays a
+        # smooth function of the step (order 4; stepped across, the jump gave order 1).
+        jumps = path.acceleration_jumps
+        if jumps.size:
+            t = np.sort(np.concatenate([t[~np.isin(np.round(t, 12), np.round(jumps, 12))], jumps, jumps]))
+            p, v, a = path.evaluate(t)
+            left = np.flatnonzero(np.diff(t) == 0.0)  # the first of each pair
+            a[left] = path.evaluate_left(t[left])[2]
         th, thd, thdd = two_link_ik_motion(lengths[0], lengths[1], p, v, a, elbow)
         # Keep θ_0 continuous across the ±π wrap of the closed form.
         th = np.array(th)

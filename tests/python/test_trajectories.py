@@ -209,3 +209,60 @@ def test_joint_profiles_and_bad_input():
         tj.joint_rest_to_rest([0.0], [1.0], 1.0, profile="septic")
     with pytest.raises(ValueError, match="t = "):
         tr.evaluate(3.0)
+
+
+def test_a_repeated_knot_is_a_jump_with_its_left_and_right_limits():
+    # θ̈ jumps from 2 to -1 at t = 1: the knot is given twice, left then right limit.
+    times = [0.0, 1.0, 1.0, 2.0]
+    pos = [[0.0], [1.0], [1.0], [1.5]]
+    vel = [[0.0], [1.0], [1.0], [0.0]]
+    acc = [[2.0], [2.0], [-1.0], [-1.0]]
+    tr = flexarm.JointTrajectory(times, pos, vel, acc, "quintic")
+    assert list(tr.breakpoints) == [1.0]
+    th, thd, thdd = tr.evaluate(1.0)
+    np.testing.assert_allclose([th[0], thd[0], thdd[0]], [1.0, 1.0, -1.0])  # the right limit at the knot
+    _, _, before = tr.evaluate(1.0 - 1e-9)
+    np.testing.assert_allclose(before, [2.0], atol=1e-6)  # the left piece ends at its own value
+    for bad in ([0.0, 0.0, 1.0, 2.0], [0.0, 1.0, 2.0, 2.0], [0.0, 1.0, 1.0, 1.0]):
+        with pytest.raises(ValueError, match=r"times\[\d\].*repeated once, for a jump"):
+            flexarm.JointTrajectory(bad, pos, vel, acc, "quintic")
+
+
+def test_path_acceleration_jumps_and_their_left_limits():
+    path = tj.piecewise_linear([(0.6, 0.1), (0.2, 0.5), (-0.3, 0.4)], durations=[0.4, 0.8],
+                               time_scaling="trapezoidal", blend=0.25)
+    np.testing.assert_allclose(path.acceleration_jumps, [0.1, 0.3, 0.4, 0.6, 1.0])
+    for t in path.acceleration_jumps:
+        _, _, right = path.evaluate(t)
+        _, _, left = path.evaluate_left(t)
+        _, _, just_before = path.evaluate(t - 1e-9)
+        np.testing.assert_allclose(left, just_before, rtol=1e-12)
+        assert np.max(np.abs(left - right)) > 0.1
+    assert tj.line((0.6, 0.1), (0.2, 0.5), 1.0, "quintic").acceleration_jumps.size == 0
+    cubic = tj.piecewise_linear([(0.6, 0.1), (0.2, 0.5), (-0.3, 0.4)], durations=[0.4, 0.8], time_scaling="cubic")
+    np.testing.assert_allclose(cubic.acceleration_jumps, [0.4])
+
+
+def test_track_along_a_trapezoidal_path_converges_at_order_four():
+    # The blend corners of a trapezoidal line are jumps of θ̈; stepped across, track's error fell
+    # as O(h) (7.8e-3 to 2.0e-4 from 4 to 100 steps per ms on the steel preset) and the tolerance
+    # mode took 15 runs and 66 s for 1e-4. With the corners as repeated knots the steps end there.
+    arm = flexarm.load_model("steel-two-link").arm
+    path = tj.line((0.5, 0.1), (0.6, 0.3), 0.5, "trapezoidal")
+    jt = tj.joint_trajectory_from_path(path, arm, 1e-3)
+    assert list(jt.breakpoints) == pytest.approx([0.125, 0.375])
+    ref = flexarm.track(arm, path, 1e-3 / 256, record_every=256)
+
+    def error(k):
+        r = flexarm.track(arm, path, 1e-3 / k, record_every=k)
+        return max(np.max(np.abs(r.tau[:, i] - ref.tau[:, i])) / np.ptp(ref.tau[:, i]) for i in range(2))
+
+    e32, e64 = error(32), error(64)
+    assert e32 / e64 > 10.0, (e32, e64)  # order 4: 16 (measured 15.8)
+    res = flexarm.track(arm, path, tolerance=1e-4)
+    assert len(res.metadata["run_steps"]) <= 6
+    tau = res.tau
+    r = flexarm.track(arm, path, 1e-3 / 256, record_every=256)
+    for i in range(2):
+        true = np.max(np.abs(tau[:, i] - r.tau[:, i])) / np.ptp(r.tau[:, i])
+        assert true <= 1e-4 and res.metadata["error_estimate"][f"tau[{i}]"] >= true / 3

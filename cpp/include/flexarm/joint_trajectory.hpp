@@ -24,7 +24,11 @@
 // times (plots), where its error is O(dt⁶) for a smooth path.
 //
 // Cubic pieces have jumps of θ̈ at their knots: those knots are
-// breakpoints(), where track() splits its steps and takes left limits.
+// breakpoints(), where track() splits its steps and takes left limits. A
+// knot time given twice (an interior pair, never three) is a jump of any
+// interpolation: the first row holds the left limit, the second the right
+// one (a task path's corners of acceleration, joint_trajectory_from_path);
+// it is a breakpoint too.
 #pragma once
 
 #include <Eigen/Core>
@@ -42,7 +46,8 @@ class JointTrajectory {
  public:
   using Matrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
-  // Knots: times (K ≥ 2, strictly increasing, finite), positions and
+  // Knots: times (K ≥ 2, increasing, finite; an interior time may be given
+  // twice, a jump: left limit, then right limit), positions and
   // velocities K × n, accelerations K × n for quintic and nonic (ignored, may
   // be empty, for cubic). Throws std::invalid_argument naming the argument.
   JointTrajectory(Eigen::VectorXd times, Matrix positions, Matrix velocities, Matrix accelerations,
@@ -69,7 +74,8 @@ class JointTrajectory {
   const Matrix& positions() const { return positions_; }
   const Matrix& velocities() const { return velocities_; }
   const Matrix& accelerations() const { return accelerations_; }
-  // Interior knots where θ̈ may jump (cubic only; empty for quintic).
+  // Interior knots where θ̈ may jump: every one of cubic pieces, and the
+  // repeated knot times of any interpolation.
   std::vector<double> breakpoints() const;
 
   // θ, θ̇, θ̈ at t (outputs of n entries, preallocated; no allocation).

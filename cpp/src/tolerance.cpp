@@ -137,6 +137,7 @@ ClimbEstimate estimate(const ClimbRun& cc, const ClimbRun& c, const ClimbRun& f,
   e.time.resize(S);
   e.scale.resize(S);
   e.order.resize(S);
+  e.excess = Eigen::VectorXd::Zero(S);
   for (Eigen::Index s = 0; s < S; ++s) {
     const auto col = f.y.col(s);
     e.scale[s] = std::max(col.maxCoeff() - col.minCoeff(), floors[s]);
@@ -145,6 +146,7 @@ ClimbEstimate estimate(const ClimbRun& cc, const ClimbRun& c, const ClimbRun& f,
     const double d1 = (c.y.col(s) - cc.y.col(s)).cwiseAbs().maxCoeff();
     e.order[s] = effective_order(d1, d2, e.scale[s], p, kcc, kc, kf);
     e.relative[s] = d2 / (std::pow(kf / kc, e.order[s]) - 1.0) / e.scale[s];
+    if (d2 > 1e-13 * e.scale[s]) e.excess[s] = (d1 / d2) / difference_ratio(p, kcc, kc, kf);
     e.time[s] = f.t[at];
     e.coarse = std::max(e.coarse, d2 / e.scale[s]);
     if (!(e.relative[s] <= e.worst)) e.worst = e.relative[s], e.signal = s, e.order_used = e.order[s];  // NaN: worst
@@ -205,7 +207,7 @@ ClimbOutcome climb_to_tolerance(const ClimbProblem& pb) {
   ClimbRun cc = run(std::max(1L, pb.k0));
   ClimbRun coarse = run(grow(cc.k, 2.0));
   ClimbRun fine = run(grow(coarse.k, 2.0));
-  bool verified = false;
+  bool verified = false, second_triple_taken = false;
   long bridged = 0;  // the finest k a bridging run was made for
   // A run between the two finest, k_m = √(k_c k_f), replaces the coarsest:
   // the triple (k_c, k_m, k_f) estimates the same finest run. False when no
@@ -223,8 +225,18 @@ ClimbOutcome climb_to_tolerance(const ClimbProblem& pb) {
     const ClimbEstimate& last = out.estimate;
     const bool trusted = last.coarse <= 0.05;  // a pair more than 5 % apart is not trusted
     long target = 0;
-    if (trusted && last.worst <= pb.tolerance && static_cast<int>(out.ks.size()) < pb.min_runs) {
+    // A low-order method (exprb32, generalized-α) whose coarsest run is far worse than the
+    // order predicts (D_1/D_2 above twice the order's ratio on a signal whose estimate matters): that
+    // run is in another regime, and the triple cannot vouch for the two finer ones (exprb32 on a
+    // damped stiff arm: an estimate 7.9x below the true error). Once per climb, a second triple.
+    bool far_off = false;
+    if (p <= 3 && !second_triple_taken)
+      for (Eigen::Index s = 0; s < last.relative.size(); ++s)
+        if (last.excess[s] > 2.0 && last.relative[s] > 0.01 * pb.tolerance) far_off = true;
+    if (trusted && last.worst <= pb.tolerance &&
+        (static_cast<int>(out.ks.size()) < pb.min_runs || far_off)) {
       // Errors that fall erratically with the step: one triple can look asymptotic by chance.
+      second_triple_taken = second_triple_taken || far_off;
       target = grow(fine.k, 2.0);
     } else if (trusted && last.worst <= pb.tolerance) {
       // An estimate at most sharp_estimate_fraction of the tolerance is

@@ -531,3 +531,16 @@ def test_sampled_torques_with_an_output_dt_that_does_not_divide_t_end_are_refuse
     tr = flexarm.simulate(arm, np.column_stack([0.1 * np.sin(t), 0.05 * np.cos(t)]), 1.0, tolerance=1e-3, output_dt=H)
     np.testing.assert_allclose(tr.t, t, rtol=0, atol=1e-12)
     np.testing.assert_allclose(tr.tau[:, 0], 0.1 * np.sin(t), rtol=0, atol=1e-12)
+
+
+def test_exprb32_whose_first_run_is_far_off_takes_a_second_triple():
+    # A stiff, damped arm (EI 1000, three modes, 2 %) on exprb32: the run at one step per ms is in
+    # another regime than the finer ones (tip deflection errors 2.3e-4, 1.6e-5, 1.0e-5 at 1, 2, 4
+    # steps per ms: D_1/D_2 three times the order-3 ratio), and the triple returned the tip
+    # 1.0e-5 off at a tolerance of 5e-6, its estimate 1.3e-6. Such a triple now takes a second one.
+    link = flexarm.Link(0.5, 0.2, 1000.0, modes=3, damping_ratio=0.02)
+    arm = flexarm.Arm([link, link], [flexarm.Hub(0.0, 0.01), flexarm.Hub(0.1, 0.01)], flexarm.Payload(0.05, 1e-5))
+    torques = [flexarm.BangBang(1.0, 0.2, 0.4), flexarm.BangBang(0.5, 0.2, 0.4)]
+    tr = flexarm.simulate(arm, torques, 0.5, tolerance=5e-6, method="exponential_rosenbrock")
+    assert len(tr.metadata["run_steps"]) > 3
+    _check_against_dopri(tr, arm, torques, 0.5, 5e-6)

@@ -93,6 +93,7 @@ struct ClimbRun {
 };
 struct ClimbEstimate {
   Eigen::VectorXd relative, time, scale, order;  // per signal: estimate / scale, time of the largest difference, scale, p_e
+  Eigen::VectorXd excess;                        // per signal: (D_1/D_2) / the order's ratio (0 at round-off)
   double worst = 0.0;                            // largest relative estimate
   Eigen::Index signal = 0;                       // its signal
   double coarse = 0.0;                           // largest relative difference of the last pair

@@ -225,12 +225,14 @@ ClimbOutcome climb_to_tolerance(const ClimbProblem& pb) {
     const ClimbEstimate& last = out.estimate;
     const bool trusted = last.coarse <= 0.05;  // a pair more than 5 % apart is not trusted
     long target = 0;
-    // A low-order method (exprb32, generalized-α) whose coarsest run is far worse than the
-    // order predicts (D_1/D_2 above twice the order's ratio on a signal whose estimate matters): that
-    // run is in another regime, and the triple cannot vouch for the two finer ones (exprb32 on a
-    // damped stiff arm: an estimate 7.9x below the true error). Once per climb, a second triple.
+    // Order 3 (exprb32) whose coarsest run is far worse than the order predicts (D_1/D_2 above
+    // twice the order's ratio on a signal whose estimate matters): that run is in another regime,
+    // and the triple cannot vouch for the two finer ones (exprb32 on a damped stiff arm: an
+    // estimate 7.9x below the true error). Once per climb, a second triple. Not for
+    // generalized-α, whose triples held on every reference and in the searches for failures, and
+    // whose damped 12-mode climbs the rule made 1.2-1.6x dearer.
     bool far_off = false;
-    if (p <= 3 && !second_triple_taken)
+    if (p == 3 && !second_triple_taken)
       for (Eigen::Index s = 0; s < last.relative.size(); ++s)
         if (last.excess[s] > 2.0 && last.relative[s] > 0.01 * pb.tolerance) far_off = true;
     if (trusted && last.worst <= pb.tolerance &&

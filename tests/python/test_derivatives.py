@@ -236,8 +236,9 @@ def test_bad_input_names_the_argument():
         arm.rollout(x, np.zeros((2, n)), 0.01, substeps=-1)
 
 
-@pytest.mark.parametrize("rotor", ["reduced", "complete"])
-def test_forward_dynamics_derivatives_with_elastic_joints(rotor):
+@pytest.mark.parametrize("rotor, geometry", [("reduced", "stiffened"), ("complete", "stiffened"),
+                                             ("reduced", "exact"), ("complete", "exact")])
+def test_forward_dynamics_derivatives_with_elastic_joints(rotor, geometry):
     """Elastic joints (docs/theory.md §21): the exact derivatives read the mass matrix's factor left by
     forward_dynamics (for reduced rotors, the links' block factored alone and the motor diagonal √(J_m r²));
     against 4th-order central differences of forward_dynamics."""
@@ -245,10 +246,13 @@ def test_forward_dynamics_derivatives_with_elastic_joints(rotor):
     joints = [flexarm.ElasticJoint(stiffness=k, rotor_inertia=0.01, gear_ratio=2.0, damping=0.03, motor_friction=0.02,
                                    rotor=rotor) for k in (4.0, 2.0)]
     arm = flexarm.Arm(links, [flexarm.Hub(mass=0.0, inertia=0.1, joint=joints[0]),
-                              flexarm.Hub(mass=1.0, inertia=0.1, joint=joints[1])], flexarm.Payload(0.1, 5e-4))
+                              flexarm.Hub(mass=1.0, inertia=0.1, joint=joints[1])], flexarm.Payload(0.1, 5e-4),
+                      geometry=geometry)
     rng = np.random.default_rng(7)
     N = arm.dof
     q, qd, tau = 0.3 * rng.normal(size=N), rng.normal(size=N), rng.normal(size=2)
+    if geometry == "exact":
+        q[2:6] *= 0.02  # tip slopes (about 0.2) well inside the exact level's |w'(l)| < 1, still far from linear
     aq, av, au = arm.forward_dynamics_derivatives(q, qd, tau)
 
     def diff(f, x, h=1e-4):

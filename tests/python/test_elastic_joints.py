@@ -428,6 +428,13 @@ def test_complete_rotor_at_the_exact_level_against_its_kinetic_energy():
         expected_h = J_m * (qd @ H @ qd) * (a + r * e_m)
         np.testing.assert_allclose(d_h, expected_h, atol=2e-6 * np.max(np.abs(expected_h)))
         assert np.max(np.abs(expected_h)) > 1e-3 * np.max(np.abs(expected_id))  # not vacuous
+        # identification's regressor (docs/theory.md §17) holds the same equations: Y π = ID, t·π = T
+        Y, _ = complete.regressor(q, qd, qdd)
+        pi = np.asarray(complete.parameters())
+        full = np.asarray(complete.inverse_dynamics(q, qd, qdd))
+        np.testing.assert_allclose(Y @ pi, full, atol=1e-12 * np.max(np.abs(full)))
+        t, _ = complete.energy_regressor(q, qd)
+        assert abs(t @ pi - complete.energy(q, qd)[0]) <= 1e-12 * abs(complete.energy(q, qd)[0])
 
 
 def _model_dict(joint1):

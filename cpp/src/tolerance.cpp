@@ -553,7 +553,8 @@ Trajectory simulate_to_tolerance(const Arm& arm, Workspace& ws, const JointTorqu
   if (!o.auto_method) {
     if (method_order(o.method) == 0)
       invalid("method", method_name(o.method) + " with a tolerance",
-              "'rk4', 'rk8', 'exponential_rosenbrock' or 'generalized_alpha' (or none: chosen for the tolerance); "
+              "'rk4', 'rk8', 'exponential_rosenbrock', 'generalized_alpha' or 'semi_implicit_euler' (or none: "
+              "chosen for the tolerance); "
               "dopri5 takes rtol and atol "
               "with a dt instead of a tolerance");
     m = o.method;

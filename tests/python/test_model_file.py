@@ -248,6 +248,8 @@ def test_simulation_table_goes_through_the_settings_check(tmp_path, field, value
         setattr(options, field, tomllib.loads(line)[field])
         options.check()
     expected = str(core.value).split("is invalid: expected ", 1)[1]
+    if field == "tolerance":  # the settings object's "or 0 for a fixed dt" is, in a model file, dt
+        expected = expected.replace("), or 0 for a fixed dt", "; for a fixed step give dt instead)")
     text = BASE.replace("dt = 0.001\n", "") if field == "tolerance" else BASE
     path = write(tmp_path, text.replace('method = "rk4"', line if field == "method" else f'method = "rk4"\n{line}'))
     with pytest.raises(mf.ModelFileError) as info:
@@ -255,6 +257,17 @@ def test_simulation_table_goes_through_the_settings_check(tmp_path, field, value
     assert info.value.key == f"simulation.{field}", info.value
     assert info.value.expected == expected
     assert str(info.value).startswith(str(path) + ": simulation." + field)
+
+
+def test_a_zero_or_too_large_tolerance_names_the_same_range_and_dt(tmp_path):
+    # tolerance = 0 said "a positive number" and tolerance = 2 "... or 0 for a fixed dt"
+    for value in ("0", "2"):
+        path = write(tmp_path, BASE.replace("dt = 0.001\n", f"tolerance = {value}\n"))
+        with pytest.raises(mf.ModelFileError) as info:
+            flexarm.load_model(path)
+        assert info.value.key == "simulation.tolerance"
+        assert "[1e-8, 1)" in info.value.expected and "give dt instead" in info.value.expected
+        assert "or 0 for a fixed dt" not in info.value.expected
 
 
 def test_simulation_table_accepts_what_the_settings_accept(tmp_path):

@@ -152,6 +152,8 @@ class _Reader(_Checker):
             if match is None:
                 self.fail("simulation", str(err))
             name, got, expected = match.groups()
+            if name == "tolerance":  # a model file gives dt for a fixed step, not tolerance = 0
+                expected = expected.replace("), or 0 for a fixed dt", "; for a fixed step give dt instead)")
             self.fail(f"simulation.{name}", f"got {got}", expected)
 
     # -- one torque table ----------------------------------------------------

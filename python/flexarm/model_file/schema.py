@@ -30,7 +30,7 @@ class ModelFileError(ValueError):
 
 @dataclass(frozen=True)
 class Field:
-    kind: str  # "positive", "non_negative", "int", "whole", "count", "str", "vector2", "ratio", "table", "float_list"
+    kind: str  # "positive", "accuracy", "non_negative", "int", "whole", "count", "str", "vector2", "ratio", "table", "float_list"
     unit: str = ""
     default: Any = None
     required: bool = False
@@ -79,7 +79,7 @@ SIMULATION_FIELDS: dict[str, Field] = {
     "t_end": Field("positive", "s", doc="end time"),
     "dt": Field("positive", "s", doc="fixed time step (fixed-step methods) or output interval of dopri5; "
                 "leave out for the tolerance mode"),
-    "tolerance": Field("positive", "", doc="accuracy target of the tolerance mode: every signal's estimated "
+    "tolerance": Field("accuracy", "", doc="accuracy target of the tolerance mode: every signal's estimated "
                        "error at most this fraction of its range (docs/theory.md §11.1); not with dt"),
     "output_dt": Field("positive", "s", doc="output spacing of the tolerance mode (default 1 ms)"),
     "method": Field("str", "", doc="integrator name, as flexarm.simulate's `method`"),

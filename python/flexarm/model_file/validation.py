@@ -60,6 +60,8 @@ class _Checker:
             "int": "a whole number >= 0",
             "whole": "a whole number >= 1",
             "positive": "a positive number" + unit,
+            "accuracy": ("a relative accuracy in [1e-8, 1), e.g. 1e-3 (0.1 % of each signal's range; for a fixed "
+                         "step give dt instead)"),
             "non_negative": "a number >= 0" + unit,
             "count": f"a whole number from 0 to {MAX_MODES}",
             "str": "a string",
@@ -76,7 +78,7 @@ class _Checker:
         if not _is_number(v):
             self.fail(key, f"got {_type_name(v)}", expected)
         x = float(v)
-        if not math.isfinite(x) or (kind == "positive" and x <= 0) or (kind == "non_negative" and x < 0):
+        if not math.isfinite(x) or (kind in ("positive", "accuracy") and x <= 0) or (kind == "non_negative" and x < 0):
             self.fail(key, f"got {x!r}", expected)
         return x
 
@@ -140,7 +142,7 @@ class _Checker:
     def value(self, key: str, v: Any, f: Field) -> Any:
         expected = self.describe(f)
         kind = f.kind
-        if kind in ("positive", "non_negative"):
+        if kind in ("positive", "accuracy", "non_negative"):
             return self._bounded(key, v, expected, kind)
         check = {"number": self._number, "int": self._int, "whole": self._whole, "count": self._count, "str": self._str,
                  "vector2": self._vector2, "ratio": self._ratio, "float_list": self._float_list, "bool": self._bool}.get(kind)

@@ -198,8 +198,9 @@ void ClimbProblem::check_budget(long k, const ClimbEstimate* last, long last_k) 
 ClimbOutcome climb_to_tolerance(const ClimbProblem& pb) {
   const int p = pb.order;
   ClimbOutcome out;
+  bool have_estimate = false;  // the budget's message names the last estimate once there is one
   const auto run = [&](long k) {
-    pb.check_budget(k, out.ks.empty() ? nullptr : &out.estimate, out.ks.empty() ? 0 : out.ks.back());
+    pb.check_budget(k, have_estimate ? &out.estimate : nullptr, out.ks.empty() ? 0 : out.ks.back());
     ClimbRun r = pb.run(k);
     out.ks.push_back(r.k);
     return r;
@@ -222,6 +223,7 @@ ClimbOutcome climb_to_tolerance(const ClimbProblem& pb) {
   };
   for (;;) {
     out.estimate = estimate(cc, coarse, fine, p, pb.floors);
+    have_estimate = true;
     const ClimbEstimate& last = out.estimate;
     const bool trusted = last.coarse <= 0.05;  // a pair more than 5 % apart is not trusted
     long target = 0;

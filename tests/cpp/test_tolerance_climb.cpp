@@ -80,5 +80,19 @@ TEST(ToleranceClimb, ABudgetTooSmallNamesTheSignalAndTheStep) {
   }
 }
 
+TEST(ToleranceClimb, ABudgetReachedBeforeTheFirstEstimateSaysSoWithoutOne) {
+  // The second of the first three runs (k = 2) already exceeds the budget: no estimate to name yet.
+  ClimbProblem pb = synthetic_problem(4, 1.0, 1e-3);
+  pb.max_steps = 150;  // 1.5 steps per output interval
+  try {
+    climb_to_tolerance(pb);
+    FAIL() << "expected a domain_error";
+  } catch (const std::domain_error& e) {
+    const std::string what = e.what();
+    EXPECT_EQ(what.find("the error estimate of"), std::string::npos) << what;
+    EXPECT_NE(what.find("would take more than 150 steps"), std::string::npos) << what;
+  }
+}
+
 }  // namespace
 }  // namespace flexarm

@@ -314,11 +314,9 @@ class Driver {
   }
 
   // RK4 at h = H/k: the fastest mode's accumulated phase error ω t_end (ωh)⁴/120 above 0.3 rad
-  // (ω from the stable step, ω = rk4_stability_factor / h_stable).
-  bool phase_lost_at(long k) const {
-    if (method_ != Method::rk4) return false;
-    const double limit = stable_step(arm_, torques_, method_);
-    if (!std::isfinite(limit)) return false;
+  // (ω from RK4's stable step `limit`, ω = rk4_stability_factor / limit).
+  bool phase_lost_at(long k, double limit) const {
+    if (method_ != Method::rk4 || !std::isfinite(limit)) return false;
     const double omega = rk4_stability_factor / limit, wh = omega * H_ / static_cast<double>(k);
     return omega * o_.t_end * std::pow(wh, 4) / 120.0 > 0.3;
   }
@@ -416,8 +414,9 @@ class Driver {
 
   Trajectory solve() {
     long k0 = 1;
+    double limit = std::numeric_limits<double>::infinity();
     if (is_explicit_fixed_step(method_)) {
-      const double limit = stable_step(arm_, torques_, method_);
+      limit = stable_step(arm_, torques_, method_);
       if (std::isfinite(limit)) {
         const double steps = std::ceil(H_ / limit - 1e-9);  // may be far beyond a long (EI = 1e300)
         if (steps * static_cast<double>(intervals_) > static_cast<double>(o_.max_steps)) {
@@ -447,7 +446,7 @@ class Driver {
     //   that two runs far outside the asymptotic range can differ by the order's ratio from
     //   the third (an arm whose stable step is just above the output spacing: an estimate
     //   13x below the true error).
-    problem_.min_runs = o_.clip_torques || torques_.is_function() || phase_lost_at(grow(k0, 2.0)) ? 4 : 3;
+    problem_.min_runs = o_.clip_torques || torques_.is_function() || phase_lost_at(grow(k0, 2.0), limit) ? 4 : 3;
     problem_.names = names_;
     problem_.output_dt = H_;
     problem_.intervals = intervals_;

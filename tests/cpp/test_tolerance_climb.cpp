@@ -66,32 +66,32 @@ TEST(ToleranceClimb, MinRunsFourTakesASecondTriple) {
   EXPECT_EQ(four.k, 8);
 }
 
+// The message of the std::domain_error the climb throws ("" when it throws none).
+std::string budget_message(const ClimbProblem& pb) {
+  try {
+    climb_to_tolerance(pb);
+  } catch (const std::domain_error& e) {
+    return e.what();
+  }
+  return "";
+}
+
 TEST(ToleranceClimb, ABudgetTooSmallNamesTheSignalAndTheStep) {
   ClimbProblem pb = synthetic_problem(1, 10.0, 1e-6);
   pb.max_steps = 10000;  // 100 steps per output interval at most
-  try {
-    climb_to_tolerance(pb);
-    FAIL() << "expected a domain_error";
-  } catch (const std::domain_error& e) {
-    const std::string what = e.what();
-    EXPECT_NE(what.find("tolerance = 1e-06 cannot be reached"), std::string::npos) << what;
-    EXPECT_NE(what.find("the error estimate of square"), std::string::npos) << what;
-    EXPECT_NE(what.find("would take more than 10000 steps"), std::string::npos) << what;
-  }
+  const std::string what = budget_message(pb);
+  EXPECT_NE(what.find("tolerance = 1e-06 cannot be reached"), std::string::npos) << what;
+  EXPECT_NE(what.find("the error estimate of square"), std::string::npos) << what;
+  EXPECT_NE(what.find("would take more than 10000 steps"), std::string::npos) << what;
 }
 
 TEST(ToleranceClimb, ABudgetReachedBeforeTheFirstEstimateSaysSoWithoutOne) {
   // The second of the first three runs (k = 2) already exceeds the budget: no estimate to name yet.
   ClimbProblem pb = synthetic_problem(4, 1.0, 1e-3);
   pb.max_steps = 150;  // 1.5 steps per output interval
-  try {
-    climb_to_tolerance(pb);
-    FAIL() << "expected a domain_error";
-  } catch (const std::domain_error& e) {
-    const std::string what = e.what();
-    EXPECT_EQ(what.find("the error estimate of"), std::string::npos) << what;
-    EXPECT_NE(what.find("would take more than 150 steps"), std::string::npos) << what;
-  }
+  const std::string what = budget_message(pb);
+  EXPECT_EQ(what.find("the error estimate of"), std::string::npos) << what;
+  EXPECT_NE(what.find("would take more than 150 steps"), std::string::npos) << what;
 }
 
 }  // namespace
